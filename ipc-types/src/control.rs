@@ -1,0 +1,184 @@
+//! Commands: what the mission asks of drive, what drive asks of the base, and
+//! what the mission says.
+
+use crate::{Header, Invalid, Text, Validate, finite, impl_header, wire_enum};
+use iceoryx2::prelude::ZeroCopySend;
+
+wire_enum! {
+    /// What drive is asked to do.
+    DriveMode {
+        /// Stand still (decelerate smoothly to zero).
+        Idle = 0,
+        /// Drive to the map-frame point (`x_m`, `y_m`), facing it; stop there.
+        GoTo = 1,
+        /// Rotate in place to the map-frame heading `yaw_rad`.
+        Face = 2,
+        /// Hold the robot-frame velocity (`vx_mps`, `vy_mps`, `wz_radps`).
+        Velocity = 3,
+        /// Stop at once (maximum deceleration).
+        Halt = 4,
+    }
+}
+
+/// A drive target (`drive/target`), published by the mission every tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.DriveTarget")]
+pub struct DriveTarget {
+    /// Common header.
+    pub header: Header,
+    /// Goal x in the map frame (`GoTo`).
+    pub x_m: f64,
+    /// Goal y in the map frame (`GoTo`).
+    pub y_m: f64,
+    /// Goal heading in the map frame (`Face`).
+    pub yaw_rad: f64,
+    /// Forward velocity (`Velocity`).
+    pub vx_mps: f32,
+    /// Leftward velocity (`Velocity`).
+    pub vy_mps: f32,
+    /// Rotation rate (`Velocity`).
+    pub wz_radps: f32,
+    /// Speed cap for this target; 0 means drive's default.
+    pub max_speed_mps: f32,
+    /// A raw [`DriveMode`]; read it with [`DriveTarget::mode`].
+    pub mode_raw: u32,
+    /// 1 to apply the potential field (obstacle repulsion), 0 to drive without it
+    /// (e.g. the last centimetres to a cabinet). The footprint stop always applies.
+    pub avoid: u32,
+}
+
+const _: () = assert!(core::mem::size_of::<DriveTarget>() == 80);
+
+impl DriveTarget {
+    /// A target with the given mode and zero everything else.
+    pub fn with_mode(mode: DriveMode) -> Self {
+        Self {
+            mode_raw: mode.raw(),
+            avoid: 1,
+            ..Default::default()
+        }
+    }
+
+    /// The mode, or `BadEnum`.
+    pub fn mode(&self) -> Result<DriveMode, Invalid> {
+        DriveMode::from_raw(self.mode_raw).ok_or(Invalid::BadEnum("drive mode"))
+    }
+}
+
+impl Validate for DriveTarget {
+    fn validate(&self) -> Result<(), Invalid> {
+        finite(
+            "drive target",
+            &[
+                self.x_m,
+                self.y_m,
+                self.yaw_rad,
+                self.vx_mps as f64,
+                self.vy_mps as f64,
+                self.wz_radps as f64,
+                self.max_speed_mps as f64,
+            ],
+        )?;
+        self.mode().map(|_| ())
+    }
+    impl_header!();
+}
+
+/// A velocity command for the holonomic base (`base/command`), robot frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.BaseCommand")]
+pub struct BaseCommand {
+    /// Common header; `tick` is the scan tick this command answers.
+    pub header: Header,
+    /// Forward velocity.
+    pub vx_mps: f64,
+    /// Leftward velocity.
+    pub vy_mps: f64,
+    /// Rotation rate, counter-clockwise.
+    pub wz_radps: f64,
+}
+
+const _: () = assert!(core::mem::size_of::<BaseCommand>() == 56);
+
+impl Validate for BaseCommand {
+    fn validate(&self) -> Result<(), Invalid> {
+        finite("base command", &[self.vx_mps, self.vy_mps, self.wz_radps])
+    }
+    impl_header!();
+}
+
+wire_enum! {
+    /// What a mission-state sample announces.
+    MissionEvent {
+        /// A state change: `from` → `to`, because `text`.
+        Transition = 0,
+        /// Something PICO says (`text`).
+        Say = 1,
+        /// PICO announces it has arrived at cabinet `cabinet`.
+        ArrivedAtCabinet = 2,
+        /// The mission is complete.
+        Finished = 3,
+        /// The mission gave up (`text` says why).
+        GaveUp = 4,
+    }
+}
+
+/// What the mission says (`mission/state`): state changes with their reason, and
+/// announcements. The seed requires the software to say when it changes state,
+/// why, and to what.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.MissionState")]
+pub struct MissionState {
+    /// Common header.
+    pub header: Header,
+    /// A raw [`MissionEvent`]; read it with [`MissionState::event`].
+    pub event_raw: u32,
+    /// The cabinet of an `ArrivedAtCabinet` event.
+    pub cabinet: u32,
+    /// The state left.
+    pub from: Text<32>,
+    /// The state entered.
+    pub to: Text<32>,
+    /// The reason of a transition, or what is said.
+    pub text: Text<120>,
+}
+
+const _: () = assert!(core::mem::size_of::<MissionState>() == 240);
+
+impl MissionState {
+    /// A transition `from` → `to` because of `reason`.
+    pub fn transition(from: &str, to: &str, reason: &str) -> Self {
+        Self {
+            event_raw: MissionEvent::Transition.raw(),
+            from: Text::new(from),
+            to: Text::new(to),
+            text: Text::new(reason),
+            ..Default::default()
+        }
+    }
+
+    /// An announcement of `event` with `text`.
+    pub fn announce(event: MissionEvent, cabinet: u32, text: &str) -> Self {
+        Self {
+            event_raw: event.raw(),
+            cabinet,
+            text: Text::new(text),
+            ..Default::default()
+        }
+    }
+
+    /// The event, or `BadEnum`.
+    pub fn event(&self) -> Result<MissionEvent, Invalid> {
+        MissionEvent::from_raw(self.event_raw).ok_or(Invalid::BadEnum("mission event"))
+    }
+}
+
+impl Validate for MissionState {
+    fn validate(&self) -> Result<(), Invalid> {
+        self.event().map(|_| ())
+    }
+    impl_header!();
+}

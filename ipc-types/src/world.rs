@@ -1,0 +1,256 @@
+//! The robot's belief about the world: pose, route, goals.
+
+use crate::{Header, Invalid, Validate, clamp, count_fits, finite, impl_header, wire_enum};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Capacity of [`Route::points`].
+pub const MAX_ROUTE_POINTS: usize = 64;
+/// Capacity of [`MissionGoal::blocked`].
+pub const MAX_BLOCKED: usize = 32;
+
+wire_enum! {
+    /// What a localiser knows of its pose.
+    LocaliserStatus {
+        /// Still converging; the pose is not to be trusted yet.
+        Initialising = 0,
+        /// The pose is tracked.
+        Tracking = 1,
+        /// The pose is lost; consumers must not drive on it.
+        Lost = 2,
+    }
+}
+
+/// The robot's pose in the map frame (`world/pose`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.Pose")]
+pub struct Pose {
+    /// Common header.
+    pub header: Header,
+    /// x in the map frame.
+    pub x_m: f64,
+    /// y in the map frame.
+    pub y_m: f64,
+    /// Heading in the map frame, wrapped to (-π, π].
+    pub yaw_rad: f64,
+    /// One-sigma position uncertainty.
+    pub xy_std_m: f32,
+    /// One-sigma heading uncertainty.
+    pub yaw_std_rad: f32,
+    /// Which localiser variant published this (a stable small id per variant).
+    pub localiser_id: u32,
+    /// Hot-swap generation; consumers follow the newest live generation.
+    pub generation: u32,
+    /// A raw [`LocaliserStatus`]; read it with [`Pose::status`].
+    pub status_raw: u32,
+    _pad: u32,
+}
+
+const _: () = assert!(core::mem::size_of::<Pose>() == 80);
+
+impl Pose {
+    /// A pose with the given values; the harness stamps the header.
+    pub fn new(x_m: f64, y_m: f64, yaw_rad: f64, status: LocaliserStatus) -> Self {
+        Self {
+            x_m,
+            y_m,
+            yaw_rad,
+            status_raw: status.raw(),
+            ..Default::default()
+        }
+    }
+
+    /// The localiser's status, or `BadEnum`.
+    pub fn status(&self) -> Result<LocaliserStatus, Invalid> {
+        LocaliserStatus::from_raw(self.status_raw).ok_or(Invalid::BadEnum("pose status"))
+    }
+}
+
+impl Validate for Pose {
+    fn validate(&self) -> Result<(), Invalid> {
+        finite(
+            "pose",
+            &[
+                self.x_m,
+                self.y_m,
+                self.yaw_rad,
+                self.xy_std_m as f64,
+                self.yaw_std_rad as f64,
+            ],
+        )?;
+        self.status().map(|_| ())
+    }
+    impl_header!();
+}
+
+/// A pose to start or re-seed a localiser from (`mission/initial-pose`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.InitialPose")]
+pub struct InitialPose {
+    /// Common header.
+    pub header: Header,
+    /// x in the map frame.
+    pub x_m: f64,
+    /// y in the map frame.
+    pub y_m: f64,
+    /// Heading in the map frame (ignored unless `yaw_known` is 1).
+    pub yaw_rad: f64,
+    /// One-sigma position uncertainty.
+    pub xy_std_m: f32,
+    /// 1 when `yaw_rad` is known, 0 when the heading is unknown.
+    pub yaw_known: u32,
+}
+
+const _: () = assert!(core::mem::size_of::<InitialPose>() == 64);
+
+impl Validate for InitialPose {
+    fn validate(&self) -> Result<(), Invalid> {
+        finite(
+            "initial pose",
+            &[self.x_m, self.y_m, self.yaw_rad, self.xy_std_m as f64],
+        )
+    }
+    impl_header!();
+}
+
+/// One point of a route: a point-map id and its position in the map frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.RoutePoint")]
+pub struct RoutePoint {
+    /// Point-map id.
+    pub id: u32,
+    /// x in the map frame.
+    pub x_m: f32,
+    /// y in the map frame.
+    pub y_m: f32,
+}
+
+wire_enum! {
+    /// Whether a route was found.
+    RouteStatus {
+        /// No goal has been requested.
+        Idle = 0,
+        /// `points` is the shortest route to the goal.
+        Found = 1,
+        /// The goal cannot be reached with the paths not reported blocked.
+        Unreachable = 2,
+    }
+}
+
+/// The planner's route (`world/route`): point-map points from the robot's
+/// nearest point to the goal.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.Route")]
+pub struct Route {
+    /// Common header.
+    pub header: Header,
+    /// The goal's point-map id.
+    pub goal: u32,
+    /// A raw [`RouteStatus`]; read it with [`Route::status`].
+    pub status_raw: u32,
+    /// Total weight of the route (metres for the seed's point map).
+    pub length_m: f32,
+    /// Number of valid entries in `points`.
+    pub count: u32,
+    /// The mission goal's `seq` this route answers.
+    pub goal_seq: u64,
+    /// The route's points, first to last.
+    pub points: [RoutePoint; MAX_ROUTE_POINTS],
+}
+
+const _: () = assert!(core::mem::size_of::<Route>() == 824);
+
+impl Route {
+    /// An idle route.
+    pub const fn new(header: Header) -> Self {
+        Self {
+            header,
+            goal: 0,
+            status_raw: 0,
+            length_m: 0.0,
+            count: 0,
+            goal_seq: 0,
+            points: [RoutePoint {
+                id: 0,
+                x_m: 0.0,
+                y_m: 0.0,
+            }; MAX_ROUTE_POINTS],
+        }
+    }
+
+    /// The route's points; the count is clamped to the capacity.
+    pub fn points(&self) -> &[RoutePoint] {
+        &self.points[..clamp(self.count, MAX_ROUTE_POINTS)]
+    }
+
+    /// The route's status, or `BadEnum`.
+    pub fn status(&self) -> Result<RouteStatus, Invalid> {
+        RouteStatus::from_raw(self.status_raw).ok_or(Invalid::BadEnum("route status"))
+    }
+}
+
+impl Validate for Route {
+    fn validate(&self) -> Result<(), Invalid> {
+        count_fits("count", self.count, MAX_ROUTE_POINTS)?;
+        self.status()?;
+        finite("route length", &[self.length_m as f64])?;
+        for p in self.points() {
+            finite("route point", &[p.x_m as f64, p.y_m as f64])?;
+        }
+        Ok(())
+    }
+    impl_header!();
+}
+
+/// What the mission asks the planner for (`mission/goal`): a goal point and the
+/// paths found blocked so far. It carries the whole blocked list every time, so
+/// a restarted planner knows everything at once.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("pico.v1.MissionGoal")]
+pub struct MissionGoal {
+    /// Common header.
+    pub header: Header,
+    /// 1 when a goal is requested, 0 when the mission wants no route.
+    pub active: u32,
+    /// The goal's point-map id.
+    pub goal: u32,
+    /// The point the route must start from (the robot's current point), or
+    /// `u32::MAX` to let the planner pick the point nearest the pose.
+    pub from: u32,
+    /// Number of valid entries in `blocked`.
+    pub blocked_count: u32,
+    /// Paths reported blocked, as point-id pairs.
+    pub blocked: [[u32; 2]; MAX_BLOCKED],
+}
+
+const _: () = assert!(core::mem::size_of::<MissionGoal>() == 304);
+
+impl MissionGoal {
+    /// No goal.
+    pub const fn new(header: Header) -> Self {
+        Self {
+            header,
+            active: 0,
+            goal: 0,
+            from: u32::MAX,
+            blocked_count: 0,
+            blocked: [[0; 2]; MAX_BLOCKED],
+        }
+    }
+
+    /// The blocked paths; the count is clamped to the capacity.
+    pub fn blocked(&self) -> &[[u32; 2]] {
+        &self.blocked[..clamp(self.blocked_count, MAX_BLOCKED)]
+    }
+}
+
+impl Validate for MissionGoal {
+    fn validate(&self) -> Result<(), Invalid> {
+        count_fits("blocked_count", self.blocked_count, MAX_BLOCKED)
+    }
+    impl_header!();
+}

@@ -1,0 +1,52 @@
+//! The command-line options every process shares.
+
+use std::time::Duration;
+
+/// Which clock drives the process set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClockMode {
+    /// The simulator owns the clock: tick k+1 starts only when the base command
+    /// for tick k has arrived (tests, campaigns; deterministic).
+    Lockstep,
+    /// The base publishes at its own rate (30 Hz); workers run on arrival of data.
+    Realtime,
+}
+
+/// Options shared by every pico process, flattened into each process's CLI.
+/// The supervisor passes them as environment variables.
+#[derive(Debug, Clone, clap::Args)]
+pub struct NodeArgs {
+    /// The process set's instance (namespace).
+    #[arg(long, env = "PICO_INSTANCE", default_value = "default")]
+    pub instance: String,
+    /// This worker's name in its process set (defaults to the process's own name).
+    #[arg(long = "worker-name", env = "PICO_WORKER")]
+    pub worker_name: Option<String>,
+    /// Which clock drives the set.
+    #[arg(long, env = "PICO_CLOCK", value_enum, default_value = "lockstep")]
+    pub clock: ClockMode,
+    /// Heartbeat period in milliseconds.
+    #[arg(long, env = "PICO_HEARTBEAT_MS", default_value_t = 100)]
+    pub heartbeat_ms: u64,
+    /// PID of the supervising parent; the process stops when that parent dies.
+    #[arg(long, env = "PICO_SUPERVISOR_PID")]
+    pub supervisor_pid: Option<u32>,
+}
+
+impl NodeArgs {
+    /// Options for a test or tool: instance `instance`, worker `name`, lockstep.
+    pub fn for_tests(instance: &str, name: &str) -> Self {
+        Self {
+            instance: instance.to_owned(),
+            worker_name: Some(name.to_owned()),
+            clock: ClockMode::Lockstep,
+            heartbeat_ms: 100,
+            supervisor_pid: None,
+        }
+    }
+
+    /// The heartbeat period.
+    pub fn heartbeat_period(&self) -> Duration {
+        Duration::from_millis(self.heartbeat_ms.max(1))
+    }
+}

@@ -1,0 +1,54 @@
+//! The node harness every pico process runs in.
+//!
+//! A process's algorithm is a plain library function of its inputs and the time;
+//! this crate owns everything around it:
+//!
+//! - an iceoryx2 node inside the process set's [`Instance`] (a namespace), so
+//!   instances never see each other, with dead nodes of the instance cleaned on
+//!   start;
+//! - typed [`Publisher`]s and [`Subscriber`]s for the [`Topic`]s of
+//!   `pico-ipc-types`, each paired with an event service so that a process
+//!   blocks until any input arrives or a timeout passes (no busy polling);
+//! - every received sample validated before use: corrupt ones are counted and
+//!   dropped, never handed to the algorithm;
+//! - heartbeats on a wall-clock period, whatever the data does;
+//! - the lockstep tick protocol ([`lockstep`]);
+//! - a graceful stop on SIGINT/SIGTERM and when the supervising parent dies;
+//! - strict TOML configuration ([`config`]) and `tracing` logs ([`logging`]).
+//!
+//! ```no_run
+//! use pico_harness::{Flow, Node, NodeArgs};
+//! use pico_ipc_types::topics;
+//! # fn main() -> Result<(), pico_harness::HarnessError> {
+//! let args = NodeArgs::for_tests("demo", "listener");
+//! let mut node = Node::new(&args, topics::roles::OTHER)?;
+//! let mut scans = node.subscribe(&topics::SCAN)?;
+//! node.run(|_wake| {
+//!     while let Some(scan) = scans.next()? {
+//!         println!("tick {}", scan.header.tick);
+//!     }
+//!     Ok::<_, pico_harness::HarnessError>(Flow::Wait)
+//! })?;
+//! # Ok(())
+//! # }
+//! ```
+#![warn(missing_docs)]
+
+mod args;
+pub mod config;
+mod error;
+mod instance;
+pub mod lockstep;
+pub mod logging;
+mod node;
+mod ports;
+mod signals;
+
+pub use args::{ClockMode, NodeArgs};
+pub use error::HarnessError;
+pub use instance::{Instance, InstanceError};
+pub use node::{Flow, Node, StopReason, Wake};
+pub use ports::{Publisher, Subscriber};
+pub use signals::StopSignal;
+
+pub use pico_ipc_types::Topic;

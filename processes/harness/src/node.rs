@@ -1,0 +1,261 @@
+//! A pico node: the process's place in its instance, its ports and its loop.
+
+use crate::ports::{Counters, Payload};
+use crate::{ClockMode, HarnessError, Instance, NodeArgs, Publisher, StopSignal, Subscriber};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use pico_ipc_types::{Heartbeat, Text, Topic, WorkerHealth, topics};
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+/// Why a node's loop woke its process.
+#[derive(Debug, Clone, Copy)]
+pub struct Wake {
+    /// At least one input was notified since the last wake.
+    pub inputs: bool,
+    /// The wall clock at this wake, for pacing and timeouts only (never robot logic).
+    pub now: Instant,
+}
+
+/// What the process wants after handling a wake.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Wait for the next input (or the heartbeat period).
+    Wait,
+    /// Wait for the next input, but wake after at most this long.
+    WaitAtMost(Duration),
+    /// Leave the loop.
+    Stop,
+}
+
+/// Why [`Node::run`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The process returned [`Flow::Stop`].
+    Finished,
+    /// SIGINT or SIGTERM.
+    Signal,
+    /// The supervising parent died.
+    ParentGone,
+}
+
+/// A process's node in its instance.
+pub struct Node {
+    node: iceoryx2::node::Node<ipc::Service>,
+    instance: Instance,
+    name: String,
+    clock: ClockMode,
+    role: u32,
+    heartbeat_period: Duration,
+    heartbeat: Publisher<Heartbeat>,
+    listeners: Vec<(String, Listener<ipc::Service>)>,
+    counters: Rc<Counters>,
+    stop: StopSignal,
+}
+
+impl Node {
+    /// Joins the instance of `args` as `role` (a `topics::roles` constant),
+    /// cleaning up what dead nodes of the instance left behind.
+    pub fn new(args: &NodeArgs, role: u32) -> Result<Self, HarnessError> {
+        let instance = Instance::new(&args.instance)?;
+        let name = args.worker_name.clone().unwrap_or_else(default_name);
+        let stop = StopSignal::install(args.supervisor_pid).map_err(HarnessError::Signals)?;
+        crate::logging::quiet_iceoryx2();
+        let node_err = |detail: String| HarnessError::Node {
+            node: name.clone(),
+            detail,
+        };
+        let node_name = NodeName::new(&name).map_err(|e| node_err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(instance.config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        let cleaned = node.try_cleanup_dead_nodes();
+        if cleaned.cleanups > 0 {
+            tracing::info!(
+                instance = instance.name(),
+                cleanups = cleaned.cleanups,
+                "removed resources of dead nodes"
+            );
+        }
+        let counters = Rc::new(Counters::default());
+        let heartbeat = Publisher::new(&node, &topics::HEARTBEAT, role, Rc::new(Counters::default()))?;
+        Ok(Self {
+            node,
+            instance,
+            name,
+            clock: args.clock,
+            role,
+            heartbeat_period: args.heartbeat_period(),
+            heartbeat,
+            listeners: Vec::new(),
+            counters,
+            stop,
+        })
+    }
+
+    /// The instance this node lives in.
+    pub fn instance(&self) -> &Instance {
+        &self.instance
+    }
+
+    /// The worker name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The clock mode of the set.
+    pub fn clock(&self) -> ClockMode {
+        self.clock
+    }
+
+    /// The stop flag, e.g. to request a stop from inside the process.
+    pub fn stop_signal(&self) -> &StopSignal {
+        &self.stop
+    }
+
+    /// A publisher on `topic`, stamping this node's role.
+    pub fn publisher<T: Payload>(&self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError> {
+        Publisher::new(&self.node, topic, self.role, Rc::clone(&self.counters))
+    }
+
+    /// A subscriber on `topic`; for waking topics, [`Node::run`] wakes when it gets data.
+    pub fn subscribe<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Subscriber<T>, HarnessError> {
+        let (subscriber, listener) = Subscriber::new(&self.node, topic, Rc::clone(&self.counters))?;
+        if let Some(listener) = listener {
+            self.listeners.push((topic.name.to_owned(), listener));
+        }
+        Ok(subscriber)
+    }
+
+    /// The underlying iceoryx2 node (for services the harness does not wrap,
+    /// such as the supervisor's control service).
+    pub fn raw(&self) -> &iceoryx2::node::Node<ipc::Service> {
+        &self.node
+    }
+
+    /// Runs the process's loop until it returns [`Flow::Stop`], a stop signal
+    /// arrives or the supervising parent dies.
+    ///
+    /// `on_wake` is called once at the start, then after every wake-up: when an
+    /// input was notified, when the time it asked for ran out, and at least once
+    /// per heartbeat period. It never spins: between calls the process blocks in
+    /// the kernel. Heartbeats are sent on their period whatever `on_wake` does,
+    /// as long as it returns.
+    #[allow(clippy::disallowed_methods)] // the harness owns the wall clock
+    pub fn run<E, F>(&mut self, mut on_wake: F) -> Result<StopReason, E>
+    where
+        E: From<HarnessError>,
+        F: FnMut(Wake) -> Result<Flow, E>,
+    {
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| HarnessError::Wait(format!("{e:?}")))?;
+        // The waitset must outlive the guards; both live in this frame.
+        let mut guards = Vec::with_capacity(self.listeners.len());
+        for (name, listener) in &self.listeners {
+            let guard = waitset
+                .attach_notification(listener)
+                .map_err(|e| HarnessError::Wait(format!("{name}: {e:?}")))?;
+            guards.push(guard);
+        }
+        let listeners = &self.listeners;
+        let mut next_beat = Instant::now();
+        let mut inputs = true; // handle whatever arrived before we attached
+        let reason = loop {
+            if self.stop.requested() {
+                break if self.stop.parent_gone() {
+                    StopReason::ParentGone
+                } else {
+                    StopReason::Signal
+                };
+            }
+            let now = Instant::now();
+            if now >= next_beat {
+                // Heartbeats are best effort: failing to send one is logged, and
+                // the supervisor notices if it persists.
+                let health = WorkerHealth::Running;
+                if let Err(e) = beat(&mut self.heartbeat, &self.counters, &self.name, health) {
+                    tracing::warn!(error = %e, "heartbeat failed");
+                }
+                next_beat = now + self.heartbeat_period;
+            }
+            let wait_at_most = match on_wake(Wake { inputs, now })? {
+                Flow::Stop => break StopReason::Finished,
+                Flow::Wait => None,
+                Flow::WaitAtMost(d) => Some(d),
+            };
+            if self.stop.requested() {
+                continue;
+            }
+            let now = Instant::now();
+            let until_beat = next_beat.saturating_duration_since(now);
+            let timeout = wait_at_most.map_or(until_beat, |d| d.min(until_beat));
+            inputs = false;
+            if guards.is_empty() {
+                std::thread::sleep(timeout);
+                continue;
+            }
+            let result = waitset.wait_and_process_once_with_timeout(
+                |id| {
+                    for (guard, (_, listener)) in guards.iter().zip(listeners.iter()) {
+                        if id.has_event_from(guard) {
+                            // Drain the notifications, else the waitset spins.
+                            let _ = listener.try_wait(|_| {});
+                            inputs = true;
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                timeout,
+            );
+            // An interrupt (EINTR from SIGINT/SIGTERM) needs no handling here:
+            // the stop flag is checked at the top of the loop.
+            if let Err(e) = result {
+                return Err(HarnessError::Wait(format!("{e:?}")).into());
+            }
+        };
+        drop(guards);
+        // The last beat tells the supervisor this stop was on purpose.
+        let _ = beat(
+            &mut self.heartbeat,
+            &self.counters,
+            &self.name,
+            WorkerHealth::Stopping,
+        );
+        tracing::debug!(worker = %self.name, ?reason, "loop ended");
+        Ok(reason)
+    }
+}
+
+fn beat(
+    publisher: &mut Publisher<Heartbeat>,
+    counters: &Counters,
+    name: &str,
+    health: WorkerHealth,
+) -> Result<(), HarnessError> {
+    let mut hb = Heartbeat {
+        name: Text::new(name),
+        health_raw: health.raw(),
+        rejected: counters.rejected.get(),
+        steps: counters.steps.get(),
+        published: counters.published.get(),
+        ..Default::default()
+    };
+    hb.header.tick = counters.last_tick.get();
+    publisher.publish(hb).map(|_| ())
+}
+
+fn default_name() -> String {
+    std::env::args()
+        .next()
+        .and_then(|a| {
+            std::path::Path::new(&a)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+        })
+        .unwrap_or_else(|| "pico".to_owned())
+}
