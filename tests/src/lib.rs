@@ -1,1 +1,173 @@
-//! End-to-end test helpers.
+//! Helpers for the end-to-end tests: build the binaries once, start real
+//! processes in fresh instances, read their output with a watchdog.
+// Test support: a failed expectation here is a failed test, so panicking is right.
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::Once;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::Duration;
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_default()
+}
+
+/// Where cargo puts the debug binaries.
+pub fn bin_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("target"))
+        .join("debug")
+}
+
+/// Builds every binary of the workspace once per test process (a no-op when
+/// they are up to date), then returns the path of `name`.
+pub fn bin(name: &str) -> PathBuf {
+    static BUILD: Once = Once::new();
+    BUILD.call_once(|| {
+        let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args(["build", "--workspace", "--bins"])
+            .current_dir(workspace())
+            .status();
+        assert!(
+            status.is_ok_and(|s| s.success()),
+            "building the binaries failed"
+        );
+    });
+    bin_dir().join(name)
+}
+
+/// A fresh instance whose leftovers are removed when the guard drops (after
+/// the test's processes, which are declared later and so dropped first).
+pub struct TestInstance {
+    name: String,
+}
+
+impl TestInstance {
+    /// The instance name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl std::ops::Deref for TestInstance {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.name
+    }
+}
+
+impl Drop for TestInstance {
+    fn drop(&mut self) {
+        if let Ok(instance) = pico_harness::Instance::new(&self.name) {
+            let _ = instance.remove_leftovers();
+        }
+    }
+}
+
+/// A fresh instance, unique per test process and call.
+pub fn fresh_instance(tag: &str) -> TestInstance {
+    static N: AtomicU32 = AtomicU32::new(0);
+    TestInstance {
+        name: format!(
+            "t{}-{}-{}",
+            std::process::id(),
+            tag,
+            N.fetch_add(1, Ordering::Relaxed)
+        ),
+    }
+}
+
+/// A started process whose stdout lines arrive on a channel.
+pub struct Proc {
+    /// The child.
+    pub child: Child,
+    lines: Receiver<String>,
+}
+
+impl Proc {
+    /// Starts `bin` with `args` in `instance`; stdout is captured line by line,
+    /// stderr is inherited (shown when a test fails).
+    pub fn start(bin: &str, instance: &str, args: &[&str]) -> Proc {
+        let mut child = Command::new(self::bin(bin))
+            .args(["--instance", instance])
+            .args(args)
+            .env("PICO_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {bin}: {e}"));
+        let (tx, rx) = channel();
+        let stdout = child.stdout.take().expect("piped stdout");
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Proc { child, lines: rx }
+    }
+
+    /// The next stdout line, or `None` after `watchdog` (or at end of output).
+    pub fn line(&self, watchdog: Duration) -> Option<String> {
+        self.lines.recv_timeout(watchdog).ok()
+    }
+
+    /// Reads lines until one satisfies `pred`; `None` after `watchdog` per line.
+    pub fn line_where(&self, watchdog: Duration, pred: impl Fn(&str) -> bool) -> Option<String> {
+        while let Some(line) = self.line(watchdog) {
+            if pred(&line) {
+                return Some(line);
+            }
+        }
+        None
+    }
+
+    /// Sends `signal` to the process.
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: kill with a valid pid and signal number has no memory effects.
+        unsafe {
+            libc::kill(self.child.id() as i32, signal);
+        }
+    }
+
+    /// Waits for the exit, at most `watchdog`; kills the process after that.
+    pub fn wait(&mut self, watchdog: Duration) -> Option<ExitStatus> {
+        let step = Duration::from_millis(5);
+        let mut waited = Duration::ZERO;
+        while waited < watchdog {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return Some(status);
+            }
+            std::thread::sleep(step);
+            waited += step;
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        None
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Parses `key=value` fields of a probe line.
+pub fn field(line: &str, key: &str) -> Option<u64> {
+    line.split_whitespace()
+        .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+        .and_then(|v| v.parse().ok())
+}

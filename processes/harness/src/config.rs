@@ -58,7 +58,9 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, ConfigEr
 }
 
 /// Loads `path` when given, else returns `T::default()`.
-pub fn load_or_default<T: DeserializeOwned + Default>(path: Option<&Path>) -> Result<T, ConfigError> {
+pub fn load_or_default<T: DeserializeOwned + Default>(
+    path: Option<&Path>,
+) -> Result<T, ConfigError> {
     path.map_or_else(|| Ok(T::default()), load)
 }
 
@@ -76,7 +78,8 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_named_with_the_file() {
-        let err = parse::<Demo>(Path::new("demo.toml"), "rate-hz = 3.0\nrat-hz = 1.0\n").unwrap_err();
+        let err =
+            parse::<Demo>(Path::new("demo.toml"), "rate-hz = 3.0\nrat-hz = 1.0\n").unwrap_err();
         let msg = err.to_string();
         assert!(msg.starts_with("demo.toml:"), "{msg}");
         assert!(msg.contains("unknown field `rat-hz`"), "{msg}");
@@ -86,20 +89,29 @@ mod tests {
 
     #[test]
     fn wrong_types_say_what_was_expected() {
-        let msg = parse::<Demo>(Path::new("d.toml"), "rate-hz = \"fast\"\n").unwrap_err().to_string();
+        let msg = parse::<Demo>(Path::new("d.toml"), "rate-hz = \"fast\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("rate-hz") || msg.contains("line 1"), "{msg}");
         assert!(msg.contains("expected"), "{msg}");
     }
 
     #[test]
     fn a_missing_file_is_named() {
-        let msg = load::<Demo>(Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
+        let msg = load::<Demo>(Path::new("/nonexistent/x.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("/nonexistent/x.toml"), "{msg}");
     }
 
     #[test]
     fn default_without_a_file() {
         assert_eq!(load_or_default::<Demo>(None).unwrap(), Demo::default());
-        assert_eq!(parse::<Demo>(Path::new("d"), "rate-hz = 2.5").unwrap().rate_hz, 2.5);
+        assert_eq!(
+            parse::<Demo>(Path::new("d"), "rate-hz = 2.5")
+                .unwrap()
+                .rate_hz,
+            2.5
+        );
     }
 }

@@ -24,7 +24,7 @@
 //! let mut node = Node::new(&args, topics::roles::OTHER)?;
 //! let mut scans = node.subscribe(&topics::SCAN)?;
 //! node.run(|_wake| {
-//!     while let Some(scan) = scans.next()? {
+//!     while let Some(scan) = scans.receive()? {
 //!         println!("tick {}", scan.header.tick);
 //!     }
 //!     Ok::<_, pico_harness::HarnessError>(Flow::Wait)

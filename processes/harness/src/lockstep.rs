@@ -31,7 +31,12 @@ impl TickGate {
     ///
     /// `trigger` is the newest tick of the trigger input; `synced` the newest
     /// ticks of the other synchronous inputs (`None` = nothing received yet).
-    pub fn ready(&mut self, clock: ClockMode, trigger: Option<u64>, synced: &[Option<u64>]) -> Option<u64> {
+    pub fn ready(
+        &mut self,
+        clock: ClockMode,
+        trigger: Option<u64>,
+        synced: &[Option<u64>],
+    ) -> Option<u64> {
         let tick = trigger?;
         if self.last.is_some_and(|last| tick <= last) {
             return None;

@@ -81,7 +81,12 @@ impl Node {
             );
         }
         let counters = Rc::new(Counters::default());
-        let heartbeat = Publisher::new(&node, &topics::HEARTBEAT, role, Rc::new(Counters::default()))?;
+        let heartbeat = Publisher::new(
+            &node,
+            &topics::HEARTBEAT,
+            role,
+            Rc::new(Counters::default()),
+        )?;
         Ok(Self {
             node,
             instance,
@@ -122,7 +127,10 @@ impl Node {
     }
 
     /// A subscriber on `topic`; for waking topics, [`Node::run`] wakes when it gets data.
-    pub fn subscribe<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Subscriber<T>, HarnessError> {
+    pub fn subscribe<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+    ) -> Result<Subscriber<T>, HarnessError> {
         let (subscriber, listener) = Subscriber::new(&self.node, topic, Rc::clone(&self.counters))?;
         if let Some(listener) = listener {
             self.listeners.push((topic.name.to_owned(), listener));

@@ -100,10 +100,18 @@ impl<T: Payload> Publisher<T> {
             service: topic.name.to_owned(),
             detail: format!("{e:?}"),
         };
-        let port = service.publisher_builder().create().map_err(|e| port_err(&e))?;
+        let port = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&e))?;
         let notifier = if topic.wakes {
             let events = open_event(node, topic)?;
-            Some(events.notifier_builder().create().map_err(|e| port_err(&e))?)
+            Some(
+                events
+                    .notifier_builder()
+                    .create()
+                    .map_err(|e| port_err(&e))?,
+            )
         } else {
             None
         };
@@ -196,7 +204,12 @@ impl<T: Payload> Subscriber<T> {
             .map_err(|e| port_err(&e))?;
         let listener = if topic.wakes {
             let events = open_event(node, topic)?;
-            Some(events.listener_builder().create().map_err(|e| port_err(&e))?)
+            Some(
+                events
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| port_err(&e))?,
+            )
         } else {
             None
         };
@@ -220,7 +233,7 @@ impl<T: Payload> Subscriber<T> {
 
     /// The next valid sample in arrival order, or `None` when the queue is empty.
     /// Every sample returned also becomes [`Subscriber::latest`].
-    pub fn next(&mut self) -> Result<Option<T>, HarnessError> {
+    pub fn receive(&mut self) -> Result<Option<T>, HarnessError> {
         loop {
             let sample = self.port.receive().map_err(|e| HarnessError::Receive {
                 service: self.topic.name.to_owned(),
@@ -250,7 +263,7 @@ impl<T: Payload> Subscriber<T> {
     /// anything new arrived.
     pub fn refresh(&mut self) -> Result<bool, HarnessError> {
         let mut any = false;
-        while self.next()?.is_some() {
+        while self.receive()?.is_some() {
             any = true;
         }
         Ok(any)

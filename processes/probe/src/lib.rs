@@ -132,7 +132,7 @@ fn listen(node: &mut Node, count: Option<u64>) -> anyhow::Result<()> {
     let mut got = 0u64;
     let mut out = std::io::stdout().lock();
     node.run(|_wake| {
-        while let Some(scan) = scans.next()? {
+        while let Some(scan) = scans.receive()? {
             let h = scan.header;
             let expected = (h.tick % 1000) as f32 * 0.01;
             let whole = scan.ranges().iter().all(|&r| r == expected);
