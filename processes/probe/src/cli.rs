@@ -36,6 +36,22 @@ enum ModeArg {
         #[arg(long)]
         mute_at: Option<u64>,
     },
+    /// Answer every scan on `sensors/scan` with a base command for its tick: a
+    /// scripted driver for the simulator in lockstep.
+    Drive {
+        /// Forward velocity, m/s.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        vx: f64,
+        /// Leftward velocity, m/s.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        vy: f64,
+        /// Rotation rate, rad/s.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        wz: f64,
+        /// From this tick on, command zero velocity.
+        #[arg(long)]
+        stop_at: Option<u64>,
+    },
     /// Print every scan received on `sensors/scan` as `tick=<t> seq=<s> pid=<p>`.
     Listen {
         /// Stop after this many samples (default: never).
@@ -68,6 +84,17 @@ impl From<Cli> for ProbeConfig {
                 .collect(),
             },
             ModeArg::Listen { count } => Mode::Listen { count },
+            ModeArg::Drive {
+                vx,
+                vy,
+                wz,
+                stop_at,
+            } => Mode::Drive {
+                vx,
+                vy,
+                wz,
+                stop_at,
+            },
         };
         ProbeConfig {
             node: cli.node,

@@ -7,7 +7,7 @@
 
 use anyhow::Context;
 use pico_harness::{Flow, Node, NodeArgs};
-use pico_ipc_types::{Header, RawScan, SCAN_BEAMS, topics};
+use pico_ipc_types::{BaseCommand, Header, RawScan, SCAN_BEAMS, topics};
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -35,6 +35,17 @@ pub enum Mode {
         first_tick: u64,
         /// Faults to inject.
         faults: Vec<Fault>,
+    },
+    /// Answer each scan with a scripted base command of its tick.
+    Drive {
+        /// Forward velocity.
+        vx: f64,
+        /// Leftward velocity.
+        vy: f64,
+        /// Rotation rate.
+        wz: f64,
+        /// From this tick on, zero.
+        stop_at: Option<u64>,
     },
     /// Print received scans.
     Listen {
@@ -73,6 +84,12 @@ pub fn run(cfg: ProbeConfig) -> anyhow::Result<()> {
             faults,
         } => talk(&mut node, rate_hz, count, first_tick, &faults),
         Mode::Listen { count } => listen(&mut node, count),
+        Mode::Drive {
+            vx,
+            vy,
+            wz,
+            stop_at,
+        } => drive(&mut node, [vx, vy, wz], stop_at),
     }
 }
 
@@ -150,6 +167,26 @@ fn listen(node: &mut Node, count: Option<u64>) -> anyhow::Result<()> {
             if count.is_some_and(|c| got >= c) {
                 return Ok(Flow::Stop);
             }
+        }
+        Ok::<_, anyhow::Error>(Flow::Wait)
+    })?;
+    Ok(())
+}
+
+fn drive(node: &mut Node, v: [f64; 3], stop_at: Option<u64>) -> anyhow::Result<()> {
+    let mut scans = node.subscribe(&topics::SCAN)?;
+    let mut commands = node.publisher(&topics::BASE_COMMAND)?;
+    node.run(|_wake| {
+        while let Some(scan) = scans.receive()? {
+            let tick = scan.header.tick;
+            let moving = stop_at.is_none_or(|s| tick < s);
+            let [vx, vy, wz] = if moving { v } else { [0.0; 3] };
+            commands.publish(BaseCommand {
+                header: scan.header,
+                vx_mps: vx,
+                vy_mps: vy,
+                wz_radps: wz,
+            })?;
         }
         Ok::<_, anyhow::Error>(Flow::Wait)
     })?;

@@ -1,0 +1,231 @@
+//! The laser range finder: 1000 beams over −2..+2 rad, cast against every solid
+//! segment and person in the world.
+//!
+//! Each segment is visited once per scan: its two end points give the angular
+//! interval it covers, and only the beams inside that interval are tested, so a
+//! scan costs one ray test per beam per segment that beam can actually see.
+
+use pico_world::Pose2;
+use pico_world::geometry::{Segment, Vec2, ray_circle, wrap_angle};
+
+/// Number of beams.
+pub const BEAMS: usize = pico_ipc_types::SCAN_BEAMS;
+/// Angle of beam 0 in the robot frame.
+pub const ANGLE_MIN: f64 = -2.0;
+/// Angle between beams.
+pub const ANGLE_INC: f64 = 4.0 / (BEAMS as f64 - 1.0);
+
+/// Precomputed beam directions.
+#[derive(Debug, Clone)]
+pub struct Lidar {
+    dirs: Vec<Vec2>,
+}
+
+impl Default for Lidar {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Lidar {
+    /// PICO's laser range finder.
+    pub fn new() -> Self {
+        let dirs = (0..BEAMS)
+            .map(|i| {
+                let a = ANGLE_MIN + i as f64 * ANGLE_INC;
+                Vec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        Self { dirs }
+    }
+
+    /// The exact distance along each beam to the nearest solid from a sensor at
+    /// `pose`; `f64::INFINITY` where nothing is hit.
+    pub fn cast(
+        &self,
+        pose: Pose2,
+        segments: &[Segment],
+        circles: &[(Vec2, f64)],
+        out: &mut [f64; BEAMS],
+    ) {
+        out.fill(f64::INFINITY);
+        for s in segments {
+            let a = pose.to_local(s.a);
+            let b = pose.to_local(s.b);
+            let local = Segment::new(a, b);
+            let (ta, tb) = (a.y.atan2(a.x), b.y.atan2(b.x));
+            let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+            if hi - lo <= std::f64::consts::PI {
+                self.cast_interval(lo, hi, |d| local.ray_hit(Vec2::default(), d), out);
+            } else {
+                // The segment passes behind the sensor: it covers [hi, π] ∪ [−π, lo].
+                self.cast_interval(
+                    hi,
+                    std::f64::consts::PI,
+                    |d| local.ray_hit(Vec2::default(), d),
+                    out,
+                );
+                self.cast_interval(
+                    -std::f64::consts::PI,
+                    lo,
+                    |d| local.ray_hit(Vec2::default(), d),
+                    out,
+                );
+            }
+        }
+        for &(centre, radius) in circles {
+            let c = pose.to_local(centre);
+            let dist = c.norm();
+            if dist <= radius {
+                out.fill(0.0);
+                return;
+            }
+            let mid = c.y.atan2(c.x);
+            let half = (radius / dist).asin() + ANGLE_INC;
+            let (lo, hi) = (wrap_angle(mid - half), wrap_angle(mid + half));
+            let hit = |d: Vec2| ray_circle(Vec2::default(), d, c, radius);
+            if lo <= hi {
+                self.cast_interval(lo, hi, hit, out);
+            } else {
+                self.cast_interval(lo, std::f64::consts::PI, hit, out);
+                self.cast_interval(-std::f64::consts::PI, hi, hit, out);
+            }
+        }
+    }
+
+    fn cast_interval(
+        &self,
+        lo: f64,
+        hi: f64,
+        hit: impl Fn(Vec2) -> Option<f64>,
+        out: &mut [f64; BEAMS],
+    ) {
+        if hi < ANGLE_MIN || lo > -ANGLE_MIN {
+            return;
+        }
+        // One beam of slack on each side: the end points' own beams may hit.
+        let first = (((lo - ANGLE_MIN) / ANGLE_INC).floor() as i64 - 1).max(0) as usize;
+        let last = (((hi - ANGLE_MIN) / ANGLE_INC).ceil() as i64 + 1).min(BEAMS as i64 - 1);
+        if last < 0 {
+            return;
+        }
+        let range = first..=last as usize;
+        for (dir, r) in self.dirs[range.clone()].iter().zip(&mut out[range]) {
+            if let Some(t) = hit(*dir)
+                && t < *r
+            {
+                *r = t;
+            }
+        }
+    }
+
+    /// The angle of beam `i` in the robot frame.
+    pub fn angle(i: usize) -> f64 {
+        ANGLE_MIN + i as f64 * ANGLE_INC
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn beam_at(angle: f64) -> usize {
+        ((angle - ANGLE_MIN) / ANGLE_INC).round() as usize
+    }
+
+    fn wall(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
+        Segment::new(Vec2::new(ax, ay), Vec2::new(bx, by))
+    }
+
+    #[test]
+    fn a_wall_ahead_reads_its_distance_over_the_cosine() {
+        let lidar = Lidar::new();
+        let mut out = [0.0; BEAMS];
+        lidar.cast(
+            Pose2::new(0.0, 0.0, 0.0),
+            &[wall(2.0, -10.0, 2.0, 10.0)],
+            &[],
+            &mut out,
+        );
+        for i in [0, 250, 499, 500, 750, 999] {
+            let a = Lidar::angle(i);
+            if a.cos() > 0.0 {
+                assert!((out[i] - 2.0 / a.cos()).abs() < 1e-9, "beam {i}");
+            } else {
+                assert!(out[i].is_infinite(), "beam {i} looks away from the wall");
+            }
+        }
+    }
+
+    #[test]
+    fn pose_rotation_and_translation_are_applied() {
+        // Robot at (1, 1) facing +y; a wall y = 4 is 3 m straight ahead.
+        let lidar = Lidar::new();
+        let mut out = [0.0; BEAMS];
+        let pose = Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2);
+        lidar.cast(pose, &[wall(-5.0, 4.0, 5.0, 4.0)], &[], &mut out);
+        let i = beam_at(0.0);
+        assert!((out[i] - 3.0 / Lidar::angle(i).cos()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn beams_pass_an_open_doorway_and_stop_at_a_closed_door() {
+        // A wall x = 2 with a doorway from y = -0.5 to 0.5, and a far wall x = 6.
+        let walls = [
+            wall(2.0, -5.0, 2.0, -0.5),
+            wall(2.0, 0.5, 2.0, 5.0),
+            wall(6.0, -5.0, 6.0, 5.0),
+        ];
+        let lidar = Lidar::new();
+        let mut open = [0.0; BEAMS];
+        lidar.cast(Pose2::default(), &walls, &[], &mut open);
+        let ahead = beam_at(0.0);
+        assert!(
+            (open[ahead] - 6.0 / Lidar::angle(ahead).cos()).abs() < 1e-9,
+            "through the doorway"
+        );
+        let mut closed = [0.0; BEAMS];
+        let door = wall(2.0, -0.5, 2.0, 0.5);
+        let mut with_door = walls.to_vec();
+        with_door.push(door);
+        lidar.cast(Pose2::default(), &with_door, &[], &mut closed);
+        assert!(
+            (closed[ahead] - 2.0 / Lidar::angle(ahead).cos()).abs() < 1e-9,
+            "stopped by the door"
+        );
+    }
+
+    #[test]
+    fn a_person_shadows_the_wall_behind() {
+        let lidar = Lidar::new();
+        let mut out = [0.0; BEAMS];
+        lidar.cast(
+            Pose2::default(),
+            &[wall(5.0, -5.0, 5.0, 5.0)],
+            &[(Vec2::new(2.0, 0.0), 0.2)],
+            &mut out,
+        );
+        let ahead = beam_at(0.0);
+        // The beam nearest 0 rad meets the circle's near side at about 1.8 m.
+        assert!((out[ahead] - 1.8).abs() < 1e-3, "{}", out[ahead]);
+        // Well off to the side, the wall is seen again.
+        let side = beam_at(0.5);
+        assert!((out[side] - 5.0 / 0.5f64.cos()).abs() < 1e-2);
+    }
+
+    #[test]
+    fn a_wall_behind_the_sensor_is_seen_only_inside_the_field_of_view() {
+        // Wall x = -1 (behind): beams at ±2 rad (114.6°) see it, 0 rad does not.
+        let lidar = Lidar::new();
+        let mut out = [0.0; BEAMS];
+        lidar.cast(
+            Pose2::default(),
+            &[wall(-1.0, -10.0, -1.0, 10.0)],
+            &[],
+            &mut out,
+        );
+        assert!(out[beam_at(0.0)].is_infinite());
+        assert!((out[0] - 1.0 / (-Lidar::angle(0).cos())).abs() < 1e-9);
+        assert!((out[BEAMS - 1] - 1.0 / (-Lidar::angle(BEAMS - 1).cos())).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,529 @@
+//! Scenario files (TOML): which challenge, which map, where PICO starts, doors,
+//! obstacles, people, the finish line, noise, time limit and seed.
+//!
+//! Paths inside a scenario are relative to the scenario file. Every key is
+//! documented in `config/README.md`.
+
+use crate::geometry::{Segment, Vec2};
+use crate::{Map, NoiseModel, WorldError, escape};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Which challenge a scenario poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Challenge {
+    /// Escape a room never seen before.
+    Escape,
+    /// Visit cabinets in order in the hospital.
+    Hospital,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawYaw {
+    Fixed(f64),
+    Word(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStart {
+    x: Option<f64>,
+    y: Option<f64>,
+    yaw: Option<RawYaw>,
+    area: Option<Vec<[f64; 2]>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDoor {
+    index: usize,
+    closed: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObstacle {
+    polygon: Vec<[f64; 2]>,
+    #[serde(default)]
+    jitter: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPerson {
+    radius: f64,
+    speed: f64,
+    path: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFinish {
+    segment: [[f64; 2]; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    challenge: Challenge,
+    map: Option<String>,
+    generate: Option<escape::RoomSpec>,
+    pointmap: Option<String>,
+    #[serde(default)]
+    cabinets: Vec<u32>,
+    time_limit_s: Option<f64>,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    start: Option<RawStart>,
+    #[serde(default)]
+    doors: Vec<RawDoor>,
+    #[serde(default)]
+    obstacles: Vec<RawObstacle>,
+    #[serde(default)]
+    people: Vec<RawPerson>,
+    finish: Option<RawFinish>,
+    noise: Option<toml::Table>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// The heading PICO starts with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Yaw {
+    /// A known heading.
+    Fixed(f64),
+    /// Drawn uniformly from the seed (the 2019 robot started with unknown orientation).
+    Random,
+}
+
+/// Where PICO starts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    /// At a point.
+    At {
+        /// Position.
+        p: Vec2,
+        /// Heading.
+        yaw: Yaw,
+    },
+    /// Anywhere in a polygon (drawn from the seed).
+    Area {
+        /// The polygon.
+        polygon: Vec<Vec2>,
+        /// Heading.
+        yaw: Yaw,
+    },
+}
+
+/// A static obstacle not on the map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstacle {
+    /// Its outline.
+    pub polygon: Vec<Vec2>,
+    /// Each run shifts it by up to this much in x and y (drawn from the seed).
+    pub jitter_m: f64,
+}
+
+/// A person walking a looped path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    /// Radius of the circle the person occupies.
+    pub radius_m: f64,
+    /// Walking speed.
+    pub speed_mps: f64,
+    /// The looped path (one point = standing still).
+    pub path: Vec<Vec2>,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The scenario file.
+    pub path: PathBuf,
+    /// Its name.
+    pub name: String,
+    /// The challenge.
+    pub challenge: Challenge,
+    /// The map (loaded, or generated from the seed).
+    pub map: Map,
+    /// The point map file, for the hospital.
+    pub pointmap: Option<PathBuf>,
+    /// Cabinets to visit, in order.
+    pub cabinets: Vec<u32>,
+    /// Time limit, sim seconds.
+    pub time_limit_s: f64,
+    /// The seed every random draw of a run derives from.
+    pub seed: u64,
+    /// Where PICO starts.
+    pub start: Start,
+    /// Indices into `map.doors` of the doors that are closed.
+    pub closed_doors: Vec<usize>,
+    /// Static obstacles.
+    pub obstacles: Vec<Obstacle>,
+    /// Walking people.
+    pub people: Vec<Person>,
+    /// The finish line (escape).
+    pub finish: Option<Segment>,
+    /// Noise.
+    pub noise: NoiseModel,
+}
+
+fn points(path: &Path, field: &str, raw: &[[f64; 2]], min: usize) -> Result<Vec<Vec2>, WorldError> {
+    if raw.len() < min {
+        return Err(WorldError::invalid(
+            path,
+            field,
+            format!("expected at least {min} points [x, y], found {}", raw.len()),
+        ));
+    }
+    raw.iter()
+        .enumerate()
+        .map(|(i, [x, y])| {
+            let v = Vec2::new(*x, *y);
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(WorldError::invalid(
+                    path,
+                    &format!("{field}[{i}]"),
+                    "expected finite numbers",
+                ))
+            }
+        })
+        .collect()
+}
+
+fn finite(path: &Path, field: &str, v: f64, what: &str, ok: bool) -> Result<f64, WorldError> {
+    if v.is_finite() && ok {
+        Ok(v)
+    } else {
+        Err(WorldError::invalid(
+            path,
+            field,
+            format!("expected {what}, found {v}"),
+        ))
+    }
+}
+
+impl Scenario {
+    /// Loads and validates a scenario; `seed` overrides the file's seed.
+    pub fn load(path: &Path, seed: Option<u64>) -> Result<Self, WorldError> {
+        let text = std::fs::read_to_string(path).map_err(|e| WorldError::read(path, e))?;
+        Self::parse(path, &text, seed)
+    }
+
+    /// Parses and validates scenario TOML read from `path`.
+    pub fn parse(path: &Path, text: &str, seed: Option<u64>) -> Result<Self, WorldError> {
+        let raw: RawScenario = toml::from_str(text)
+            .map_err(|e| WorldError::invalid(path, "", e.to_string().trim_end().to_owned()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let seed = seed.unwrap_or(raw.seed);
+        let noise = noise(path, raw.noise)?;
+
+        let (map, generated) = match (&raw.map, &raw.generate) {
+            (Some(m), None) => (Map::load(&dir.join(m))?, None),
+            (None, Some(spec)) => {
+                spec.validate()
+                    .map_err(|m| WorldError::invalid(path, "generate", m))?;
+                let room = escape::generate(spec, seed);
+                (room.map.clone(), Some(room))
+            }
+            (Some(_), Some(_)) => {
+                return Err(WorldError::invalid(
+                    path,
+                    "map",
+                    "give either `map` or `[generate]`, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(WorldError::invalid(
+                    path,
+                    "map",
+                    "missing: expected a map file path (or a `[generate]` table for an escape room)",
+                ));
+            }
+        };
+
+        let time_limit_s = match raw.time_limit_s {
+            Some(t) => finite(
+                path,
+                "time_limit_s",
+                t,
+                "a positive number of seconds",
+                t > 0.0,
+            )?,
+            None => match raw.challenge {
+                Challenge::Escape => 300.0,
+                Challenge::Hospital => 900.0,
+            },
+        };
+
+        for (i, c) in raw.cabinets.iter().enumerate() {
+            if *c as usize >= map.cabinets.len() {
+                return Err(WorldError::invalid(
+                    path,
+                    &format!("cabinets[{i}]"),
+                    format!(
+                        "cabinet {c} does not exist: the map has cabinets 0..{}",
+                        map.cabinets.len()
+                    ),
+                ));
+            }
+        }
+        if raw.challenge == Challenge::Hospital && raw.cabinets.is_empty() {
+            return Err(WorldError::invalid(
+                path,
+                "cabinets",
+                "a hospital scenario needs at least one cabinet to visit",
+            ));
+        }
+
+        let parse_yaw = |y: Option<RawYaw>| -> Result<Yaw, WorldError> {
+            match y {
+                None => Ok(Yaw::Random),
+                Some(RawYaw::Fixed(v)) => Ok(Yaw::Fixed(finite(
+                    path,
+                    "start.yaw",
+                    v,
+                    "a finite heading in radians or \"random\"",
+                    true,
+                )?)),
+                Some(RawYaw::Word(w)) if w == "random" => Ok(Yaw::Random),
+                Some(RawYaw::Word(w)) => Err(WorldError::invalid(
+                    path,
+                    "start.yaw",
+                    format!("expected a number or \"random\", found \"{w}\""),
+                )),
+            }
+        };
+        let start = match (raw.start, &generated) {
+            (
+                Some(RawStart {
+                    x: Some(x),
+                    y: Some(y),
+                    yaw,
+                    area: None,
+                }),
+                _,
+            ) => {
+                let p = Vec2::new(
+                    finite(path, "start.x", x, "a finite x", true)?,
+                    finite(path, "start.y", y, "a finite y", true)?,
+                );
+                if !map.encloses(p) {
+                    return Err(WorldError::invalid(
+                        path,
+                        "start",
+                        format!("({x:.2}, {y:.2}) lies outside the walls"),
+                    ));
+                }
+                Start::At {
+                    p,
+                    yaw: parse_yaw(yaw)?,
+                }
+            }
+            (
+                Some(RawStart {
+                    x: None,
+                    y: None,
+                    yaw,
+                    area: Some(area),
+                }),
+                _,
+            ) => {
+                let polygon = points(path, "start.area", &area, 3)?;
+                map.check_inside("start.area", &polygon)
+                    .map_err(|m| WorldError::invalid(path, "start.area", m))?;
+                Start::Area {
+                    polygon,
+                    yaw: parse_yaw(yaw)?,
+                }
+            }
+            (
+                Some(RawStart {
+                    x: None,
+                    y: None,
+                    yaw,
+                    area: None,
+                }),
+                _,
+            ) if !map.start_area.is_empty() => Start::Area {
+                polygon: map.start_area.clone(),
+                yaw: parse_yaw(yaw)?,
+            },
+            (None, Some(room)) => Start::Area {
+                polygon: room.start_area.clone(),
+                yaw: Yaw::Random,
+            },
+            (None, None) if !map.start_area.is_empty() => Start::Area {
+                polygon: map.start_area.clone(),
+                yaw: Yaw::Random,
+            },
+            (
+                Some(RawStart {
+                    x: None,
+                    y: None,
+                    yaw,
+                    area: None,
+                }),
+                Some(room),
+            ) => Start::Area {
+                polygon: room.start_area.clone(),
+                yaw: parse_yaw(yaw)?,
+            },
+            _ => {
+                return Err(WorldError::invalid(
+                    path,
+                    "start",
+                    "expected `x` and `y`, or `area = [[x, y], ...]`, or a map with a start area",
+                ));
+            }
+        };
+
+        let mut closed_doors = Vec::new();
+        for (i, d) in raw.doors.iter().enumerate() {
+            if d.index >= map.doors.len() {
+                return Err(WorldError::invalid(
+                    path,
+                    &format!("doors[{i}].index"),
+                    format!(
+                        "door {} does not exist: the map has doors 0..{}",
+                        d.index,
+                        map.doors.len()
+                    ),
+                ));
+            }
+            if d.closed {
+                closed_doors.push(d.index);
+            }
+        }
+
+        let mut obstacles = Vec::new();
+        for (i, o) in raw.obstacles.iter().enumerate() {
+            let field = format!("obstacles[{i}]");
+            let polygon = points(path, &format!("{field}.polygon"), &o.polygon, 3)?;
+            map.check_inside(&field, &polygon)
+                .map_err(|m| WorldError::invalid(path, &field, m))?;
+            let jitter_m = finite(
+                path,
+                &format!("{field}.jitter"),
+                o.jitter,
+                "a jitter ≥ 0 m",
+                o.jitter >= 0.0,
+            )?;
+            obstacles.push(Obstacle { polygon, jitter_m });
+        }
+
+        let mut people = Vec::new();
+        for (i, p) in raw.people.iter().enumerate() {
+            let field = format!("people[{i}]");
+            let radius_m = finite(
+                path,
+                &format!("{field}.radius"),
+                p.radius,
+                "a radius > 0 m",
+                p.radius > 0.0,
+            )?;
+            let speed_mps = finite(
+                path,
+                &format!("{field}.speed"),
+                p.speed,
+                "a speed ≥ 0 m/s",
+                p.speed >= 0.0,
+            )?;
+            let path_pts = points(path, &format!("{field}.path"), &p.path, 1)?;
+            people.push(Person {
+                radius_m,
+                speed_mps,
+                path: path_pts,
+            });
+        }
+
+        let finish = match (raw.finish, &generated) {
+            (Some(f), _) => {
+                let s = points(path, "finish.segment", &f.segment, 2)?;
+                Some(Segment::new(s[0], s[1]))
+            }
+            (None, Some(room)) => Some(room.finish),
+            (None, None) => None,
+        };
+        if raw.challenge == Challenge::Escape && finish.is_none() {
+            return Err(WorldError::invalid(
+                path,
+                "finish",
+                "an escape scenario needs `[finish] segment = [[x, y], [x, y]]`",
+            ));
+        }
+
+        Ok(Self {
+            path: path.to_owned(),
+            name: raw.name,
+            challenge: raw.challenge,
+            map,
+            pointmap: raw.pointmap.map(|p| dir.join(p)),
+            cabinets: raw.cabinets,
+            time_limit_s,
+            seed,
+            start,
+            closed_doors,
+            obstacles,
+            people,
+            finish,
+            noise,
+        })
+    }
+}
+
+/// The noise model: a profile (`real-pico` when omitted, or `clean`) with any
+/// of its values overridden.
+fn noise(path: &Path, table: Option<toml::Table>) -> Result<NoiseModel, WorldError> {
+    let Some(mut table) = table else {
+        return Ok(NoiseModel::REAL_PICO);
+    };
+    let base = match table.remove("profile") {
+        None => NoiseModel::REAL_PICO,
+        Some(toml::Value::String(s)) if s == "real-pico" => NoiseModel::REAL_PICO,
+        Some(toml::Value::String(s)) if s == "clean" => NoiseModel::CLEAN,
+        Some(other) => {
+            return Err(WorldError::invalid(
+                path,
+                "noise.profile",
+                format!("expected \"real-pico\" or \"clean\", found {other}"),
+            ));
+        }
+    };
+    let mut merged = toml::Table::try_from(base)
+        .map_err(|e| WorldError::invalid(path, "noise", e.to_string()))?;
+    for (k, v) in table {
+        if !merged.contains_key(&k) {
+            let known: Vec<_> = merged.keys().cloned().collect();
+            return Err(WorldError::invalid(
+                path,
+                &format!("noise.{k}"),
+                format!(
+                    "unknown key; expected `profile` or one of {}",
+                    known.join(", ")
+                ),
+            ));
+        }
+        merged.insert(k, v);
+    }
+    let model: NoiseModel = merged.try_into().map_err(|e: toml::de::Error| {
+        WorldError::invalid(path, "noise", e.to_string().trim_end().to_owned())
+    })?;
+    for (name, v) in model.values() {
+        if !v.is_finite() || v < 0.0 {
+            return Err(WorldError::invalid(
+                path,
+                &format!("noise.{name}"),
+                format!("expected a finite value ≥ 0, found {v}"),
+            ));
+        }
+    }
+    Ok(model)
+}
