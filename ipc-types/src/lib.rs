@@ -22,6 +22,7 @@ mod features;
 mod header;
 mod perception;
 mod sensors;
+mod supervision;
 mod system;
 mod text;
 pub mod topics;
@@ -34,6 +35,7 @@ pub use features::{
 pub use header::Header;
 pub use perception::{Beam, ConditionedOdometry, ConditionedScan};
 pub use sensors::{Odometry, RawScan, SCAN_BEAMS};
+pub use supervision::{CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest};
 pub use system::{
     AlertKind, Heartbeat, MAX_PEOPLE, RefereeEvent, RefereeKind, SimTruth, SupervisorAlert,
     WorkerHealth,

@@ -96,8 +96,14 @@ impl Proc {
     /// Starts `bin` with `args` in `instance`; stdout is captured line by line,
     /// stderr is inherited (shown when a test fails).
     pub fn start(bin: &str, instance: &str, args: &[&str]) -> Proc {
+        let mut all = vec!["--instance", instance];
+        all.extend_from_slice(args);
+        Self::start_raw(bin, &all)
+    }
+
+    /// Starts `bin` with exactly `args`.
+    pub fn start_raw(bin: &str, args: &[&str]) -> Proc {
         let mut child = Command::new(self::bin(bin))
-            .args(["--instance", instance])
             .args(args)
             .env("PICO_LOG", "warn")
             .stdout(Stdio::piped())
@@ -163,6 +169,40 @@ impl Drop for Proc {
             let _ = self.child.wait();
         }
     }
+}
+
+/// Whether process `pid` still runs (a zombie no longer counts).
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the parenthesised command name.
+        Ok(stat) => stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| !rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// Runs `pico` with `args` to completion (bounded by a watchdog): (status, stdout, stderr).
+pub fn pico(args: &[&str]) -> (Option<i32>, String, String) {
+    let mut cmd = Command::new(bin("pico"));
+    cmd.arg("--config-dir")
+        .arg(workspace().join("config"))
+        .args(args);
+    let out = cmd.output().expect("pico runs");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The pid of `worker` in a `pico status` table, if it runs.
+pub fn worker_pid(status: &str, worker: &str) -> Option<u32> {
+    status.lines().find_map(|l| {
+        let mut f = l.split_whitespace();
+        (f.next() == Some(worker)).then(|| f.next()?.parse().ok())?
+    })
 }
 
 /// Parses `key=value` fields of a probe line.

@@ -46,7 +46,7 @@ mod signals;
 
 pub use args::{ClockMode, NodeArgs};
 pub use error::HarnessError;
-pub use instance::{Instance, InstanceError};
+pub use instance::{INSTANCES_ROOT, Instance, InstanceError};
 pub use node::{Flow, Node, StopReason, Wake};
 pub use ports::{Publisher, Subscriber};
 pub use signals::StopSignal;

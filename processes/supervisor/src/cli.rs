@@ -1,0 +1,80 @@
+//! Command line of `pico`.
+
+use std::path::PathBuf;
+
+/// pico: the PICO robot's software as a shared-memory multi-process runtime.
+#[derive(Debug, clap::Parser)]
+#[command(name = "pico", version)]
+pub struct Cli {
+    /// Where `config/` is (default: `./config`, else beside the binary's workspace).
+    #[arg(long, global = true, env = "PICO_CONFIG_DIR")]
+    pub config_dir: Option<PathBuf>,
+    /// Subcommand.
+    #[command(subcommand)]
+    pub command: Cmd,
+}
+
+/// The subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum Cmd {
+    /// Run one challenge to its end (lockstep by default) and print the outcome.
+    Run {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// Cabinets to visit, in order (hospital).
+        #[arg(long, num_args = 1..)]
+        cabinets: Option<Vec<u32>>,
+        /// Seed for everything the scenario marks random.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Run in real time (30 Hz) instead of lockstep.
+        #[arg(long)]
+        realtime: bool,
+        /// Where to write the report JSON.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Where to write the SVG picture.
+        #[arg(long)]
+        picture: Option<PathBuf>,
+        /// Where to write the ground-truth trace (JSON lines).
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// The instance to run in (default: a fresh one).
+        #[arg(long)]
+        instance: Option<String>,
+        /// The process set (default: the scenario's challenge).
+        #[arg(long)]
+        set: Option<String>,
+    },
+    /// Start a process set in real time and keep it up until `pico stop`.
+    Up {
+        /// The set (a name in config/sets, or a file).
+        set: String,
+        /// The scenario the base loads (default: the set's).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// The instance.
+        #[arg(long, default_value = "default")]
+        instance: String,
+    },
+    /// Stop a running set.
+    Stop {
+        /// The instance (default: the only one running).
+        #[arg(long)]
+        instance: Option<String>,
+    },
+    /// A table of the running set's workers.
+    Status {
+        /// The instance (default: the only one running).
+        #[arg(long)]
+        instance: Option<String>,
+    },
+    /// Restart one worker of a running set.
+    Restart {
+        /// The worker.
+        name: String,
+        /// The instance (default: the only one running).
+        #[arg(long)]
+        instance: Option<String>,
+    },
+}

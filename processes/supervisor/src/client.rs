@@ -1,0 +1,105 @@
+//! Reaching a running supervisor: `pico status`, `pico stop`, `pico restart`.
+
+use crate::supervise::supervisor_alive;
+use iceoryx2::prelude::*;
+use pico_harness::{INSTANCES_ROOT, Instance};
+use pico_ipc_types::{CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest};
+use std::time::Duration;
+
+/// Why a control request failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// No supervisor runs.
+    #[error("no running pico set found{0}")]
+    NoneRunning(String),
+    /// More than one runs and none was named.
+    #[error("several pico sets run ({0}); name one with --instance")]
+    Ambiguous(String),
+    /// The instance name is invalid.
+    #[error(transparent)]
+    Instance(#[from] pico_harness::InstanceError),
+    /// Talking to the supervisor failed.
+    #[error("cannot reach the supervisor of `{0}`: {1}")]
+    Unreachable(String, String),
+    /// The supervisor refused.
+    #[error("{0}")]
+    Refused(String),
+}
+
+/// The instances under which a supervisor is alive.
+pub fn running_instances() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(INSTANCES_ROOT)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names.retain(|n| Instance::new(n).is_ok_and(|i| supervisor_alive(&i)));
+    names
+}
+
+/// The instance to talk to: the one named, or the only one running.
+pub fn pick_instance(named: Option<&str>) -> Result<Instance, ClientError> {
+    if let Some(n) = named {
+        let i = Instance::new(n)?;
+        return if supervisor_alive(&i) {
+            Ok(i)
+        } else {
+            Err(ClientError::NoneRunning(format!(" in instance `{n}`")))
+        };
+    }
+    let running = running_instances();
+    match running.as_slice() {
+        [] => Err(ClientError::NoneRunning(String::new())),
+        [one] => Ok(Instance::new(one)?),
+        many => Err(ClientError::Ambiguous(many.join(", "))),
+    }
+}
+
+/// Sends one request and waits (at most 3 s) for the reply.
+pub fn request(instance: &Instance, req: ControlRequest) -> Result<ControlReply, ClientError> {
+    let fail = |e: String| ClientError::Unreachable(instance.name().to_owned(), e);
+    pico_harness::logging::quiet_iceoryx2();
+    let node = NodeBuilder::new()
+        .name(&NodeName::new("pico-client").map_err(|e| fail(format!("{e:?}")))?)
+        .config(instance.config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| fail(format!("{e:?}")))?;
+    let name = ServiceName::new(CONTROL_SERVICE).map_err(|e| fail(format!("{e:?}")))?;
+    let service = node
+        .service_builder(&name)
+        .request_response::<ControlRequest, ControlReply>()
+        .open()
+        .map_err(|e| fail(format!("{e:?}")))?;
+    let client = service
+        .client_builder()
+        .create()
+        .map_err(|e| fail(format!("{e:?}")))?;
+    let pending = client.send_copy(req).map_err(|e| fail(format!("{e:?}")))?;
+    for _ in 0..300 {
+        if let Some(reply) = pending.receive().map_err(|e| fail(format!("{e:?}")))? {
+            let reply = *reply.payload();
+            return if reply.ok == 1 {
+                Ok(reply)
+            } else {
+                Err(ClientError::Refused(reply.text.as_str().to_owned()))
+            };
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Err(fail("no reply within 3 s".into()))
+}
+
+/// `pico status` / `pico stop` / `pico restart NAME`: the reply's text.
+pub fn control(
+    named: Option<&str>,
+    kind: ControlKind,
+    worker: &str,
+) -> Result<String, ClientError> {
+    let instance = pick_instance(named)?;
+    let reply = request(&instance, ControlRequest::new(kind, worker, ""))?;
+    Ok(reply.text.as_str().to_owned())
+}

@@ -1,0 +1,20 @@
+//! The `pico` command and its supervisor.
+//!
+//! The supervisor makes a process set one robot: it starts the workers of a
+//! set in order inside their instance, waits for each one's first heartbeat,
+//! then watches. A crash is seen at once (it is the parent; SIGCHLD wakes it)
+//! and answered with a restart after an exponential backoff; more than N
+//! restarts in T seconds (Erlang/OTP's restart intensity) stops the set. A
+//! heartbeat older than its deadline means the worker hangs: it is killed and
+//! restarted. The no-stall rule is watched in sim time from the base's
+//! odometry: an alert at the warning threshold, then escalation (restart a
+//! worker whose outputs went stale; drive performs a recovery motion).
+//! `pico status`, `pico stop` and `pico restart` reach the running supervisor
+//! over an iceoryx2 request-response service of its instance.
+
+pub mod client;
+pub mod policy;
+pub mod print;
+pub mod run;
+pub mod set;
+pub mod supervise;

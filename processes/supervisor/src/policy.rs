@@ -1,0 +1,246 @@
+//! The supervisor's decisions, as pure functions of what it observed and the
+//! time: restart types, exponential backoff, restart intensity, hang
+//! detection and the no-stall watch.
+
+use crate::set::Restart;
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+/// How a worker's process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// Status 0.
+    Normal,
+    /// A non-zero status or a signal.
+    Abnormal,
+}
+
+/// Whether a worker that ended so is restarted under `policy`.
+pub fn restarts(policy: Restart, exit: Exit) -> bool {
+    match policy {
+        Restart::Permanent => true,
+        Restart::Transient => exit == Exit::Abnormal,
+        Restart::Temporary => false,
+    }
+}
+
+/// The delay before restart number `n` (0-based) within the intensity window:
+/// `initial · 2ⁿ`, at most `max`.
+pub fn backoff(initial: Duration, max: Duration, n: u32) -> Duration {
+    initial.saturating_mul(1u32 << n.min(20)).min(max)
+}
+
+/// Restart intensity as in Erlang/OTP: more than `max` restarts within
+/// `period` means restarting does not help.
+#[derive(Debug, Clone)]
+pub struct Intensity {
+    max: u32,
+    period: Duration,
+    recent: VecDeque<Instant>,
+}
+
+impl Intensity {
+    /// At most `max` restarts in `period`.
+    pub fn new(max: u32, period: Duration) -> Self {
+        Self {
+            max,
+            period,
+            recent: VecDeque::new(),
+        }
+    }
+
+    /// Records a restart at `now`; `false` when that exceeds the intensity.
+    pub fn record(&mut self, now: Instant) -> bool {
+        while self
+            .recent
+            .front()
+            .is_some_and(|&t| now.saturating_duration_since(t) > self.period)
+        {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(now);
+        self.recent.len() as u32 <= self.max
+    }
+
+    /// Restarts within the window (for the backoff exponent).
+    pub fn in_window(&self) -> u32 {
+        self.recent.len() as u32
+    }
+}
+
+/// Whether a worker whose last heartbeat came at `last` hangs at `now`.
+pub fn hangs(last: Instant, now: Instant, deadline: Duration) -> bool {
+    now.saturating_duration_since(last) > deadline
+}
+
+/// What the no-stall watch concludes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stall {
+    /// Standing still past the warning threshold (seconds so far).
+    Warn(f64),
+    /// Still standing past the escalation threshold (seconds so far); repeated
+    /// every `REESCALATE_S` while it lasts.
+    Escalate(f64),
+    /// Moving again.
+    Cleared,
+}
+
+/// While the robot keeps standing, the escalation repeats this often.
+pub const REESCALATE_S: f64 = 4.0;
+/// Moving less than this from where the standstill began is standing still.
+const STILL_M: f64 = 0.02;
+/// Turning less than this is standing still.
+const STILL_RAD: f64 = 0.05;
+
+/// Watches odometry for the 30-second rule, in sim time.
+#[derive(Debug, Clone)]
+pub struct StandstillWatch {
+    warn_s: f64,
+    escalate_s: f64,
+    anchor: Option<(f64, f64, f64, f64)>,
+    warned: bool,
+    next_escalation_s: f64,
+}
+
+impl StandstillWatch {
+    /// Warn after `warn_s`, escalate after `escalate_s` of standing still.
+    pub fn new(warn_s: f64, escalate_s: f64) -> Self {
+        Self {
+            warn_s,
+            escalate_s,
+            anchor: None,
+            warned: false,
+            next_escalation_s: escalate_s,
+        }
+    }
+
+    /// How long the robot has stood still at sim time `t_s`.
+    pub fn still_for(&self, t_s: f64) -> f64 {
+        self.anchor.map_or(0.0, |a| t_s - a.3)
+    }
+
+    /// Observes the odometry pose at sim time `t_s`.
+    pub fn observe(&mut self, x: f64, y: f64, yaw: f64, t_s: f64) -> Option<Stall> {
+        let Some((ax, ay, ayaw, at)) = self.anchor else {
+            self.anchor = Some((x, y, yaw, t_s));
+            return None;
+        };
+        let turned = pico_world::wrap_angle(yaw - ayaw).abs();
+        if (x - ax).hypot(y - ay) > STILL_M || turned > STILL_RAD || t_s < at {
+            self.anchor = Some((x, y, yaw, t_s));
+            let was = self.warned;
+            self.warned = false;
+            self.next_escalation_s = self.escalate_s;
+            return was.then_some(Stall::Cleared);
+        }
+        let still = t_s - at;
+        if still >= self.next_escalation_s {
+            self.warned = true;
+            self.next_escalation_s += REESCALATE_S;
+            return Some(Stall::Escalate(still));
+        }
+        if still >= self.warn_s && !self.warned {
+            self.warned = true;
+            return Some(Stall::Warn(still));
+        }
+        None
+    }
+}
+
+/// Whether a worker's outputs went stale: its last published tick lags the
+/// base's tick by more than `max_lag` ticks (a worker that never published
+/// per-tick data is not judged).
+pub fn stale(worker_tick: u64, worker_steps: u64, base_tick: u64, max_lag: u64) -> bool {
+    worker_steps > 0 && base_tick.saturating_sub(worker_tick) > max_lag
+}
+
+#[cfg(test)]
+#[allow(clippy::disallowed_methods)] // a base instant for relative times
+mod tests {
+    use super::*;
+
+    #[test]
+    fn restart_types_follow_otp() {
+        assert!(restarts(Restart::Permanent, Exit::Normal));
+        assert!(restarts(Restart::Transient, Exit::Abnormal));
+        assert!(!restarts(Restart::Transient, Exit::Normal));
+        assert!(!restarts(Restart::Temporary, Exit::Abnormal));
+    }
+
+    #[test]
+    fn backoff_doubles_up_to_the_cap() {
+        let ms = Duration::from_millis;
+        assert_eq!(backoff(ms(20), ms(2000), 0), ms(20));
+        assert_eq!(backoff(ms(20), ms(2000), 3), ms(160));
+        assert_eq!(backoff(ms(20), ms(2000), 10), ms(2000));
+        assert_eq!(backoff(ms(20), ms(2000), 400), ms(2000));
+    }
+
+    #[test]
+    fn intensity_counts_only_the_window() {
+        let t0 = Instant::now();
+        let mut i = Intensity::new(3, Duration::from_secs(10));
+        for k in 0..3 {
+            assert!(i.record(t0 + Duration::from_secs(k)));
+        }
+        assert!(
+            !i.record(t0 + Duration::from_secs(4)),
+            "a fourth within 10 s is too many"
+        );
+        let mut i = Intensity::new(3, Duration::from_secs(10));
+        for k in 0..10 {
+            assert!(
+                i.record(t0 + Duration::from_secs(5 * k)),
+                "one every 5 s is fine"
+            );
+        }
+    }
+
+    #[test]
+    fn the_watch_warns_escalates_repeats_and_clears() {
+        let mut w = StandstillWatch::new(15.0, 20.0);
+        let mut events = Vec::new();
+        for k in 0..=900 {
+            let t = k as f64 / 30.0;
+            if let Some(e) = w.observe(1.0, 2.0, 0.5, t) {
+                events.push((k, e));
+            }
+        }
+        assert_eq!(events.len(), 4, "{events:?}");
+        assert!(matches!(events[0], (450, Stall::Warn(_))));
+        assert!(matches!(events[1], (600, Stall::Escalate(_))));
+        assert!(matches!(events[2].1, Stall::Escalate(s) if (s - 24.0).abs() < 0.05));
+        assert_eq!(w.observe(1.5, 2.0, 0.5, 30.1), Some(Stall::Cleared));
+        assert_eq!(w.observe(1.5, 2.0, 0.5, 31.0), None);
+    }
+
+    #[test]
+    fn rotating_in_place_is_not_standing_still() {
+        let mut w = StandstillWatch::new(15.0, 20.0);
+        for k in 0..1200 {
+            let t = k as f64 / 30.0;
+            assert_eq!(w.observe(1.0, 2.0, 0.3 * t, t), None);
+        }
+    }
+
+    #[test]
+    fn hang_and_staleness() {
+        let t0 = Instant::now();
+        assert!(!hangs(
+            t0,
+            t0 + Duration::from_millis(900),
+            Duration::from_secs(1)
+        ));
+        assert!(hangs(
+            t0,
+            t0 + Duration::from_millis(1100),
+            Duration::from_secs(1)
+        ));
+        assert!(stale(10, 5, 100, 30));
+        assert!(!stale(90, 5, 100, 30));
+        assert!(
+            !stale(0, 0, 100, 30),
+            "a worker that never published is not judged"
+        );
+    }
+}

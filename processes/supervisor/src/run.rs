@@ -1,0 +1,261 @@
+//! `pico run` (one challenge in lockstep, to its end) and `pico up` (a set in
+//! real time until stopped).
+
+use crate::set::ProcessSet;
+use crate::supervise::{Launch, Outcome, StopCause, supervise};
+use pico_harness::{ClockMode, Instance};
+use pico_world::{Challenge, Scenario};
+use std::path::{Path, PathBuf};
+
+/// What `pico run` was asked.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// The process set (default: the scenario's challenge).
+    pub set: Option<String>,
+    /// Cabinet order override.
+    pub cabinets: Option<Vec<u32>>,
+    /// Seed override.
+    pub seed: Option<u64>,
+    /// Real time instead of lockstep.
+    pub realtime: bool,
+    /// Report path (default `out/<scenario>-seed<N>/report.json`).
+    pub report: Option<PathBuf>,
+    /// Picture path (default beside the report).
+    pub picture: Option<PathBuf>,
+    /// Trace path.
+    pub trace: Option<PathBuf>,
+    /// Instance (default `run-<pid>`).
+    pub instance: Option<String>,
+    /// Where `config/` is.
+    pub config_dir: PathBuf,
+    /// Where the worker binaries are.
+    pub bin_dir: PathBuf,
+}
+
+/// Why `pico run` or `pico up` could not even start (exit status 2).
+#[derive(Debug, thiserror::Error)]
+pub enum BadInput {
+    /// The scenario or its map is unusable.
+    #[error(transparent)]
+    World(#[from] pico_world::WorldError),
+    /// The set file is unusable.
+    #[error(transparent)]
+    Set(#[from] pico_harness::config::ConfigError),
+    /// The instance name is invalid.
+    #[error(transparent)]
+    Instance(#[from] pico_harness::InstanceError),
+    /// A cabinet id that the map does not have.
+    #[error("--cabinets: cabinet {0} does not exist: the map has cabinets 0..{1}")]
+    Cabinet(u32, usize),
+    /// Something else wrong with the request.
+    #[error("{0}")]
+    Other(String),
+}
+
+/// The result of a run: its report (as JSON) and the exit status to give.
+#[derive(Debug)]
+pub struct RunResult {
+    /// The final report.
+    pub report: serde_json::Value,
+    /// Where it was written.
+    pub report_path: PathBuf,
+    /// Where the picture was written.
+    pub picture_path: PathBuf,
+    /// Exit status: 0 success, 1 otherwise.
+    pub exit: u8,
+}
+
+fn abs(p: &Path) -> PathBuf {
+    std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
+}
+
+/// Runs one challenge under the supervisor and returns its outcome.
+pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
+    let scenario = Scenario::load(&req.scenario, req.seed).map_err(BadInput::from)?;
+    let n_cabinets = scenario.map.cabinets.len();
+    if let Some(&c) = req
+        .cabinets
+        .iter()
+        .flatten()
+        .find(|&&c| c as usize >= n_cabinets)
+    {
+        return Err(BadInput::Cabinet(c, n_cabinets).into());
+    }
+    let set_name = req.set.clone().unwrap_or_else(|| match scenario.challenge {
+        Challenge::Escape => "escape".into(),
+        Challenge::Hospital => "hospital".into(),
+    });
+    let set_path = ProcessSet::find(&set_name, &req.config_dir);
+    if !set_path.exists() {
+        return Err(BadInput::Other(format!(
+            "no process set `{set_name}`: {} does not exist",
+            set_path.display()
+        ))
+        .into());
+    }
+    let set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    let instance_name = req
+        .instance
+        .clone()
+        .unwrap_or_else(|| format!("run-{}", std::process::id()));
+    let instance = Instance::new(&instance_name).map_err(BadInput::from)?;
+    let out_dir = PathBuf::from("out").join(format!("{}-seed{}", scenario.name, scenario.seed));
+    let report_path = abs(&req
+        .report
+        .clone()
+        .unwrap_or_else(|| out_dir.join("report.json")));
+    let picture_path = abs(&req
+        .picture
+        .clone()
+        .unwrap_or_else(|| report_path.with_file_name("run.svg")));
+    for p in [&report_path, &picture_path] {
+        if let Some(dir) = p.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
+        }
+    }
+    let sim_report = report_path.with_extension("sim.json");
+    let mut base_args = vec![
+        "--scenario".to_owned(),
+        abs(&req.scenario).display().to_string(),
+        "--seed".to_owned(),
+        scenario.seed.to_string(),
+        "--report".to_owned(),
+        sim_report.display().to_string(),
+        "--picture".to_owned(),
+        picture_path.display().to_string(),
+    ];
+    if let Some(c) = &req.cabinets {
+        base_args.push("--cabinets".into());
+        base_args.extend(c.iter().map(u32::to_string));
+    }
+    if let Some(t) = &req.trace {
+        base_args.push("--trace".into());
+        base_args.push(abs(t).display().to_string());
+    }
+    let cabinets = req
+        .cabinets
+        .clone()
+        .unwrap_or_else(|| scenario.cabinets.clone());
+    println!(
+        "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
+        scenario.name,
+        scenario.challenge,
+        scenario.seed,
+        set.name,
+        instance_name,
+        if scenario.challenge == Challenge::Hospital {
+            format!(", cabinets {cabinets:?}")
+        } else {
+            String::new()
+        }
+    );
+    let launch = Launch {
+        set,
+        instance: instance_name,
+        clock: if req.realtime {
+            ClockMode::Realtime
+        } else {
+            ClockMode::Lockstep
+        },
+        bin_dir: req.bin_dir.clone(),
+        base_args,
+        print_mission: true,
+        worker_log: Some("warn".into()),
+    };
+    let outcome = supervise(&launch);
+    let _ = instance.remove_leftovers();
+    let outcome = outcome?;
+    finish(outcome, &sim_report, report_path, picture_path)
+}
+
+fn finish(
+    outcome: Outcome,
+    sim_report: &Path,
+    report_path: PathBuf,
+    picture_path: PathBuf,
+) -> Result<RunResult, anyhow::Error> {
+    let mut report: serde_json::Value = match std::fs::read_to_string(sim_report) {
+        Ok(text) => serde_json::from_str(&text)?,
+        Err(_) => {
+            serde_json::json!({"outcome": "aborted", "reason": "the simulator wrote no report"})
+        }
+    };
+    let _ = std::fs::remove_file(sim_report);
+    report["restarts"] = serde_json::to_value(&outcome.restarts)?;
+    report["alerts"] = serde_json::to_value(&outcome.alerts)?;
+    match &outcome.cause {
+        StopCause::BaseFinished => {}
+        StopCause::Intensity(why) | StopCause::StartFailed(why) => {
+            report["outcome"] = "aborted".into();
+            report["reason"] = why.clone().into();
+        }
+        StopCause::StopRequested | StopCause::Signal => {
+            report["outcome"] = "aborted".into();
+            report["reason"] = "the run was stopped before it ended".into();
+        }
+    }
+    std::fs::write(&report_path, serde_json::to_string_pretty(&report)? + "\n")?;
+    let outcome_word = report["outcome"].as_str().unwrap_or("aborted").to_owned();
+    println!(
+        "outcome: {outcome_word} — {} (sim {:.1} s, {} bumps, longest standstill {:.1} s)",
+        report["reason"].as_str().unwrap_or(""),
+        report["sim_time_s"].as_f64().unwrap_or(0.0),
+        report["bumps"].as_u64().unwrap_or(0),
+        report["max_standstill_s"].as_f64().unwrap_or(0.0),
+    );
+    println!("report: {}", report_path.display());
+    println!("picture: {}", picture_path.display());
+    Ok(RunResult {
+        exit: if outcome_word == "success" { 0 } else { 1 },
+        report,
+        report_path,
+        picture_path,
+    })
+}
+
+/// `pico up`: starts a set in real time and keeps it up until `pico stop`,
+/// Ctrl-C or SIGTERM.
+pub fn up(
+    set_name: &str,
+    scenario: Option<&Path>,
+    instance: &str,
+    config_dir: &Path,
+    bin_dir: &Path,
+) -> Result<Outcome, anyhow::Error> {
+    let set_path = ProcessSet::find(set_name, config_dir);
+    let set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    let inst = Instance::new(instance).map_err(BadInput::from)?;
+    let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
+    let mut base_args = Vec::new();
+    if let Some(s) = &scenario {
+        Scenario::load(s, None).map_err(BadInput::from)?;
+        base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
+    } else if set.workers.iter().any(|w| w.base) {
+        return Err(BadInput::Other(format!(
+            "set `{}` has a base but no scenario: pass --scenario",
+            set.name
+        ))
+        .into());
+    }
+    let launch = Launch {
+        set,
+        instance: instance.to_owned(),
+        clock: ClockMode::Realtime,
+        bin_dir: bin_dir.to_owned(),
+        base_args,
+        print_mission: true,
+        worker_log: None,
+    };
+    let outcome = supervise(&launch);
+    // A refused second `pico up` must not clean up the live instance.
+    if !matches!(
+        outcome,
+        Err(crate::supervise::SuperviseError::AlreadyRunning(_))
+    ) {
+        let _ = inst.remove_leftovers();
+    }
+    Ok(outcome?)
+}

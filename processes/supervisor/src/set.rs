@@ -1,0 +1,271 @@
+//! Process sets: which workers make up a robot, how to start them and how to
+//! restart them. Files are `config/sets/<name>.toml`, named by file stem.
+
+use pico_harness::config::{self, ConfigError};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// When a worker that exited is started again (Erlang/OTP's restart types).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    /// Always restarted.
+    Permanent,
+    /// Restarted only when it exits abnormally (a signal or a non-zero status).
+    Transient,
+    /// Never restarted.
+    Temporary,
+}
+
+/// One worker of a set.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct WorkerSpec {
+    /// The worker's name in the set (unique).
+    pub name: String,
+    /// The binary: a name found beside the `pico` binary, or a path.
+    pub binary: String,
+    /// Extra arguments.
+    #[serde(default)]
+    pub args: Vec<String>,
+    /// Restart policy.
+    #[serde(default = "default_restart")]
+    pub restart: Restart,
+    /// Whether this worker is the robot's base (the simulator): it receives the
+    /// scenario and output arguments, and when it exits by itself the run is over.
+    #[serde(default)]
+    pub base: bool,
+    /// Heartbeat deadline for this worker in ms (default: the set's).
+    pub heartbeat_timeout_ms: Option<u64>,
+}
+
+fn default_restart() -> Restart {
+    Restart::Permanent
+}
+
+/// Supervision parameters of a set.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Supervision {
+    /// A heartbeat older than this means the worker hangs: kill and restart.
+    #[serde(default = "d_heartbeat_timeout")]
+    pub heartbeat_timeout_ms: u64,
+    /// How long a started worker may take to send its first heartbeat.
+    #[serde(default = "d_ready_timeout")]
+    pub ready_timeout_ms: u64,
+    /// More than this many restarts within `intensity-period-s` stops the set.
+    #[serde(default = "d_intensity")]
+    pub intensity: u32,
+    /// The window of the restart intensity.
+    #[serde(default = "d_period")]
+    pub intensity_period_s: f64,
+    /// First restart delay; doubles with each restart in the window.
+    #[serde(default = "d_backoff")]
+    pub backoff_initial_ms: u64,
+    /// Longest restart delay.
+    #[serde(default = "d_backoff_max")]
+    pub backoff_max_ms: u64,
+    /// Standing still this long (sim time) raises an alert for the mission.
+    #[serde(default = "d_warn")]
+    pub standstill_warn_s: f64,
+    /// Standing still this long escalates: restart a stale worker, then a
+    /// recovery motion through drive.
+    #[serde(default = "d_escalate")]
+    pub standstill_escalate_s: f64,
+}
+
+fn d_heartbeat_timeout() -> u64 {
+    1000
+}
+fn d_ready_timeout() -> u64 {
+    10_000
+}
+fn d_intensity() -> u32 {
+    5
+}
+fn d_period() -> f64 {
+    10.0
+}
+fn d_backoff() -> u64 {
+    20
+}
+fn d_backoff_max() -> u64 {
+    2000
+}
+fn d_warn() -> f64 {
+    15.0
+}
+fn d_escalate() -> f64 {
+    20.0
+}
+
+impl Default for Supervision {
+    fn default() -> Self {
+        Self {
+            heartbeat_timeout_ms: d_heartbeat_timeout(),
+            ready_timeout_ms: d_ready_timeout(),
+            intensity: d_intensity(),
+            intensity_period_s: d_period(),
+            backoff_initial_ms: d_backoff(),
+            backoff_max_ms: d_backoff_max(),
+            standstill_warn_s: d_warn(),
+            standstill_escalate_s: d_escalate(),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+struct RawSet {
+    name: String,
+    scenario: Option<String>,
+    #[serde(default)]
+    supervision: Supervision,
+    #[serde(rename = "worker")]
+    workers: Vec<WorkerSpec>,
+}
+
+/// A validated process set.
+#[derive(Debug, Clone)]
+pub struct ProcessSet {
+    /// The set file.
+    pub path: PathBuf,
+    /// The set's name.
+    pub name: String,
+    /// The scenario the base loads unless told otherwise.
+    pub scenario: Option<PathBuf>,
+    /// Supervision parameters.
+    pub supervision: Supervision,
+    /// Workers, in start order (stopped in reverse).
+    pub workers: Vec<WorkerSpec>,
+}
+
+impl ProcessSet {
+    /// Finds a set by name (`config/sets/<name>.toml` under `config_dir`) or path.
+    pub fn find(name_or_path: &str, config_dir: &Path) -> PathBuf {
+        let direct = PathBuf::from(name_or_path);
+        if direct.extension().is_some_and(|e| e == "toml") || direct.exists() {
+            direct
+        } else {
+            config_dir.join("sets").join(format!("{name_or_path}.toml"))
+        }
+    }
+
+    /// Loads and validates a set file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let raw: RawSet = config::load(path)?;
+        let invalid = |key: &str, message: String| ConfigError::Invalid {
+            path: path.to_owned(),
+            key: key.to_owned(),
+            message,
+        };
+        if raw.workers.is_empty() {
+            return Err(invalid("worker", "expected at least one [[worker]]".into()));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, w) in raw.workers.iter().enumerate() {
+            if !seen.insert(w.name.clone()) {
+                return Err(invalid(
+                    &format!("worker[{i}].name"),
+                    format!("`{}` names two workers", w.name),
+                ));
+            }
+            if w.name.is_empty()
+                || w.name.len() > 32
+                || !w
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                return Err(invalid(
+                    &format!("worker[{i}].name"),
+                    "expected 1-32 letters, digits, `-` or `_`".into(),
+                ));
+            }
+        }
+        if raw.workers.iter().filter(|w| w.base).count() > 1 {
+            return Err(invalid(
+                "worker.base",
+                "at most one worker can be the base".into(),
+            ));
+        }
+        let s = &raw.supervision;
+        if !(s.intensity_period_s.is_finite() && s.intensity_period_s > 0.0) {
+            return Err(invalid(
+                "supervision.intensity-period-s",
+                "expected a positive number of seconds".into(),
+            ));
+        }
+        if !(s.standstill_warn_s > 0.0
+            && s.standstill_escalate_s > s.standstill_warn_s
+            && s.standstill_escalate_s < 30.0)
+        {
+            return Err(invalid(
+                "supervision.standstill-escalate-s",
+                "expected 0 < standstill-warn-s < standstill-escalate-s < 30 (the no-stall rule)"
+                    .into(),
+            ));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Ok(Self {
+            path: path.to_owned(),
+            name: raw.name,
+            scenario: raw.scenario.map(|s| dir.join(s)),
+            supervision: raw.supervision,
+            workers: raw.workers,
+        })
+    }
+
+    /// The heartbeat deadline of `worker`.
+    pub fn heartbeat_timeout(&self, worker: &WorkerSpec) -> Duration {
+        Duration::from_millis(
+            worker
+                .heartbeat_timeout_ms
+                .unwrap_or(self.supervision.heartbeat_timeout_ms),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<ProcessSet, ConfigError> {
+        let dir = std::env::temp_dir().join(format!("pico-set-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.toml");
+        std::fs::write(&path, text).unwrap();
+        ProcessSet::load(&path)
+    }
+
+    #[test]
+    fn a_valid_set_loads_with_defaults() {
+        let set =
+            parse("name = \"t\"\n[[worker]]\nname = \"a\"\nbinary = \"pico-probe\"\n").unwrap();
+        assert_eq!(set.workers[0].restart, Restart::Permanent);
+        assert_eq!(set.supervision.heartbeat_timeout_ms, 1000);
+    }
+
+    #[test]
+    fn bad_sets_are_refused_with_the_key() {
+        let e = parse(
+            "name = \"t\"\n[[worker]]\nname = \"a\"\nbinary = \"x\"\nrestrt = \"permanent\"\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("unknown field `restrt`"), "{e}");
+        let e = parse("name = \"t\"\n[[worker]]\nname = \"a\"\nbinary = \"x\"\n[[worker]]\nname = \"a\"\nbinary = \"y\"\n").unwrap_err();
+        assert!(e.to_string().contains("worker[1].name"), "{e}");
+        let e = parse("name = \"t\"\n[supervision]\nstandstill-warn-s = 15\nstandstill-escalate-s = 40\n[[worker]]\nname = \"a\"\nbinary = \"x\"\n").unwrap_err();
+        assert!(e.to_string().contains("standstill-escalate-s"), "{e}");
+    }
+
+    #[test]
+    fn the_project_sets_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sets");
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            ProcessSet::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+}

@@ -1,0 +1,483 @@
+//! The supervising loop: start the set, watch it, restart, stop it cleanly.
+
+use crate::policy::{self, Exit, Intensity, Stall, StandstillWatch};
+use crate::set::{ProcessSet, WorkerSpec};
+use iceoryx2::prelude::*;
+use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher};
+use pico_ipc_types::{
+    AlertKind, CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest, Heartbeat,
+    SupervisorAlert, Text, topics,
+};
+use std::collections::BTreeMap;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The node name of a supervisor; clients find running sets by it.
+pub const SUPERVISOR_NODE: &str = "pico-supervisor";
+/// A worker lagging the base by more than this many ticks has stale outputs.
+const STALE_TICKS: u64 = 30;
+/// How long stopping waits for workers to exit after SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(2);
+
+/// What to start and how.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    /// The process set.
+    pub set: ProcessSet,
+    /// The instance.
+    pub instance: String,
+    /// Lockstep or real time.
+    pub clock: ClockMode,
+    /// Where worker binaries are found (beside `pico`).
+    pub bin_dir: PathBuf,
+    /// Arguments for the base worker (scenario, outputs).
+    pub base_args: Vec<String>,
+    /// Print what PICO says and what the referee calls on stdout (`pico run`).
+    pub print_mission: bool,
+    /// Log filter for the workers (`PICO_LOG`), unless the user set one.
+    pub worker_log: Option<String>,
+}
+
+/// Why the set stopped.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StopCause {
+    /// The base ended the run (`pico run`).
+    BaseFinished,
+    /// `pico stop`.
+    StopRequested,
+    /// SIGINT/SIGTERM to the supervisor.
+    Signal,
+    /// Restarting did not help: more than N restarts in T seconds.
+    Intensity(String),
+    /// A worker could not be started.
+    StartFailed(String),
+}
+
+/// What supervision leaves behind.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Why it stopped.
+    pub cause: StopCause,
+    /// Restarts per worker.
+    pub restarts: BTreeMap<String, u32>,
+    /// Alerts raised and escalations carried out, as log lines.
+    pub alerts: Vec<String>,
+}
+
+/// Why supervision could not run at all.
+#[derive(Debug, thiserror::Error)]
+pub enum SuperviseError {
+    /// Shared memory failed.
+    #[error(transparent)]
+    Harness(#[from] HarnessError),
+    /// A supervisor already runs in this instance.
+    #[error(
+        "instance `{0}` already has a running supervisor; stop it first (pico stop --instance {0})"
+    )]
+    AlreadyRunning(String),
+    /// The control service could not be created.
+    #[error("cannot create the control service: {0}")]
+    Control(String),
+    /// Signal handlers could not be installed.
+    #[error("cannot watch child processes: {0}")]
+    Signals(#[source] std::io::Error),
+}
+
+enum Phase {
+    Running,
+    Waiting(Instant),
+}
+
+struct Worker {
+    spec: WorkerSpec,
+    path: PathBuf,
+    child: Option<Child>,
+    phase: Phase,
+    started: Instant,
+    beat: Option<(Instant, Heartbeat)>,
+    restarts: u32,
+    intensity: Intensity,
+}
+
+impl Worker {
+    fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+}
+
+fn describe(status: ExitStatus) -> (Exit, String) {
+    match (status.code(), status.signal()) {
+        (Some(0), _) => (Exit::Normal, "exited with status 0".into()),
+        (Some(c), _) => (Exit::Abnormal, format!("exited with status {c}")),
+        (None, Some(s)) => (Exit::Abnormal, format!("was killed by signal {s}")),
+        _ => (Exit::Abnormal, "ended".into()),
+    }
+}
+
+/// Whether `instance` has a live supervisor node.
+pub fn supervisor_alive(instance: &pico_harness::Instance) -> bool {
+    let mut alive = false;
+    let _ = iceoryx2::node::Node::<ipc::Service>::list(instance.config(), |state| {
+        if let NodeState::Alive(view) = state
+            && let Some(d) = iceoryx2::node::NodeView::details(&view)
+            && d.name().as_str() == SUPERVISOR_NODE
+        {
+            alive = true;
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
+fn send(signal: i32, pid: u32) {
+    // SAFETY: kill(2) with a pid we spawned; no memory is touched.
+    unsafe {
+        libc::kill(pid as i32, signal);
+    }
+}
+
+/// Starts the set and supervises it until it stops; returns why.
+#[allow(clippy::too_many_lines)]
+pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
+    let instance = pico_harness::Instance::new(&launch.instance).map_err(HarnessError::from)?;
+    if supervisor_alive(&instance) {
+        return Err(SuperviseError::AlreadyRunning(launch.instance.clone()));
+    }
+    let child_exited = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGCHLD, Arc::clone(&child_exited))
+        .map_err(SuperviseError::Signals)?;
+    let args = NodeArgs {
+        instance: launch.instance.clone(),
+        worker_name: Some(SUPERVISOR_NODE.into()),
+        clock: launch.clock,
+        heartbeat_ms: 200,
+        supervisor_pid: None,
+    };
+    let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
+    let mut beats = node.subscribe(&topics::HEARTBEAT)?;
+    let mut odometry = node.subscribe(&topics::ODOMETRY)?;
+    let mut alerts: Publisher<SupervisorAlert> = node.publisher(&topics::ALERT)?;
+    let control_name =
+        ServiceName::new(CONTROL_SERVICE).map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
+    let control = node
+        .raw()
+        .service_builder(&control_name)
+        .request_response::<ControlRequest, ControlReply>()
+        .open_or_create()
+        .map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
+    let server = control
+        .server_builder()
+        .create()
+        .map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
+
+    let mut says = if launch.print_mission {
+        Some(node.subscribe(&topics::MISSION_STATE)?)
+    } else {
+        None
+    };
+    let mut calls = if launch.print_mission {
+        Some(node.subscribe(&topics::REFEREE)?)
+    } else {
+        None
+    };
+    let sup = &launch.set.supervision;
+    #[allow(clippy::disallowed_methods)] // the supervisor owns wall-clock supervision
+    let now0 = Instant::now();
+    let mut workers: Vec<Worker> = launch
+        .set
+        .workers
+        .iter()
+        .map(|spec| Worker {
+            path: if spec.binary.contains('/') {
+                PathBuf::from(&spec.binary)
+            } else {
+                launch.bin_dir.join(&spec.binary)
+            },
+            spec: spec.clone(),
+            child: None,
+            phase: Phase::Waiting(now0),
+            started: now0,
+            beat: None,
+            restarts: 0,
+            intensity: Intensity::new(
+                sup.intensity,
+                Duration::from_secs_f64(sup.intensity_period_s),
+            ),
+        })
+        .collect();
+    let my_pid = std::process::id().to_string();
+    let spawn = |w: &mut Worker, now: Instant| -> Result<(), String> {
+        let mut cmd = Command::new(&w.path);
+        cmd.args(&w.spec.args)
+            .env("PICO_INSTANCE", &launch.instance)
+            .env("PICO_WORKER", &w.spec.name)
+            .env(
+                "PICO_CLOCK",
+                match launch.clock {
+                    ClockMode::Lockstep => "lockstep",
+                    ClockMode::Realtime => "realtime",
+                },
+            )
+            .env("PICO_SUPERVISOR_PID", &my_pid)
+            .stdin(Stdio::null())
+            // Its own process group: a Ctrl-C in the terminal reaches only the
+            // supervisor, which then stops the workers in order.
+            .process_group(0);
+        if w.spec.base {
+            cmd.args(&launch.base_args);
+        }
+        if let Some(filter) = &launch.worker_log
+            && std::env::var_os("PICO_LOG").is_none()
+        {
+            cmd.env("PICO_LOG", filter);
+        }
+        let child = cmd
+            .spawn()
+            .map_err(|e| format!("cannot start `{}` ({}): {e}", w.spec.name, w.path.display()))?;
+        tracing::debug!(worker = %w.spec.name, pid = child.id(), "started");
+        w.child = Some(child);
+        w.phase = Phase::Running;
+        w.started = now;
+        w.beat = None;
+        Ok(())
+    };
+
+    let mut next_to_start = 0usize;
+    let mut announced_up = false;
+    let mut watch = StandstillWatch::new(sup.standstill_warn_s, sup.standstill_escalate_s);
+    let mut alert_log: Vec<String> = Vec::new();
+    let mut cause: Option<StopCause> = None;
+    let mut base_tick = 0u64;
+    let ready_timeout = Duration::from_millis(sup.ready_timeout_ms);
+
+    let stop_reason = node.run(|wake| -> Result<Flow, SuperviseError> {
+        let now = wake.now;
+        // Heartbeats: the newest per worker, from its current process only.
+        while let Some(hb) = beats.receive()? {
+            if let Some(w) = workers.iter_mut().find(|w| w.spec.name == hb.name.as_str() && w.pid() == Some(hb.header.pid)) {
+                w.beat = Some((now, hb));
+            }
+        }
+        // Start the set in order, each once the one before is ready.
+        while next_to_start < workers.len() {
+            let w = &mut workers[next_to_start];
+            if w.child.is_none()
+                && let Err(e) = spawn(w, now)
+            {
+                cause = Some(StopCause::StartFailed(e));
+                return Ok(Flow::Stop);
+            }
+            if w.beat.is_some() {
+                next_to_start += 1;
+                continue;
+            }
+            if now.saturating_duration_since(w.started) > ready_timeout {
+                cause = Some(StopCause::StartFailed(format!("`{}` sent no heartbeat within {} ms", w.spec.name, sup.ready_timeout_ms)));
+                return Ok(Flow::Stop);
+            }
+            break;
+        }
+        if next_to_start == workers.len() && !announced_up {
+            announced_up = true;
+            tracing::info!(set = %launch.set.name, instance = %launch.instance, workers = workers.len(), "the set is up");
+        }
+        // Exits: seen at once (SIGCHLD wakes the loop).
+        child_exited.store(false, Ordering::Relaxed);
+        for w in workers.iter_mut() {
+            let Some(child) = w.child.as_mut() else { continue };
+            let Ok(Some(status)) = child.try_wait() else { continue };
+            w.child = None;
+            let (exit, how) = describe(status);
+            if w.spec.base && exit == Exit::Normal {
+                tracing::info!(worker = %w.spec.name, "the base ended the run");
+                cause = Some(StopCause::BaseFinished);
+                return Ok(Flow::Stop);
+            }
+            if !policy::restarts(w.spec.restart, exit) {
+                tracing::warn!(worker = %w.spec.name, "{how}; not restarted ({:?})", w.spec.restart);
+                continue;
+            }
+            if !w.intensity.record(now) {
+                let msg = format!(
+                    "`{}` {how} and was restarted more than {} times within {} s: restarting does not help, stopping the set",
+                    w.spec.name, sup.intensity, sup.intensity_period_s
+                );
+                tracing::error!("{msg}");
+                cause = Some(StopCause::Intensity(msg));
+                return Ok(Flow::Stop);
+            }
+            let delay = policy::backoff(Duration::from_millis(sup.backoff_initial_ms), Duration::from_millis(sup.backoff_max_ms), w.intensity.in_window() - 1);
+            tracing::warn!(worker = %w.spec.name, ?delay, "{how}; restarting");
+            w.phase = Phase::Waiting(now + delay);
+            w.restarts += 1;
+        }
+        // Hangs: a stale heartbeat means kill (the restart follows the exit).
+        for w in workers.iter_mut() {
+            let (Some(pid), Phase::Running) = (w.pid(), &w.phase) else { continue };
+            let deadline = launch.set.heartbeat_timeout(&w.spec);
+            let last = w.beat.map_or(w.started, |b| b.0);
+            let limit = if w.beat.is_some() { deadline } else { ready_timeout };
+            if policy::hangs(last, now, limit) {
+                tracing::warn!(worker = %w.spec.name, pid, "no heartbeat for {:?}: the worker hangs; killing it", now.saturating_duration_since(last));
+                send(libc::SIGKILL, pid);
+                w.beat = None;
+                w.started = now;
+            }
+        }
+        // Restarts that are due.
+        for w in workers.iter_mut() {
+            if let (None, Phase::Waiting(at)) = (&w.child, &w.phase)
+                && now >= *at
+                && announced_up
+                && let Err(e) = spawn(w, now)
+            {
+                tracing::error!("{e}");
+                w.phase = Phase::Waiting(now + Duration::from_millis(sup.backoff_max_ms));
+            }
+        }
+        // The no-stall rule, in sim time from the base's odometry.
+        while let Some(odo) = odometry.receive()? {
+            base_tick = odo.header.tick;
+            let Some(stall) = watch.observe(odo.x_m, odo.y_m, odo.yaw_rad, odo.header.stamp_s()) else { continue };
+            let (kind, text) = match stall {
+                Stall::Warn(s) => (AlertKind::Standstill, format!("PICO has stood still for {s:.1} s: recover")),
+                Stall::Escalate(s) => (AlertKind::StandstillEscalated, format!("PICO has stood still for {s:.1} s: escalating")),
+                Stall::Cleared => (AlertKind::Cleared, "PICO moves again".to_owned()),
+            };
+            tracing::warn!(tick = base_tick, "{text}");
+            alert_log.push(format!("tick {base_tick}: {text}"));
+            if let Stall::Escalate(_) = stall {
+                // First restart whatever stopped producing; the recovery motion
+                // itself is drive's (only drive commands the base).
+                for w in workers.iter_mut().filter(|w| !w.spec.base) {
+                    if let (Some(pid), Some((_, hb))) = (w.pid(), w.beat)
+                        && policy::stale(hb.header.tick, hb.steps, base_tick, STALE_TICKS)
+                    {
+                        let msg = format!("`{}` published nothing since tick {}: restarting it", w.spec.name, hb.header.tick);
+                        tracing::warn!("{msg}");
+                        alert_log.push(format!("tick {base_tick}: {msg}"));
+                        send(libc::SIGKILL, pid);
+                    }
+                }
+            }
+            let mut alert = SupervisorAlert { kind_raw: kind.raw(), standstill_s: watch.still_for(odo.header.stamp_s()) as f32, text: Text::new(&text), ..Default::default() };
+            alert.header = odo.header;
+            alerts.publish(alert)?;
+        }
+        if let Some(says) = says.as_mut() {
+            while let Some(m) = says.receive()? {
+                crate::print::mission(&m);
+            }
+        }
+        if let Some(calls) = calls.as_mut() {
+            while let Some(c) = calls.receive()? {
+                crate::print::referee(&c);
+            }
+        }
+        // Control requests.
+        while let Ok(Some(request)) = server.receive() {
+            let req = *request.payload();
+            let reply = match req.kind() {
+                Some(ControlKind::Status) => ControlReply::new(true, &status_table(&launch.set.name, &launch.instance, &workers, now)),
+                Some(ControlKind::Stop) => {
+                    cause = Some(StopCause::StopRequested);
+                    ControlReply::new(true, "stopping the set")
+                }
+                Some(ControlKind::Restart) => match workers.iter_mut().find(|w| w.spec.name == req.name.as_str()) {
+                    Some(w) => {
+                        if let Some(pid) = w.pid() {
+                            send(libc::SIGTERM, pid);
+                        }
+                        ControlReply::new(true, &format!("restarting `{}`", w.spec.name))
+                    }
+                    None => ControlReply::new(false, &format!("no worker named `{}` in this set", req.name)),
+                },
+                Some(ControlKind::Swap) => ControlReply::new(false, "hot swap is not available in this version"),
+                None => ControlReply::new(false, "unknown request"),
+            };
+            let _ = request.send_copy(reply);
+        }
+        if cause.is_some() {
+            return Ok(Flow::Stop);
+        }
+        Ok(Flow::WaitAtMost(Duration::from_millis(50)))
+    })?;
+    let cause = cause.unwrap_or(match stop_reason {
+        pico_harness::StopReason::Finished => StopCause::StopRequested,
+        _ => StopCause::Signal,
+    });
+    stop_all(&mut workers);
+    let restarts = workers
+        .iter()
+        .map(|w| (w.spec.name.clone(), w.restarts))
+        .collect();
+    Ok(Outcome {
+        cause,
+        restarts,
+        alerts: alert_log,
+    })
+}
+
+/// Stops every worker: SIGTERM in reverse start order, SIGKILL after the grace.
+fn stop_all(workers: &mut [Worker]) {
+    for w in workers.iter().rev() {
+        if let Some(pid) = w.pid() {
+            send(libc::SIGTERM, pid);
+        }
+    }
+    #[allow(clippy::disallowed_methods)] // stopping is bounded by wall time
+    let deadline = Instant::now() + STOP_GRACE;
+    for w in workers.iter_mut().rev() {
+        let Some(child) = w.child.as_mut() else {
+            continue;
+        };
+        loop {
+            if let Ok(Some(_)) = child.try_wait() {
+                break;
+            }
+            #[allow(clippy::disallowed_methods)]
+            if Instant::now() >= deadline {
+                tracing::warn!(worker = %w.spec.name, "did not stop within {STOP_GRACE:?}; killing it");
+                let _ = child.kill();
+                let _ = child.wait();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        w.child = None;
+    }
+}
+
+fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> String {
+    use std::fmt::Write as _;
+    let mut s = format!("set `{set}` in instance `{instance}`\n");
+    let _ = writeln!(
+        s,
+        "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10}",
+        "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published"
+    );
+    for w in workers {
+        let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
+            (Some(_), _, Some((t, hb))) => (
+                "running",
+                format!("{} ms", now.saturating_duration_since(t).as_millis()),
+                hb.header.tick.to_string(),
+                hb.published.to_string(),
+            ),
+            (Some(_), _, None) => ("starting", "-".into(), "-".into(), "-".into()),
+            (None, Phase::Waiting(_), _) => ("restarting", "-".into(), "-".into(), "-".into()),
+            (None, Phase::Running, _) => ("exited", "-".into(), "-".into(), "-".into()),
+        };
+        let pid = w.pid().map_or("-".to_owned(), |p| p.to_string());
+        let _ = writeln!(
+            s,
+            "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10}",
+            w.spec.name, pid, state, w.restarts, age, tick, published
+        );
+    }
+    s
+}

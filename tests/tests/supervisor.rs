@@ -1,0 +1,212 @@
+//! End-to-end tests of the supervisor with real processes (issue 4).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+#![allow(clippy::disallowed_methods)] // tests measure wall time to report and bound it
+
+use pico_tests::{Proc, alive, fresh_instance, pico, worker_pid, workspace};
+use std::time::{Duration, Instant};
+
+const WATCHDOG: Duration = Duration::from_secs(20);
+
+fn config() -> String {
+    workspace().join("config").display().to_string()
+}
+
+/// Starts `pico up SET` in `instance` and waits until `pico status` answers.
+fn up(set: &str, instance: &str) -> Proc {
+    let config = config();
+    let p = Proc::start_raw(
+        "pico",
+        &["--config-dir", &config, "up", set, "--instance", instance],
+    );
+    let t0 = Instant::now();
+    while t0.elapsed() < WATCHDOG {
+        let (code, out, _) = pico(&["status", "--instance", instance]);
+        if code == Some(0)
+            && out.lines().skip(2).all(|l| l.contains("running"))
+            && out.lines().count() >= 4
+        {
+            return p;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("the set did not come up");
+}
+
+fn status(instance: &str) -> String {
+    let (code, out, err) = pico(&["status", "--instance", instance]);
+    assert_eq!(code, Some(0), "{err}");
+    out
+}
+
+/// Polls `pico status` until `worker` runs with a pid other than `old`.
+fn replaced(instance: &str, worker: &str, old: u32) -> Option<(u32, Duration)> {
+    let t0 = Instant::now();
+    while t0.elapsed() < WATCHDOG {
+        let s = status(instance);
+        if let Some(pid) = worker_pid(&s, worker)
+            && pid != old
+            && s.lines()
+                .any(|l| l.starts_with(worker) && l.contains("running"))
+        {
+            return Some((pid, t0.elapsed()));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+fn stop(instance: &str, mut up: Proc) {
+    let (code, _, err) = pico(&["stop", "--instance", instance]);
+    assert_eq!(code, Some(0), "{err}");
+    let status = up.wait(WATCHDOG).expect("pico up exits after pico stop");
+    assert!(status.success(), "{status:?}");
+}
+
+#[test]
+fn a_killed_worker_is_restarted_and_the_set_goes_on() {
+    let instance = fresh_instance("sv-kill");
+    let up = up("wander", &instance);
+    let before = status(&instance);
+    let old = worker_pid(&before, "drive").unwrap();
+    let sim = worker_pid(&before, "sim").unwrap();
+    unsafe { libc::kill(old as i32, libc::SIGKILL) };
+    let (new, after) = replaced(&instance, "drive", old).expect("drive is restarted");
+    eprintln!("SIGKILL → replacement running after {after:?}");
+    assert!(alive(new));
+    let s = status(&instance);
+    assert_eq!(
+        worker_pid(&s, "sim"),
+        Some(sim),
+        "the rest of the set goes on"
+    );
+    assert!(
+        s.lines()
+            .any(|l| l.starts_with("drive") && l.split_whitespace().nth(3) == Some("1")),
+        "{s}"
+    );
+    stop(&instance, up);
+}
+
+#[test]
+fn a_stopped_worker_is_detected_as_hung_and_replaced_within_2_s() {
+    let instance = fresh_instance("sv-hang");
+    let up = up("wander", &instance);
+    let old = worker_pid(&status(&instance), "drive").unwrap();
+    unsafe { libc::kill(old as i32, libc::SIGSTOP) };
+    let (_, after) = replaced(&instance, "drive", old).expect("the hung worker is replaced");
+    eprintln!("SIGSTOP → replacement running after {after:?}");
+    assert!(after < Duration::from_secs(2), "replaced after {after:?}");
+    assert!(!alive(old), "the hung process was killed");
+    stop(&instance, up);
+}
+
+#[test]
+fn a_crash_loop_hits_the_intensity_limit_and_stops_the_set() {
+    let dir = std::env::temp_dir().join(format!("pico-sv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let set = dir.join("crashy.toml");
+    std::fs::write(
+        &set,
+        "name = \"crashy\"\n[supervision]\nintensity = 3\nintensity-period-s = 10\n[[worker]]\nname = \"crashy\"\nbinary = \"pico-probe\"\nargs = [\"talk\", \"--rate-hz\", \"100\", \"--crash-at\", \"5\"]\n",
+    )
+    .unwrap();
+    let instance = fresh_instance("sv-loop");
+    let t0 = Instant::now();
+    let (code, _, err) = pico(&["up", set.to_str().unwrap(), "--instance", &instance]);
+    eprintln!("crash loop stopped after {:?}", t0.elapsed());
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("restarted more than 3 times within 10 s"),
+        "{err}"
+    );
+    assert!(
+        err.contains("killed by signal 6"),
+        "the crash is named: {err}"
+    );
+}
+
+#[test]
+fn killing_the_supervisor_leaves_no_orphan_after_3_s() {
+    let instance = fresh_instance("sv-orphan");
+    let up = up("wander", &instance);
+    let s = status(&instance);
+    let pids = [
+        worker_pid(&s, "sim").unwrap(),
+        worker_pid(&s, "drive").unwrap(),
+    ];
+    up.signal(libc::SIGKILL);
+    std::thread::sleep(Duration::from_secs(3));
+    for pid in pids {
+        assert!(!alive(pid), "worker {pid} outlived its supervisor");
+    }
+}
+
+#[test]
+fn pico_stop_exits_cleanly_and_leaves_no_shared_memory() {
+    let instance = fresh_instance("sv-stop");
+    let up = up("wander", &instance);
+    let s = status(&instance);
+    let pids = [
+        worker_pid(&s, "sim").unwrap(),
+        worker_pid(&s, "drive").unwrap(),
+    ];
+    // A second `pico up` on the live instance is refused and changes nothing.
+    let (code, _, err) = pico(&["up", "wander", "--instance", &instance]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("already has a running supervisor"), "{err}");
+    stop(&instance, up);
+    for pid in pids {
+        assert!(!alive(pid));
+    }
+    let inst = pico_harness::Instance::new(&instance).unwrap();
+    assert!(
+        inst.shm_entries().is_empty(),
+        "leftovers: {:?}",
+        inst.shm_entries()
+    );
+    assert!(!inst.root_dir().exists());
+}
+
+#[test]
+fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
+    let dir = std::env::temp_dir().join(format!("pico-sv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("still.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"still\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\ntime_limit_s = 90\n[start]\nyaw = \"random\"\n",
+            workspace().join("maps/hospital-2019.json").display()
+        ),
+    )
+    .unwrap();
+    let report = dir.join("still-report.json");
+    let instance = fresh_instance("sv-still");
+    let (code, out, err) = pico(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--set",
+        "still",
+        "--instance",
+        &instance,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "a timeout is not a success: {out}{err}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["outcome"], "timeout", "{r:#}");
+    let max = r["max_standstill_s"].as_f64().unwrap();
+    assert!(max < 30.0, "longest standstill {max} s");
+    let alerts: Vec<&str> = r["alerts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    assert!(alerts.iter().any(|a| a.contains("recover")), "{alerts:?}");
+    assert!(
+        alerts.iter().any(|a| a.contains("escalating")),
+        "{alerts:?}"
+    );
+}
