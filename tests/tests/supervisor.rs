@@ -65,7 +65,7 @@ fn stop(instance: &str, mut up: Proc) {
 #[test]
 fn a_killed_worker_is_restarted_and_the_set_goes_on() {
     let instance = fresh_instance("sv-kill");
-    let up = up("wander", &instance);
+    let up = up("spin", &instance);
     let before = status(&instance);
     let old = worker_pid(&before, "drive").unwrap();
     let sim = worker_pid(&before, "sim").unwrap();
@@ -90,7 +90,7 @@ fn a_killed_worker_is_restarted_and_the_set_goes_on() {
 #[test]
 fn a_stopped_worker_is_detected_as_hung_and_replaced_within_2_s() {
     let instance = fresh_instance("sv-hang");
-    let up = up("wander", &instance);
+    let up = up("spin", &instance);
     let old = worker_pid(&status(&instance), "drive").unwrap();
     unsafe { libc::kill(old as i32, libc::SIGSTOP) };
     let (_, after) = replaced(&instance, "drive", old).expect("the hung worker is replaced");
@@ -128,7 +128,7 @@ fn a_crash_loop_hits_the_intensity_limit_and_stops_the_set() {
 #[test]
 fn killing_the_supervisor_leaves_no_orphan_after_3_s() {
     let instance = fresh_instance("sv-orphan");
-    let up = up("wander", &instance);
+    let up = up("spin", &instance);
     let s = status(&instance);
     let pids = [
         worker_pid(&s, "sim").unwrap(),
@@ -144,14 +144,14 @@ fn killing_the_supervisor_leaves_no_orphan_after_3_s() {
 #[test]
 fn pico_stop_exits_cleanly_and_leaves_no_shared_memory() {
     let instance = fresh_instance("sv-stop");
-    let up = up("wander", &instance);
+    let up = up("spin", &instance);
     let s = status(&instance);
     let pids = [
         worker_pid(&s, "sim").unwrap(),
         worker_pid(&s, "drive").unwrap(),
     ];
     // A second `pico up` on the live instance is refused and changes nothing.
-    let (code, _, err) = pico(&["up", "wander", "--instance", &instance]);
+    let (code, _, err) = pico(&["up", "spin", "--instance", &instance]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("already has a running supervisor"), "{err}");
     stop(&instance, up);

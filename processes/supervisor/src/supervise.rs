@@ -404,7 +404,16 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         if cause.is_some() {
             return Ok(Flow::Stop);
         }
-        Ok(Flow::WaitAtMost(Duration::from_millis(50)))
+        // Wake for the next due restart, else on the watch period.
+        let next_restart = workers
+            .iter()
+            .filter_map(|w| match (&w.child, &w.phase) {
+                (None, Phase::Waiting(at)) => Some(at.saturating_duration_since(now)),
+                _ => None,
+            })
+            .min();
+        let period = Duration::from_millis(50);
+        Ok(Flow::WaitAtMost(next_restart.map_or(period, |d| d.min(period))))
     })?;
     let cause = cause.unwrap_or(match stop_reason {
         pico_harness::StopReason::Finished => StopCause::StopRequested,
