@@ -210,3 +210,32 @@ fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
         "{alerts:?}"
     );
 }
+
+#[test]
+fn the_perception_chain_runs_as_processes_and_keeps_up_with_the_base() {
+    let instance = fresh_instance("sv-chain");
+    let up = up("perceive", &instance);
+    let t0 = Instant::now();
+    let row = |s: &str, w: &str| -> Option<(u64, u64)> {
+        let l = s.lines().find(|l| l.starts_with(w))?;
+        let f: Vec<&str> = l.split_whitespace().collect();
+        Some((f.get(6)?.parse().ok()?, f.get(7)?.parse().ok()?))
+    };
+    loop {
+        let s = status(&instance);
+        if let (Some((sim_tick, _)), Some((det_tick, det_pub)), Some((per_tick, _))) =
+            (row(&s, "sim"), row(&s, "detection"), row(&s, "perception"))
+            && det_pub > 30
+        {
+            // Heartbeats are 100 ms apart, so a stage may trail by a few ticks.
+            assert!(
+                sim_tick.saturating_sub(det_tick) < 30 && sim_tick.saturating_sub(per_tick) < 30,
+                "{s}"
+            );
+            break;
+        }
+        assert!(t0.elapsed() < WATCHDOG, "detection never published: {s}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    stop(&instance, up);
+}

@@ -99,6 +99,8 @@ struct Worker {
     phase: Phase,
     started: Instant,
     beat: Option<(Instant, Heartbeat)>,
+    /// Samples published per second, from the last two heartbeats.
+    rate: f64,
     restarts: u32,
     intensity: Intensity,
 }
@@ -202,6 +204,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             phase: Phase::Waiting(now0),
             started: now0,
             beat: None,
+            rate: 0.0,
             restarts: 0,
             intensity: Intensity::new(
                 sup.intensity,
@@ -259,6 +262,12 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         // Heartbeats: the newest per worker, from its current process only.
         while let Some(hb) = beats.receive()? {
             if let Some(w) = workers.iter_mut().find(|w| w.spec.name == hb.name.as_str() && w.pid() == Some(hb.header.pid)) {
+                if let Some((t, prev)) = w.beat {
+                    let dt = now.saturating_duration_since(t).as_secs_f64();
+                    if dt > 0.0 {
+                        w.rate = hb.published.saturating_sub(prev.published) as f64 / dt;
+                    }
+                }
                 w.beat = Some((now, hb));
             }
         }
@@ -466,8 +475,8 @@ fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> 
     let mut s = format!("set `{set}` in instance `{instance}`\n");
     let _ = writeln!(
         s,
-        "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10}",
-        "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published"
+        "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
+        "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published", "rate/s"
     );
     for w in workers {
         let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
@@ -482,10 +491,15 @@ fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> 
             (None, Phase::Running, _) => ("exited", "-".into(), "-".into(), "-".into()),
         };
         let pid = w.pid().map_or("-".to_owned(), |p| p.to_string());
+        let rate = if w.beat.is_some() {
+            format!("{:.1}", w.rate)
+        } else {
+            "-".into()
+        };
         let _ = writeln!(
             s,
-            "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10}",
-            w.spec.name, pid, state, w.restarts, age, tick, published
+            "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
+            w.spec.name, pid, state, w.restarts, age, tick, published, rate
         );
     }
     s

@@ -1,0 +1,37 @@
+//! `pico-perception` as a process: scan and odometry of tick k in, the
+//! conditioned pair of tick k out.
+
+use crate::{OdometryConditioner, PerceptionConfig, condition_scan};
+use pico_harness::lockstep::TickGate;
+use pico_harness::{Flow, HarnessError, Node, NodeArgs};
+use pico_ipc_types::{ConditionedScan, topics};
+
+/// Runs perception until stopped.
+pub fn run(args: &NodeArgs, cfg: &PerceptionConfig) -> Result<(), HarnessError> {
+    let mut node = Node::new(args, topics::roles::PERCEPTION)?;
+    let mut scans = node.subscribe(&topics::SCAN)?;
+    let mut odometry = node.subscribe(&topics::ODOMETRY)?;
+    let mut scan_out = node.publisher(&topics::PERCEPTION_SCAN)?;
+    let mut odo_out = node.publisher(&topics::PERCEPTION_ODOMETRY)?;
+    let clock = node.clock();
+    let mut gate = TickGate::new();
+    let mut odo = OdometryConditioner::new();
+    let mut conditioned = Box::new(ConditionedScan::new(Default::default()));
+    node.run(|_wake| {
+        scans.refresh()?;
+        odometry.refresh()?;
+        let (Some(scan), Some(o)) = (scans.latest(), odometry.latest()) else {
+            return Ok(Flow::Wait);
+        };
+        if gate
+            .ready(clock, Some(scan.header.tick), &[Some(o.header.tick)])
+            .is_some()
+        {
+            condition_scan(scan, cfg, &mut conditioned);
+            odo_out.publish(odo.condition(o))?;
+            scan_out.publish(*conditioned)?;
+        }
+        Ok::<_, HarnessError>(Flow::Wait)
+    })?;
+    Ok(())
+}
