@@ -147,11 +147,11 @@ impl StandstillWatch {
     }
 }
 
-/// Whether a worker's outputs went stale: its last published tick lags the
-/// base's tick by more than `max_lag` ticks (a worker that never published
-/// per-tick data is not judged).
-pub fn stale(worker_tick: u64, worker_steps: u64, base_tick: u64, max_lag: u64) -> bool {
-    worker_steps > 0 && base_tick.saturating_sub(worker_tick) > max_lag
+/// Whether a worker's outputs went stale: it handled no new tick for longer
+/// than `limit` (wall time) while the base went on; a worker that never
+/// published per-tick data is not judged.
+pub fn stale(since_progress: Duration, worker_steps: u64, limit: Duration) -> bool {
+    worker_steps > 0 && since_progress > limit
 }
 
 #[cfg(test)]
@@ -236,10 +236,11 @@ mod tests {
             t0 + Duration::from_millis(1100),
             Duration::from_secs(1)
         ));
-        assert!(stale(10, 5, 100, 30));
-        assert!(!stale(90, 5, 100, 30));
+        let s = Duration::from_secs;
+        assert!(stale(s(2), 5, s(1)));
+        assert!(!stale(Duration::from_millis(500), 5, s(1)));
         assert!(
-            !stale(0, 0, 100, 30),
+            !stale(s(5), 0, s(1)),
             "a worker that never published is not judged"
         );
     }

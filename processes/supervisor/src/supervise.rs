@@ -18,8 +18,8 @@ use std::time::{Duration, Instant};
 
 /// The node name of a supervisor; clients find running sets by it.
 pub const SUPERVISOR_NODE: &str = "pico-supervisor";
-/// A worker lagging the base by more than this many ticks has stale outputs.
-const STALE_TICKS: u64 = 30;
+/// A worker that handled no new tick for this long while the base goes on has stale outputs.
+const STALE_AFTER: Duration = Duration::from_secs(1);
 /// How long stopping waits for workers to exit after SIGTERM before SIGKILL.
 const STOP_GRACE: Duration = Duration::from_secs(2);
 
@@ -101,6 +101,8 @@ struct Worker {
     beat: Option<(Instant, Heartbeat)>,
     /// Samples published per second, from the last two heartbeats.
     rate: f64,
+    /// When the worker last handled a new tick, and how many it had then.
+    progress: Option<(Instant, u64)>,
     restarts: u32,
     intensity: Intensity,
 }
@@ -205,6 +207,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             started: now0,
             beat: None,
             rate: 0.0,
+            progress: None,
             restarts: 0,
             intensity: Intensity::new(
                 sup.intensity,
@@ -267,6 +270,9 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                     if dt > 0.0 {
                         w.rate = hb.published.saturating_sub(prev.published) as f64 / dt;
                     }
+                }
+                if w.progress.is_none_or(|(_, steps)| hb.steps > steps) {
+                    w.progress = Some((now, hb.steps));
                 }
                 w.beat = Some((now, hb));
             }
@@ -363,10 +369,12 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                 // First restart whatever stopped producing; the recovery motion
                 // itself is drive's (only drive commands the base).
                 for w in workers.iter_mut().filter(|w| !w.spec.base) {
-                    if let (Some(pid), Some((_, hb))) = (w.pid(), w.beat)
-                        && policy::stale(hb.header.tick, hb.steps, base_tick, STALE_TICKS)
+                    // Wall time, not ticks: heartbeats sample the tick every
+                    // 100 ms, which in a fast lockstep run is far behind.
+                    if let (Some(pid), Some((_, hb)), Some((since, _))) = (w.pid(), w.beat, w.progress)
+                        && policy::stale(now.saturating_duration_since(since), hb.steps, STALE_AFTER)
                     {
-                        let msg = format!("`{}` published nothing since tick {}: restarting it", w.spec.name, hb.header.tick);
+                        let msg = format!("`{}` published nothing new since tick {}: restarting it", w.spec.name, hb.header.tick);
                         tracing::warn!("{msg}");
                         alert_log.push(format!("tick {base_tick}: {msg}"));
                         send(libc::SIGKILL, pid);

@@ -1,0 +1,503 @@
+//! Drive control, the seed's Control block ("Drivecontrol"): the only process
+//! that commands the base.
+//!
+//! Each tick [`Drive::step`] turns the mission's target into a base command:
+//!
+//! - **target-based driving**: a map-frame goal is turned into PICO's frame
+//!   (the seed's difference vector and inverse rotation) to decide how far to
+//!   turn and where to aim; PICO turns towards a goal first, then drives,
+//!   correcting its heading on the way;
+//! - **S-curve** velocity changes on every axis ([`scurve`]);
+//! - the **potential field** ([`field`]) pushes PICO away from anything close;
+//! - **hard limits** whatever the input: 0.5 m/s, 1.2 rad/s, acceleration and
+//!   jerk caps, and a stop when something is inside the footprint margin in
+//!   the direction of motion. Targets with absurd numbers are refused and
+//!   counted, never obeyed.
+//! - the supervisor's **recovery motion**: on an escalated standstill alert, a
+//!   slow turn in place where there is clearance.
+
+pub mod field;
+pub mod io;
+pub mod scurve;
+
+use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
+use scurve::SCurve;
+use serde::Deserialize;
+
+/// Drive's parameters (`config/drive.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct DriveConfig {
+    /// Top translational speed (never above PICO's 0.5 m/s).
+    pub max_speed_mps: f64,
+    /// Top rotation rate (never above PICO's 1.2 rad/s).
+    pub max_turn_radps: f64,
+    /// Translational acceleration limit.
+    pub max_accel_mps2: f64,
+    /// Rotational acceleration limit.
+    pub max_alpha_radps2: f64,
+    /// Jerk limit, translation (m/s³) — the S-curve.
+    pub max_jerk_mps3: f64,
+    /// Jerk limit, rotation (rad/s³).
+    pub max_jerk_radps3: f64,
+    /// A goal farther off the heading than this is turned to before driving.
+    pub turn_first_rad: f64,
+    /// Heading correction gain while driving (rad/s per rad).
+    pub heading_gain: f64,
+    /// A GoTo goal closer than this is reached.
+    pub goal_tolerance_m: f64,
+    /// Points within this distance of the footprint repel.
+    pub field_region_m: f32,
+    /// Strength of the repulsion.
+    pub field_gain: f32,
+    /// Largest velocity the repulsion adds, m/s.
+    pub field_max_mps: f32,
+    /// A point this close to the footprint in the direction of motion stops it.
+    pub stop_margin_m: f32,
+    /// Static friction the base must overcome, forward (m/s): smaller non-zero
+    /// commands are raised to it, as the seed's Drivecontrol did with the
+    /// friction it measured on the real PICO.
+    pub min_speed_x_mps: f64,
+    /// Static friction sideways (m/s).
+    pub min_speed_y_mps: f64,
+    /// Static friction in rotation (rad/s).
+    pub min_turn_radps: f64,
+    /// Recovery: rotation rate of the turn in place.
+    pub recovery_turn_radps: f64,
+    /// Recovery: how long the turn lasts, s.
+    pub recovery_s: f64,
+    /// Recovery: the turn needs this clearance around the footprint, m.
+    pub recovery_clearance_m: f32,
+}
+
+impl Default for DriveConfig {
+    fn default() -> Self {
+        Self {
+            max_speed_mps: 0.5,
+            max_turn_radps: 1.2,
+            max_accel_mps2: 0.8,
+            max_alpha_radps2: 2.5,
+            max_jerk_mps3: 4.0,
+            max_jerk_radps3: 12.0,
+            turn_first_rad: 0.5,
+            heading_gain: 1.5,
+            goal_tolerance_m: 0.05,
+            field_region_m: 0.3,
+            field_gain: 0.3,
+            field_max_mps: 0.2,
+            stop_margin_m: 0.015,
+            min_speed_x_mps: 0.035,
+            min_speed_y_mps: 0.055,
+            min_turn_radps: 0.025,
+            recovery_turn_radps: 0.4,
+            recovery_s: 3.0,
+            recovery_clearance_m: 0.1,
+        }
+    }
+}
+
+/// Where the goal lies in PICO's frame: the seed's target-based driving.
+pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
+    // Difference vector in the map frame, then the inverse of PICO's rotation.
+    let (dx, dy) = (gx - pose.x_m, gy - pose.y_m);
+    let (s, c) = pose.yaw_rad.sin_cos();
+    (c * dx + s * dy, -s * dx + c * dy)
+}
+
+fn wrap(a: f64) -> f64 {
+    let r = a.rem_euclid(std::f64::consts::TAU);
+    if r > std::f64::consts::PI {
+        r - std::f64::consts::TAU
+    } else {
+        r
+    }
+}
+
+/// What drive did this tick, for logs and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StepNotes {
+    /// The target was refused (absurd numbers).
+    pub refused: bool,
+    /// The footprint stop cut the translation.
+    pub stopped: bool,
+    /// A recovery turn is under way.
+    pub recovering: bool,
+    /// A GoTo or Face goal is reached.
+    pub arrived: bool,
+}
+
+/// Drive's state.
+#[derive(Debug, Clone)]
+pub struct Drive {
+    cfg: DriveConfig,
+    vx: SCurve,
+    vy: SCurve,
+    wz: SCurve,
+    /// Targets refused so far.
+    pub refused: u64,
+    recovery_until_s: Option<f64>,
+    recovery_pending: bool,
+}
+
+impl Drive {
+    /// Drive at rest.
+    pub fn new(cfg: DriveConfig) -> Self {
+        let v = cfg.max_speed_mps.min(0.5);
+        let w = cfg.max_turn_radps.min(1.2);
+        Self {
+            vx: SCurve::new(v, cfg.max_accel_mps2, cfg.max_jerk_mps3),
+            vy: SCurve::new(v, cfg.max_accel_mps2, cfg.max_jerk_mps3),
+            wz: SCurve::new(w, cfg.max_alpha_radps2, cfg.max_jerk_radps3),
+            cfg,
+            refused: 0,
+            recovery_until_s: None,
+            recovery_pending: false,
+        }
+    }
+
+    /// The supervisor escalated a standstill: turn in place where clear.
+    pub fn request_recovery(&mut self) {
+        self.recovery_pending = true;
+    }
+
+    fn desired(
+        &self,
+        target: &DriveTarget,
+        pose: Option<&Pose>,
+        notes: &mut StepNotes,
+    ) -> (f64, f64, f64) {
+        let cfg = &self.cfg;
+        let cap = if target.max_speed_mps > 0.0 {
+            (target.max_speed_mps as f64).min(cfg.max_speed_mps)
+        } else {
+            cfg.max_speed_mps
+        };
+        match target.mode() {
+            Ok(DriveMode::Velocity) => (
+                target.vx_mps as f64,
+                target.vy_mps as f64,
+                target.wz_radps as f64,
+            ),
+            Ok(DriveMode::GoTo) => {
+                let Some(pose) = pose else {
+                    return (0.0, 0.0, 0.0);
+                };
+                let (lx, ly) = goal_in_robot_frame(pose, target.x_m, target.y_m);
+                let dist = lx.hypot(ly);
+                if dist < cfg.goal_tolerance_m {
+                    notes.arrived = true;
+                    return (0.0, 0.0, 0.0);
+                }
+                let bearing = ly.atan2(lx);
+                let wz = self
+                    .wz
+                    .approach_speed(bearing)
+                    .clamp(-cfg.max_turn_radps, cfg.max_turn_radps);
+                if bearing.abs() > cfg.turn_first_rad && dist > 0.15 {
+                    // Rotate towards the next point, then drive (the seed's two states).
+                    return (0.0, 0.0, wz);
+                }
+                let speed = self.vx.approach_speed(dist).min(cap);
+                // Holonomic: aim straight at the goal, heading corrected meanwhile.
+                (
+                    speed * lx / dist,
+                    speed * ly / dist,
+                    (cfg.heading_gain * bearing).clamp(-cfg.max_turn_radps, cfg.max_turn_radps),
+                )
+            }
+            Ok(DriveMode::Face) => {
+                let Some(pose) = pose else {
+                    return (0.0, 0.0, 0.0);
+                };
+                let err = wrap(target.yaw_rad - pose.yaw_rad);
+                if err.abs() < 0.01 {
+                    notes.arrived = true;
+                }
+                (0.0, 0.0, self.wz.approach_speed(err))
+            }
+            Ok(DriveMode::Idle | DriveMode::Halt) | Err(_) => (0.0, 0.0, 0.0),
+        }
+    }
+
+    /// One tick: the command for the base given the mission's target, the pose
+    /// (map frame, if any), the conditioned scan points and the sim time.
+    pub fn step(
+        &mut self,
+        target: &DriveTarget,
+        pose: Option<&Pose>,
+        beams: &[Beam],
+        t_s: f64,
+        dt: f64,
+    ) -> (BaseCommand, StepNotes) {
+        let cfg = self.cfg.clone();
+        let mut notes = StepNotes::default();
+        let sane = [target.x_m, target.y_m].iter().all(|v| v.abs() < 1e4)
+            && [
+                target.vx_mps,
+                target.vy_mps,
+                target.wz_radps,
+                target.max_speed_mps,
+            ]
+            .iter()
+            .all(|v| v.abs() < 100.0)
+            && target.mode().is_ok();
+        let target = if sane {
+            *target
+        } else {
+            self.refused += 1;
+            notes.refused = true;
+            DriveTarget::with_mode(DriveMode::Halt)
+        };
+        let halt = target.mode() == Ok(DriveMode::Halt);
+        let (mut dx, mut dy, mut dw) = self.desired(&target, pose, &mut notes);
+        if self.recovery_pending {
+            let clear = beams
+                .iter()
+                .all(|b| field::footprint_distance(b.x_m, b.y_m) > cfg.recovery_clearance_m);
+            if clear {
+                self.recovery_until_s = Some(t_s + cfg.recovery_s);
+                self.recovery_pending = false;
+            }
+        }
+        if let Some(until) = self.recovery_until_s {
+            if t_s < until {
+                notes.recovering = true;
+                (dx, dy, dw) = (0.0, 0.0, cfg.recovery_turn_radps);
+            } else {
+                self.recovery_until_s = None;
+            }
+        }
+        let speed = dx.hypot(dy);
+        if target.avoid != 0 && speed > 1e-3 {
+            // The field steers PICO sideways, away from what is near; it does
+            // not brake (the footprint stop and the approach speeds do), so
+            // walls alongside, seen only ahead, cannot hold PICO back.
+            let (fx, fy) =
+                field::repulsion(beams, cfg.field_region_m, cfg.field_gain, cfg.field_max_mps);
+            let (ux, uy) = (dx / speed, dy / speed);
+            let along = fx as f64 * ux + fy as f64 * uy;
+            dx += fx as f64 - along * ux;
+            dy += fy as f64 - along * uy;
+        }
+        // Hard limits on the request.
+        let speed = dx.hypot(dy);
+        let lim = cfg.max_speed_mps.min(0.5);
+        if speed > lim {
+            dx *= lim / speed;
+            dy *= lim / speed;
+        }
+        let dw = dw.clamp(-cfg.max_turn_radps.min(1.2), cfg.max_turn_radps.min(1.2));
+        let (mut vx, mut vy, vw);
+        if halt {
+            self.vx = SCurve {
+                v: 0.0,
+                a: 0.0,
+                ..self.vx
+            };
+            self.vy = SCurve {
+                v: 0.0,
+                a: 0.0,
+                ..self.vy
+            };
+            self.wz = SCurve {
+                v: 0.0,
+                a: 0.0,
+                ..self.wz
+            };
+            (vx, vy, vw) = (0.0, 0.0, 0.0);
+        } else {
+            vx = self.vx.drive(dx, dt);
+            vy = self.vy.drive(dy, dt);
+            vw = self.wz.drive(dw, dt);
+        }
+        // The footprint stop: the motion may not bring anything closer than the
+        // margin (sliding along a wall it is already near is fine). Only the
+        // offending axis is stopped when the other alone is safe.
+        if self.blocks(beams, vx, vy) {
+            notes.stopped = true;
+            if !self.blocks(beams, vx, 0.0) {
+                vy = 0.0;
+                self.vy = SCurve {
+                    v: 0.0,
+                    a: 0.0,
+                    ..self.vy
+                };
+            } else if !self.blocks(beams, 0.0, vy) {
+                vx = 0.0;
+                self.vx = SCurve {
+                    v: 0.0,
+                    a: 0.0,
+                    ..self.vx
+                };
+            } else {
+                vx = 0.0;
+                vy = 0.0;
+                self.vx = SCurve {
+                    v: 0.0,
+                    a: 0.0,
+                    ..self.vx
+                };
+                self.vy = SCurve {
+                    v: 0.0,
+                    a: 0.0,
+                    ..self.vy
+                };
+            }
+        }
+        // Turning may not sweep a corner of the footprint into anything.
+        let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
+            notes.stopped = true;
+            self.wz = SCurve {
+                v: 0.0,
+                a: 0.0,
+                ..self.wz
+            };
+            0.0
+        } else {
+            vw
+        };
+        // Small commands would not overcome static friction: raise them to it.
+        let unstick = |v: f64, min: f64| {
+            if v != 0.0 && v.abs() < min && v.abs() > 1e-3 {
+                min.copysign(v)
+            } else {
+                v
+            }
+        };
+        let (vx, vy, vw) = (
+            unstick(vx, cfg.min_speed_x_mps),
+            unstick(vy, cfg.min_speed_y_mps),
+            unstick(vw, cfg.min_turn_radps),
+        );
+        let cmd = BaseCommand {
+            vx_mps: vx,
+            vy_mps: vy,
+            wz_radps: vw,
+            ..Default::default()
+        };
+        (cmd, notes)
+    }
+}
+
+impl Drive {
+    /// Whether turning at `wz` for the next 0.3 s (at least 0.05 rad) would
+    /// bring the footprint closer than the stop margin to anything seen, and
+    /// closer than it is now.
+    fn turn_blocked(&self, beams: &[Beam], wz: f64) -> bool {
+        let angle = (wz.abs() * 0.3).max(0.05).copysign(wz) as f32;
+        let now = beams
+            .iter()
+            .map(|b| field::footprint_distance(b.x_m, b.y_m))
+            .fold(f32::INFINITY, f32::min);
+        let turned = (1..=4)
+            .flat_map(|k| {
+                let (s, c) = (angle * k as f32 / 4.0).sin_cos();
+                // A point seen from a footprint turned by `a` is the point turned by `-a`.
+                beams.iter().map(move |b| {
+                    field::footprint_distance(c * b.x_m + s * b.y_m, -s * b.x_m + c * b.y_m)
+                })
+            })
+            .fold(f32::INFINITY, f32::min);
+        turned < self.cfg.stop_margin_m && turned < now - 1e-3
+    }
+
+    /// Whether moving at (vx, vy) would bring the footprint closer than the
+    /// stop margin to anything seen.
+    fn blocks(&self, beams: &[Beam], vx: f64, vy: f64) -> bool {
+        let v = vx.hypot(vy);
+        if v <= 1e-6 {
+            return false;
+        }
+        let (ux, uy) = ((vx / v) as f32, (vy / v) as f32);
+        let horizon = 0.02 + v as f32 * 0.3;
+        let now = beams
+            .iter()
+            .map(|b| field::footprint_distance(b.x_m, b.y_m))
+            .fold(f32::INFINITY, f32::min);
+        let swept = beams
+            .iter()
+            .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
+            .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
+            .fold(f32::INFINITY, f32::min);
+        swept < self.cfg.stop_margin_m && swept < now - 1e-3
+    }
+}
+
+/// Distance from the footprint swept `horizon` metres along (ux, uy) to a point.
+fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f32 {
+    // Sample the sweep: the footprint moved 0, ¼, ½, ¾, 1 of the way.
+    (0..=4)
+        .map(|k| {
+            let s = horizon * k as f32 / 4.0;
+            field::footprint_distance(x - ux * s, y - uy * s)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_goal_is_turned_into_the_robot_frame() {
+        // PICO at (1, 1) facing +y; a goal at (1, 3) lies 2 m straight ahead,
+        // one at (0, 1) 1 m to its left.
+        let pose = Pose::new(
+            1.0,
+            1.0,
+            std::f64::consts::FRAC_PI_2,
+            pico_ipc_types::LocaliserStatus::Tracking,
+        );
+        let (x, y) = goal_in_robot_frame(&pose, 1.0, 3.0);
+        assert!((x - 2.0).abs() < 1e-12 && y.abs() < 1e-12);
+        let (x, y) = goal_in_robot_frame(&pose, 0.0, 1.0);
+        assert!(x.abs() < 1e-12 && (y - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn absurd_targets_are_refused_and_counted() {
+        let mut d = Drive::new(DriveConfig::default());
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.vx_mps = 1e9;
+        let (cmd, notes) = d.step(&t, None, &[], 0.0, 1.0 / 30.0);
+        assert!(notes.refused);
+        assert_eq!(d.refused, 1);
+        assert_eq!((cmd.vx_mps, cmd.vy_mps, cmd.wz_radps), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn limits_hold_whatever_is_asked() {
+        let mut d = Drive::new(DriveConfig::default());
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.vx_mps = 3.0;
+        t.vy_mps = 3.0;
+        t.wz_radps = 9.0;
+        for k in 0..200 {
+            let (c, _) = d.step(&t, None, &[], k as f64 / 30.0, 1.0 / 30.0);
+            assert!(c.vx_mps.hypot(c.vy_mps) <= 0.5 + 1e-9 && c.wz_radps.abs() <= 1.2 + 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_wall_ahead_stops_forward_motion_but_not_sideways() {
+        let mut d = Drive::new(DriveConfig::default());
+        let wall: Vec<Beam> = (0..50)
+            .map(|i| Beam {
+                x_m: 0.2,
+                y_m: -0.5 + i as f32 * 0.02,
+                range_m: 0.3,
+                index: i,
+            })
+            .collect();
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.vx_mps = 0.3;
+        t.avoid = 0;
+        let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
+        assert!(n.stopped && c.vx_mps == 0.0);
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.vy_mps = 0.3;
+        t.avoid = 0;
+        let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
+        assert!(!n.stopped && c.vy_mps > 0.0);
+    }
+}

@@ -1,0 +1,458 @@
+//! The escape-room state chart.
+//!
+//! Primary strategy: **Scan** (turn in place until a doorway gap has been seen
+//! consistently), **ToDoor** (drive to a point in front of the doorway, facing
+//! it), **Through** (drive through the doorway and down the corridor, the
+//! potential field keeping PICO off the walls). Fallback — the seed's wall
+//! follower: **FindWall** (drive ahead to a wall), **AlignWall** (turn so the
+//! wall is on the right), **Follow** (keep it at a set distance), **Corner**
+//! (turn left when something is ahead), **IntoGap** (turn right into an
+//! opening on the right), then follow the corridor's wall to the finish.
+
+use crate::chart::Chart;
+use crate::scan::{point_towards, range_towards};
+use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, Features, Pose};
+use serde::Deserialize;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+/// Which strategy the escape chart starts with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// Find the exit from the doorway gaps and drive out; wall-follow if none.
+    FindExit,
+    /// The seed's wall follower only.
+    WallFollower,
+}
+
+/// The escape chart's parameters (`[escape]` in `config/mission.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct EscapeConfig {
+    /// Which strategy to start with.
+    pub strategy: Strategy,
+    /// Turn rate while scanning the room, rad/s.
+    pub scan_turn_radps: f32,
+    /// Sightings of one gap before it counts as the exit.
+    pub exit_sightings: u32,
+    /// The approach point lies this far in front of the doorway, m.
+    pub approach_m: f64,
+    /// Speed through the doorway and the corridor, m/s.
+    pub through_speed_mps: f32,
+    /// Wall follower: distance kept to the wall on the right, m.
+    pub follow_distance_m: f32,
+    /// Wall follower: forward speed, m/s.
+    pub follow_speed_mps: f32,
+    /// Wall follower: something this close ahead means a corner, m.
+    pub front_stop_m: f32,
+    /// Wall follower: the right side farther than this is an opening, m.
+    pub opening_m: f32,
+}
+
+impl Default for EscapeConfig {
+    fn default() -> Self {
+        Self {
+            strategy: Strategy::FindExit,
+            scan_turn_radps: 0.8,
+            exit_sightings: 4,
+            approach_m: 0.55,
+            through_speed_mps: 0.45,
+            follow_distance_m: 0.45,
+            follow_speed_mps: 0.3,
+            front_stop_m: 0.55,
+            opening_m: 1.1,
+        }
+    }
+}
+
+/// The states of the escape chart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// Turning in place, looking for the exit.
+    Scan,
+    /// Driving to the point in front of the exit.
+    ToDoor,
+    /// Through the doorway and down the corridor.
+    Through,
+    /// Wall follower: ahead until a wall.
+    FindWall,
+    /// Wall follower: turning so the wall is on the right.
+    AlignWall,
+    /// Wall follower: following the wall on the right.
+    Follow,
+    /// Wall follower: turning left at a corner.
+    Corner,
+    /// Wall follower: stepping past the door post before turning right.
+    PastPost,
+    /// Wall follower: turning right into an opening.
+    IntoGap,
+}
+
+/// A doorway candidate in the odometry frame, averaged over its sightings.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    a: (f64, f64),
+    b: (f64, f64),
+    seen: u32,
+}
+
+/// What the chart wants this tick.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// The target for drive.
+    pub target: DriveTarget,
+}
+
+/// The escape chart.
+#[derive(Debug, Clone)]
+pub struct EscapeMission {
+    cfg: EscapeConfig,
+    /// The chart (state and announcements).
+    pub chart: Chart<State>,
+    candidates: Vec<Candidate>,
+    exit: Option<Candidate>,
+    turned_rad: f64,
+    last_yaw: Option<f64>,
+    goal_yaw: f64,
+    mark: (f64, f64),
+    open_ticks: u32,
+    /// The doorway's middle and outward normal, fixed once PICO stands in front of it.
+    passage: Option<((f64, f64), (f64, f64))>,
+    /// Openings on the right are ignored until PICO is this far from `mark`.
+    blind_m: f64,
+}
+
+fn wrap(a: f64) -> f64 {
+    let r = a.rem_euclid(TAU);
+    if r > PI { r - TAU } else { r }
+}
+
+fn to_world(pose: &Pose, x: f32, y: f32) -> (f64, f64) {
+    let (s, c) = pose.yaw_rad.sin_cos();
+    let (x, y) = (x as f64, y as f64);
+    (pose.x_m + c * x - s * y, pose.y_m + s * x + c * y)
+}
+
+fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
+    (a.0 - b.0).hypot(a.1 - b.1)
+}
+
+fn velocity(vx: f32, vy: f32, wz: f32) -> DriveTarget {
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = vx;
+    t.vy_mps = vy;
+    t.wz_radps = wz;
+    t
+}
+
+fn goto(x: f64, y: f64, speed: f32) -> DriveTarget {
+    let mut t = DriveTarget::with_mode(DriveMode::GoTo);
+    t.x_m = x;
+    t.y_m = y;
+    t.max_speed_mps = speed;
+    t
+}
+
+fn face(yaw: f64) -> DriveTarget {
+    let mut t = DriveTarget::with_mode(DriveMode::Face);
+    t.yaw_rad = yaw;
+    t
+}
+
+impl EscapeMission {
+    /// The chart at its start.
+    pub fn new(cfg: EscapeConfig) -> Self {
+        let start = match cfg.strategy {
+            Strategy::FindExit => State::Scan,
+            Strategy::WallFollower => State::FindWall,
+        };
+        Self {
+            cfg,
+            chart: Chart::new(start),
+            candidates: Vec::new(),
+            exit: None,
+            turned_rad: 0.0,
+            last_yaw: None,
+            goal_yaw: 0.0,
+            mark: (0.0, 0.0),
+            open_ticks: 0,
+            passage: None,
+            blind_m: 0.0,
+        }
+    }
+
+    fn observe_gaps(&mut self, pose: &Pose, features: &Features) {
+        for g in features.gaps() {
+            let a = to_world(pose, g.x0_m, g.y0_m);
+            let b = to_world(pose, g.x1_m, g.y1_m);
+            let hit = self.candidates.iter_mut().find(|c| {
+                (dist(c.a, a) < 0.25 && dist(c.b, b) < 0.25)
+                    || (dist(c.a, b) < 0.25 && dist(c.b, a) < 0.25)
+            });
+            match hit {
+                Some(c) => {
+                    let (a, b) = if dist(c.a, a) < 0.25 { (a, b) } else { (b, a) };
+                    // Recent sightings weigh more: they come from closer and
+                    // carry less odometry drift.
+                    let k = (1.0 / (c.seen as f64 + 1.0)).max(0.25);
+                    c.a = (c.a.0 + (a.0 - c.a.0) * k, c.a.1 + (a.1 - c.a.1) * k);
+                    c.b = (c.b.0 + (b.0 - c.b.0) * k, c.b.1 + (b.1 - c.b.1) * k);
+                    c.seen += 1;
+                }
+                None => self.candidates.push(Candidate { a, b, seen: 1 }),
+            }
+        }
+    }
+
+    /// The doorway's middle, and the unit normal pointing from PICO's side out.
+    fn door(&self, pose: &Pose) -> Option<((f64, f64), (f64, f64))> {
+        let c = self.exit?;
+        let m = ((c.a.0 + c.b.0) / 2.0, (c.a.1 + c.b.1) / 2.0);
+        let (dx, dy) = (c.b.0 - c.a.0, c.b.1 - c.a.1);
+        let len = dx.hypot(dy).max(1e-9);
+        let mut n = (-dy / len, dx / len);
+        if n.0 * (m.0 - pose.x_m) + n.1 * (m.1 - pose.y_m) < 0.0 {
+            n = (-n.0, -n.1);
+        }
+        Some((m, n))
+    }
+
+    /// One tick: what PICO does given the pose (odometry frame), the features
+    /// and the conditioned scan, at sim time `t_s`.
+    pub fn step(
+        &mut self,
+        pose: &Pose,
+        features: &Features,
+        scan: &ConditionedScan,
+        t_s: f64,
+    ) -> Output {
+        let cfg = self.cfg.clone();
+        if let Some(last) = self.last_yaw {
+            self.turned_rad += wrap(pose.yaw_rad - last).abs();
+        }
+        self.last_yaw = Some(pose.yaw_rad);
+        self.observe_gaps(pose, features);
+        let front = range_towards(scan, 0.0, 0.35);
+        let here = (pose.x_m, pose.y_m);
+        let target = match self.chart.state() {
+            State::Scan => {
+                // The nearest well-seen opening is the doorway; deeper ones are
+                // the corridor seen through it.
+                let near =
+                    |c: &Candidate| dist(((c.a.0 + c.b.0) / 2.0, (c.a.1 + c.b.1) / 2.0), here);
+                let best = self
+                    .candidates
+                    .iter()
+                    .filter(|c| c.seen >= cfg.exit_sightings)
+                    .min_by(|a, b| near(a).total_cmp(&near(b)))
+                    .copied();
+                if let Some(c) = best {
+                    self.exit = Some(c);
+                    let w = dist(c.a, c.b);
+                    self.chart
+                        .say(&format!("I see the exit: a {w:.2} m wide doorway"));
+                    self.chart.go(
+                        State::ToDoor,
+                        &format!("a doorway gap was seen {} times", c.seen),
+                        t_s,
+                    );
+                    DriveTarget::with_mode(DriveMode::Idle)
+                } else if self.turned_rad > TAU + 0.3 {
+                    self.chart.say("I found no exit; I will follow the walls");
+                    self.chart
+                        .go(State::FindWall, "a full turn showed no doorway", t_s);
+                    DriveTarget::with_mode(DriveMode::Idle)
+                } else {
+                    velocity(0.0, 0.0, cfg.scan_turn_radps)
+                }
+            }
+            State::ToDoor => {
+                // Keep refining the doorway while approaching it.
+                if let Some(e) = self.exit
+                    && let Some(c) = self.candidates.iter().find(|c| {
+                        dist(c.a, e.a) + dist(c.b, e.b) < 0.5
+                            || dist(c.a, e.b) + dist(c.b, e.a) < 0.5
+                    })
+                {
+                    self.exit = Some(*c);
+                }
+                let Some((m, n)) = self.door(pose) else {
+                    return Output {
+                        target: DriveTarget::with_mode(DriveMode::Idle),
+                    };
+                };
+                let a = (m.0 - n.0 * cfg.approach_m, m.1 - n.1 * cfg.approach_m);
+                if dist(here, a) < 0.06 || dist(here, m) < cfg.approach_m + 0.1 {
+                    self.chart
+                        .go(State::Through, "in front of the doorway", t_s);
+                    self.passage = Some((m, n));
+                    self.goal_yaw = n.1.atan2(n.0);
+                    face(self.goal_yaw)
+                } else if self.chart.in_state_s(t_s) > 40.0 {
+                    self.chart
+                        .go(State::FindWall, "the doorway could not be reached", t_s);
+                    DriveTarget::with_mode(DriveMode::Idle)
+                } else {
+                    goto(a.0, a.1, 0.5)
+                }
+            }
+            State::Through => {
+                let Some((m, n)) = self.passage else {
+                    return Output {
+                        target: DriveTarget::with_mode(DriveMode::Idle),
+                    };
+                };
+                // Until PICO is through, re-measure the doorway's middle from the
+                // gaps seen now (its direction stays fixed).
+                let past = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1 > 0.0;
+                let m = if past {
+                    m
+                } else {
+                    let seen = features
+                        .gaps()
+                        .iter()
+                        .map(|g| {
+                            let (a, b) = (
+                                to_world(pose, g.x0_m, g.y0_m),
+                                to_world(pose, g.x1_m, g.y1_m),
+                            );
+                            ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0)
+                        })
+                        .find(|c| dist(*c, m) < 0.3);
+                    let m = seen.map_or(m, |c| (m.0 + (c.0 - m.0) * 0.3, m.1 + (c.1 - m.1) * 0.3));
+                    self.passage = Some((m, n));
+                    m
+                };
+                self.through(pose, scan, m, n)
+            }
+            State::FindWall => {
+                if front < cfg.front_stop_m {
+                    self.goal_yaw = wrap(pose.yaw_rad + FRAC_PI_2);
+                    self.chart.go(
+                        State::AlignWall,
+                        "a wall ahead: turning to keep it on the right",
+                        t_s,
+                    );
+                    face(self.goal_yaw)
+                } else {
+                    velocity(cfg.follow_speed_mps, 0.0, 0.0)
+                }
+            }
+            State::AlignWall | State::Corner => {
+                if wrap(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
+                    self.chart
+                        .go(State::Follow, "the wall is on the right", t_s);
+                }
+                face(self.goal_yaw)
+            }
+            State::Follow => self.follow(pose, scan, front, t_s),
+            State::PastPost => {
+                if dist(here, self.mark) > 0.35 {
+                    self.goal_yaw = wrap(pose.yaw_rad - FRAC_PI_2);
+                    self.chart.go(
+                        State::IntoGap,
+                        "past the door post: turning right into the opening",
+                        t_s,
+                    );
+                    face(self.goal_yaw)
+                } else {
+                    velocity(cfg.follow_speed_mps, 0.0, 0.0)
+                }
+            }
+            State::IntoGap => {
+                if wrap(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
+                    self.open_ticks = 0;
+                    // The room behind still looks open on the right until PICO
+                    // is in the corridor: openings count again 0.8 m on.
+                    self.mark = (pose.x_m, pose.y_m);
+                    self.blind_m = 0.8;
+                    self.chart.go(
+                        State::Follow,
+                        "facing into the opening: following its right wall",
+                        t_s,
+                    );
+                }
+                face(self.goal_yaw)
+            }
+        };
+        Output { target }
+    }
+
+    /// Through the doorway and along the corridor: face along the passage,
+    /// hold its axis (from the doorway's middle; in the corridor, from the
+    /// walls on both sides) and drive on.
+    fn through(
+        &self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        m: (f64, f64),
+        n: (f64, f64),
+    ) -> DriveTarget {
+        let cfg = &self.cfg;
+        let heading_err = wrap(n.1.atan2(n.0) - pose.yaw_rad);
+        // Cross-track error: how far left of the passage's axis PICO is.
+        let rel = (pose.x_m - m.0, pose.y_m - m.1);
+        let mut left_of_axis = n.0 * rel.1 - n.1 * rel.0;
+        let (dl, dr) = (
+            range_towards(scan, FRAC_PI_2 as f32, 0.05),
+            range_towards(scan, -FRAC_PI_2 as f32, 0.05),
+        );
+        if dl + dr < 1.7 {
+            // Between the corridor's walls: centre between them.
+            left_of_axis = ((dr - dl) / 2.0) as f64;
+        }
+        let vy = (-0.8 * left_of_axis).clamp(-0.1, 0.1) as f32;
+        let wz = (2.0 * heading_err).clamp(-0.8, 0.8) as f32;
+        let vx = if heading_err.abs() < 0.15 {
+            cfg.through_speed_mps
+        } else {
+            0.0
+        };
+        velocity(vx, vy, wz)
+    }
+
+    fn follow(&mut self, pose: &Pose, scan: &ConditionedScan, front: f32, t_s: f64) -> DriveTarget {
+        let cfg = &self.cfg;
+        let right = range_towards(scan, -FRAC_PI_2 as f32, 0.05);
+        if front < cfg.front_stop_m {
+            self.goal_yaw = wrap(pose.yaw_rad + FRAC_PI_2);
+            self.chart
+                .go(State::Corner, "something ahead: turning left", t_s);
+            return face(self.goal_yaw);
+        }
+        let blind = dist((pose.x_m, pose.y_m), self.mark) < self.blind_m;
+        if right > cfg.opening_m && blind {
+            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+        }
+        if right > cfg.opening_m {
+            self.open_ticks += 1;
+            if self.open_ticks >= 3 {
+                self.mark = (pose.x_m, pose.y_m);
+                self.chart
+                    .go(State::PastPost, "an opening on the right", t_s);
+            }
+            // The wall has ended: straight on, no steering towards the opening.
+            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+        }
+        self.open_ticks = 0;
+        if right > cfg.follow_distance_m + 0.3 {
+            // The wall recedes (an opening begins): hold the course.
+            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+        }
+        // Parallel to the wall: the line through the right wall ahead and behind.
+        let wz = match (point_towards(scan, -1.2), point_towards(scan, -1.9)) {
+            (Some(p1), Some(p2)) => {
+                let angle = (p1.1 - p2.1).atan2(p1.0 - p2.0);
+                (1.5 * angle).clamp(-0.6, 0.6)
+            }
+            _ => 0.0,
+        };
+        let err = if right.is_finite() {
+            right - cfg.follow_distance_m
+        } else {
+            0.0
+        };
+        let vy = (-1.2 * err).clamp(-0.15, 0.15);
+        velocity(cfg.follow_speed_mps, vy, wz)
+    }
+}

@@ -1,0 +1,31 @@
+//! Reading distances off the conditioned scan in given directions.
+
+use pico_ipc_types::ConditionedScan;
+
+/// The shortest range seen within `half` rad of `angle` (robot frame), or
+/// `f32::INFINITY` when nothing returns there.
+pub fn range_towards(scan: &ConditionedScan, angle: f32, half: f32) -> f32 {
+    scan.beams()
+        .iter()
+        .filter(|b| {
+            let a = scan.angle_min_rad + b.index as f32 * scan.angle_increment_rad;
+            (a - angle).abs() <= half
+        })
+        .map(|b| b.range_m)
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// The point seen along the beam nearest `angle` (robot frame).
+pub fn point_towards(scan: &ConditionedScan, angle: f32) -> Option<(f32, f32)> {
+    scan.beams()
+        .iter()
+        .min_by(|a, b| {
+            let da = (scan.angle_min_rad + a.index as f32 * scan.angle_increment_rad - angle).abs();
+            let db = (scan.angle_min_rad + b.index as f32 * scan.angle_increment_rad - angle).abs();
+            da.total_cmp(&db)
+        })
+        .filter(|b| {
+            (scan.angle_min_rad + b.index as f32 * scan.angle_increment_rad - angle).abs() < 0.05
+        })
+        .map(|b| (b.x_m, b.y_m))
+}
