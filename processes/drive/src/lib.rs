@@ -62,6 +62,8 @@ pub struct DriveConfig {
     pub min_speed_y_mps: f64,
     /// Static friction in rotation (rad/s).
     pub min_turn_radps: f64,
+    /// Speed at which PICO backs off from a point that blocks a turn, m/s.
+    pub back_off_mps: f64,
     /// Recovery: rotation rate of the turn in place.
     pub recovery_turn_radps: f64,
     /// Recovery: how long the turn lasts, s.
@@ -89,6 +91,7 @@ impl Default for DriveConfig {
             min_speed_x_mps: 0.035,
             min_speed_y_mps: 0.055,
             min_turn_radps: 0.025,
+            back_off_mps: 0.06,
             recovery_turn_radps: 0.4,
             recovery_s: 3.0,
             recovery_clearance_m: 0.1,
@@ -344,7 +347,8 @@ impl Drive {
                 };
             }
         }
-        // Turning may not sweep a corner of the footprint into anything.
+        // Turning may not sweep a corner of the footprint into anything; when
+        // it would, PICO first backs off from the nearest point, slowly.
         let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
             self.wz = SCurve {
@@ -352,6 +356,22 @@ impl Drive {
                 a: 0.0,
                 ..self.wz
             };
+            if vx == 0.0
+                && vy == 0.0
+                && let Some(b) = beams.iter().min_by(|a, b| {
+                    field::footprint_distance(a.x_m, a.y_m)
+                        .total_cmp(&field::footprint_distance(b.x_m, b.y_m))
+                })
+            {
+                let len = b.x_m.hypot(b.y_m).max(1e-6);
+                let (ax, ay) = (
+                    (-b.x_m / len) as f64 * cfg.back_off_mps,
+                    (-b.y_m / len) as f64 * cfg.back_off_mps,
+                );
+                if !self.blocks(beams, ax, ay) {
+                    (vx, vy) = (ax, ay);
+                }
+            }
             0.0
         } else {
             vw

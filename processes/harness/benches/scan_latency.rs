@@ -227,7 +227,7 @@ fn sender(variant: &str, samples: usize) -> Figures {
             }
         }
         "harness" => {
-            let node = Node::new(&NodeArgs::for_tests(&instance, "bench-tx"), 0).unwrap();
+            let mut node = Node::new(&NodeArgs::for_tests(&instance, "bench-tx"), 0).unwrap();
             let mut publisher = node.publisher(&topics::SCAN).unwrap();
             std::thread::sleep(Duration::from_millis(100));
             for seq in 0..total as u64 {

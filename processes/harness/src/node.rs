@@ -49,6 +49,9 @@ pub struct Node {
     heartbeat_period: Duration,
     heartbeat: Publisher<Heartbeat>,
     listeners: Vec<(String, Listener<ipc::Service>)>,
+    /// Every publisher's port: on each heartbeat their history is delivered
+    /// to subscribers that connected after the last sample was sent.
+    outputs: Vec<Rc<dyn iceoryx2::port::update_connections::UpdateConnections>>,
     counters: Rc<Counters>,
     stop: StopSignal,
 }
@@ -96,6 +99,7 @@ impl Node {
             heartbeat_period: args.heartbeat_period(),
             heartbeat,
             listeners: Vec::new(),
+            outputs: Vec::new(),
             counters,
             stop,
         })
@@ -122,8 +126,13 @@ impl Node {
     }
 
     /// A publisher on `topic`, stamping this node's role.
-    pub fn publisher<T: Payload>(&self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError> {
-        Publisher::new(&self.node, topic, self.role, Rc::clone(&self.counters))
+    pub fn publisher<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+    ) -> Result<Publisher<T>, HarnessError> {
+        let publisher = Publisher::new(&self.node, topic, self.role, Rc::clone(&self.counters))?;
+        self.outputs.push(publisher.connections());
+        Ok(publisher)
     }
 
     /// A subscriber on `topic`; for waking topics, [`Node::run`] wakes when it gets data.
@@ -190,6 +199,13 @@ impl Node {
                     tracing::warn!(error = %e, "heartbeat failed");
                 }
                 next_beat = now + self.heartbeat_period;
+                // A subscriber that connected after a publisher's last sample
+                // (a stage started or restarted mid-tick) gets it now, instead
+                // of waiting for a next sample that lockstep will not send
+                // until this one is answered.
+                for port in &self.outputs {
+                    let _ = port.update_connections();
+                }
             }
             let wait_at_most = match on_wake(Wake { inputs, now })? {
                 Flow::Stop => break StopReason::Finished,

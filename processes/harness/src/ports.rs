@@ -3,6 +3,7 @@
 use crate::HarnessError;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
 use pico_ipc_types::{Topic, Validate};
@@ -79,7 +80,7 @@ pub(crate) fn open_event<T>(
 /// subscribers' listeners.
 pub struct Publisher<T: Payload> {
     topic: Topic<T>,
-    port: iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
+    port: Rc<iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>>,
     notifier: Option<Notifier<ipc::Service>>,
     _service: PubSub<T>,
     seq: u64,
@@ -100,10 +101,12 @@ impl<T: Payload> Publisher<T> {
             service: topic.name.to_owned(),
             detail: format!("{e:?}"),
         };
-        let port = service
-            .publisher_builder()
-            .create()
-            .map_err(|e| port_err(&e))?;
+        let port = Rc::new(
+            service
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_err(&e))?,
+        );
         let notifier = if topic.wakes {
             let events = open_event(node, topic)?;
             Some(
@@ -162,15 +165,9 @@ impl<T: Payload> Publisher<T> {
         Ok(delivered)
     }
 
-    /// Delivers the history to late subscribers without publishing anything new.
-    pub fn update_connections(&self) -> Result<(), HarnessError> {
-        use iceoryx2::port::update_connections::UpdateConnections;
-        self.port
-            .update_connections()
-            .map_err(|e| HarnessError::Send {
-                service: self.topic.name.to_owned(),
-                detail: format!("{e:?}"),
-            })
+    /// The port, for the node to deliver history to late subscribers.
+    pub(crate) fn connections(&self) -> Rc<dyn UpdateConnections> {
+        Rc::clone(&self.port) as Rc<dyn UpdateConnections>
     }
 }
 

@@ -282,7 +282,7 @@ impl EscapeMission {
                     };
                 };
                 let a = (m.0 - n.0 * cfg.approach_m, m.1 - n.1 * cfg.approach_m);
-                if dist(here, a) < 0.06 || dist(here, m) < cfg.approach_m + 0.1 {
+                if dist(here, a) < 0.06 {
                     self.chart
                         .go(State::Through, "in front of the doorway", t_s);
                     self.passage = Some((m, n));
@@ -401,7 +401,7 @@ impl EscapeMission {
             // Between the corridor's walls: centre between them.
             left_of_axis = ((dr - dl) / 2.0) as f64;
         }
-        let vy = (-0.8 * left_of_axis).clamp(-0.1, 0.1) as f32;
+        let vy = (-1.5 * left_of_axis).clamp(-0.12, 0.12) as f32;
         let wz = (2.0 * heading_err).clamp(-0.8, 0.8) as f32;
         let vx = if heading_err.abs() < 0.15 {
             cfg.through_speed_mps

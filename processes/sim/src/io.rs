@@ -173,7 +173,6 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
     let mut started: Option<Instant> = None;
     let mut last_wake: Option<Instant> = None;
     let mut published_at = None::<Instant>;
-    let mut last_refresh = None::<Instant>;
     let mut latest: Option<(u64, Twist)> = None;
     let mut any_command = false;
     let reason = node.run(|wake| -> Result<Flow, SimRunError> {
@@ -183,7 +182,6 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
             started = Some(now);
             out.publish_tick(&mut sim)?;
             published_at = Some(now);
-            last_refresh = Some(now);
             return Ok(Flow::WaitAtMost(match clock {
                 ClockMode::Realtime => period,
                 ClockMode::Lockstep => Duration::from_millis(50),
@@ -228,15 +226,8 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
                     tracing::debug!(tick = sim.tick(), "late tick: no command in time");
                     true
                 } else {
-                    // Late joiners get the current tick's samples from the history.
-                    if last_refresh.is_none_or(|r| {
-                        now.saturating_duration_since(r) >= Duration::from_millis(50)
-                    }) {
-                        out.scan.update_connections()?;
-                        out.odometry.update_connections()?;
-                        out.truth.update_connections()?;
-                        last_refresh = Some(now);
-                    }
+                    // (Late joiners get this tick's samples from the history:
+                    // the harness delivers it on every heartbeat.)
                     return Ok(Flow::WaitAtMost(
                         (limit - waited).min(Duration::from_millis(50)),
                     ));
