@@ -194,7 +194,7 @@ impl EscapeMission {
                     let (a, b) = if dist(c.a, a) < 0.25 { (a, b) } else { (b, a) };
                     // Recent sightings weigh more: they come from closer and
                     // carry less odometry drift.
-                    let k = (1.0 / (c.seen as f64 + 1.0)).max(0.25);
+                    let k = (1.0 / (c.seen as f64 + 1.0)).max(0.05);
                     c.a = (c.a.0 + (a.0 - c.a.0) * k, c.a.1 + (a.1 - c.a.1) * k);
                     c.b = (c.b.0 + (b.0 - c.b.0) * k, c.b.1 + (b.1 - c.b.1) * k);
                     c.seen += 1;
@@ -236,14 +236,16 @@ impl EscapeMission {
         let here = (pose.x_m, pose.y_m);
         let target = match self.chart.state() {
             State::Scan => {
-                // The nearest well-seen opening is the doorway; deeper ones are
-                // the corridor seen through it.
+                // The best-seen opening is the doorway; of openings seen about
+                // as often, the nearest (deeper ones are the corridor seen
+                // through the doorway).
+                let most = self.candidates.iter().map(|c| c.seen).max().unwrap_or(0);
                 let near =
                     |c: &Candidate| dist(((c.a.0 + c.b.0) / 2.0, (c.a.1 + c.b.1) / 2.0), here);
                 let best = self
                     .candidates
                     .iter()
-                    .filter(|c| c.seen >= cfg.exit_sightings)
+                    .filter(|c| c.seen >= cfg.exit_sightings && 2 * c.seen >= most)
                     .min_by(|a, b| near(a).total_cmp(&near(b)))
                     .copied();
                 if let Some(c) = best {
@@ -282,7 +284,7 @@ impl EscapeMission {
                     };
                 };
                 let a = (m.0 - n.0 * cfg.approach_m, m.1 - n.1 * cfg.approach_m);
-                if dist(here, a) < 0.06 {
+                if dist(here, a) < 0.1 {
                     self.chart
                         .go(State::Through, "in front of the doorway", t_s);
                     self.passage = Some((m, n));
