@@ -292,21 +292,9 @@ impl Drive {
         let dw = dw.clamp(-cfg.max_turn_radps.min(1.2), cfg.max_turn_radps.min(1.2));
         let (mut vx, mut vy, vw);
         if halt {
-            self.vx = SCurve {
-                v: 0.0,
-                a: 0.0,
-                ..self.vx
-            };
-            self.vy = SCurve {
-                v: 0.0,
-                a: 0.0,
-                ..self.vy
-            };
-            self.wz = SCurve {
-                v: 0.0,
-                a: 0.0,
-                ..self.wz
-            };
+            self.vx.halt();
+            self.vy.halt();
+            self.wz.halt();
             (vx, vy, vw) = (0.0, 0.0, 0.0);
         } else {
             vx = self.vx.drive(dx, dt);
@@ -320,42 +308,22 @@ impl Drive {
             notes.stopped = true;
             if !self.blocks(beams, vx, 0.0) {
                 vy = 0.0;
-                self.vy = SCurve {
-                    v: 0.0,
-                    a: 0.0,
-                    ..self.vy
-                };
+                self.vy.halt();
             } else if !self.blocks(beams, 0.0, vy) {
                 vx = 0.0;
-                self.vx = SCurve {
-                    v: 0.0,
-                    a: 0.0,
-                    ..self.vx
-                };
+                self.vx.halt();
             } else {
                 vx = 0.0;
                 vy = 0.0;
-                self.vx = SCurve {
-                    v: 0.0,
-                    a: 0.0,
-                    ..self.vx
-                };
-                self.vy = SCurve {
-                    v: 0.0,
-                    a: 0.0,
-                    ..self.vy
-                };
+                self.vx.halt();
+                self.vy.halt();
             }
         }
         // Turning may not sweep a corner of the footprint into anything; when
         // it would, PICO first backs off from the nearest point, slowly.
         let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
-            self.wz = SCurve {
-                v: 0.0,
-                a: 0.0,
-                ..self.wz
-            };
+            self.wz.halt();
             if vx == 0.0
                 && vy == 0.0
                 && let Some(b) = beams.iter().min_by(|a, b| {

@@ -15,19 +15,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    pico_harness::logging::init();
-    let cfg = match pico_harness::config::load_or_default(cli.config.as_deref()) {
-        Ok(c) => c,
-        Err(e) => {
-            tracing::error!("{e}");
-            return ExitCode::from(2);
-        }
-    };
-    match pico_drive::io::run(&cli.node, &cfg) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e}");
-            ExitCode::FAILURE
-        }
-    }
+    pico_harness::process_main(cli.config.as_deref(), |cfg| {
+        pico_drive::io::run(&cli.node, &cfg)
+    })
 }

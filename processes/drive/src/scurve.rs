@@ -58,6 +58,12 @@ impl SCurve {
         self.v
     }
 
+    /// Stops the axis at once (a hard stop, not an S-curve).
+    pub fn halt(&mut self) {
+        self.v = 0.0;
+        self.a = 0.0;
+    }
+
     /// "Drive distance": the velocity to command with `remaining` distance to
     /// go, so the axis arrives and stops; feed it to [`SCurve::drive`].
     pub fn approach_speed(&self, remaining: f64) -> f64 {

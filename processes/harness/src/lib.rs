@@ -52,3 +52,33 @@ pub use ports::{Publisher, Subscriber};
 pub use signals::StopSignal;
 
 pub use pico_ipc_types::Topic;
+
+/// The `main` of a process with a TOML configuration: installs the logs,
+/// loads `config` (defaults when `None`), runs `run` with it and turns the
+/// outcome into the exit status — 0 when it stops cleanly, 2 for a bad
+/// configuration (the error names the file, the key and what was expected),
+/// 1 for a runtime error.
+pub fn process_main<C, E>(
+    config: Option<&std::path::Path>,
+    run: impl FnOnce(C) -> Result<(), E>,
+) -> std::process::ExitCode
+where
+    C: serde::de::DeserializeOwned + Default,
+    E: std::fmt::Display,
+{
+    logging::init();
+    let cfg = match config::load_or_default(config) {
+        Ok(c) => c,
+        Err(e) => {
+            tracing::error!("{e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    match run(cfg) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

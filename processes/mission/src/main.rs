@@ -43,29 +43,15 @@ struct MissionConfig {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    pico_harness::logging::init();
-    let mut cfg: MissionConfig = match pico_harness::config::load_or_default(cli.config.as_deref())
-    {
-        Ok(c) => c,
-        Err(e) => {
-            tracing::error!("{e}");
-            return ExitCode::from(2);
+    pico_harness::process_main(cli.config.as_deref(), |mut cfg: MissionConfig| {
+        if let Some(s) = cli.strategy {
+            cfg.escape.strategy = match s {
+                StrategyArg::FindExit => pico_mission::escape::Strategy::FindExit,
+                StrategyArg::WallFollower => pico_mission::escape::Strategy::WallFollower,
+            };
         }
-    };
-    if let Some(s) = cli.strategy {
-        cfg.escape.strategy = match s {
-            StrategyArg::FindExit => pico_mission::escape::Strategy::FindExit,
-            StrategyArg::WallFollower => pico_mission::escape::Strategy::WallFollower,
-        };
-    }
-    let result = match cli.chart {
-        ChartArg::Escape => pico_mission::io::run_escape(&cli.node, &cfg.escape),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e}");
-            ExitCode::FAILURE
+        match cli.chart {
+            ChartArg::Escape => pico_mission::io::run_escape(&cli.node, &cfg.escape),
         }
-    }
+    })
 }
