@@ -52,6 +52,9 @@ enum ModeArg {
         #[arg(long)]
         stop_at: Option<u64>,
     },
+    /// Publish an idle drive target for every conditioned scan: a mission
+    /// that keeps PICO still (for the no-stall rule's test).
+    Hold,
     /// Print every scan received on `sensors/scan` as `tick=<t> seq=<s> pid=<p>`.
     Listen {
         /// Stop after this many samples (default: never).
@@ -84,6 +87,7 @@ impl From<Cli> for ProbeConfig {
                 .collect(),
             },
             ModeArg::Listen { count } => Mode::Listen { count },
+            ModeArg::Hold => Mode::Hold,
             ModeArg::Drive {
                 vx,
                 vy,

@@ -7,7 +7,7 @@
 
 use anyhow::Context;
 use pico_harness::{Flow, Node, NodeArgs};
-use pico_ipc_types::{BaseCommand, Header, RawScan, SCAN_BEAMS, topics};
+use pico_ipc_types::{BaseCommand, DriveMode, DriveTarget, Header, RawScan, SCAN_BEAMS, topics};
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -47,6 +47,8 @@ pub enum Mode {
         /// From this tick on, zero.
         stop_at: Option<u64>,
     },
+    /// Publish an idle drive target every tick (a mission keeping PICO still).
+    Hold,
     /// Print received scans.
     Listen {
         /// Stop after this many.
@@ -90,6 +92,7 @@ pub fn run(cfg: ProbeConfig) -> anyhow::Result<()> {
             wz,
             stop_at,
         } => drive(&mut node, [vx, vy, wz], stop_at),
+        Mode::Hold => hold(&mut node),
     }
 }
 
@@ -173,55 +176,36 @@ fn listen(node: &mut Node, count: Option<u64>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// How long a recovery motion lasts, ticks (3 s at 30 Hz).
-const RECOVERY_TICKS: u64 = 90;
-/// Rotation rate of the recovery motion, rad/s.
-const RECOVERY_RADPS: f64 = 0.4;
-/// The recovery turns only when nothing is closer than this to the sensor.
-const RECOVERY_CLEARANCE_M: f32 = 0.3;
-
-/// Whether a scan shows room to turn in place: every real return (dust and
-/// no-return readings below 0.1 m excluded) lies beyond the clearance.
-pub fn clear_to_turn(scan: &RawScan) -> bool {
-    scan.ranges()
-        .iter()
-        .filter(|&&r| r > 0.1)
-        .all(|&r| r > RECOVERY_CLEARANCE_M)
-}
-
 fn drive(node: &mut Node, v: [f64; 3], stop_at: Option<u64>) -> anyhow::Result<()> {
     let mut scans = node.subscribe(&topics::SCAN)?;
-    let mut alerts = node.subscribe(&topics::ALERT)?;
     let mut commands = node.publisher(&topics::BASE_COMMAND)?;
-    // Standing in for drive (issue 6): the supervisor's escalation asks for a
-    // slow rotation in place, carried out only where there is clearance.
-    let mut recovering_until: Option<u64> = None;
-    let mut escalated = false;
     node.run(|_wake| {
-        while let Some(alert) = alerts.receive()? {
-            if alert.kind() == Ok(pico_ipc_types::AlertKind::StandstillEscalated) {
-                escalated = true;
-            }
-        }
         while let Some(scan) = scans.receive()? {
             let tick = scan.header.tick;
-            if escalated && clear_to_turn(&scan) {
-                tracing::warn!(tick, "recovery motion on the supervisor's escalation");
-                recovering_until = Some(tick + RECOVERY_TICKS);
-                escalated = false;
-            }
             let moving = stop_at.is_none_or(|s| tick < s);
-            let [vx, vy, wz] = match recovering_until {
-                Some(until) if tick < until => [0.0, 0.0, RECOVERY_RADPS],
-                _ if moving => v,
-                _ => [0.0; 3],
-            };
+            let [vx, vy, wz] = if moving { v } else { [0.0; 3] };
             commands.publish(BaseCommand {
                 header: scan.header,
                 vx_mps: vx,
                 vy_mps: vy,
                 wz_radps: wz,
             })?;
+        }
+        Ok::<_, anyhow::Error>(Flow::Wait)
+    })?;
+    Ok(())
+}
+
+/// Stands in for a mission that wants PICO to stand still: an idle drive
+/// target for every conditioned scan's tick.
+fn hold(node: &mut Node) -> anyhow::Result<()> {
+    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
+    let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
+    node.run(|_wake| {
+        while let Some(scan) = scans.receive()? {
+            let mut t = DriveTarget::with_mode(DriveMode::Idle);
+            t.header = scan.header;
+            targets.publish(t)?;
         }
         Ok::<_, anyhow::Error>(Flow::Wait)
     })?;
