@@ -57,6 +57,21 @@ pub enum Cmd {
         #[arg(long, default_value = "default")]
         instance: String,
     },
+    /// The shortest route on a point map (the planner's algorithm, offline).
+    Plan {
+        /// The point map (JSON).
+        pointmap: PathBuf,
+        /// Start point id.
+        from: usize,
+        /// Goal point id.
+        to: usize,
+        /// Paths to treat as blocked, as `A-B`.
+        #[arg(long, num_args = 1..)]
+        block: Vec<String>,
+        /// The map that places cabinet points (default: `NAME.json` beside `NAME.points.json`).
+        #[arg(long)]
+        map: Option<PathBuf>,
+    },
     /// Stop a running set.
     Stop {
         /// The instance (default: the only one running).

@@ -80,6 +80,13 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             }
             Err(e) => fail(&e),
         },
+        Cmd::Plan {
+            pointmap,
+            from,
+            to,
+            block,
+            map,
+        } => plan(&pointmap, from, to, &block, map),
         Cmd::Stop { instance } => control(instance.as_deref(), ControlKind::Stop, ""),
         Cmd::Status { instance } => control(instance.as_deref(), ControlKind::Status, ""),
         Cmd::Restart { name, instance } => {
@@ -96,6 +103,70 @@ fn control(instance: Option<&str>, kind: ControlKind, name: &str) -> ExitCode {
         }
         Err(e) => {
             tracing::error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn plan(
+    pointmap: &std::path::Path,
+    from: usize,
+    to: usize,
+    block: &[String],
+    map: Option<PathBuf>,
+) -> ExitCode {
+    let bad = |msg: String| {
+        tracing::error!("{msg}");
+        ExitCode::from(2)
+    };
+    let mut blocked = Vec::new();
+    for b in block {
+        let parsed = b
+            .split_once('-')
+            .and_then(|(a, c)| Some((a.trim().parse().ok()?, c.trim().parse().ok()?)));
+        match parsed {
+            Some(p) => blocked.push(p),
+            None => return bad(format!("--block {b}: expected two point ids as A-B")),
+        }
+    }
+    let map_path = map.or_else(|| {
+        let name = pointmap.file_name()?.to_str()?;
+        let stem = name.strip_suffix(".points.json")?;
+        let sibling = pointmap.with_file_name(format!("{stem}.json"));
+        sibling.exists().then_some(sibling)
+    });
+    let map = match map_path.map(|p| pico_world::Map::load(&p)).transpose() {
+        Ok(m) => m,
+        Err(e) => return bad(e.to_string()),
+    };
+    let pm = match pico_world::PointMap::load(pointmap, map.as_ref()) {
+        Ok(pm) => pm,
+        Err(e) => return bad(e.to_string()),
+    };
+    let n = pm.points.len();
+    if from >= n || to >= n {
+        return bad(format!(
+            "point {} does not exist: the point map has points 0..{n}",
+            from.max(to)
+        ));
+    }
+    match pico_planner::plan(&pm, from, to, &blocked) {
+        Some(p) => {
+            let route: Vec<String> = p.points.iter().map(usize::to_string).collect();
+            println!("{}", route.join("-"));
+            println!(
+                "length {:.2}{}",
+                p.length,
+                if p.uses_backup {
+                    " (uses a backup path)"
+                } else {
+                    ""
+                }
+            );
+            ExitCode::SUCCESS
+        }
+        None => {
+            println!("no route from {from} to {to}");
             ExitCode::FAILURE
         }
     }

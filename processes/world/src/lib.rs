@@ -9,11 +9,13 @@ pub mod escape;
 pub mod geometry;
 pub mod map;
 pub mod noise;
+pub mod pointmap;
 pub mod scenario;
 
 pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
 pub use map::{Cabinet, Map};
 pub use noise::NoiseModel;
+pub use pointmap::PointMap;
 pub use scenario::{Challenge, Scenario};
 
 use std::path::{Path, PathBuf};
