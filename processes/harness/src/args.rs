@@ -25,7 +25,7 @@ pub struct NodeArgs {
     /// Which clock drives the set.
     #[arg(long, env = "PICO_CLOCK", value_enum, default_value = "lockstep")]
     pub clock: ClockMode,
-    /// Heartbeat period in milliseconds.
+    /// Heartbeat period in milliseconds (0: publish no heartbeats at all).
     #[arg(long, env = "PICO_HEARTBEAT_MS", default_value_t = 100)]
     pub heartbeat_ms: u64,
     /// PID of the supervising parent; the process stops when that parent dies.
@@ -47,6 +47,11 @@ impl NodeArgs {
 
     /// The heartbeat period.
     pub fn heartbeat_period(&self) -> Duration {
-        Duration::from_millis(self.heartbeat_ms.max(1))
+        // A silent node still wakes on this period to check for stop requests.
+        Duration::from_millis(if self.heartbeat_ms == 0 {
+            100
+        } else {
+            self.heartbeat_ms
+        })
     }
 }

@@ -48,7 +48,7 @@ pub use args::{ClockMode, NodeArgs};
 pub use error::HarnessError;
 pub use instance::{INSTANCES_ROOT, Instance, InstanceError};
 pub use node::{Flow, Node, StopReason, Wake};
-pub use ports::{Publisher, Subscriber};
+pub use ports::{Payload, Publisher, Subscriber};
 pub use signals::StopSignal;
 
 pub use pico_ipc_types::Topic;

@@ -47,7 +47,8 @@ pub struct Node {
     clock: ClockMode,
     role: u32,
     heartbeat_period: Duration,
-    heartbeat: Publisher<Heartbeat>,
+    /// None for a node that must not publish at all (a tap).
+    heartbeat: Option<Publisher<Heartbeat>>,
     listeners: Vec<(String, Listener<ipc::Service>)>,
     /// Every publisher's port: on each heartbeat their history is delivered
     /// to subscribers that connected after the last sample was sent.
@@ -84,12 +85,17 @@ impl Node {
             );
         }
         let counters = Rc::new(Counters::default());
-        let heartbeat = Publisher::new(
-            &node,
-            &topics::HEARTBEAT,
-            role,
-            Rc::new(Counters::default()),
-        )?;
+        // `--heartbeat-ms 0`: a silent node (a tap publishes nothing, not even beats).
+        let heartbeat = if args.heartbeat_ms == 0 {
+            None
+        } else {
+            Some(Publisher::new(
+                &node,
+                &topics::HEARTBEAT,
+                role,
+                Rc::new(Counters::default()),
+            )?)
+        };
         Ok(Self {
             node,
             instance,
@@ -256,11 +262,14 @@ impl Node {
 }
 
 fn beat(
-    publisher: &mut Publisher<Heartbeat>,
+    publisher: &mut Option<Publisher<Heartbeat>>,
     counters: &Counters,
     name: &str,
     health: WorkerHealth,
 ) -> Result<(), HarnessError> {
+    let Some(publisher) = publisher else {
+        return Ok(());
+    };
     let mut hb = Heartbeat {
         name: Text::new(name),
         health_raw: health.raw(),

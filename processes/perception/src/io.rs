@@ -28,7 +28,11 @@ pub fn run(args: &NodeArgs, cfg: &PerceptionConfig) -> Result<(), HarnessError> 
             .is_some()
         {
             condition_scan(scan, cfg, &mut conditioned);
-            odo_out.publish(odo.condition(o))?;
+            // Both outputs carry the scan's tick: in real time the odometry of
+            // that tick may not have arrived yet, and the latest one stands in.
+            let mut co = odo.condition(o);
+            co.header = scan.header;
+            odo_out.publish(co)?;
             scan_out.publish(*conditioned)?;
         }
         Ok::<_, HarnessError>(Flow::Wait)

@@ -72,6 +72,15 @@ pub enum Cmd {
         #[arg(long)]
         map: Option<PathBuf>,
     },
+    /// Watch a running set: list its services, echo samples, measure rates.
+    Tap {
+        /// What to do.
+        #[command(subcommand)]
+        what: TapCmd,
+        /// The instance (default: the only one running).
+        #[arg(long, global = true)]
+        instance: Option<String>,
+    },
     /// Stop a running set.
     Stop {
         /// The instance (default: the only one running).
@@ -91,5 +100,31 @@ pub enum Cmd {
         /// The instance (default: the only one running).
         #[arg(long)]
         instance: Option<String>,
+    },
+}
+
+/// `pico tap` subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum TapCmd {
+    /// Every service of the contract with its rate over one second.
+    List,
+    /// Print samples of the given services (all when none), readably or as JSON lines.
+    Echo {
+        /// Services, e.g. `mission/state`.
+        services: Vec<String>,
+        /// Stop after this many samples.
+        #[arg(long)]
+        count: Option<u64>,
+        /// One JSON object per line: {"service", "sample"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Rates, smallest and largest interval, and the age of the last sample, updated every second.
+    Hz {
+        /// Services (all when none).
+        services: Vec<String>,
+        /// Stop after this many updates (default: until Ctrl-C).
+        #[arg(long, default_value_t = 0)]
+        rounds: u32,
     },
 }

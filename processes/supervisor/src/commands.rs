@@ -87,6 +87,34 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             block,
             map,
         } => plan(&pointmap, from, to, &block, map),
+        Cmd::Tap { what, instance } => {
+            let result = match what {
+                crate::cli::TapCmd::List => {
+                    pico_supervisor::tap::hz(instance.as_deref(), &[], 1, false)
+                }
+                crate::cli::TapCmd::Echo {
+                    services,
+                    count,
+                    json,
+                } => pico_supervisor::tap::echo(instance.as_deref(), &services, count, json),
+                crate::cli::TapCmd::Hz { services, rounds } => {
+                    pico_supervisor::tap::hz(instance.as_deref(), &services, rounds, rounds != 1)
+                }
+            };
+            match result {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    tracing::error!("{e}");
+                    ExitCode::from(
+                        if matches!(e, pico_supervisor::tap::TapError::UnknownService(_)) {
+                            2
+                        } else {
+                            1
+                        },
+                    )
+                }
+            }
+        }
         Cmd::Stop { instance } => control(instance.as_deref(), ControlKind::Stop, ""),
         Cmd::Status { instance } => control(instance.as_deref(), ControlKind::Status, ""),
         Cmd::Restart { name, instance } => {

@@ -18,3 +18,4 @@ pub mod print;
 pub mod run;
 pub mod set;
 pub mod supervise;
+pub mod tap;
