@@ -21,6 +21,7 @@ pub mod io;
 pub mod scurve;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
+use pico_world::wrap_angle;
 use scurve::SCurve;
 use serde::Deserialize;
 
@@ -105,15 +106,6 @@ pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
     let (dx, dy) = (gx - pose.x_m, gy - pose.y_m);
     let (s, c) = pose.yaw_rad.sin_cos();
     (c * dx + s * dy, -s * dx + c * dy)
-}
-
-fn wrap(a: f64) -> f64 {
-    let r = a.rem_euclid(std::f64::consts::TAU);
-    if r > std::f64::consts::PI {
-        r - std::f64::consts::TAU
-    } else {
-        r
-    }
 }
 
 /// What drive did this tick, for logs and tests.
@@ -212,7 +204,7 @@ impl Drive {
                 let Some(pose) = pose else {
                     return (0.0, 0.0, 0.0);
                 };
-                let err = wrap(target.yaw_rad - pose.yaw_rad);
+                let err = wrap_angle(target.yaw_rad - pose.yaw_rad);
                 if err.abs() < 0.01 {
                     notes.arrived = true;
                 }

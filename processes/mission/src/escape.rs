@@ -12,8 +12,9 @@
 use crate::chart::Chart;
 use crate::scan::{point_towards, range_towards};
 use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, Features, Pose};
+use pico_world::wrap_angle;
 use serde::Deserialize;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// Which strategy the escape chart starts with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -122,11 +123,6 @@ pub struct EscapeMission {
     blind_m: f64,
 }
 
-fn wrap(a: f64) -> f64 {
-    let r = a.rem_euclid(TAU);
-    if r > PI { r - TAU } else { r }
-}
-
 fn to_world(pose: &Pose, x: f32, y: f32) -> (f64, f64) {
     let (s, c) = pose.yaw_rad.sin_cos();
     let (x, y) = (x as f64, y as f64);
@@ -228,7 +224,7 @@ impl EscapeMission {
     ) -> Output {
         let cfg = self.cfg.clone();
         if let Some(last) = self.last_yaw {
-            self.turned_rad += wrap(pose.yaw_rad - last).abs();
+            self.turned_rad += wrap_angle(pose.yaw_rad - last).abs();
         }
         self.last_yaw = Some(pose.yaw_rad);
         self.observe_gaps(pose, features);
@@ -329,7 +325,7 @@ impl EscapeMission {
             }
             State::FindWall => {
                 if front < cfg.front_stop_m {
-                    self.goal_yaw = wrap(pose.yaw_rad + FRAC_PI_2);
+                    self.goal_yaw = wrap_angle(pose.yaw_rad + FRAC_PI_2);
                     self.chart.go(
                         State::AlignWall,
                         "a wall ahead: turning to keep it on the right",
@@ -341,7 +337,7 @@ impl EscapeMission {
                 }
             }
             State::AlignWall | State::Corner => {
-                if wrap(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
+                if wrap_angle(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
                     self.chart
                         .go(State::Follow, "the wall is on the right", t_s);
                 }
@@ -350,7 +346,7 @@ impl EscapeMission {
             State::Follow => self.follow(pose, scan, front, t_s),
             State::PastPost => {
                 if dist(here, self.mark) > 0.35 {
-                    self.goal_yaw = wrap(pose.yaw_rad - FRAC_PI_2);
+                    self.goal_yaw = wrap_angle(pose.yaw_rad - FRAC_PI_2);
                     self.chart.go(
                         State::IntoGap,
                         "past the door post: turning right into the opening",
@@ -362,7 +358,7 @@ impl EscapeMission {
                 }
             }
             State::IntoGap => {
-                if wrap(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
+                if wrap_angle(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
                     self.open_ticks = 0;
                     // The room behind still looks open on the right until PICO
                     // is in the corridor: openings count again 0.8 m on.
@@ -391,7 +387,7 @@ impl EscapeMission {
         n: (f64, f64),
     ) -> DriveTarget {
         let cfg = &self.cfg;
-        let heading_err = wrap(n.1.atan2(n.0) - pose.yaw_rad);
+        let heading_err = wrap_angle(n.1.atan2(n.0) - pose.yaw_rad);
         // Cross-track error: how far left of the passage's axis PICO is.
         let rel = (pose.x_m - m.0, pose.y_m - m.1);
         let mut left_of_axis = n.0 * rel.1 - n.1 * rel.0;
@@ -417,7 +413,7 @@ impl EscapeMission {
         let cfg = &self.cfg;
         let right = range_towards(scan, -FRAC_PI_2 as f32, 0.05);
         if front < cfg.front_stop_m {
-            self.goal_yaw = wrap(pose.yaw_rad + FRAC_PI_2);
+            self.goal_yaw = wrap_angle(pose.yaw_rad + FRAC_PI_2);
             self.chart
                 .go(State::Corner, "something ahead: turning left", t_s);
             return face(self.goal_yaw);

@@ -14,6 +14,7 @@
 pub mod io;
 
 use pico_ipc_types::{Beam, ConditionedOdometry, ConditionedScan, Odometry, RawScan};
+use pico_world::wrap_angle;
 use serde::Deserialize;
 
 /// Perception's parameters (`config/perception.toml`).
@@ -92,7 +93,7 @@ impl OdometryConditioner {
                 (0.0, 0.0, 0.0)
             }
             Some((lx, ly, lyaw)) => {
-                let dyaw = wrap(yaw - lyaw);
+                let dyaw = wrap_angle(yaw - lyaw);
                 self.unwrapped += dyaw;
                 // The motion in the previous robot frame.
                 let (s, c) = lyaw.sin_cos();
@@ -110,15 +111,6 @@ impl OdometryConditioner {
             dy_m: dy,
             dyaw_rad: dyaw,
         }
-    }
-}
-
-fn wrap(a: f64) -> f64 {
-    let r = a.rem_euclid(std::f64::consts::TAU);
-    if r > std::f64::consts::PI {
-        r - std::f64::consts::TAU
-    } else {
-        r
     }
 }
 
