@@ -78,28 +78,45 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
     sorted[i] as f64 / 1000.0
 }
 
+type RawScanService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, RawScan, ()>;
+type RawEventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// The plain iceoryx2 node and services of the "raw" variant, in `instance`
+/// (no harness: the baseline the harness is compared against).
+fn raw_services(
+    instance: &str,
+) -> (
+    iceoryx2::node::Node<ipc::Service>,
+    RawScanService,
+    RawEventService,
+) {
+    let cfg = pico_harness::Instance::new(instance).unwrap();
+    let node = NodeBuilder::new()
+        .config(cfg.config())
+        .create::<ipc::Service>()
+        .unwrap();
+    let name: ServiceName = "bench/scan".try_into().unwrap();
+    let svc = node
+        .service_builder(&name)
+        .publish_subscribe::<RawScan>()
+        .open_or_create()
+        .unwrap();
+    let ev = node
+        .service_builder(&name)
+        .event()
+        .open_or_create()
+        .unwrap();
+    (node, svc, ev)
+}
+
 /// Receiver side: prints one latency in ns per line on stdout.
 fn receiver(variant: &str, instance: &str, samples: usize) {
     let total = WARMUP + samples;
     let mut out = std::io::stdout().lock();
     match variant {
         "raw" => {
-            let cfg = pico_harness::Instance::new(instance).unwrap();
-            let node = NodeBuilder::new()
-                .config(cfg.config())
-                .create::<ipc::Service>()
-                .unwrap();
-            let name: ServiceName = "bench/scan".try_into().unwrap();
-            let svc = node
-                .service_builder(&name)
-                .publish_subscribe::<RawScan>()
-                .open_or_create()
-                .unwrap();
-            let ev = node
-                .service_builder(&name)
-                .event()
-                .open_or_create()
-                .unwrap();
+            let (_node, svc, ev) = raw_services(instance);
             let sub = svc.subscriber_builder().create().unwrap();
             let listener = ev.listener_builder().create().unwrap();
             writeln!(out, "ready").unwrap();
@@ -193,22 +210,7 @@ fn sender(variant: &str, samples: usize) -> Figures {
     let mut payload_bytes = std::mem::size_of::<RawScan>();
     match variant {
         "raw" => {
-            let cfg = pico_harness::Instance::new(&instance).unwrap();
-            let node = NodeBuilder::new()
-                .config(cfg.config())
-                .create::<ipc::Service>()
-                .unwrap();
-            let name: ServiceName = "bench/scan".try_into().unwrap();
-            let svc = node
-                .service_builder(&name)
-                .publish_subscribe::<RawScan>()
-                .open_or_create()
-                .unwrap();
-            let ev = node
-                .service_builder(&name)
-                .event()
-                .open_or_create()
-                .unwrap();
+            let (_node, svc, ev) = raw_services(&instance);
             let publisher = svc.publisher_builder().create().unwrap();
             let notifier = ev.notifier_builder().create().unwrap();
             std::thread::sleep(Duration::from_millis(100));

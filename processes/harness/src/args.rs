@@ -55,3 +55,15 @@ impl NodeArgs {
         })
     }
 }
+
+/// The command line of a process with a configuration file: the harness
+/// options plus `--config FILE`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProcessArgs {
+    /// Harness options.
+    #[command(flatten)]
+    pub node: NodeArgs,
+    /// Parameters (TOML; see config/README.md). Defaults when omitted.
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+}

@@ -44,7 +44,7 @@ mod node;
 mod ports;
 mod signals;
 
-pub use args::{ClockMode, NodeArgs};
+pub use args::{ClockMode, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
 pub use instance::{INSTANCES_ROOT, Instance, InstanceError};
 pub use node::{Flow, Node, StopReason, Wake};

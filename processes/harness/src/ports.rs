@@ -179,7 +179,6 @@ pub struct Subscriber<T: Payload> {
     _service: PubSub<T>,
     latest: Option<T>,
     counters: Rc<Counters>,
-    rejected: u64,
 }
 
 impl<T: Payload> Subscriber<T> {
@@ -217,7 +216,6 @@ impl<T: Payload> Subscriber<T> {
                 _service: service,
                 latest: None,
                 counters,
-                rejected: 0,
             },
             listener,
         ))
@@ -247,7 +245,6 @@ impl<T: Payload> Subscriber<T> {
                     return Ok(Some(value));
                 }
                 Err(why) => {
-                    self.rejected += 1;
                     let c = &self.counters;
                     c.rejected.set(c.rejected.get().saturating_add(1));
                     tracing::debug!(service = self.topic.name, %why, "dropped a corrupt sample");
@@ -269,10 +266,5 @@ impl<T: Payload> Subscriber<T> {
     /// The newest valid sample received so far.
     pub fn latest(&self) -> Option<&T> {
         self.latest.as_ref()
-    }
-
-    /// How many samples of this subscriber failed validation.
-    pub fn rejected(&self) -> u64 {
-        self.rejected
     }
 }

@@ -7,15 +7,12 @@ use std::process::ExitCode;
 #[command(name = "pico-perception", version)]
 struct Cli {
     #[command(flatten)]
-    node: pico_harness::NodeArgs,
-    /// Parameters (TOML; see config/README.md). Defaults when omitted.
-    #[arg(long)]
-    config: Option<std::path::PathBuf>,
+    args: pico_harness::ProcessArgs,
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    pico_harness::process_main(cli.config.as_deref(), |cfg| {
-        pico_perception::io::run(&cli.node, &cfg)
+    let Cli { args } = Cli::parse();
+    pico_harness::process_main(args.config.as_deref(), |cfg| {
+        pico_perception::io::run(&args.node, &cfg)
     })
 }

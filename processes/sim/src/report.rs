@@ -171,15 +171,21 @@ pub fn svg(
             a.0, a.1, b.0, b.1
         );
     };
+    // The `points` attribute of a polygon or polyline.
+    let points = |pts: &mut dyn Iterator<Item = Vec2>| {
+        pts.map(|v| {
+            let (x, y) = px(v);
+            format!("{x:.1},{y:.1}")
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+    };
     let poly = |s: &mut String, pts: &[Vec2], style: &str| {
-        let p: Vec<String> = pts
-            .iter()
-            .map(|&v| {
-                let (x, y) = px(v);
-                format!("{x:.1},{y:.1}")
-            })
-            .collect();
-        let _ = writeln!(s, r#"<polygon points="{}" {style}/>"#, p.join(" "));
+        let _ = writeln!(
+            s,
+            r#"<polygon points="{}" {style}/>"#,
+            points(&mut pts.iter().copied())
+        );
     };
     let map = &scenario.map;
     if !map.start_area.is_empty() {
@@ -227,17 +233,10 @@ pub fn svg(
         let mut pts = wk.path.clone();
         if pts.len() > 1 {
             pts.push(pts[0]);
-            let p: Vec<String> = pts
-                .iter()
-                .map(|&v| {
-                    let (x, y) = px(v);
-                    format!("{x:.1},{y:.1}")
-                })
-                .collect();
             let _ = writeln!(
                 s,
                 r##"<polyline points="{}" fill="none" stroke="#3498db" stroke-dasharray="2 4"/>"##,
-                p.join(" ")
+                points(&mut pts.iter().copied())
             );
         }
         let (x, y) = px(wk.position());
@@ -256,19 +255,15 @@ pub fn svg(
         );
     }
     if !trajectory.is_empty() {
-        let p: Vec<String> = trajectory
+        let mut path = trajectory
             .iter()
             .step_by(3)
             .chain(trajectory.last())
-            .map(|v| {
-                let (x, y) = px(v.p);
-                format!("{x:.1},{y:.1}")
-            })
-            .collect();
+            .map(|v| v.p);
         let _ = writeln!(
             s,
             r##"<polyline points="{}" fill="none" stroke="#16a085" stroke-width="2"/>"##,
-            p.join(" ")
+            points(&mut path)
         );
     }
     for b in &referee.bumps {
