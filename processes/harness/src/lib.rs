@@ -53,18 +53,30 @@ pub use signals::StopSignal;
 
 pub use pico_ipc_types::Topic;
 
+/// Why a process's run ended with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// An input file (map, point map, …) is unusable: exit status 2. The
+    /// message names the file, the field and what was expected.
+    #[error("{0}")]
+    BadInput(String),
+    /// A runtime failure: exit status 1.
+    #[error(transparent)]
+    Harness(#[from] HarnessError),
+}
+
 /// The `main` of a process with a TOML configuration: installs the logs,
 /// loads `config` (defaults when `None`), runs `run` with it and turns the
 /// outcome into the exit status — 0 when it stops cleanly, 2 for a bad
-/// configuration (the error names the file, the key and what was expected),
-/// 1 for a runtime error.
+/// configuration or [`ProcessError::BadInput`] (the error names the file,
+/// the key and what was expected), 1 for a runtime error.
 pub fn process_main<C, E>(
     config: Option<&std::path::Path>,
     run: impl FnOnce(C) -> Result<(), E>,
 ) -> std::process::ExitCode
 where
     C: serde::de::DeserializeOwned + Default,
-    E: std::fmt::Display,
+    E: Into<ProcessError>,
 {
     logging::init();
     let cfg = match config::load_or_default(config) {
@@ -74,8 +86,12 @@ where
             return std::process::ExitCode::from(2);
         }
     };
-    match run(cfg) {
+    match run(cfg).map_err(Into::into) {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e @ ProcessError::BadInput(_)) => {
+            tracing::error!("{e}");
+            std::process::ExitCode::from(2)
+        }
         Err(e) => {
             tracing::error!("{e}");
             std::process::ExitCode::FAILURE

@@ -1,8 +1,11 @@
 //! `pico-localiser` as a process.
 
-use crate::odometry_pose;
+use crate::corners::CornersLocaliser;
+use crate::{ids, odometry_pose};
+use pico_harness::lockstep::TickGate;
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
-use pico_ipc_types::topics;
+use pico_ipc_types::{ConditionedOdometry, Header, Pose, topics};
+use pico_world::{Pose2, Vec2};
 
 /// Runs the `odometry` variant until stopped: one pose per odometry tick.
 pub fn run_odometry(args: &NodeArgs, generation: u32) -> Result<(), HarnessError> {
@@ -18,6 +21,78 @@ pub fn run_odometry(args: &NodeArgs, generation: u32) -> Result<(), HarnessError
             last = Some(o.header.tick);
             poses.publish(odometry_pose(&o, generation))?;
         }
+        Ok::<_, HarnessError>(Flow::Wait)
+    })?;
+    Ok(())
+}
+
+fn odometry_pose2(o: &ConditionedOdometry) -> Pose2 {
+    Pose2::new(o.x_m, o.y_m, o.yaw_rad)
+}
+
+/// Runs a map localiser until stopped: one pose per features tick, after the
+/// odometry of the same tick. `mission/initial-pose` re-seeds it.
+pub fn run_corners(
+    args: &NodeArgs,
+    generation: u32,
+    mut loc: CornersLocaliser,
+) -> Result<(), HarnessError> {
+    let mut node = Node::new(args, topics::roles::LOCALISER)?;
+    let mut features = node.subscribe(&topics::FEATURES)?;
+    let mut odometry = node.subscribe(&topics::PERCEPTION_ODOMETRY)?;
+    let mut initial = node.subscribe(&topics::INITIAL_POSE)?;
+    let mut poses = node.publisher(&topics::POSE)?;
+    let clock = node.clock();
+    let mut gate = TickGate::new();
+    let mut seen = Vec::new();
+    node.run(|_wake| {
+        while let Some(i) = initial.receive()? {
+            let yaw = (i.yaw_known == 1).then_some(i.yaw_rad);
+            tracing::info!(x = i.x_m, y = i.y_m, ?yaw, "re-seeded");
+            loc.reset(Vec2::new(i.x_m, i.y_m), yaw);
+        }
+        // Odometry runs ahead of (or level with) the features; use each in order.
+        features.refresh()?;
+        let want = features.latest().map(|f| f.header.tick);
+        let mut odo_tick = odometry.latest().map(|o| o.header.tick);
+        while odo_tick.is_none_or(|t| want.is_some_and(|w| t < w)) {
+            let Some(o) = odometry.receive()? else { break };
+            loc.odometry(odometry_pose2(&o));
+            odo_tick = Some(o.header.tick);
+        }
+        let Some(f) = features.latest() else {
+            return Ok(Flow::Wait);
+        };
+        let Some(tick) = gate.ready(clock, Some(f.header.tick), &[odo_tick]) else {
+            return Ok(Flow::Wait);
+        };
+        seen.clear();
+        seen.extend(
+            f.corners()
+                .iter()
+                .map(|c| Vec2::new(f64::from(c.x_m), f64::from(c.y_m))),
+        );
+        let before = loc.pose().1;
+        loc.corners(&seen);
+        let (p, status) = loc.pose();
+        if status != before {
+            tracing::info!(
+                tick,
+                ?before,
+                ?status,
+                x = p.p.x,
+                y = p.p.y,
+                yaw = p.yaw,
+                "status"
+            );
+        }
+        let mut out = Pose::new(p.p.x, p.p.y, p.yaw, status);
+        out.header = Header::at(tick, f.header.stamp_ns);
+        out.xy_std_m = loc.xy_std_m() as f32;
+        out.yaw_std_rad = 0.01;
+        out.localiser_id = ids::CORNERS;
+        out.generation = generation;
+        poses.publish(out)?;
         Ok::<_, HarnessError>(Flow::Wait)
     })?;
     Ok(())

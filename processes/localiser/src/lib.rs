@@ -5,7 +5,12 @@
 //! odometry frame (the start pose is the origin). It is what the escape room
 //! needs — there is no map to localise against — and a baseline for the map
 //! localisers of the hospital.
+//!
+//! Variant `corners` ([`corners`]): the seed's position estimation on a known
+//! map — corner matching, the orientation sweep of lowest error variance and
+//! odometry between corrections.
 
+pub mod corners;
 pub mod io;
 
 use pico_ipc_types::{ConditionedOdometry, LocaliserStatus, Pose};
@@ -14,6 +19,8 @@ use pico_ipc_types::{ConditionedOdometry, LocaliserStatus, Pose};
 pub mod ids {
     /// Dead reckoning.
     pub const ODOMETRY: u32 = 1;
+    /// The seed's corner matching.
+    pub const CORNERS: u32 = 2;
 }
 
 /// The `odometry` variant: the pose is the odometry.

@@ -1,0 +1,540 @@
+//! Variant `corners`: the seed's position estimation.
+//!
+//! Each scan, the corners detection found (robot frame) are put into the map
+//! frame from the pose odometry predicts. For every heading in a sweep around
+//! the predicted one (±0.3 rad in 0.01 rad steps), each corner is matched to
+//! its nearest map corner, and the heading whose errors have the *lowest
+//! variance* wins: at the right heading every corner is off by the same
+//! amount — the error of the predicted position. The position is then
+//! corrected by the mean of the consistent errors, the outliers (corners of
+//! obstacles, people, closed doors) thrown out. A result too far from the
+//! prediction is rejected; after several rejections in a row the sweep widens
+//! towards ±π, which is also how the localiser starts (position roughly known
+//! from the start area, heading unknown). Between corrections, odometry
+//! carries the pose.
+//!
+//! Two refinements over the seed, both measured in the tests: the winning
+//! heading is refined by a least-squares fit of the inlier pairs (the sweep's
+//! 0.01 rad steps stay the search), and a correction is blended into the
+//! prediction rather than replacing it, so one noisy scan moves the pose
+//! only part of the way.
+
+use pico_ipc_types::LocaliserStatus;
+use pico_world::{Map, Pose2, Vec2, wrap_angle};
+use serde::Deserialize;
+
+/// Parameters of the `corners` variant (`[corners]` in `config/localiser.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct CornersConfig {
+    /// Half-width of the heading sweep around the predicted heading.
+    pub sweep_rad: f64,
+    /// Step of the heading sweep.
+    pub step_rad: f64,
+    /// A detected corner is matched to a map corner no farther than this.
+    pub gate_m: f64,
+    /// The gate while searching widely (start-up, lost).
+    pub wide_gate_m: f64,
+    /// An error farther than this from the median error is an outlier.
+    pub inlier_m: f64,
+    /// Fewest consistent corners for a correction.
+    pub min_inliers: usize,
+    /// Fewest consistent corners for a fix while searching widely.
+    pub min_inliers_wide: usize,
+    /// Detected corners farther than this are not used.
+    pub max_range_m: f64,
+    /// Plausibility: a correction moving the pose farther than this is rejected.
+    pub max_jump_m: f64,
+    /// Plausibility: a correction turning the pose more than this is rejected.
+    pub max_turn_rad: f64,
+    /// Share of a correction applied to the pose (1 = replace it).
+    pub gain: f64,
+    /// Scans in a row without a correction before the sweep widens.
+    pub widen_after: u32,
+    /// Scans in a row without a correction before the pose is reported lost,
+    /// if PICO has also moved `lost-motion-m` or turned `lost-turn-rad` since
+    /// (standing still, odometry does not drift) — or if they were all
+    /// rejected fixes (what PICO sees contradicts its pose).
+    pub lost_after: u32,
+    /// See `lost-after`.
+    pub lost_motion_m: f64,
+    /// See `lost-after`.
+    pub lost_turn_rad: f64,
+    /// Consistent wide fixes in a row needed to (re)start tracking.
+    pub fixes_to_track: u32,
+}
+
+impl Default for CornersConfig {
+    fn default() -> Self {
+        Self {
+            sweep_rad: 0.3,
+            step_rad: 0.01,
+            gate_m: 0.25,
+            wide_gate_m: 0.5,
+            inlier_m: 0.06,
+            min_inliers: 3,
+            min_inliers_wide: 4,
+            max_range_m: 5.0,
+            max_jump_m: 0.2,
+            max_turn_rad: 0.12,
+            gain: 0.5,
+            widen_after: 15,
+            lost_after: 90,
+            lost_motion_m: 1.5,
+            lost_turn_rad: 1.5,
+            fixes_to_track: 3,
+        }
+    }
+}
+
+impl CornersConfig {
+    /// Checks the values, naming the first bad key.
+    pub fn check(&self) -> Result<(), String> {
+        let positive = [
+            ("sweep-rad", self.sweep_rad),
+            ("step-rad", self.step_rad),
+            ("gate-m", self.gate_m),
+            ("wide-gate-m", self.wide_gate_m),
+            ("inlier-m", self.inlier_m),
+            ("max-range-m", self.max_range_m),
+            ("max-jump-m", self.max_jump_m),
+            ("max-turn-rad", self.max_turn_rad),
+            ("lost-motion-m", self.lost_motion_m),
+            ("lost-turn-rad", self.lost_turn_rad),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{key} = {v}: expected a positive number"));
+            }
+        }
+        if !(self.gain > 0.0 && self.gain <= 1.0) {
+            return Err(format!("gain = {}: expected 0 < gain <= 1", self.gain));
+        }
+        if self.min_inliers < 2 || self.min_inliers_wide < self.min_inliers {
+            return Err(
+                "min-inliers must be at least 2 and min-inliers-wide at least min-inliers".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The corners of the map: every vertex of its walls and cabinets.
+pub fn map_corners(map: &Map) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = Vec::new();
+    let segments = map
+        .walls
+        .iter()
+        .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()));
+    for s in segments {
+        for p in [s.a, s.b] {
+            if out.iter().all(|q| q.dist(p) > 0.01) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// What one heading of the sweep scored.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    yaw: f64,
+    score: f64,
+}
+
+/// A corrected pose from one scan, before the plausibility check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    /// The measured pose.
+    pub pose: Pose2,
+    /// Consistent corners behind it.
+    pub inliers: usize,
+    /// Corners used.
+    pub used: usize,
+}
+
+/// What a scan did to the estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Update {
+    /// A correction was applied.
+    Corrected(Fix),
+    /// A fix was found but judged implausible and thrown away.
+    Rejected(Fix),
+    /// Too few corners matched.
+    TooFew,
+}
+
+/// The `corners` localiser's state.
+#[derive(Debug, Clone)]
+pub struct CornersLocaliser {
+    cfg: CornersConfig,
+    corners: Vec<Vec2>,
+    pose: Pose2,
+    status: LocaliserStatus,
+    last_odometry: Option<Pose2>,
+    misses: u32,
+    rejections: u32,
+    fixes: u32,
+    /// Metres driven since the last correction (grows the uncertainty).
+    driven_m: f64,
+    /// Radians turned since the last correction.
+    turned_rad: f64,
+}
+
+impl CornersLocaliser {
+    /// A localiser on `map` that starts searching widely around `guess` (the
+    /// start area's centre, heading unknown).
+    pub fn new(cfg: CornersConfig, map: &Map, guess: Vec2) -> Self {
+        Self {
+            cfg,
+            corners: map_corners(map),
+            pose: Pose2 { p: guess, yaw: 0.0 },
+            status: LocaliserStatus::Initialising,
+            last_odometry: None,
+            misses: 0,
+            rejections: 0,
+            fixes: 0,
+            driven_m: 0.0,
+            turned_rad: 0.0,
+        }
+    }
+
+    /// The start guess for `map`: the centre of its start area, or of the map.
+    pub fn start_guess(map: &Map) -> Vec2 {
+        let pts: &[Vec2] = &map.start_area;
+        if pts.is_empty() {
+            let (lo, hi) = map.bounds();
+            (lo + hi) * 0.5
+        } else {
+            pts.iter().fold(Vec2::default(), |a, &p| a + p) * (1.0 / pts.len() as f64)
+        }
+    }
+
+    /// Re-seeds the estimate (from `mission/initial-pose`): a known heading
+    /// resumes tracking at once, an unknown one searches widely.
+    pub fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
+        self.pose = Pose2 {
+            p,
+            yaw: yaw.unwrap_or(self.pose.yaw),
+        };
+        self.misses = 0;
+        self.rejections = 0;
+        self.fixes = 0;
+        self.driven_m = 0.0;
+        self.turned_rad = 0.0;
+        self.status = match yaw {
+            Some(_) => LocaliserStatus::Tracking,
+            None => LocaliserStatus::Initialising,
+        };
+    }
+
+    /// The current estimate and its status.
+    pub fn pose(&self) -> (Pose2, LocaliserStatus) {
+        (self.pose, self.status)
+    }
+
+    /// One-sigma position uncertainty: a few centimetres when corrected, plus
+    /// 5 % of the distance driven since.
+    pub fn xy_std_m(&self) -> f64 {
+        0.02 + 0.05 * self.driven_m
+    }
+
+    /// Carries the pose by the odometry's motion since the last call
+    /// (`odometry` is the odometry pose in its own frame).
+    pub fn odometry(&mut self, odometry: Pose2) {
+        if let Some(prev) = self.last_odometry {
+            let d = prev.to_local(odometry.p);
+            let dyaw = wrap_angle(odometry.yaw - prev.yaw);
+            self.pose = Pose2 {
+                p: self.pose.to_world(d),
+                yaw: wrap_angle(self.pose.yaw + dyaw),
+            };
+            self.driven_m += d.norm();
+            self.turned_rad += dyaw.abs();
+        }
+        self.last_odometry = Some(odometry);
+    }
+
+    fn searching(&self) -> bool {
+        self.status != LocaliserStatus::Tracking
+    }
+
+    /// How wide the heading sweep is now: the configured one while tracking,
+    /// doubling with every `widen_after` misses in a row, ±π when searching.
+    fn sweep(&self) -> f64 {
+        if self.searching() {
+            return std::f64::consts::PI;
+        }
+        let doublings = (self.misses / self.cfg.widen_after.max(1)).min(4);
+        (self.cfg.sweep_rad * f64::from(1u32 << doublings)).min(std::f64::consts::PI)
+    }
+
+    fn gate(&self) -> f64 {
+        if self.searching() || self.misses >= self.cfg.widen_after {
+            self.cfg.wide_gate_m
+        } else {
+            self.cfg.gate_m
+        }
+    }
+
+    /// Corrects the estimate with the corners of one scan (robot frame).
+    pub fn corners(&mut self, seen: &[Vec2]) -> Update {
+        let seen: Vec<Vec2> = seen
+            .iter()
+            .copied()
+            .filter(|c| c.norm() <= self.cfg.max_range_m)
+            .collect();
+        let wide = self.searching();
+        let mut fix = self.locate(&seen, self.pose, self.sweep(), self.gate());
+        if wide {
+            // Searching: iterate from the first fix with the tracking sweep,
+            // so a position guess off by decimetres settles.
+            for _ in 0..2 {
+                let Some(f) = fix else { break };
+                fix = self
+                    .locate(&seen, f.pose, self.cfg.sweep_rad, self.cfg.gate_m)
+                    .or(fix);
+            }
+        }
+        // Lost, odometry has still carried the pose: a fix close to it is
+        // judged as while tracking (twice the bounds), a far one as a wide fix.
+        let lost = self.status == LocaliserStatus::Lost;
+        let bounds = if lost { 2.0 } else { 1.0 };
+        let near = |f: &Fix| {
+            f.pose.p.dist(self.pose.p) <= bounds * self.cfg.max_jump_m
+                && wrap_angle(f.pose.yaw - self.pose.yaw).abs() <= bounds * self.cfg.max_turn_rad
+        };
+        let update = match fix {
+            None => Update::TooFew,
+            Some(f) if !wide || lost => {
+                if near(&f) || (lost && self.wide_enough(&f)) {
+                    Update::Corrected(f)
+                } else {
+                    Update::Rejected(f)
+                }
+            }
+            Some(f) => {
+                if self.wide_enough(&f) {
+                    Update::Corrected(f)
+                } else {
+                    Update::Rejected(f)
+                }
+            }
+        };
+        self.apply(update, wide);
+        update
+    }
+
+    /// Whether a fix found by a wide search is strong enough to believe.
+    fn wide_enough(&self, f: &Fix) -> bool {
+        f.inliers >= self.cfg.min_inliers_wide && 2 * f.inliers >= f.used
+    }
+
+    fn apply(&mut self, update: Update, wide: bool) {
+        match update {
+            Update::Corrected(f) if wide => {
+                // A wide fix must repeat before it is trusted.
+                let consistent = self.fixes == 0
+                    || (f.pose.p.dist(self.pose.p) < 0.1
+                        && wrap_angle(f.pose.yaw - self.pose.yaw).abs() < 0.1);
+                self.fixes = if consistent { self.fixes + 1 } else { 1 };
+                self.pose = f.pose;
+                self.misses = 0;
+                self.rejections = 0;
+                self.driven_m = 0.0;
+                self.turned_rad = 0.0;
+                if self.fixes >= self.cfg.fixes_to_track {
+                    self.status = LocaliserStatus::Tracking;
+                }
+            }
+            Update::Corrected(f) => {
+                let g = self.cfg.gain;
+                let dyaw = wrap_angle(f.pose.yaw - self.pose.yaw);
+                self.pose = Pose2 {
+                    p: self.pose.p + (f.pose.p - self.pose.p) * g,
+                    yaw: wrap_angle(self.pose.yaw + g * dyaw),
+                };
+                self.misses = 0;
+                self.rejections = 0;
+                self.driven_m *= 1.0 - g;
+                self.turned_rad = 0.0;
+            }
+            Update::Rejected(_) | Update::TooFew => {
+                self.misses = self.misses.saturating_add(1);
+                if matches!(update, Update::Rejected(_)) {
+                    self.rejections = self.rejections.saturating_add(1);
+                } else {
+                    self.rejections = 0;
+                }
+                let moved = self.driven_m >= self.cfg.lost_motion_m
+                    || self.turned_rad >= self.cfg.lost_turn_rad;
+                if wide {
+                    self.fixes = 0;
+                } else if (self.misses >= self.cfg.lost_after && moved)
+                    || self.rejections >= self.cfg.lost_after
+                {
+                    self.status = LocaliserStatus::Lost;
+                    self.fixes = 0;
+                }
+            }
+        }
+    }
+
+    /// The seed's two steps from `around`: the heading of lowest error
+    /// variance within ±`sweep`, then the position from the consistent errors.
+    fn locate(&self, seen: &[Vec2], around: Pose2, sweep: f64, gate: f64) -> Option<Fix> {
+        if seen.len() < self.cfg.min_inliers {
+            return None;
+        }
+        let step = self.cfg.step_rad;
+        let n = (sweep / step).ceil() as i64;
+        let mut best: Option<Candidate> = None;
+        let mut errors = Vec::with_capacity(seen.len());
+        // From the centre outwards, so a tie keeps the heading nearest the prediction.
+        for k in (0..=2 * n).map(|i| if i % 2 == 0 { i / 2 } else { -(i + 1) / 2 }) {
+            let yaw = around.yaw + k as f64 * step;
+            let score = self.score(seen, Pose2 { p: around.p, yaw }, gate, &mut errors);
+            if best.is_none_or(|b| score < b.score) {
+                best = Some(Candidate { yaw, score });
+            }
+        }
+        let best = best?;
+        if !best.score.is_finite() {
+            return None;
+        }
+        let pose = Pose2 {
+            p: around.p,
+            yaw: best.yaw,
+        };
+        // The consistent pairs (world point, map corner) at the winning heading.
+        let pairs = self.inlier_pairs(seen, pose, gate);
+        if pairs.len() < self.cfg.min_inliers {
+            return None;
+        }
+        let refined = fit(&pairs, pose);
+        Some(Fix {
+            pose: Pose2 {
+                p: refined.p,
+                yaw: wrap_angle(refined.yaw),
+            },
+            inliers: pairs.len(),
+            used: seen.len(),
+        })
+    }
+
+    /// The nearest map corner of each seen corner put into the map from
+    /// `pose`, and the error to it, for matches within `gate`.
+    fn matches(&self, seen: &[Vec2], pose: Pose2, gate: f64, out: &mut Vec<(Vec2, Vec2)>) {
+        out.clear();
+        for &c in seen {
+            let w = pose.to_world(c);
+            let mut nearest = None;
+            let mut best = gate * gate;
+            for &m in &self.corners {
+                let d = (m - w).dot(m - w);
+                if d < best {
+                    best = d;
+                    nearest = Some(m);
+                }
+            }
+            if let Some(m) = nearest {
+                out.push((w, m));
+            }
+        }
+    }
+
+    /// The robust variance of the errors at `pose`: squared distances from
+    /// the median error, truncated at the inlier radius, unmatched corners
+    /// counting as outliers. Infinite when too few corners match.
+    fn score(&self, seen: &[Vec2], pose: Pose2, gate: f64, pairs: &mut Vec<Vec2>) -> f64 {
+        let mut m = Vec::with_capacity(seen.len());
+        self.matches(seen, pose, gate, &mut m);
+        if m.len() < self.cfg.min_inliers {
+            return f64::INFINITY;
+        }
+        pairs.clear();
+        pairs.extend(m.iter().map(|&(w, c)| c - w));
+        let med = median_vec(pairs);
+        let cap = self.cfg.inlier_m * self.cfg.inlier_m;
+        let inliers = pairs
+            .iter()
+            .filter(|e| (**e - med).dot(**e - med) < cap)
+            .count();
+        if inliers < self.cfg.min_inliers {
+            return f64::INFINITY;
+        }
+        let sum: f64 = pairs
+            .iter()
+            .map(|e| (*e - med).dot(*e - med).min(cap))
+            .sum();
+        (sum + (seen.len() - m.len()) as f64 * cap) / seen.len() as f64
+    }
+
+    fn inlier_pairs(&self, seen: &[Vec2], pose: Pose2, gate: f64) -> Vec<(Vec2, Vec2)> {
+        let mut m = Vec::new();
+        self.matches(seen, pose, gate, &mut m);
+        let errors: Vec<Vec2> = m.iter().map(|&(w, c)| c - w).collect();
+        if errors.is_empty() {
+            return m;
+        }
+        let med = median_vec(&errors);
+        let cap = self.cfg.inlier_m * self.cfg.inlier_m;
+        // Back to the robot frame of `pose` for the fit.
+        m.into_iter()
+            .filter(|&(w, c)| ((c - w) - med).dot((c - w) - med) < cap)
+            .map(|(w, c)| (pose.to_local(w), c))
+            .collect()
+    }
+}
+
+/// The component-wise median of `v` (not empty).
+fn median_vec(v: &[Vec2]) -> Vec2 {
+    let med = |mut xs: Vec<f64>| {
+        xs.sort_by(f64::total_cmp);
+        let n = xs.len();
+        if n % 2 == 1 {
+            xs[n / 2]
+        } else {
+            0.5 * (xs[n / 2 - 1] + xs[n / 2])
+        }
+    };
+    Vec2::new(
+        med(v.iter().map(|p| p.x).collect()),
+        med(v.iter().map(|p| p.y).collect()),
+    )
+}
+
+/// The pose that best maps the robot-frame points onto their map corners in
+/// the least-squares sense (2-D Procrustes); `fallback` when degenerate.
+fn fit(pairs: &[(Vec2, Vec2)], fallback: Pose2) -> Pose2 {
+    let n = pairs.len() as f64;
+    let (ls, ms) = pairs
+        .iter()
+        .fold((Vec2::default(), Vec2::default()), |(a, b), &(l, m)| {
+            (a + l, b + m)
+        });
+    let (lc, mc) = (ls * (1.0 / n), ms * (1.0 / n));
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for &(l, m) in pairs {
+        let (a, b) = (l - lc, m - mc);
+        sxx += a.dot(b);
+        sxy += a.cross(b);
+    }
+    if sxx.hypot(sxy) < 1e-9 {
+        return fallback;
+    }
+    let yaw = sxy.atan2(sxx);
+    // Keep the sweep's answer if the fit wanders off it (few, near-collinear corners).
+    if wrap_angle(yaw - fallback.yaw).abs() > 0.05 {
+        let p = mc - lc.rotated(fallback.yaw);
+        return Pose2 {
+            p,
+            yaw: fallback.yaw,
+        };
+    }
+    Pose2 {
+        p: mc - lc.rotated(yaw),
+        yaw,
+    }
+}
