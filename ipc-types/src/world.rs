@@ -155,8 +155,8 @@ pub struct Route {
     pub length_m: f32,
     /// Number of valid entries in `points`.
     pub count: u32,
-    /// The mission goal's `seq` this route answers.
-    pub goal_seq: u64,
+    /// The [`MissionGoal::request`] this route answers.
+    pub request: u64,
     /// The route's points, first to last.
     pub points: [RoutePoint; MAX_ROUTE_POINTS],
 }
@@ -172,7 +172,7 @@ impl Route {
             status_raw: 0,
             length_m: 0.0,
             count: 0,
-            goal_seq: 0,
+            request: 0,
             points: [RoutePoint {
                 id: 0,
                 x_m: 0.0,
@@ -214,6 +214,9 @@ impl Validate for Route {
 pub struct MissionGoal {
     /// Common header.
     pub header: Header,
+    /// Numbers the mission's requests: a new number whenever the goal, the
+    /// start point or the blocked paths change; the route echoes it.
+    pub request: u64,
     /// 1 when a goal is requested, 0 when the mission wants no route.
     pub active: u32,
     /// The goal's point-map id.
@@ -227,13 +230,14 @@ pub struct MissionGoal {
     pub blocked: [[u32; 2]; MAX_BLOCKED],
 }
 
-const _: () = assert!(core::mem::size_of::<MissionGoal>() == 304);
+const _: () = assert!(core::mem::size_of::<MissionGoal>() == 312);
 
 impl MissionGoal {
     /// No goal.
     pub const fn new(header: Header) -> Self {
         Self {
             header,
+            request: 0,
             active: 0,
             goal: 0,
             from: u32::MAX,

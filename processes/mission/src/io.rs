@@ -53,3 +53,87 @@ pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessErro
     })?;
     Ok(())
 }
+
+/// Where the hospital chart finds the map and saves its snapshots.
+#[derive(Debug, Clone)]
+pub struct HospitalSetup {
+    /// The map, for the snapshots.
+    pub map: pico_world::Map,
+    /// Snapshots go here (none when `None`).
+    pub out_dir: Option<std::path::PathBuf>,
+}
+
+/// Runs the hospital chart until stopped: pose, scan and route of tick k in;
+/// the goal, then the drive target of tick k, and every announcement out.
+pub fn run_hospital(
+    args: &NodeArgs,
+    mut mission: crate::hospital::HospitalMission,
+    setup: &HospitalSetup,
+) -> Result<(), HarnessError> {
+    let mut node = Node::new(args, topics::roles::MISSION)?;
+    let mut poses = node.subscribe(&topics::POSE)?;
+    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
+    let mut routes = node.subscribe(&topics::ROUTE)?;
+    let mut goals = node.publisher(&topics::GOAL)?;
+    let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
+    let mut states = node.publisher(&topics::MISSION_STATE)?;
+    let clock = node.clock();
+    let mut gate = TickGate::new();
+    let mut announced = false;
+    node.run(|_wake| {
+        poses.refresh()?;
+        scans.refresh()?;
+        routes.refresh()?;
+        let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {
+            return Ok(Flow::Wait);
+        };
+        let route_tick = routes.latest().map(|r| r.header.tick);
+        let Some(tick) = gate.ready(
+            clock,
+            Some(p.header.tick),
+            &[Some(s.header.tick), route_tick],
+        ) else {
+            return Ok(Flow::Wait);
+        };
+        let t_s = s.header.stamp_s();
+        if !announced {
+            announced = true;
+            mission
+                .chart
+                .say("I am PICO. I will visit the cabinets in order.");
+        }
+        let out = mission.step(p, s, routes.latest(), t_s);
+        let header = Header::at(tick, s.header.stamp_ns);
+        for mut said in mission.chart.said.drain(..) {
+            said.header = header;
+            tracing::info!(tick, "{} → {}: {}", said.from, said.to, said.text);
+            states.publish(said)?;
+        }
+        if let (Some(c), Some(dir)) = (out.snapshot, &setup.out_dir) {
+            let route: Vec<pico_world::Vec2> = routes
+                .latest()
+                .map(|r| {
+                    r.points()
+                        .iter()
+                        .map(|q| pico_world::Vec2::new(q.x_m.into(), q.y_m.into()))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let title = format!("PICO at cabinet {c}, t = {t_s:.1} s");
+            let svg = crate::snapshot::draw(&setup.map, s, p, &route, &title);
+            let path = dir.join(format!("cabinet-{c}.svg"));
+            match std::fs::create_dir_all(dir).and_then(|()| std::fs::write(&path, svg)) {
+                Ok(()) => tracing::info!(path = %path.display(), "snapshot saved"),
+                Err(e) => tracing::warn!(path = %path.display(), "cannot save the snapshot: {e}"),
+            }
+        }
+        let mut goal = out.goal;
+        goal.header = header;
+        goals.publish(goal)?;
+        let mut target = out.target;
+        target.header = header;
+        targets.publish(target)?;
+        Ok::<_, HarnessError>(Flow::Wait)
+    })?;
+    Ok(())
+}

@@ -1,5 +1,7 @@
 //! `pico-mission`: the state charts (see the crate docs).
 use clap::Parser;
+use pico_harness::ProcessError;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// The mission: decides what PICO does and says so.
@@ -13,10 +15,22 @@ struct Cli {
     chart: ChartArg,
     /// Parameters (TOML; see config/README.md). Defaults when omitted.
     #[arg(long)]
-    config: Option<std::path::PathBuf>,
+    config: Option<PathBuf>,
     /// Overrides the escape strategy of the config.
     #[arg(long, value_enum)]
     strategy: Option<StrategyArg>,
+    /// Hospital: the map (EMC JSON).
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// Hospital: the point map (JSON).
+    #[arg(long)]
+    pointmap: Option<PathBuf>,
+    /// Hospital: the cabinets to visit, in order.
+    #[arg(long, num_args = 1..)]
+    cabinets: Vec<u32>,
+    /// Hospital: where the snapshots at the cabinets are saved.
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -31,6 +45,8 @@ enum StrategyArg {
 enum ChartArg {
     /// The escape room.
     Escape,
+    /// The hospital.
+    Hospital,
 }
 
 /// `config/mission.toml`.
@@ -39,6 +55,8 @@ enum ChartArg {
 struct MissionConfig {
     #[serde(default)]
     escape: pico_mission::escape::EscapeConfig,
+    #[serde(default)]
+    hospital: pico_mission::hospital::HospitalConfig,
 }
 
 fn main() -> ExitCode {
@@ -51,7 +69,29 @@ fn main() -> ExitCode {
             };
         }
         match cli.chart {
-            ChartArg::Escape => pico_mission::io::run_escape(&cli.node, &cfg.escape),
+            ChartArg::Escape => pico_mission::io::run_escape(&cli.node, &cfg.escape)?,
+            ChartArg::Hospital => hospital(&cli, cfg.hospital)?,
         }
+        Ok::<_, ProcessError>(())
     })
+}
+
+fn hospital(cli: &Cli, cfg: pico_mission::hospital::HospitalConfig) -> Result<(), ProcessError> {
+    let bad = |e: String| ProcessError::BadInput(e);
+    let need = |p: &Option<PathBuf>, what: &str| {
+        p.clone()
+            .ok_or_else(|| bad(format!("--chart hospital needs --{what} FILE")))
+    };
+    let map_path = need(&cli.map, "map")?;
+    let map = pico_world::Map::load(&map_path).map_err(|e| bad(e.to_string()))?;
+    let pm = pico_world::PointMap::load(&need(&cli.pointmap, "pointmap")?, Some(&map))
+        .map_err(|e| bad(e.to_string()))?;
+    let mission = pico_mission::hospital::HospitalMission::new(cfg, &map, &pm, &cli.cabinets)
+        .map_err(|e| bad(format!("--cabinets: {e}")))?;
+    let setup = pico_mission::io::HospitalSetup {
+        map,
+        out_dir: cli.out_dir.clone(),
+    };
+    pico_mission::io::run_hospital(&cli.node, mission, &setup)?;
+    Ok(())
 }

@@ -29,3 +29,27 @@ pub fn point_towards(scan: &ConditionedScan, angle: f32) -> Option<(f32, f32)> {
         })
         .map(|b| (b.x_m, b.y_m))
 }
+
+/// The nearest thing seen on the straight way to the robot-frame point
+/// (`gx`, `gy`), as (distance ahead, distance off the line): a point farther
+/// ahead than `from_m` and nearer than both the goal and `look_m`, within
+/// `half_width_m` of the line.
+pub fn obstructed(
+    scan: &ConditionedScan,
+    (gx, gy): (f32, f32),
+    from_m: f32,
+    look_m: f32,
+    half_width_m: f32,
+) -> Option<(f32, f32)> {
+    let dist = gx.hypot(gy);
+    if dist < 1e-3 {
+        return None;
+    }
+    let (ux, uy) = (gx / dist, gy / dist);
+    let reach = look_m.min(dist - 0.05);
+    scan.beams()
+        .iter()
+        .map(|b| (b.x_m * ux + b.y_m * uy, (b.y_m * ux - b.x_m * uy).abs()))
+        .filter(|&(along, across)| along > from_m && along < reach && across < half_width_m)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}

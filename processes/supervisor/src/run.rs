@@ -1,7 +1,7 @@
 //! `pico run` (one challenge in lockstep, to its end) and `pico up` (a set in
 //! real time until stopped).
 
-use crate::set::ProcessSet;
+use crate::set::{ArgVars, ProcessSet};
 use crate::supervise::{Launch, Outcome, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
 use pico_world::{Challenge, Scenario};
@@ -95,7 +95,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         ))
         .into());
     }
-    let set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
     let instance_name = req
         .instance
         .clone()
@@ -139,6 +139,19 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         .cabinets
         .clone()
         .unwrap_or_else(|| scenario.cabinets.clone());
+    let mut vars = scenario_vars(&scenario);
+    vars.set("cabinets", cabinets.iter().map(u32::to_string).collect());
+    vars.set(
+        "out-dir",
+        vec![
+            report_path
+                .parent()
+                .unwrap_or(Path::new("."))
+                .display()
+                .to_string(),
+        ],
+    );
+    set.expand(&vars).map_err(BadInput::Other)?;
     println!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
         scenario.name,
@@ -216,6 +229,22 @@ fn finish(
     })
 }
 
+/// The placeholder values a scenario gives: its map, point map and cabinets.
+fn scenario_vars(scenario: &Scenario) -> ArgVars {
+    let mut vars = ArgVars::default();
+    if let Some(m) = &scenario.map_path {
+        vars.set("map", vec![abs(m).display().to_string()]);
+    }
+    if let Some(pm) = &scenario.pointmap {
+        vars.set("pointmap", vec![abs(pm).display().to_string()]);
+    }
+    vars.set(
+        "cabinets",
+        scenario.cabinets.iter().map(u32::to_string).collect(),
+    );
+    vars
+}
+
 /// `pico up`: starts a set in real time and keeps it up until `pico stop`,
 /// Ctrl-C or SIGTERM.
 pub fn up(
@@ -226,14 +255,22 @@ pub fn up(
     bin_dir: &Path,
 ) -> Result<Outcome, anyhow::Error> {
     let set_path = ProcessSet::find(set_name, config_dir);
-    let set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
     let inst = Instance::new(instance).map_err(BadInput::from)?;
     let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
+    let mut vars = ArgVars::default();
     if let Some(s) = &scenario {
-        Scenario::load(s, None).map_err(BadInput::from)?;
+        let loaded = Scenario::load(s, None).map_err(BadInput::from)?;
+        vars = scenario_vars(&loaded);
+        vars.set(
+            "out-dir",
+            vec![abs(Path::new("out")).join(instance).display().to_string()],
+        );
         base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
-    } else if set.workers.iter().any(|w| w.base) {
+    }
+    set.expand(&vars).map_err(BadInput::Other)?;
+    if scenario.is_none() && set.workers.iter().any(|w| w.base) {
         return Err(BadInput::Other(format!(
             "set `{}` has a base but no scenario: pass --scenario",
             set.name

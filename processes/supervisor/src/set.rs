@@ -217,6 +217,18 @@ impl ProcessSet {
         })
     }
 
+    /// Expands the `{name}` placeholders of every worker's arguments with
+    /// `vars`, so a worker's command line is final; an unknown placeholder, or
+    /// one this launch has no value for, is an error naming the worker.
+    pub fn expand(&mut self, vars: &ArgVars) -> Result<(), String> {
+        for w in &mut self.workers {
+            w.args = vars
+                .expand(&w.args)
+                .map_err(|e| format!("{}: worker `{}`: {e}", self.path.display(), w.name))?;
+        }
+        Ok(())
+    }
+
     /// The heartbeat deadline of `worker`.
     pub fn heartbeat_timeout(&self, worker: &WorkerSpec) -> Duration {
         Duration::from_millis(
@@ -224,6 +236,47 @@ impl ProcessSet {
                 .heartbeat_timeout_ms
                 .unwrap_or(self.supervision.heartbeat_timeout_ms),
         )
+    }
+}
+
+/// The placeholders a worker argument may be: the whole argument `{map}`,
+/// `{pointmap}`, `{cabinets}` (one argument per cabinet) or `{out-dir}`.
+pub const PLACEHOLDERS: [&str; 4] = ["map", "pointmap", "cabinets", "out-dir"];
+
+/// Values for the placeholders of worker arguments, from the scenario and
+/// the command line.
+#[derive(Debug, Clone, Default)]
+pub struct ArgVars(Vec<(&'static str, Vec<String>)>);
+
+impl ArgVars {
+    /// Gives `name` (one of [`PLACEHOLDERS`]) its values.
+    pub fn set(&mut self, name: &'static str, values: Vec<String>) {
+        self.0.retain(|(k, _)| *k != name);
+        self.0.push((name, values));
+    }
+
+    /// `args` with every placeholder replaced by its values.
+    pub fn expand(&self, args: &[String]) -> Result<Vec<String>, String> {
+        let mut out = Vec::with_capacity(args.len());
+        for a in args {
+            let Some(name) = a.strip_prefix('{').and_then(|a| a.strip_suffix('}')) else {
+                out.push(a.clone());
+                continue;
+            };
+            if !PLACEHOLDERS.contains(&name) {
+                return Err(format!(
+                    "unknown placeholder `{a}`: expected one of {}",
+                    PLACEHOLDERS.map(|p| format!("{{{p}}}")).join(", ")
+                ));
+            }
+            let Some((_, values)) = self.0.iter().find(|(k, _)| *k == name) else {
+                return Err(format!(
+                    "`{a}` has no value here: the scenario gives none (a hospital scenario gives map, pointmap and cabinets)"
+                ));
+            };
+            out.extend(values.iter().cloned());
+        }
+        Ok(out)
     }
 }
 
@@ -258,6 +311,24 @@ mod tests {
         assert!(e.to_string().contains("worker[1].name"), "{e}");
         let e = parse("name = \"t\"\n[supervision]\nstandstill-warn-s = 15\nstandstill-escalate-s = 40\n[[worker]]\nname = \"a\"\nbinary = \"x\"\n").unwrap_err();
         assert!(e.to_string().contains("standstill-escalate-s"), "{e}");
+    }
+
+    #[test]
+    fn placeholders_expand_and_unknown_ones_are_refused() {
+        let mut vars = ArgVars::default();
+        vars.set("map", vec!["/m.json".into()]);
+        vars.set("cabinets", vec!["0".into(), "1".into()]);
+        let args: Vec<String> = ["--map", "{map}", "--cabinets", "{cabinets}", "x{map}"]
+            .map(String::from)
+            .into();
+        assert_eq!(
+            vars.expand(&args).unwrap(),
+            ["--map", "/m.json", "--cabinets", "0", "1", "x{map}"]
+        );
+        let e = vars.expand(&["{mapp}".to_owned()]).unwrap_err();
+        assert!(e.contains("unknown placeholder `{mapp}`"), "{e}");
+        let e = vars.expand(&["{pointmap}".to_owned()]).unwrap_err();
+        assert!(e.contains("no value"), "{e}");
     }
 
     #[test]

@@ -151,6 +151,8 @@ pub struct Scenario {
     pub challenge: Challenge,
     /// The map (loaded, or generated from the seed).
     pub map: Map,
+    /// The map file (`None` for a generated room).
+    pub map_path: Option<PathBuf>,
     /// The point map file, for the hospital.
     pub pointmap: Option<PathBuf>,
     /// Cabinets to visit, in order.
@@ -465,6 +467,7 @@ impl Scenario {
             name: raw.name,
             challenge: raw.challenge,
             map,
+            map_path: raw.map.as_ref().map(|m| dir.join(m)),
             pointmap: raw.pointmap.map(|p| dir.join(p)),
             cabinets: raw.cabinets,
             time_limit_s,

@@ -1,0 +1,648 @@
+//! The hospital state chart, the seed's: **Localise** at the start (turning
+//! in place if the localiser needs more to see), then for every cabinet in
+//! order **Plan** a route on the point map, **Rotate** towards the next point
+//! and **Drive** to it with the potential field on; at the cabinet
+//! **Approach** the point on its axis in front of it, **FaceCabinet**,
+//! **Dock** straight into the front region, **Announce** ("I arrived at
+//! cabinet N", with a snapshot) and **BackOff**. A way found blocked (a
+//! closed door, an obstacle on a path) is **Wait**ed on briefly, then reported
+//! blocked and the route recomputed; a lost pose stops PICO to **Relocalise**
+//! (turning in place) before it plans again. **Done** when every cabinet is
+//! visited.
+
+use crate::chart::Chart;
+use crate::scan::obstructed;
+use pico_ipc_types::{
+    ConditionedScan, DriveMode, DriveTarget, LocaliserStatus, MAX_BLOCKED, MissionEvent,
+    MissionGoal, MissionState, Pose, Route, RouteStatus,
+};
+use pico_world::{Map, PointMap, Vec2, wrap_angle};
+use serde::Deserialize;
+
+/// The hospital chart's parameters (`[hospital]` in `config/mission.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct HospitalConfig {
+    /// Standing still this long while the localiser initialises, PICO turns.
+    pub localise_wait_s: f64,
+    /// Turn rate while localising, rad/s.
+    pub localise_turn_radps: f32,
+    /// A path point closer than this is reached, m.
+    pub waypoint_tolerance_m: f64,
+    /// A next point farther off the heading than this is turned to first, rad.
+    pub rotate_first_rad: f64,
+    /// Cruising speed between points, m/s.
+    pub cruise_mps: f32,
+    /// PICO stops this far in front of a cabinet's front (its region is 0.4 m deep), m.
+    pub stand_off_m: f64,
+    /// PICO turns to face a cabinet this far in front of it, then docks, m.
+    pub pre_stand_m: f64,
+    /// Docking speed, m/s.
+    pub approach_mps: f32,
+    /// Facing a cabinet within this, PICO announces its arrival, rad.
+    pub face_tolerance_rad: f64,
+    /// How long PICO stays at a cabinet after announcing, s.
+    pub announce_s: f64,
+    /// How far PICO backs away from a cabinet, m.
+    pub back_off_m: f64,
+    /// Something on the way closer than this ahead blocks it, m.
+    pub blocked_look_m: f32,
+    /// Half-width of the way PICO needs, m.
+    pub blocked_half_width_m: f32,
+    /// A way blocked this long is reported blocked (well under the 30 s rule), s.
+    pub blocked_wait_s: f64,
+    /// No progress towards a point for this long counts as blocked, s.
+    pub no_progress_s: f64,
+}
+
+impl Default for HospitalConfig {
+    fn default() -> Self {
+        Self {
+            localise_wait_s: 1.0,
+            localise_turn_radps: 0.5,
+            waypoint_tolerance_m: 0.12,
+            rotate_first_rad: 0.5,
+            cruise_mps: 0.45,
+            stand_off_m: 0.27,
+            pre_stand_m: 0.6,
+            approach_mps: 0.15,
+            face_tolerance_rad: 0.04,
+            announce_s: 1.0,
+            back_off_m: 0.25,
+            blocked_look_m: 0.6,
+            blocked_half_width_m: 0.25,
+            blocked_wait_s: 4.0,
+            no_progress_s: 8.0,
+        }
+    }
+}
+
+/// The states of the hospital chart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// Waiting for the localiser (turning in place if needed).
+    Localise,
+    /// Asking the planner for a route to the next cabinet.
+    Plan,
+    /// Turning towards the next point.
+    Rotate,
+    /// Driving to the next point.
+    Drive,
+    /// The way ahead is blocked; waiting briefly before reporting it.
+    Wait,
+    /// To the point in front of the cabinet, on its axis.
+    Approach,
+    /// Turning to face the cabinet.
+    FaceCabinet,
+    /// The last decimetres to the cabinet's front, straight in.
+    Dock,
+    /// Announcing the arrival.
+    Announce,
+    /// Backing away from the cabinet.
+    BackOff,
+    /// The pose is lost: stopped, turning in place until it is found.
+    Relocalise,
+    /// Every cabinet visited.
+    Done,
+    /// No way to the next cabinet.
+    GaveUp,
+}
+
+/// What the chart wants this tick.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// The target for drive.
+    pub target: DriveTarget,
+    /// The request for the planner.
+    pub goal: MissionGoal,
+    /// A snapshot to save: the cabinet just announced.
+    pub snapshot: Option<u32>,
+}
+
+/// A cabinet's approach: where PICO stands and which way it faces.
+#[derive(Debug, Clone, Copy)]
+struct Stand {
+    /// Where PICO stands to announce.
+    point: Vec2,
+    /// Where it turns to face the cabinet before docking.
+    pre: Vec2,
+    facing: f64,
+}
+
+/// The hospital chart.
+#[derive(Debug, Clone)]
+pub struct HospitalMission {
+    cfg: HospitalConfig,
+    /// The chart (state and announcements).
+    pub chart: Chart<State>,
+    cabinets: Vec<u32>,
+    cabinet_points: Vec<usize>,
+    stands: Vec<Stand>,
+    points: Vec<Vec2>,
+    /// Index into `cabinets` of the cabinet being visited.
+    visiting: usize,
+    /// The last point reached.
+    at_point: Option<usize>,
+    blocked: Vec<[u32; 2]>,
+    request: u64,
+    goal: MissionGoal,
+    route: Vec<(usize, Vec2)>,
+    next: usize,
+    best_dist: f64,
+    best_at_s: f64,
+    clear_since_s: Option<f64>,
+    back_from: Vec2,
+    /// Whether the back-off follows a visit (else a failed approach).
+    visited_last: bool,
+    /// The leg state a Wait returns to.
+    resume: State,
+    unreachable: u32,
+}
+
+/// Why the chart cannot start.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum HospitalError {
+    /// A cabinet of the order is not on the map or has no point.
+    #[error("cabinet {0} is not on the map or has no point on the point map")]
+    UnknownCabinet(u32),
+    /// Nothing to visit.
+    #[error("no cabinets to visit")]
+    NoCabinets,
+}
+
+impl HospitalMission {
+    /// A chart visiting `cabinets` in order.
+    pub fn new(
+        cfg: HospitalConfig,
+        map: &Map,
+        pm: &PointMap,
+        cabinets: &[u32],
+    ) -> Result<Self, HospitalError> {
+        if cabinets.is_empty() {
+            return Err(HospitalError::NoCabinets);
+        }
+        let mut cabinet_points = Vec::new();
+        let mut stands = Vec::new();
+        for &c in cabinets {
+            let (Some(cab), Some(point)) = (map.cabinets.get(c as usize), pm.cabinet_point(c))
+            else {
+                return Err(HospitalError::UnknownCabinet(c));
+            };
+            let f = cab.front();
+            cabinet_points.push(point);
+            let mid = (f.a + f.b) * 0.5;
+            stands.push(Stand {
+                point: mid + cab.outward() * cfg.stand_off_m,
+                pre: mid + cab.outward() * cfg.pre_stand_m,
+                facing: cab.facing_yaw(),
+            });
+        }
+        Ok(Self {
+            cfg,
+            chart: Chart::new(State::Localise),
+            cabinets: cabinets.to_vec(),
+            cabinet_points,
+            stands,
+            points: pm.points.clone(),
+            visiting: 0,
+            at_point: None,
+            blocked: Vec::new(),
+            request: 0,
+            goal: MissionGoal::new(Default::default()),
+            route: Vec::new(),
+            next: 0,
+            best_dist: f64::INFINITY,
+            best_at_s: 0.0,
+            clear_since_s: None,
+            back_from: Vec2::default(),
+            visited_last: false,
+            resume: State::Drive,
+            unreachable: 0,
+        })
+    }
+
+    /// The paths reported blocked so far.
+    pub fn blocked(&self) -> &[[u32; 2]] {
+        &self.blocked
+    }
+
+    fn target(mode: DriveMode) -> DriveTarget {
+        DriveTarget::with_mode(mode)
+    }
+
+    fn goto(p: Vec2, speed: f32, avoid: bool) -> DriveTarget {
+        let mut t = Self::target(DriveMode::GoTo);
+        t.x_m = p.x;
+        t.y_m = p.y;
+        t.max_speed_mps = speed;
+        t.avoid = u32::from(avoid);
+        t
+    }
+
+    fn face(yaw: f64) -> DriveTarget {
+        let mut t = Self::target(DriveMode::Face);
+        t.yaw_rad = yaw;
+        t
+    }
+
+    fn turn(wz: f32) -> DriveTarget {
+        let mut t = Self::target(DriveMode::Velocity);
+        t.wz_radps = wz;
+        t
+    }
+
+    /// Asks the planner for a route to the current cabinet from `from`.
+    fn request_route(&mut self, from: Option<usize>) {
+        self.request += 1;
+        let mut g = MissionGoal::new(Default::default());
+        g.request = self.request;
+        g.active = 1;
+        g.goal = self.cabinet_points[self.visiting] as u32;
+        g.from = from.map_or(u32::MAX, |f| f as u32);
+        let n = self.blocked.len().min(MAX_BLOCKED);
+        g.blocked[..n].copy_from_slice(&self.blocked[..n]);
+        g.blocked_count = n as u32;
+        self.goal = g;
+    }
+
+    fn plan(&mut self, why: &str, now: f64) {
+        self.request_route(self.at_point);
+        self.chart.go(State::Plan, why, now);
+    }
+
+    /// The point PICO drives to now.
+    fn waypoint(&self) -> Option<(usize, Vec2)> {
+        self.route.get(self.next).copied()
+    }
+
+    fn start_leg(&mut self, now: f64) {
+        self.best_dist = f64::INFINITY;
+        self.best_at_s = now;
+        self.clear_since_s = None;
+    }
+
+    /// One tick: the pose, the scan, the newest route and the sim time.
+    pub fn step(
+        &mut self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        route: Option<&Route>,
+        now: f64,
+    ) -> Output {
+        let mut snapshot = None;
+        let status = pose.status().unwrap_or(LocaliserStatus::Lost);
+        let here = Vec2::new(pose.x_m, pose.y_m);
+        let state = self.chart.state();
+        let moving = !matches!(
+            state,
+            State::Localise | State::Relocalise | State::Done | State::GaveUp
+        );
+        if moving && status != LocaliserStatus::Tracking {
+            self.chart.go(
+                State::Relocalise,
+                &format!("the localiser reports {status:?}"),
+                now,
+            );
+        }
+        let target = match self.chart.state() {
+            State::Localise | State::Relocalise => {
+                if status == LocaliserStatus::Tracking {
+                    self.at_point = None;
+                    self.plan("the localiser tracks the pose", now);
+                    Self::target(DriveMode::Idle)
+                } else if self.chart.in_state_s(now) > self.cfg.localise_wait_s {
+                    Self::turn(self.cfg.localise_turn_radps)
+                } else {
+                    Self::target(DriveMode::Halt)
+                }
+            }
+            State::Plan => self.on_plan(route, pose, now),
+            State::Rotate => {
+                let Some((_, wp)) = self.waypoint() else {
+                    self.plan("the route ended", now);
+                    return self.output(Self::target(DriveMode::Idle), None);
+                };
+                let d = wp - here;
+                let bearing = d.y.atan2(d.x);
+                if wrap_angle(bearing - pose.yaw_rad).abs() < 0.1 {
+                    self.start_leg(now);
+                    self.chart.go(State::Drive, "facing the next point", now);
+                }
+                Self::face(bearing)
+            }
+            State::Drive => self.on_drive(pose, scan, here, now),
+            State::Wait => self.on_wait(pose, scan, here, now),
+            State::Approach => {
+                // To the point in front of the cabinet, on its axis.
+                let stand = self.stands[self.visiting];
+                let dist = here.dist(stand.pre);
+                let stuck = self.stuck(dist, now);
+                if dist < 0.06 || (stuck && dist < 0.2) {
+                    let c = self.cabinets[self.visiting];
+                    self.chart
+                        .go(State::FaceCabinet, &format!("before cabinet {c}"), now);
+                    Self::face(stand.facing)
+                } else if stuck {
+                    self.wait(State::Approach, "no progress towards the cabinet", now)
+                } else if self.blocked_ahead(pose, scan, stand.pre).is_some() {
+                    self.wait(State::Approach, "the way to the cabinet is blocked", now)
+                } else {
+                    Self::goto(stand.pre, self.cfg.cruise_mps, true)
+                }
+            }
+            State::FaceCabinet => {
+                let stand = self.stands[self.visiting];
+                if wrap_angle(stand.facing - pose.yaw_rad).abs() < self.cfg.face_tolerance_rad {
+                    self.start_leg(now);
+                    let c = self.cabinets[self.visiting];
+                    self.chart
+                        .go(State::Dock, &format!("facing cabinet {c}"), now);
+                }
+                Self::face(stand.facing)
+            }
+            State::Dock => {
+                // Straight in, facing the cabinet, without the field.
+                let stand = self.stands[self.visiting];
+                let dist = here.dist(stand.point);
+                let off = wrap_angle(stand.facing - pose.yaw_rad).abs();
+                let stuck = self.stuck(dist, now);
+                let there = dist < 0.07 || (stuck && self.in_region(here));
+                if there && off < self.cfg.face_tolerance_rad {
+                    let c = self.cabinets[self.visiting];
+                    let text = format!("I arrived at cabinet {c}");
+                    self.chart.said.push(MissionState::announce(
+                        MissionEvent::ArrivedAtCabinet,
+                        c,
+                        &text,
+                    ));
+                    snapshot = Some(c);
+                    self.chart
+                        .go(State::Announce, &format!("in front of cabinet {c}"), now);
+                    Self::target(DriveMode::Idle)
+                } else if there {
+                    Self::face(stand.facing)
+                } else if stuck {
+                    self.back_from = here;
+                    self.chart.go(
+                        State::BackOff,
+                        "cannot reach the cabinet's front; backing off to retry",
+                        now,
+                    );
+                    Self::target(DriveMode::Halt)
+                } else {
+                    Self::goto(stand.point, self.cfg.approach_mps, false)
+                }
+            }
+            State::Announce => {
+                if self.chart.in_state_s(now) >= self.cfg.announce_s {
+                    self.back_from = here;
+                    self.visiting += 1;
+                    self.visited_last = true;
+                    self.chart.go(State::BackOff, "announced the arrival", now);
+                }
+                Self::target(DriveMode::Idle)
+            }
+            State::BackOff => {
+                if here.dist(self.back_from) >= self.cfg.back_off_m
+                    || self.chart.in_state_s(now) > 4.0
+                {
+                    self.after_back_off(now)
+                } else {
+                    let mut t = Self::target(DriveMode::Velocity);
+                    t.vx_mps = -0.15;
+                    t
+                }
+            }
+            State::Done | State::GaveUp => Self::target(DriveMode::Idle),
+        };
+        self.output(target, snapshot)
+    }
+
+    /// Backed off: from a visit, on to the next cabinet from the visited
+    /// cabinet's point (or done); from a failed approach, plan again.
+    fn after_back_off(&mut self, now: f64) -> DriveTarget {
+        if self.visited_last {
+            self.visited_last = false;
+            self.at_point = Some(self.cabinet_points[self.visiting - 1]);
+            if self.visiting >= self.cabinets.len() {
+                self.chart.go(State::Done, "every cabinet visited", now);
+                self.chart.said.push(MissionState::announce(
+                    MissionEvent::Finished,
+                    0,
+                    "every cabinet visited",
+                ));
+                return Self::target(DriveMode::Idle);
+            }
+        } else {
+            self.at_point = None;
+        }
+        self.plan("backed off from the cabinet", now);
+        Self::target(DriveMode::Idle)
+    }
+
+    fn output(&self, target: DriveTarget, snapshot: Option<u32>) -> Output {
+        let mut goal = self.goal;
+        if matches!(self.chart.state(), State::Done | State::GaveUp) {
+            goal.active = 0;
+        }
+        Output {
+            target,
+            goal,
+            snapshot,
+        }
+    }
+
+    fn in_region(&self, here: Vec2) -> bool {
+        let s = self.stands[self.visiting];
+        here.dist(s.point) < 0.1
+    }
+
+    /// Whether the distance to the goal has not improved by 5 cm for
+    /// `no-progress-s`; tracks the best distance.
+    fn stuck(&mut self, dist: f64, now: f64) -> bool {
+        if dist < self.best_dist - 0.05 {
+            self.best_dist = dist;
+            self.best_at_s = now;
+        }
+        now - self.best_at_s > self.cfg.no_progress_s
+    }
+
+    fn on_plan(&mut self, route: Option<&Route>, pose: &Pose, now: f64) -> DriveTarget {
+        let here = Vec2::new(pose.x_m, pose.y_m);
+        let Some(r) = route.filter(|r| r.request == self.request) else {
+            return Self::target(DriveMode::Halt);
+        };
+        match r.status() {
+            Ok(RouteStatus::Found) => {
+                self.unreachable = 0;
+                self.route = r
+                    .points()
+                    .iter()
+                    .map(|p| (p.id as usize, Vec2::new(p.x_m.into(), p.y_m.into())))
+                    .collect();
+                self.next = 0;
+                // Already at the first point (or backed off from the cabinet
+                // it serves): on to the second.
+                if let Some(&(id, p)) = self.route.first()
+                    && (here.dist(p) < 2.0 * self.cfg.waypoint_tolerance_m
+                        || (self.at_point == Some(id) && self.cabinet_points.contains(&id)))
+                    && self.route.len() > 1
+                {
+                    self.at_point = Some(id);
+                    self.next = 1;
+                }
+                let ids: Vec<String> = self.route.iter().map(|(id, _)| id.to_string()).collect();
+                let why = format!(
+                    "route to cabinet {}: {} ({:.1} m)",
+                    self.cabinets[self.visiting],
+                    ids.join("-"),
+                    r.length_m
+                );
+                self.next_leg(pose, &why, now);
+                Self::target(DriveMode::Idle)
+            }
+            _ => {
+                self.unreachable += 1;
+                if self.unreachable >= 3 || self.blocked.is_empty() {
+                    let why = format!("no way to cabinet {}", self.cabinets[self.visiting]);
+                    self.chart.go(State::GaveUp, &why, now);
+                    self.chart
+                        .said
+                        .push(MissionState::announce(MissionEvent::GaveUp, 0, &why));
+                } else {
+                    // Everything is blocked: a door may have opened, a person moved on.
+                    self.blocked.clear();
+                    self.request_route(self.at_point);
+                    self.chart
+                        .say("every way is blocked; trying them all again");
+                }
+                Self::target(DriveMode::Halt)
+            }
+        }
+    }
+
+    /// Starts the leg to the current waypoint: the cabinet's approach for the
+    /// last one, else rotate (if far off the heading) and drive.
+    fn next_leg(&mut self, pose: &Pose, why: &str, now: f64) {
+        self.start_leg(now);
+        if self.next + 1 >= self.route.len() {
+            self.chart.go(State::Approach, why, now);
+            return;
+        }
+        let (_, wp) = self.route[self.next];
+        let bearing = (wp.y - pose.y_m).atan2(wp.x - pose.x_m);
+        if wrap_angle(bearing - pose.yaw_rad).abs() > self.cfg.rotate_first_rad {
+            self.chart.go(State::Rotate, why, now);
+        } else {
+            self.chart.go(State::Drive, why, now);
+        }
+    }
+
+    fn on_drive(
+        &mut self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        here: Vec2,
+        now: f64,
+    ) -> DriveTarget {
+        let Some((id, wp)) = self.waypoint() else {
+            self.plan("the route ended", now);
+            return Self::target(DriveMode::Idle);
+        };
+        let dist = here.dist(wp);
+        if dist < self.cfg.waypoint_tolerance_m {
+            self.at_point = Some(id);
+            self.next += 1;
+            self.next_leg(pose, &format!("reached point {id}"), now);
+            return Self::goto(wp, self.cfg.cruise_mps, true);
+        }
+        if let Some((along, across)) = self.blocked_ahead(pose, scan, wp) {
+            let why = format!(
+                "the way to point {id} is blocked ({along:.2} m ahead, {across:.2} m off the line)"
+            );
+            return self.wait(State::Drive, &why, now);
+        }
+        if self.stuck(dist, now) {
+            return self.wait(
+                State::Drive,
+                &format!("no progress towards point {id}"),
+                now,
+            );
+        }
+        Self::goto(wp, self.cfg.cruise_mps, true)
+    }
+
+    /// Where the current leg goes: the next path point, or on the cabinet's
+    /// approach the point in front of it (with the cabinet's point id).
+    fn leg_goal(&self) -> Option<(usize, Vec2)> {
+        let (id, wp) = self.waypoint()?;
+        if self.resume == State::Approach {
+            Some((id, self.stands[self.visiting].pre))
+        } else {
+            Some((id, wp))
+        }
+    }
+
+    /// Waits on a blocked way: back to the leg once it has been clear for
+    /// half a second; reported blocked after `blocked-wait-s`.
+    fn on_wait(
+        &mut self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        here: Vec2,
+        now: f64,
+    ) -> DriveTarget {
+        let Some((id, goal)) = self.leg_goal() else {
+            self.plan("the route ended", now);
+            return Self::target(DriveMode::Idle);
+        };
+        if self.blocked_ahead(pose, scan, goal).is_none() {
+            let since = *self.clear_since_s.get_or_insert(now);
+            if now - since > 0.5 {
+                self.start_leg(now);
+                self.chart.go(self.resume, "the way is clear again", now);
+                return Self::target(DriveMode::Halt);
+            }
+        } else {
+            self.clear_since_s = None;
+        }
+        if self.chart.in_state_s(now) > self.cfg.blocked_wait_s {
+            let from = self
+                .at_point
+                .or_else(|| self.nearest_point(here))
+                .unwrap_or(id);
+            if from != id && self.blocked.len() < MAX_BLOCKED {
+                self.blocked.push([from as u32, id as u32]);
+            }
+            self.at_point = Some(from);
+            self.plan(&format!("path {from}-{id} is blocked"), now);
+        }
+        Self::target(DriveMode::Halt)
+    }
+
+    /// Enters Wait from the leg state `from`.
+    fn wait(&mut self, from: State, why: &str, now: f64) -> DriveTarget {
+        self.resume = from;
+        self.clear_since_s = None;
+        self.chart.go(State::Wait, why, now);
+        Self::target(DriveMode::Halt)
+    }
+
+    fn nearest_point(&self, p: Vec2) -> Option<usize> {
+        (0..self.points.len())
+            .min_by(|&a, &b| self.points[a].dist(p).total_cmp(&self.points[b].dist(p)))
+    }
+
+    fn blocked_ahead(&self, pose: &Pose, scan: &ConditionedScan, wp: Vec2) -> Option<(f32, f32)> {
+        let (s, c) = pose.yaw_rad.sin_cos();
+        let (dx, dy) = (wp.x - pose.x_m, wp.y - pose.y_m);
+        let local = ((c * dx + s * dy) as f32, (-s * dx + c * dy) as f32);
+        obstructed(
+            scan,
+            local,
+            0.1,
+            self.cfg.blocked_look_m,
+            self.cfg.blocked_half_width_m,
+        )
+    }
+}
