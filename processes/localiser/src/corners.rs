@@ -19,7 +19,9 @@
 //! prediction rather than replacing it, so one noisy scan moves the pose
 //! only part of the way.
 
+use crate::walls::{self, WallFit};
 use pico_ipc_types::LocaliserStatus;
+use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 use serde::Deserialize;
 
@@ -80,7 +82,7 @@ impl Default for CornersConfig {
             gain: 0.5,
             widen_after: 15,
             lost_after: 90,
-            lost_motion_m: 1.5,
+            lost_motion_m: 2.5,
             lost_turn_rad: 1.5,
             fixes_to_track: 3,
         }
@@ -159,10 +161,27 @@ pub struct Fix {
 pub enum Update {
     /// A correction was applied.
     Corrected(Fix),
+    /// Too few corners: the walls alone corrected the pose (`constrained`:
+    /// in every direction; else heading and sideways only, as in a corridor).
+    Walls {
+        /// The pose the walls give.
+        pose: Pose2,
+        /// Whether the walls pin the position in both directions.
+        constrained: bool,
+    },
     /// A fix was found but judged implausible and thrown away.
     Rejected(Fix),
     /// Too few corners matched.
     TooFew,
+}
+
+/// What one scan shows the localiser, robot frame.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Seen<'a> {
+    /// Corners.
+    pub corners: &'a [Vec2],
+    /// Walls, as end points.
+    pub walls: &'a [(Vec2, Vec2)],
 }
 
 /// The `corners` localiser's state.
@@ -170,12 +189,15 @@ pub enum Update {
 pub struct CornersLocaliser {
     cfg: CornersConfig,
     corners: Vec<Vec2>,
+    walls: Vec<Segment>,
     pose: Pose2,
     status: LocaliserStatus,
     last_odometry: Option<Pose2>,
     misses: u32,
     rejections: u32,
     fixes: u32,
+    /// Scans since the pose was lost.
+    lost_for: u32,
     /// Metres driven since the last correction (grows the uncertainty).
     driven_m: f64,
     /// Radians turned since the last correction.
@@ -189,12 +211,14 @@ impl CornersLocaliser {
         Self {
             cfg,
             corners: map_corners(map),
+            walls: walls::map_walls(map),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
             last_odometry: None,
             misses: 0,
             rejections: 0,
             fixes: 0,
+            lost_for: 0,
             driven_m: 0.0,
             turned_rad: 0.0,
         }
@@ -263,6 +287,10 @@ impl CornersLocaliser {
     /// How wide the heading sweep is now: the configured one while tracking,
     /// doubling with every `widen_after` misses in a row, ±π when searching.
     fn sweep(&self) -> f64 {
+        // Lost, odometry still carries a rough pose: search near it first.
+        if self.status == LocaliserStatus::Lost && self.lost_for < self.cfg.lost_after {
+            return 2.0 * self.cfg.sweep_rad;
+        }
         if self.searching() {
             return std::f64::consts::PI;
         }
@@ -278,25 +306,43 @@ impl CornersLocaliser {
         }
     }
 
-    /// Corrects the estimate with the corners of one scan (robot frame).
-    pub fn corners(&mut self, seen: &[Vec2]) -> Update {
-        let seen: Vec<Vec2> = seen
+    /// Corrects the estimate with what one scan shows.
+    pub fn update(&mut self, seen: Seen<'_>) -> Update {
+        let corners: Vec<Vec2> = seen
+            .corners
             .iter()
             .copied()
             .filter(|c| c.norm() <= self.cfg.max_range_m)
             .collect();
         let wide = self.searching();
-        let mut fix = self.locate(&seen, self.pose, self.sweep(), self.gate());
+        if self.status == LocaliserStatus::Lost {
+            self.lost_for = self.lost_for.saturating_add(1);
+        }
+        let mut fix = self.locate(&corners, self.pose, self.sweep(), self.gate());
         if wide {
             // Searching: iterate from the first fix with the tracking sweep,
             // so a position guess off by decimetres settles.
             for _ in 0..2 {
                 let Some(f) = fix else { break };
                 fix = self
-                    .locate(&seen, f.pose, self.cfg.sweep_rad, self.cfg.gate_m)
+                    .locate(&corners, f.pose, self.cfg.sweep_rad, self.cfg.gate_m)
                     .or(fix);
             }
         }
+        // The walls check a corner fix and refine it.
+        let checked = fix.map(|f| {
+            let wf = walls::fit(&self.walls, seen.walls, f.pose);
+            let agrees = walls_agree(&wf, if wide { 0.6 } else { 0.5 });
+            let refined = if wf.matched >= 1
+                && wf.pose.p.dist(f.pose.p) < 0.1
+                && wrap_angle(wf.pose.yaw - f.pose.yaw).abs() < 0.05
+            {
+                Fix { pose: wf.pose, ..f }
+            } else {
+                f
+            };
+            (refined, agrees)
+        });
         // Lost, odometry has still carried the pose: a fix close to it is
         // judged as while tracking (twice the bounds), a far one as a wide fix.
         let lost = self.status == LocaliserStatus::Lost;
@@ -305,16 +351,31 @@ impl CornersLocaliser {
             f.pose.p.dist(self.pose.p) <= bounds * self.cfg.max_jump_m
                 && wrap_angle(f.pose.yaw - self.pose.yaw).abs() <= bounds * self.cfg.max_turn_rad
         };
-        let update = match fix {
+        let update = match checked {
+            None if !wide => {
+                // No corner fix: the walls alone, from the prediction.
+                let wf = walls::fit(&self.walls, seen.walls, self.pose);
+                let near_walls = wf.pose.p.dist(self.pose.p) <= self.cfg.max_jump_m
+                    && wrap_angle(wf.pose.yaw - self.pose.yaw).abs() <= self.cfg.max_turn_rad;
+                if wf.matched >= 2 && walls_agree(&wf, 0.5) && near_walls {
+                    Update::Walls {
+                        pose: wf.pose,
+                        constrained: wf.constrained,
+                    }
+                } else {
+                    Update::TooFew
+                }
+            }
             None => Update::TooFew,
-            Some(f) if !wide || lost => {
+            Some((f, false)) => Update::Rejected(f),
+            Some((f, true)) if !wide || lost => {
                 if near(&f) || (lost && self.wide_enough(&f)) {
                     Update::Corrected(f)
                 } else {
                     Update::Rejected(f)
                 }
             }
-            Some(f) => {
+            Some((f, true)) => {
                 if self.wide_enough(&f) {
                     Update::Corrected(f)
                 } else {
@@ -324,6 +385,16 @@ impl CornersLocaliser {
         };
         self.apply(update, wide);
         update
+    }
+
+    /// Moves the estimate `gain` of the way to `to`.
+    fn blend(&mut self, to: Pose2) {
+        let g = self.cfg.gain;
+        let dyaw = wrap_angle(to.yaw - self.pose.yaw);
+        self.pose = Pose2 {
+            p: self.pose.p + (to.p - self.pose.p) * g,
+            yaw: wrap_angle(self.pose.yaw + g * dyaw),
+        };
     }
 
     /// Whether a fix found by a wide search is strong enough to believe.
@@ -346,19 +417,25 @@ impl CornersLocaliser {
                 self.turned_rad = 0.0;
                 if self.fixes >= self.cfg.fixes_to_track {
                     self.status = LocaliserStatus::Tracking;
+                    self.lost_for = 0;
                 }
             }
             Update::Corrected(f) => {
+                self.blend(f.pose);
                 let g = self.cfg.gain;
-                let dyaw = wrap_angle(f.pose.yaw - self.pose.yaw);
-                self.pose = Pose2 {
-                    p: self.pose.p + (f.pose.p - self.pose.p) * g,
-                    yaw: wrap_angle(self.pose.yaw + g * dyaw),
-                };
                 self.misses = 0;
                 self.rejections = 0;
                 self.driven_m *= 1.0 - g;
                 self.turned_rad = 0.0;
+            }
+            Update::Walls { pose, constrained } => {
+                self.blend(pose);
+                self.turned_rad = 0.0;
+                self.rejections = 0;
+                if constrained {
+                    self.misses = 0;
+                    self.driven_m *= 1.0 - self.cfg.gain;
+                }
             }
             Update::Rejected(_) | Update::TooFew => {
                 self.misses = self.misses.saturating_add(1);
@@ -486,6 +563,12 @@ impl CornersLocaliser {
             .map(|(w, c)| (pose.to_local(w), c))
             .collect()
     }
+}
+
+/// Whether at least `share` of the long walls seen lie on map walls (always
+/// true when fewer than two long walls are seen).
+fn walls_agree(wf: &WallFit, share: f64) -> bool {
+    wf.long < 2 || wf.matched as f64 >= share * wf.long as f64
 }
 
 /// The component-wise median of `v` (not empty).

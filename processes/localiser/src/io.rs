@@ -1,6 +1,6 @@
 //! `pico-localiser` as a process.
 
-use crate::corners::CornersLocaliser;
+use crate::corners::{CornersLocaliser, Seen};
 use crate::{ids, odometry_pose};
 use pico_harness::lockstep::TickGate;
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
@@ -45,6 +45,7 @@ pub fn run_corners(
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut seen = Vec::new();
+    let mut walls = Vec::new();
     node.run(|_wake| {
         while let Some(i) = initial.receive()? {
             let yaw = (i.yaw_known == 1).then_some(i.yaw_rad);
@@ -72,8 +73,18 @@ pub fn run_corners(
                 .iter()
                 .map(|c| Vec2::new(f64::from(c.x_m), f64::from(c.y_m))),
         );
+        walls.clear();
+        walls.extend(f.segments().iter().map(|s| {
+            (
+                Vec2::new(f64::from(s.x0_m), f64::from(s.y0_m)),
+                Vec2::new(f64::from(s.x1_m), f64::from(s.y1_m)),
+            )
+        }));
         let before = loc.pose().1;
-        loc.corners(&seen);
+        loc.update(Seen {
+            corners: &seen,
+            walls: &walls,
+        });
         let (p, status) = loc.pose();
         if status != before {
             tracing::info!(

@@ -12,6 +12,7 @@
 
 pub mod corners;
 pub mod io;
+pub mod walls;
 
 use pico_ipc_types::{ConditionedOdometry, LocaliserStatus, Pose};
 

@@ -7,7 +7,7 @@
 
 use pico_detection::{DetectionConfig, Detector};
 use pico_ipc_types::{ConditionedScan, Features, Header, LocaliserStatus, RawScan};
-use pico_localiser::corners::{CornersConfig, CornersLocaliser};
+use pico_localiser::corners::{CornersConfig, CornersLocaliser, Seen};
 use pico_perception::{OdometryConditioner, PerceptionConfig, condition_scan};
 use pico_sim::Sim;
 use pico_sim::base::Twist;
@@ -19,6 +19,26 @@ fn scenario(name: &str, seed: u64) -> Scenario {
         .join("../../config/scenarios")
         .join(name);
     Scenario::load(&path, Some(seed)).unwrap()
+}
+
+/// The corners and walls detection found.
+fn seen(f: &Features) -> (Vec<Vec2>, Vec<(Vec2, Vec2)>) {
+    let corners = f
+        .corners()
+        .iter()
+        .map(|c| Vec2::new(c.x_m.into(), c.y_m.into()))
+        .collect();
+    let walls = f
+        .segments()
+        .iter()
+        .map(|s| {
+            (
+                Vec2::new(s.x0_m.into(), s.y0_m.into()),
+                Vec2::new(s.x1_m.into(), s.y1_m.into()),
+            )
+        })
+        .collect();
+    (corners, walls)
 }
 
 /// A plain holonomic waypoint follower on the ground truth: turn to face the
@@ -78,13 +98,12 @@ fn drive(name: &str, seed: u64, points: &[usize]) -> Figures {
         detector.detect(&scan, &mut features);
         let o = odo.condition(&sim.odometry());
         loc.odometry(Pose2::new(o.x_m, o.y_m, o.yaw_rad));
-        let seen: Vec<Vec2> = features
-            .corners()
-            .iter()
-            .map(|c| Vec2::new(c.x_m.into(), c.y_m.into()))
-            .collect();
+        let (seen, walls) = seen(&features);
         let before = loc.pose().1;
-        let u = loc.corners(&seen);
+        let u = loc.update(Seen {
+            corners: &seen,
+            walls: &walls,
+        });
         let truth = sim.pose();
         let (est, status) = loc.pose();
         if std::env::var("DEBUG_LOC").is_ok()
@@ -192,12 +211,11 @@ fn start_up_with_unknown_heading_in_the_start_area_converges() {
             sim.scan(&mut raw);
             condition_scan(&raw, &PerceptionConfig::default(), &mut scan);
             detector.detect(&scan, &mut features);
-            let seen: Vec<Vec2> = features
-                .corners()
-                .iter()
-                .map(|c| Vec2::new(c.x_m.into(), c.y_m.into()))
-                .collect();
-            let u = loc.corners(&seen);
+            let (seen, walls) = seen(&features);
+            let u = loc.update(Seen {
+                corners: &seen,
+                walls: &walls,
+            });
             if std::env::var("DEBUG_LOC").is_ok() {
                 eprintln!(
                     "seed {seed} tick {tick}: {} corners {:?} -> {u:?}",

@@ -70,7 +70,7 @@ impl Default for HospitalConfig {
             announce_s: 1.0,
             back_off_m: 0.25,
             blocked_look_m: 0.6,
-            blocked_half_width_m: 0.25,
+            blocked_half_width_m: 0.22,
             blocked_wait_s: 4.0,
             no_progress_s: 8.0,
         }

@@ -1,0 +1,230 @@
+//! Wall fitting: the walls detection found, matched to the map's walls from a
+//! pose, and the pose that puts them onto those walls (point-to-line least
+//! squares, a few Gauss–Newton steps).
+//!
+//! The `corners` localiser uses it twice over the seed's method: to check a
+//! corner fix (a true pose puts most long walls seen onto map walls; a
+//! false corner match does not) and to keep heading and sideways position
+//! corrected in corridors, where too few corners are in view.
+
+use pico_world::geometry::Segment;
+use pico_world::{Map, Pose2, Vec2, wrap_angle};
+
+/// Seen walls shorter than this are not used.
+pub const MIN_WALL_M: f64 = 0.4;
+/// A seen wall matches a map wall within this angle.
+const ANGLE_GATE_RAD: f64 = 0.12;
+/// … and with both ends within this distance of the map wall's line.
+const DIST_GATE_M: f64 = 0.12;
+/// … and overlapping it, with this much slack at its ends.
+const OVERLAP_SLACK_M: f64 = 0.15;
+
+/// The map's walls: every wall and every cabinet side.
+pub fn map_walls(map: &Map) -> Vec<Segment> {
+    map.walls
+        .iter()
+        .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
+        .copied()
+        .collect()
+}
+
+/// What a wall fit found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallFit {
+    /// The fitted pose.
+    pub pose: Pose2,
+    /// Seen walls long enough to use.
+    pub long: usize,
+    /// Of those, how many lie on a map wall at the fitted pose.
+    pub matched: usize,
+    /// Whether the matched walls fix the position in both directions (not
+    /// all parallel).
+    pub constrained: bool,
+}
+
+/// The map wall `seg` (robot-frame ends `p`, `q`, put into the map by
+/// `pose`) lies on, if any: the one with the smallest mean distance.
+fn match_wall(walls: &[Segment], pose: Pose2, (p, q): (Vec2, Vec2)) -> Option<Segment> {
+    let (a, b) = (pose.to_world(p), pose.to_world(q));
+    let d = b - a;
+    let seen_angle = d.y.atan2(d.x);
+    let mut best: Option<(f64, Segment)> = None;
+    for w in walls {
+        let wd = w.b - w.a;
+        let len = wd.norm();
+        if len < 1e-9 {
+            continue;
+        }
+        // Directions agree modulo π.
+        let diff = wrap_angle(2.0 * (seen_angle - wd.y.atan2(wd.x))) / 2.0;
+        if diff.abs() > ANGLE_GATE_RAD {
+            continue;
+        }
+        let u = wd * (1.0 / len);
+        let n = Vec2::new(-u.y, u.x);
+        let (da, db) = (n.dot(a - w.a).abs(), n.dot(b - w.a).abs());
+        if da > DIST_GATE_M || db > DIST_GATE_M {
+            continue;
+        }
+        let (ta, tb) = (u.dot(a - w.a), u.dot(b - w.a));
+        let (lo, hi) = (ta.min(tb), ta.max(tb));
+        if hi < -OVERLAP_SLACK_M || lo > len + OVERLAP_SLACK_M {
+            continue;
+        }
+        let mean = 0.5 * (da + db);
+        if best.is_none_or(|(m, _)| mean < m) {
+            best = Some((mean, *w));
+        }
+    }
+    best.map(|(_, w)| w)
+}
+
+/// Fits `pose` so the seen walls (`seen`, robot frame) lie on the map's
+/// `walls`. Directions the matched walls do not constrain stay as they are.
+pub fn fit(walls: &[Segment], seen: &[(Vec2, Vec2)], pose: Pose2) -> WallFit {
+    let long: Vec<(Vec2, Vec2)> = seen
+        .iter()
+        .copied()
+        .filter(|(p, q)| p.dist(*q) >= MIN_WALL_M)
+        .collect();
+    let mut at = pose;
+    let mut matched = 0;
+    let mut constrained = false;
+    for _ in 0..3 {
+        // Normal equations of the point-to-line residuals in (dx, dy, dyaw).
+        let mut h = [[0.0f64; 3]; 3];
+        let mut g = [0.0f64; 3];
+        matched = 0;
+        for &(p, q) in &long {
+            let Some(w) = match_wall(walls, at, (p, q)) else {
+                continue;
+            };
+            matched += 1;
+            let u = (w.b - w.a) * (1.0 / w.length());
+            let n = Vec2::new(-u.y, u.x);
+            for local in [p, q] {
+                let x = at.to_world(local);
+                let r = at.p - x;
+                // d(x)/d(yaw) = perp(x - t).
+                let j = [n.x, n.y, n.dot(Vec2::new(r.y, -r.x))];
+                let e = -n.dot(x - w.a);
+                for i in 0..3 {
+                    g[i] += j[i] * e;
+                    for k in 0..3 {
+                        h[i][k] += j[i] * j[k];
+                    }
+                }
+            }
+        }
+        if matched == 0 {
+            break;
+        }
+        // How well the position is pinned: the smaller eigenvalue of the
+        // position block (2 per wall end for perpendicular walls, ~0 for parallel).
+        let (a, b, c) = (h[0][0], h[0][1], h[1][1]);
+        let min_eig = 0.5 * (a + c) - (0.25 * (a - c).powi(2) + b * b).sqrt();
+        constrained = min_eig > 0.5;
+        for (i, row) in h.iter_mut().enumerate() {
+            row[i] += 1e-3;
+        }
+        let Some(d) = solve3(h, g) else { break };
+        at = Pose2 {
+            p: at.p + Vec2::new(d[0], d[1]),
+            yaw: wrap_angle(at.yaw + d[2]),
+        };
+    }
+    WallFit {
+        pose: at,
+        long: long.len(),
+        matched,
+        constrained,
+    }
+}
+
+/// Solves the 3×3 system `h x = g` (Cramer's rule), `None` when singular.
+fn solve3(h: [[f64; 3]; 3], g: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(h);
+    if d.abs() < 1e-12 {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (col, xi) in x.iter_mut().enumerate() {
+        let mut m = h;
+        for row in 0..3 {
+            m[row][col] = g[row];
+        }
+        *xi = det(m) / d;
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room() -> Vec<Segment> {
+        let p = |x, y| Vec2::new(x, y);
+        vec![
+            Segment::new(p(0.0, 0.0), p(4.0, 0.0)),
+            Segment::new(p(4.0, 0.0), p(4.0, 3.0)),
+            Segment::new(p(4.0, 3.0), p(0.0, 3.0)),
+            Segment::new(p(0.0, 3.0), p(0.0, 0.0)),
+        ]
+    }
+
+    /// The walls of `room` as seen from `truth`, in its frame.
+    fn seen_from(truth: Pose2) -> Vec<(Vec2, Vec2)> {
+        room()
+            .iter()
+            .map(|w| (truth.to_local(w.a), truth.to_local(w.b)))
+            .collect()
+    }
+
+    #[test]
+    fn an_offset_pose_is_pulled_onto_the_walls() {
+        let truth = Pose2::new(1.5, 1.2, 0.3);
+        let guess = Pose2::new(1.56, 1.15, 0.34);
+        let f = fit(&room(), &seen_from(truth), guess);
+        assert_eq!((f.long, f.matched), (4, 4));
+        assert!(f.constrained);
+        assert!(f.pose.p.dist(truth.p) < 1e-6, "{:?}", f.pose);
+        assert!(wrap_angle(f.pose.yaw - truth.yaw).abs() < 1e-6);
+    }
+
+    #[test]
+    fn parallel_walls_fix_heading_and_sideways_only() {
+        let truth = Pose2::new(1.5, 1.2, 0.0);
+        let guess = Pose2::new(1.6, 1.25, 0.03);
+        // Only the two long walls (y = 0 and y = 3), seen as partial stretches.
+        let seen: Vec<(Vec2, Vec2)> = [
+            (Vec2::new(1.0, 0.0), Vec2::new(2.5, 0.0)),
+            (Vec2::new(1.0, 3.0), Vec2::new(2.5, 3.0)),
+        ]
+        .iter()
+        .map(|&(a, b)| (truth.to_local(a), truth.to_local(b)))
+        .collect();
+        let f = fit(&room(), &seen, guess);
+        assert_eq!(f.matched, 2);
+        assert!(!f.constrained);
+        assert!((f.pose.p.y - truth.p.y).abs() < 1e-3, "{:?}", f.pose);
+        assert!(
+            (f.pose.p.x - guess.p.x).abs() < 0.01,
+            "x stays: {:?}",
+            f.pose
+        );
+        assert!(f.pose.yaw.abs() < 1e-3);
+    }
+
+    #[test]
+    fn walls_far_off_do_not_match() {
+        let truth = Pose2::new(1.5, 1.2, 0.0);
+        let f = fit(&room(), &seen_from(truth), Pose2::new(1.5, 1.2, 0.6));
+        assert_eq!(f.matched, 0);
+        assert_eq!(f.pose, Pose2::new(1.5, 1.2, 0.6));
+    }
+}
