@@ -211,3 +211,50 @@ pub fn field(line: &str, key: &str) -> Option<u64> {
         .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
         .and_then(|v| v.parse().ok())
 }
+
+/// What `pico run` left: the report, stdout and the output folder.
+pub struct RunOutput {
+    /// The run report.
+    pub report: serde_json::Value,
+    /// What `pico run` printed.
+    pub stdout: String,
+    /// The folder of the report (and the mission's snapshots).
+    pub dir: PathBuf,
+}
+
+/// Runs `pico run` on `config/scenarios/<scenario>` in a fresh instance with
+/// `extra` arguments, checks the exit status follows the outcome, and
+/// returns what it left.
+pub fn run_scenario(scenario: &str, extra: &[&str]) -> RunOutput {
+    let tag = format!("{}-{}", scenario.replace(['/', '.'], "_"), extra.join("_"));
+    let dir = std::env::temp_dir()
+        .join(format!("pico-run-{}", std::process::id()))
+        .join(tag.replace(' ', "_"));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let instance = fresh_instance("run");
+    let report = dir.join("report.json");
+    let path = workspace().join("config/scenarios").join(scenario);
+    let mut args = vec![
+        "run",
+        path.to_str().expect("a UTF-8 path"),
+        "--instance",
+        &instance,
+        "--report",
+        report.to_str().expect("a UTF-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    let (code, out, err) = pico(&args);
+    let text = std::fs::read_to_string(&report)
+        .unwrap_or_else(|_| panic!("no report from {scenario} {extra:?}: {out}{err}"));
+    let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
+    assert_eq!(
+        code,
+        Some(if report["outcome"] == "success" { 0 } else { 1 }),
+        "exit status follows the outcome: {out}{err}"
+    );
+    RunOutput {
+        report,
+        stdout: out,
+        dir,
+    }
+}

@@ -2,36 +2,11 @@
 //! lockstep (issue 6).
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
-use pico_tests::{fresh_instance, pico, workspace};
+use pico_tests::{fresh_instance, pico, run_scenario, workspace};
 
 /// Runs `pico run` on a scenario and returns the report.
 fn run(scenario: &str, extra: &[&str]) -> serde_json::Value {
-    let dir = std::env::temp_dir().join(format!("pico-escape-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let instance = fresh_instance("esc");
-    let tag = format!("{}-{}", scenario.replace('/', "_"), extra.join("_"));
-    let report = dir.join(format!("{tag}.json"));
-    let path = workspace().join("config/scenarios").join(scenario);
-    let mut args = vec![
-        "run",
-        path.to_str().unwrap(),
-        "--instance",
-        &instance,
-        "--report",
-        report.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let (code, out, err) = pico(&args);
-    let r: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&report).unwrap_or_else(|_| panic!("no report: {out}{err}")),
-    )
-    .unwrap();
-    assert_eq!(
-        code,
-        Some(if r["outcome"] == "success" { 0 } else { 1 }),
-        "exit status follows the outcome"
-    );
-    r
+    run_scenario(scenario, extra).report
 }
 
 fn assert_escaped(r: &serde_json::Value, what: &str) {

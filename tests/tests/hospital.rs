@@ -1,0 +1,121 @@
+//! The hospital end to end: the whole process set (sim, perception,
+//! detection, the corners localiser, planner, mission, drive) under the
+//! supervisor in lockstep (issue 7).
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+
+use pico_tests::{RunOutput, run_scenario};
+
+fn assert_success(run: &RunOutput, what: &str) {
+    let r = &run.report;
+    let say = || format!("{what}: {r:#}\n{}", run.stdout);
+    assert_eq!(r["outcome"], "success", "{}", say());
+    assert_eq!(r["bumps"], 0, "{}", say());
+    assert!(r["max_standstill_s"].as_f64().unwrap() < 30.0, "{}", say());
+    assert_eq!(r["late_ticks"], 0, "{}", say());
+    assert!(
+        r["localisation_rms_m"].as_f64().unwrap() < 0.05,
+        "{}",
+        say()
+    );
+}
+
+fn open(seed: u32) {
+    let s = seed.to_string();
+    let run = run_scenario(
+        "hospital-2019-open.toml",
+        &["--seed", &s, "--cabinets", "0", "1", "2", "3"],
+    );
+    assert_success(&run, &format!("hospital-2019-open seed {seed}"));
+    assert_eq!(
+        run.report["cabinets_visited"],
+        serde_json::json!([0, 1, 2, 3])
+    );
+    // Every arrival was announced, and a snapshot saved.
+    for c in 0..4 {
+        assert!(
+            run.stdout
+                .contains(&format!("PICO says: I arrived at cabinet {c}"))
+        );
+        let snap = std::fs::read_to_string(run.dir.join(format!("cabinet-{c}.svg"))).unwrap();
+        assert!(
+            snap.starts_with("<svg") && snap.contains("circle"),
+            "snapshot {c}"
+        );
+    }
+}
+
+fn final_2019(seed: u32) {
+    let s = seed.to_string();
+    let run = run_scenario(
+        "hospital-2019-final.toml",
+        &["--seed", &s, "--cabinets", "0", "1", "3"],
+    );
+    assert_success(&run, &format!("hospital-2019-final seed {seed}"));
+    assert_eq!(run.report["cabinets_visited"], serde_json::json!([0, 1, 3]));
+    // The closed door on path 14-15 is found, reported and driven around
+    // through the hallway.
+    let out = &run.stdout;
+    assert!(out.contains("path 14-15 is blocked"), "{out}");
+    let detour = out
+        .lines()
+        .find(|l| l.contains("route to cabinet 1") && l.contains("-8-"))
+        .unwrap_or_else(|| panic!("no route to cabinet 1 through the hallway: {out}"));
+    assert!(!detour.contains("14-15"), "{detour}");
+}
+
+#[test]
+fn open_seed_1() {
+    open(1);
+}
+#[test]
+fn open_seed_2() {
+    open(2);
+}
+#[test]
+fn open_seed_3() {
+    open(3);
+}
+#[test]
+fn open_seed_4() {
+    open(4);
+}
+#[test]
+fn open_seed_5() {
+    open(5);
+}
+#[test]
+fn final_seed_1() {
+    final_2019(1);
+}
+#[test]
+fn final_seed_2() {
+    final_2019(2);
+}
+#[test]
+fn final_seed_3() {
+    final_2019(3);
+}
+#[test]
+fn final_seed_4() {
+    final_2019(4);
+}
+#[test]
+fn final_seed_5() {
+    final_2019(5);
+}
+
+#[test]
+fn an_unknown_cabinet_is_refused_before_anything_starts() {
+    let (code, out, err) = pico_tests::pico(&[
+        "run",
+        pico_tests::workspace()
+            .join("config/scenarios/hospital-2019-open.toml")
+            .to_str()
+            .unwrap(),
+        "--cabinets",
+        "0",
+        "7",
+    ]);
+    assert_eq!(code, Some(2), "{out}{err}");
+    assert!(err.contains("cabinet 7 does not exist"), "{err}");
+}
