@@ -64,6 +64,10 @@ pub struct CornersConfig {
     pub lost_turn_rad: f64,
     /// Consistent wide fixes in a row needed to (re)start tracking.
     pub fixes_to_track: u32,
+    /// Check and refine corner fixes with the walls seen, and correct with the
+    /// walls alone where too few corners are seen; `false` is the seed's
+    /// method alone (for comparison).
+    pub use_walls: bool,
 }
 
 impl Default for CornersConfig {
@@ -85,6 +89,7 @@ impl Default for CornersConfig {
             lost_motion_m: 2.5,
             lost_turn_rad: 1.5,
             fixes_to_track: 3,
+            use_walls: true,
         }
     }
 }
@@ -330,8 +335,14 @@ impl CornersLocaliser {
             }
         }
         // The walls check a corner fix and refine it.
+        let no_walls: &[(Vec2, Vec2)] = &[];
+        let seen_walls = if self.cfg.use_walls {
+            seen.walls
+        } else {
+            no_walls
+        };
         let checked = fix.map(|f| {
-            let wf = walls::fit(&self.walls, seen.walls, f.pose);
+            let wf = walls::fit(&self.walls, seen_walls, f.pose);
             let agrees = walls_agree(&wf, if wide { 0.6 } else { 0.5 });
             let refined = if wf.matched >= 1
                 && wf.pose.p.dist(f.pose.p) < 0.1
@@ -354,7 +365,7 @@ impl CornersLocaliser {
         let update = match checked {
             None if !wide => {
                 // No corner fix: the walls alone, from the prediction.
-                let wf = walls::fit(&self.walls, seen.walls, self.pose);
+                let wf = walls::fit(&self.walls, seen_walls, self.pose);
                 let near_walls = wf.pose.p.dist(self.pose.p) <= self.cfg.max_jump_m
                     && wrap_angle(wf.pose.yaw - self.pose.yaw).abs() <= self.cfg.max_turn_rad;
                 if wf.matched >= 2 && walls_agree(&wf, 0.5) && near_walls {

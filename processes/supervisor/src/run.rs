@@ -151,6 +151,10 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
                 .to_string(),
         ],
     );
+    vars.set(
+        "config-dir",
+        vec![abs(&req.config_dir).display().to_string()],
+    );
     set.expand(&vars).map_err(BadInput::Other)?;
     println!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
@@ -269,6 +273,7 @@ pub fn up(
         );
         base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
     }
+    vars.set("config-dir", vec![abs(config_dir).display().to_string()]);
     set.expand(&vars).map_err(BadInput::Other)?;
     if scenario.is_none() && set.workers.iter().any(|w| w.base) {
         return Err(BadInput::Other(format!(

@@ -240,8 +240,9 @@ impl ProcessSet {
 }
 
 /// The placeholders a worker argument may be: the whole argument `{map}`,
-/// `{pointmap}`, `{cabinets}` (one argument per cabinet) or `{out-dir}`.
-pub const PLACEHOLDERS: [&str; 4] = ["map", "pointmap", "cabinets", "out-dir"];
+/// `{pointmap}`, `{cabinets}` (one argument per cabinet) or `{out-dir}`, or
+/// `{config-dir}` at its start (`{config-dir}/localiser-seed.toml`).
+pub const PLACEHOLDERS: [&str; 5] = ["map", "pointmap", "cabinets", "out-dir", "config-dir"];
 
 /// Values for the placeholders of worker arguments, from the scenario and
 /// the command line.
@@ -259,6 +260,13 @@ impl ArgVars {
     pub fn expand(&self, args: &[String]) -> Result<Vec<String>, String> {
         let mut out = Vec::with_capacity(args.len());
         for a in args {
+            if let Some(rest) = a.strip_prefix("{config-dir}") {
+                let Some((_, dir)) = self.0.iter().find(|(k, _)| *k == "config-dir") else {
+                    return Err("`{config-dir}` has no value here".into());
+                };
+                out.push(format!("{}{rest}", dir.concat()));
+                continue;
+            }
             let Some(name) = a.strip_prefix('{').and_then(|a| a.strip_suffix('}')) else {
                 out.push(a.clone());
                 continue;
