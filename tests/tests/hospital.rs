@@ -61,6 +61,19 @@ fn final_2019(seed: u32) {
         .find(|l| l.contains("route to cabinet 1") && l.contains("-8-"))
         .unwrap_or_else(|| panic!("no route to cabinet 1 through the hallway: {out}"));
     assert!(!detour.contains("14-15"), "{detour}");
+    // The report has it too: the path reported blocked, then the way round.
+    let log = run.report["mission_log"].as_array().unwrap();
+    let text = |e: &serde_json::Value| e["text"].as_str().unwrap_or_default().to_owned();
+    let blocked = log
+        .iter()
+        .position(|e| text(e) == "path 14-15 is blocked")
+        .unwrap_or_else(|| panic!("no blocked path in the report: {log:?}"));
+    assert!(
+        log[blocked..]
+            .iter()
+            .any(|e| text(e).starts_with("route to cabinet 1:") && text(e).contains("-8-")),
+        "no detour in the report"
+    );
 }
 
 #[test]

@@ -66,6 +66,24 @@ pub struct Claim {
     pub reason: String,
 }
 
+/// One thing the mission said: a state change (`from` → `to`: `text`) or an
+/// announcement (`event` and `text`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Heard {
+    /// Tick it was heard at.
+    pub tick: u64,
+    /// "transition", "say", "arrived", "finished" or "gave-up".
+    pub event: &'static str,
+    /// The state left (transitions).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub from: String,
+    /// The state entered (transitions).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub to: String,
+    /// The reason, or what was said.
+    pub text: String,
+}
+
 /// What the footprint touched this tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Contact {
@@ -104,6 +122,8 @@ pub struct Referee {
     pub max_standstill_s: f64,
     /// Announced arrivals.
     pub claims: Vec<Claim>,
+    /// Everything the mission said, in order.
+    pub heard: Vec<Heard>,
     /// Cabinets visited (accepted), in order.
     pub visited: Vec<u32>,
     /// Whether the finish line was crossed.
@@ -139,6 +159,7 @@ impl Referee {
             standstill_s: 0.0,
             max_standstill_s: 0.0,
             claims: Vec::new(),
+            heard: Vec::new(),
             visited: Vec::new(),
             escaped: false,
             loc_sq: 0.0,
@@ -256,6 +277,20 @@ impl Referee {
     /// Hears what the mission says at `tick`, with PICO truly at `pose`.
     pub fn on_announce(&mut self, tick: u64, pose: Pose2, msg: &MissionState) -> Vec<Call> {
         let mut calls = Vec::new();
+        self.heard.push(Heard {
+            tick,
+            event: match msg.event() {
+                Ok(MissionEvent::Transition) => "transition",
+                Ok(MissionEvent::Say) => "say",
+                Ok(MissionEvent::ArrivedAtCabinet) => "arrived",
+                Ok(MissionEvent::Finished) => "finished",
+                Ok(MissionEvent::GaveUp) => "gave-up",
+                Err(_) => "unknown",
+            },
+            from: msg.from.as_str().to_owned(),
+            to: msg.to.as_str().to_owned(),
+            text: msg.text.as_str().to_owned(),
+        });
         match msg.event() {
             Ok(MissionEvent::ArrivedAtCabinet) => {
                 let c = msg.cabinet;

@@ -1,6 +1,6 @@
 //! What a run leaves behind: the report JSON, the SVG picture and the trace.
 
-use crate::referee::{Bump, Claim, Referee};
+use crate::referee::{Bump, Claim, Heard, Referee};
 use crate::world::SimWorld;
 use pico_world::geometry::Vec2;
 use pico_world::{Pose2, Scenario, footprint};
@@ -62,6 +62,9 @@ pub struct Report {
     pub restarts: BTreeMap<String, u32>,
     /// Hot swaps (filled in by the supervisor).
     pub swaps: Vec<Swap>,
+    /// Everything the mission said (state changes with their reasons, what
+    /// PICO said), with the tick.
+    pub mission_log: Vec<Heard>,
     /// Where PICO started.
     pub start: [f64; 3],
     /// Where PICO ended.
@@ -111,6 +114,7 @@ impl Report {
             localisation_max_m: loc.map(|l| l.1),
             restarts: BTreeMap::new(),
             swaps: Vec::new(),
+            mission_log: referee.heard.clone(),
             start: [start.p.x, start.p.y, start.yaw],
             end: [end.p.x, end.p.y, end.yaw],
         }
