@@ -1,7 +1,6 @@
 //! `pico-localiser` as a process.
 
-use crate::corners::{CornersLocaliser, Seen};
-use crate::{ids, odometry_pose};
+use crate::{MapLocaliser, odometry_pose};
 use pico_harness::lockstep::TickGate;
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
 use pico_ipc_types::{ConditionedOdometry, Header, Pose, topics};
@@ -31,21 +30,20 @@ fn odometry_pose2(o: &ConditionedOdometry) -> Pose2 {
 }
 
 /// Runs a map localiser until stopped: one pose per features tick, after the
-/// odometry of the same tick. `mission/initial-pose` re-seeds it.
-pub fn run_corners(
+/// odometry and the scan of the same tick. `mission/initial-pose` re-seeds it.
+pub fn run_map(
     args: &NodeArgs,
     generation: u32,
-    mut loc: CornersLocaliser,
+    loc: &mut dyn MapLocaliser,
 ) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::LOCALISER)?;
     let mut features = node.subscribe(&topics::FEATURES)?;
+    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut odometry = node.subscribe(&topics::PERCEPTION_ODOMETRY)?;
     let mut initial = node.subscribe(&topics::INITIAL_POSE)?;
     let mut poses = node.publisher(&topics::POSE)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
-    let mut seen = Vec::new();
-    let mut walls = Vec::new();
     node.run(|_wake| {
         while let Some(i) = initial.receive()? {
             let yaw = (i.yaw_known == 1).then_some(i.yaw_rad);
@@ -54,6 +52,7 @@ pub fn run_corners(
         }
         // Odometry runs ahead of (or level with) the features; use each in order.
         features.refresh()?;
+        scans.refresh()?;
         let want = features.latest().map(|f| f.header.tick);
         let mut odo_tick = odometry.latest().map(|o| o.header.tick);
         while odo_tick.is_none_or(|t| want.is_some_and(|w| t < w)) {
@@ -61,47 +60,24 @@ pub fn run_corners(
             loc.odometry(odometry_pose2(&o));
             odo_tick = Some(o.header.tick);
         }
-        let Some(f) = features.latest() else {
+        let (Some(f), Some(s)) = (features.latest(), scans.latest()) else {
             return Ok(Flow::Wait);
         };
-        let Some(tick) = gate.ready(clock, Some(f.header.tick), &[odo_tick]) else {
+        let Some(tick) = gate.ready(clock, Some(f.header.tick), &[odo_tick, Some(s.header.tick)])
+        else {
             return Ok(Flow::Wait);
         };
-        seen.clear();
-        seen.extend(
-            f.corners()
-                .iter()
-                .map(|c| Vec2::new(f64::from(c.x_m), f64::from(c.y_m))),
-        );
-        walls.clear();
-        walls.extend(f.segments().iter().map(|s| {
-            (
-                Vec2::new(f64::from(s.x0_m), f64::from(s.y0_m)),
-                Vec2::new(f64::from(s.x1_m), f64::from(s.y1_m)),
-            )
-        }));
-        let before = loc.pose().1;
-        loc.update(Seen {
-            corners: &seen,
-            walls: &walls,
-        });
-        let (p, status) = loc.pose();
+        let before = loc.estimate().1;
+        loc.observe(f, s);
+        let (p, status, xy_std) = loc.estimate();
         if status != before {
-            tracing::info!(
-                tick,
-                ?before,
-                ?status,
-                x = p.p.x,
-                y = p.p.y,
-                yaw = p.yaw,
-                "status"
-            );
+            tracing::info!(tick, ?before, ?status, x = p.p.x, y = p.p.y, yaw = p.yaw, "status");
         }
         let mut out = Pose::new(p.p.x, p.p.y, p.yaw, status);
         out.header = Header::at(tick, f.header.stamp_ns);
-        out.xy_std_m = loc.xy_std_m() as f32;
+        out.xy_std_m = xy_std as f32;
         out.yaw_std_rad = 0.01;
-        out.localiser_id = ids::CORNERS;
+        out.localiser_id = loc.id();
         out.generation = generation;
         poses.publish(out)?;
         Ok::<_, HarnessError>(Flow::Wait)

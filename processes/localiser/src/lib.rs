@@ -12,9 +12,11 @@
 
 pub mod corners;
 pub mod io;
+pub mod particles;
 pub mod walls;
 
-use pico_ipc_types::{ConditionedOdometry, LocaliserStatus, Pose};
+use pico_ipc_types::{ConditionedOdometry, ConditionedScan, Features, LocaliserStatus, Pose};
+use pico_world::{Pose2, Vec2};
 
 /// Stable ids of the localiser variants, carried in [`Pose::localiser_id`].
 pub mod ids {
@@ -22,6 +24,76 @@ pub mod ids {
     pub const ODOMETRY: u32 = 1;
     /// The seed's corner matching.
     pub const CORNERS: u32 = 2;
+    /// Monte Carlo localisation.
+    pub const PARTICLES: u32 = 3;
+}
+
+/// A localiser on a known map, as the process loop drives it: odometry and
+/// one scan's features and points per tick.
+pub trait MapLocaliser {
+    /// The variant's id ([`ids`]).
+    fn id(&self) -> u32;
+    /// Carries the estimate by the odometry pose (in its own frame).
+    fn odometry(&mut self, odometry: Pose2);
+    /// Corrects the estimate with one scan: its features and its points.
+    fn observe(&mut self, features: &Features, scan: &ConditionedScan);
+    /// Re-seeds the estimate: a known heading tracks at once.
+    fn reset(&mut self, p: Vec2, yaw: Option<f64>);
+    /// The estimate, its status and its one-sigma position uncertainty.
+    fn estimate(&self) -> (Pose2, LocaliserStatus, f64);
+}
+
+impl MapLocaliser for corners::CornersLocaliser {
+    fn id(&self) -> u32 {
+        ids::CORNERS
+    }
+    fn odometry(&mut self, odometry: Pose2) {
+        corners::CornersLocaliser::odometry(self, odometry);
+    }
+    fn observe(&mut self, features: &Features, _scan: &ConditionedScan) {
+        let f64v = |x: f32, y: f32| Vec2::new(f64::from(x), f64::from(y));
+        let seen: Vec<Vec2> = features.corners().iter().map(|c| f64v(c.x_m, c.y_m)).collect();
+        let walls: Vec<(Vec2, Vec2)> = features
+            .segments()
+            .iter()
+            .map(|s| (f64v(s.x0_m, s.y0_m), f64v(s.x1_m, s.y1_m)))
+            .collect();
+        self.update(corners::Seen {
+            corners: &seen,
+            walls: &walls,
+        });
+    }
+    fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
+        corners::CornersLocaliser::reset(self, p, yaw);
+    }
+    fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
+        let (p, s) = self.pose();
+        (p, s, self.xy_std_m())
+    }
+}
+
+impl MapLocaliser for particles::ParticlesLocaliser {
+    fn id(&self) -> u32 {
+        ids::PARTICLES
+    }
+    fn odometry(&mut self, odometry: Pose2) {
+        particles::ParticlesLocaliser::odometry(self, odometry);
+    }
+    fn observe(&mut self, _features: &Features, scan: &ConditionedScan) {
+        let points: Vec<Vec2> = scan
+            .beams()
+            .iter()
+            .map(|b| Vec2::new(f64::from(b.x_m), f64::from(b.y_m)))
+            .collect();
+        self.scan(&points);
+    }
+    fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
+        particles::ParticlesLocaliser::reset(self, p, yaw);
+    }
+    fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
+        let (p, s) = self.pose();
+        (p, s, self.spread().0)
+    }
 }
 
 /// The `odometry` variant: the pose is the odometry.

@@ -1,7 +1,9 @@
 //! `pico-localiser`: publishes PICO's pose (see the crate docs).
 use clap::Parser;
 use pico_harness::ProcessError;
+use pico_localiser::MapLocaliser;
 use pico_localiser::corners::{CornersConfig, CornersLocaliser};
+use pico_localiser::particles::{ParticlesConfig, ParticlesLocaliser};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,9 +22,25 @@ struct Cli {
     /// The map (EMC JSON); needed by the map variants.
     #[arg(long)]
     map: Option<PathBuf>,
+    /// Start tracking from this pose, `X,Y,YAW` in the map frame (a hot swap
+    /// or a restart mid-run), instead of searching the start area.
+    #[arg(long, value_parser = parse_pose)]
+    initial_pose: Option<(f64, f64, f64)>,
     /// Parameters (TOML; see config/README.md). Defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
+}
+
+fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("`{s}`: {e}; expected X,Y,YAW"))?;
+    match v[..] {
+        [x, y, yaw] if v.iter().all(|c| c.is_finite()) => Ok((x, y, yaw)),
+        _ => Err(format!("`{s}`: expected three finite numbers X,Y,YAW")),
+    }
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -31,6 +49,8 @@ enum Variant {
     Odometry,
     /// The seed's corner matching on the map.
     Corners,
+    /// Monte Carlo localisation on the map.
+    Particles,
 }
 
 /// `config/localiser.toml`.
@@ -39,33 +59,52 @@ enum Variant {
 struct LocaliserConfig {
     #[serde(default)]
     corners: CornersConfig,
+    #[serde(default)]
+    particles: ParticlesConfig,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     pico_harness::process_main(cli.config.as_deref(), |cfg: LocaliserConfig| {
-        match cli.variant {
+        let bad = ProcessError::BadInput;
+        let config = cli
+            .config
+            .as_deref()
+            .unwrap_or(std::path::Path::new("<defaults>"))
+            .display()
+            .to_string();
+        let map = || -> Result<pico_world::Map, ProcessError> {
+            let path = cli
+                .map
+                .as_deref()
+                .ok_or_else(|| bad("the map variants need --map FILE".into()))?;
+            pico_world::Map::load(path).map_err(|e| bad(e.to_string()))
+        };
+        let mut loc: Box<dyn MapLocaliser> = match cli.variant {
             Variant::Odometry => {
                 pico_localiser::io::run_odometry(&cli.node, cli.generation)?;
+                return Ok(());
             }
             Variant::Corners => {
-                let config = cli
-                    .config
-                    .as_deref()
-                    .unwrap_or(std::path::Path::new("<defaults>"));
-                cfg.corners.check().map_err(|e| {
-                    ProcessError::BadInput(format!("{}: [corners] {e}", config.display()))
-                })?;
-                let path = cli.map.as_deref().ok_or_else(|| {
-                    ProcessError::BadInput("--variant corners needs --map FILE".into())
-                })?;
-                let map = pico_world::Map::load(path)
-                    .map_err(|e| ProcessError::BadInput(e.to_string()))?;
+                cfg.corners
+                    .check()
+                    .map_err(|e| bad(format!("{config}: [corners] {e}")))?;
+                let map = map()?;
                 let guess = CornersLocaliser::start_guess(&map);
-                let loc = CornersLocaliser::new(cfg.corners, &map, guess);
-                pico_localiser::io::run_corners(&cli.node, cli.generation, loc)?;
+                Box::new(CornersLocaliser::new(cfg.corners, &map, guess))
             }
+            Variant::Particles => {
+                cfg.particles
+                    .check()
+                    .map_err(|e| bad(format!("{config}: [particles] {e}")))?;
+                Box::new(ParticlesLocaliser::new(cfg.particles, &map()?, 1))
+            }
+        };
+        if let Some((x, y, yaw)) = cli.initial_pose {
+            tracing::info!(x, y, yaw, "seeded");
+            loc.reset(pico_world::Vec2::new(x, y), Some(yaw));
         }
+        pico_localiser::io::run_map(&cli.node, cli.generation, loc.as_mut())?;
         Ok::<_, ProcessError>(())
     })
 }

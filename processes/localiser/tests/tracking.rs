@@ -7,11 +7,13 @@
 
 use pico_detection::{DetectionConfig, Detector};
 use pico_ipc_types::{ConditionedScan, Features, Header, LocaliserStatus, RawScan};
-use pico_localiser::corners::{CornersConfig, CornersLocaliser, Seen};
+use pico_localiser::MapLocaliser;
+use pico_localiser::corners::{CornersConfig, CornersLocaliser};
+use pico_localiser::particles::{ParticlesConfig, ParticlesLocaliser};
 use pico_perception::{OdometryConditioner, PerceptionConfig, condition_scan};
 use pico_sim::Sim;
 use pico_sim::base::Twist;
-use pico_world::{PointMap, Pose2, Scenario, Vec2, wrap_angle};
+use pico_world::{Map, PointMap, Pose2, Scenario, Vec2, wrap_angle};
 use std::path::Path;
 
 fn scenario(name: &str, seed: u64) -> Scenario {
@@ -21,25 +23,19 @@ fn scenario(name: &str, seed: u64) -> Scenario {
     Scenario::load(&path, Some(seed)).unwrap()
 }
 
-/// The corners and walls detection found.
-fn seen(f: &Features) -> (Vec<Vec2>, Vec<(Vec2, Vec2)>) {
-    let corners = f
-        .corners()
-        .iter()
-        .map(|c| Vec2::new(c.x_m.into(), c.y_m.into()))
-        .collect();
-    let walls = f
-        .segments()
-        .iter()
-        .map(|s| {
-            (
-                Vec2::new(s.x0_m.into(), s.y0_m.into()),
-                Vec2::new(s.x1_m.into(), s.y1_m.into()),
-            )
-        })
-        .collect();
-    (corners, walls)
+fn corners(map: &Map) -> Box<dyn MapLocaliser> {
+    Box::new(CornersLocaliser::new(
+        CornersConfig::default(),
+        map,
+        CornersLocaliser::start_guess(map),
+    ))
 }
+
+fn particles(map: &Map) -> Box<dyn MapLocaliser> {
+    Box::new(ParticlesLocaliser::new(ParticlesConfig::default(), map, 1))
+}
+
+type Make = fn(&Map) -> Box<dyn MapLocaliser>;
 
 /// A plain holonomic waypoint follower on the ground truth: turn to face the
 /// next point, then drive to it.
@@ -76,14 +72,10 @@ impl Figures {
 }
 
 /// Drives along `points` (point-map ids) and scores the localiser each tick.
-fn drive(name: &str, seed: u64, points: &[usize]) -> Figures {
+fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
     let sc = scenario(name, seed);
     let pm = PointMap::load(sc.pointmap.as_deref().unwrap(), Some(&sc.map)).unwrap();
-    let mut loc = CornersLocaliser::new(
-        CornersConfig::default(),
-        &sc.map,
-        CornersLocaliser::start_guess(&sc.map),
-    );
+    let mut loc = make(&sc.map);
     let mut sim = Sim::new(sc.clone(), None).unwrap();
     let mut raw = Box::new(RawScan::new(Header::default()));
     let mut scan = Box::new(ConditionedScan::new(Header::default()));
@@ -98,21 +90,14 @@ fn drive(name: &str, seed: u64, points: &[usize]) -> Figures {
         detector.detect(&scan, &mut features);
         let o = odo.condition(&sim.odometry());
         loc.odometry(Pose2::new(o.x_m, o.y_m, o.yaw_rad));
-        let (seen, walls) = seen(&features);
-        let before = loc.pose().1;
-        let u = loc.update(Seen {
-            corners: &seen,
-            walls: &walls,
-        });
+        let before = loc.estimate().1;
+        loc.observe(&features, &scan);
         let truth = sim.pose();
-        let (est, status) = loc.pose();
+        let (est, status, _) = loc.estimate();
         if std::env::var("DEBUG_LOC").is_ok()
             && (status != before || status == LocaliserStatus::Lost && tick % 10 == 0)
         {
-            eprintln!(
-                "{name} {seed} tick {tick}: {before:?} -> {status:?} truth {truth:?} est {est:?} {} corners {u:?}",
-                seen.len()
-            );
+            eprintln!("{name} {seed} tick {tick}: {before:?} -> {status:?} truth {truth:?} est {est:?}");
         }
         f.ticks += 1;
         match status {
@@ -147,7 +132,7 @@ fn drive(name: &str, seed: u64, points: &[usize]) -> Figures {
         points.len(),
         "{name} seed {seed}: the drive did not finish: at {:?}, localiser at {:?}, going to point {}",
         sim.pose(),
-        loc.pose(),
+        loc.estimate(),
         points[next]
     );
     f
@@ -158,13 +143,12 @@ const TOUR: &[usize] = &[
     4, 6, 7, 8, 9, 11, 12, 13, 0, 13, 14, 15, 1, 15, 14, 12, 11, 10, 2, 9, 8, 7, 6, 3,
 ];
 
-#[test]
-fn tracking_error_on_the_open_map_is_under_5_cm_and_0_02_rad_rms() {
+fn open_tour(make: Make, what: &str) -> Figures {
     let mut all = Figures::default();
     for seed in 1..=3 {
-        let f = drive("hospital-2019-open.toml", seed, TOUR);
+        let f = drive("hospital-2019-open.toml", seed, TOUR, make);
         eprintln!(
-            "open seed {seed}: converged after {} scans, tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m",
+            "{what}, open seed {seed}: converged after {} scans, tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m",
             f.converged_at.unwrap(),
             f.tracked,
             f.ticks,
@@ -177,27 +161,38 @@ fn tracking_error_on_the_open_map_is_under_5_cm_and_0_02_rad_rms() {
         all.tracked += f.tracked;
         all.sq_xy += f.sq_xy;
         all.sq_yaw += f.sq_yaw;
+        all.max_xy = all.max_xy.max(f.max_xy);
     }
     eprintln!(
-        "open, seeds 1-3: rms {:.4} m, {:.4} rad",
+        "{what}, open, seeds 1-3: rms {:.4} m, {:.4} rad, max {:.3} m",
         all.rms_xy(),
-        all.rms_yaw()
+        all.rms_yaw(),
+        all.max_xy
     );
+    all
+}
+
+#[test]
+fn corners_tracking_error_on_the_open_map_is_under_5_cm_and_0_02_rad_rms() {
+    let all = open_tour(corners, "corners");
     assert!(all.rms_xy() < 0.05, "position rms {:.3} m", all.rms_xy());
     assert!(all.rms_yaw() < 0.02, "heading rms {:.4} rad", all.rms_yaw());
 }
 
 #[test]
-fn start_up_with_unknown_heading_in_the_start_area_converges() {
+fn particles_tracking_error_on_the_open_map_is_under_3_cm_rms() {
+    let all = open_tour(particles, "particles");
+    assert!(all.rms_xy() < 0.03, "position rms {:.3} m", all.rms_xy());
+    assert!(all.rms_yaw() < 0.02, "heading rms {:.4} rad", all.rms_yaw());
+    assert!(all.max_xy < 0.3, "max {:.3} m", all.max_xy);
+}
+
+fn start_up(make: Make, what: &str) {
     for seed in 1..=12 {
         // From the start area alone, turning in place as the mission does
         // while the localiser initialises (it may face a corner of the room).
         let sc = scenario("hospital-2019-open.toml", seed);
-        let mut loc = CornersLocaliser::new(
-            CornersConfig::default(),
-            &sc.map,
-            CornersLocaliser::start_guess(&sc.map),
-        );
+        let mut loc = make(&sc.map);
         let mut sim = Sim::new(sc, None).unwrap();
         let mut raw = Box::new(RawScan::new(Header::default()));
         let mut scan = Box::new(ConditionedScan::new(Header::default()));
@@ -211,19 +206,8 @@ fn start_up_with_unknown_heading_in_the_start_area_converges() {
             sim.scan(&mut raw);
             condition_scan(&raw, &PerceptionConfig::default(), &mut scan);
             detector.detect(&scan, &mut features);
-            let (seen, walls) = seen(&features);
-            let u = loc.update(Seen {
-                corners: &seen,
-                walls: &walls,
-            });
-            if std::env::var("DEBUG_LOC").is_ok() {
-                eprintln!(
-                    "seed {seed} tick {tick}: {} corners {:?} -> {u:?}",
-                    seen.len(),
-                    seen
-                );
-            }
-            if loc.pose().1 == LocaliserStatus::Tracking {
+            loc.observe(&features, &scan);
+            if loc.estimate().1 == LocaliserStatus::Tracking {
                 converged = Some(tick);
                 break;
             }
@@ -234,10 +218,10 @@ fn start_up_with_unknown_heading_in_the_start_area_converges() {
             sim.advance(Some((sim.tick(), turn)));
         }
         let truth = sim.pose();
-        let (est, _) = loc.pose();
+        let (est, _, _) = loc.estimate();
         let (e, ey) = (est.p.dist(truth.p), wrap_angle(est.yaw - truth.yaw).abs());
         eprintln!(
-            "start seed {seed}: truth yaw {:.2}, converged after {converged:?} scans, error {e:.3} m / {ey:.3} rad",
+            "{what} start seed {seed}: truth yaw {:.2}, converged after {converged:?} scans, error {e:.3} m / {ey:.3} rad",
             truth.yaw
         );
         assert!(converged.is_some(), "seed {seed} did not converge in 3 s");
@@ -246,16 +230,25 @@ fn start_up_with_unknown_heading_in_the_start_area_converges() {
 }
 
 #[test]
-fn the_final_with_obstacles_a_closed_door_and_a_person_stays_tracked() {
+fn corners_start_up_with_unknown_heading_in_the_start_area_converges() {
+    start_up(corners, "corners");
+}
+
+#[test]
+fn particles_start_up_with_unknown_heading_in_the_start_area_converges() {
+    start_up(particles, "particles");
+}
+
+fn final_drive(make: Make, what: &str) {
     // The final's way around the closed door: 4 to cabinet 0, then via the hallway to 1, then 3.
     let route = &[
         4, 6, 7, 8, 9, 11, 12, 13, 0, 13, 12, 11, 9, 8, 19, 18, 17, 15, 1, 15, 17, 18, 19, 8, 7, 6,
         3,
     ];
     for seed in 1..=2 {
-        let f = drive("hospital-2019-final.toml", seed, route);
+        let f = drive("hospital-2019-final.toml", seed, route, make);
         eprintln!(
-            "final seed {seed}: tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m",
+            "{what}, final seed {seed}: tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m",
             f.tracked,
             f.ticks,
             f.lost,
@@ -271,4 +264,14 @@ fn the_final_with_obstacles_a_closed_door_and_a_person_stays_tracked() {
         );
         assert!(f.rms_xy() < 0.05 && f.max_xy < 0.2, "seed {seed}");
     }
+}
+
+#[test]
+fn corners_stay_tracked_in_the_final_with_obstacles_a_closed_door_and_a_person() {
+    final_drive(corners, "corners");
+}
+
+#[test]
+fn particles_stay_tracked_in_the_final_with_obstacles_a_closed_door_and_a_person() {
+    final_drive(particles, "particles");
 }

@@ -45,6 +45,9 @@ pub enum Cmd {
         /// The process set (default: the scenario's challenge).
         #[arg(long)]
         set: Option<String>,
+        /// The localiser variant to start with (default: the set's).
+        #[arg(long)]
+        localiser: Option<String>,
     },
     /// Start a process set in real time and keep it up until `pico stop`.
     Up {

@@ -46,6 +46,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             trace,
             instance,
             set,
+            localiser,
         } => {
             let req = run::RunRequest {
                 scenario,
@@ -57,6 +58,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 picture,
                 trace,
                 instance,
+                localiser,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };

@@ -1,7 +1,7 @@
 //! `pico run` (one challenge in lockstep, to its end) and `pico up` (a set in
 //! real time until stopped).
 
-use crate::set::{ArgVars, ProcessSet};
+use crate::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
 use crate::supervise::{Launch, Outcome, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
 use pico_world::{Challenge, Scenario};
@@ -28,6 +28,8 @@ pub struct RunRequest {
     pub trace: Option<PathBuf>,
     /// Instance (default `run-<pid>`).
     pub instance: Option<String>,
+    /// Localiser variant to start with (default: the set's).
+    pub localiser: Option<String>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -156,6 +158,9 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         vec![abs(&req.config_dir).display().to_string()],
     );
     set.expand(&vars).map_err(BadInput::Other)?;
+    if let Some(v) = &req.localiser {
+        set.set_variant(LOCALISER_WORKER, v).map_err(BadInput::Other)?;
+    }
     println!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
         scenario.name,

@@ -229,6 +229,17 @@ impl ProcessSet {
         Ok(())
     }
 
+    /// Starts worker `name` with `--variant variant` instead of its own.
+    pub fn set_variant(&mut self, name: &str, variant: &str) -> Result<(), String> {
+        let w = self
+            .workers
+            .iter_mut()
+            .find(|w| w.name == name)
+            .ok_or_else(|| format!("set `{}` has no worker `{name}`", self.name))?;
+        w.args = with_variant(&w.args, variant);
+        Ok(())
+    }
+
     /// The heartbeat deadline of `worker`.
     pub fn heartbeat_timeout(&self, worker: &WorkerSpec) -> Duration {
         Duration::from_millis(
@@ -237,6 +248,42 @@ impl ProcessSet {
                 .unwrap_or(self.supervision.heartbeat_timeout_ms),
         )
     }
+}
+
+/// The worker `pico swap localiser` and `pico run --localiser` act on.
+pub const LOCALISER_WORKER: &str = "localiser";
+
+/// `args` with the value of `--variant` replaced by `variant` (or the option
+/// added).
+pub fn with_variant(args: &[String], variant: &str) -> Vec<String> {
+    with_option(args, "--variant", variant)
+}
+
+/// `args` with the value of option `name` replaced by `value` (or the
+/// option added at the end).
+pub fn with_option(args: &[String], name: &str, value: &str) -> Vec<String> {
+    let mut out = Vec::with_capacity(args.len() + 2);
+    let mut found = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == name {
+            found = true;
+            it.next();
+            out.push(a.clone());
+            out.push(value.to_owned());
+        } else if let Some(v) = a.strip_prefix(name).and_then(|r| r.strip_prefix('=')) {
+            let _ = v;
+            found = true;
+            out.push(format!("{name}={value}"));
+        } else {
+            out.push(a.clone());
+        }
+    }
+    if !found {
+        out.push(name.to_owned());
+        out.push(value.to_owned());
+    }
+    out
 }
 
 /// The placeholders a worker argument may be: the whole argument `{map}`,

@@ -1,0 +1,498 @@
+//! Variant `particles`: Monte Carlo localisation in the manner of AMCL.
+//!
+//! - A **likelihood field** precomputed from the map: for every 2 cm cell the
+//!   distance to the nearest wall or cabinet side.
+//! - A **motion model** from odometry: each particle moves by the odometry's
+//!   step with noise growing with the distance and the turn.
+//! - A **measurement model** on a subsample of the beams: a Gaussian in the
+//!   distance from the beam's end to the nearest wall, mixed with a uniform
+//!   floor, so beams that hit people and unmapped obstacles cannot drag the
+//!   estimate (they cost every particle about the same).
+//! - **Low-variance resampling** when the effective sample size drops.
+//! - **Recovery**: short- and long-term averages of the measurement
+//!   likelihood; when the short one collapses below the long one, random
+//!   particles are injected over the free map.
+//! - **Global initialisation** over the start area with the heading unknown,
+//!   with many particles that are thinned once the cloud has converged.
+
+use pico_ipc_types::LocaliserStatus;
+use pico_world::geometry::Segment;
+use pico_world::{Map, Pose2, Vec2, wrap_angle};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::Deserialize;
+
+/// Parameters of the `particles` variant (`[particles]` in `config/localiser.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct ParticlesConfig {
+    /// Particles while tracking.
+    pub particles: usize,
+    /// Particles during global initialisation (thinned once converged).
+    pub init_particles: usize,
+    /// Every n-th beam is used.
+    pub beam_step: usize,
+    /// Standard deviation of a beam end's distance to the wall, m.
+    pub hit_sigma_m: f64,
+    /// Weight of the uniform floor in the beam model (0..1).
+    pub z_rand: f64,
+    /// Distances beyond this count as this (the field's cap), m.
+    pub max_dist_m: f64,
+    /// Motion noise: metres of position noise per metre driven.
+    pub noise_xy_per_m: f64,
+    /// Motion noise: radians of heading noise per radian turned.
+    pub noise_yaw_per_rad: f64,
+    /// Motion noise: radians of heading noise per metre driven.
+    pub noise_yaw_per_m: f64,
+    /// Fixed jitter per update (keeps the cloud alive when standing), m and rad.
+    pub jitter_m: f64,
+    /// Fixed heading jitter per update, rad.
+    pub jitter_rad: f64,
+    /// Resample when the effective sample size falls below this share.
+    pub resample_below: f64,
+    /// Recovery: smoothing of the long-term likelihood average.
+    pub alpha_slow: f64,
+    /// Recovery: smoothing of the short-term likelihood average.
+    pub alpha_fast: f64,
+    /// The cloud counts as converged within this position spread, m.
+    pub converged_m: f64,
+    /// … and this heading spread, rad.
+    pub converged_rad: f64,
+    /// A tracked cloud spreading beyond this is lost, m.
+    pub lost_m: f64,
+    /// Scans in a row the cloud must be converged before it is tracked.
+    pub converged_scans: u32,
+}
+
+impl Default for ParticlesConfig {
+    fn default() -> Self {
+        Self {
+            particles: 400,
+            init_particles: 4000,
+            beam_step: 20,
+            hit_sigma_m: 0.04,
+            z_rand: 0.1,
+            max_dist_m: 0.5,
+            noise_xy_per_m: 0.05,
+            noise_yaw_per_rad: 0.05,
+            noise_yaw_per_m: 0.03,
+            jitter_m: 0.002,
+            jitter_rad: 0.002,
+            resample_below: 0.5,
+            alpha_slow: 0.001,
+            alpha_fast: 0.1,
+            converged_m: 0.08,
+            converged_rad: 0.08,
+            lost_m: 0.3,
+            converged_scans: 5,
+        }
+    }
+}
+
+impl ParticlesConfig {
+    /// Checks the values, naming the first bad key.
+    pub fn check(&self) -> Result<(), String> {
+        if self.particles < 10 || self.init_particles < self.particles {
+            return Err("particles must be at least 10 and init-particles at least particles".into());
+        }
+        if self.beam_step == 0 {
+            return Err("beam-step must be at least 1".into());
+        }
+        for (key, v) in [
+            ("hit-sigma-m", self.hit_sigma_m),
+            ("max-dist-m", self.max_dist_m),
+            ("converged-m", self.converged_m),
+            ("converged-rad", self.converged_rad),
+            ("lost-m", self.lost_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{key} = {v}: expected a positive number"));
+            }
+        }
+        if !(0.0..1.0).contains(&self.z_rand) {
+            return Err(format!("z-rand = {}: expected 0 <= z-rand < 1", self.z_rand));
+        }
+        Ok(())
+    }
+}
+
+/// The distance from every cell of a grid over the map to the nearest wall.
+#[derive(Debug, Clone)]
+pub struct LikelihoodField {
+    origin: Vec2,
+    res: f64,
+    w: usize,
+    h: usize,
+    dist: Vec<f32>,
+    max_dist: f64,
+}
+
+impl LikelihoodField {
+    /// Precomputes the field of `walls` over `lo`..`hi` at `res` metres per cell.
+    pub fn new(walls: &[Segment], lo: Vec2, hi: Vec2, res: f64, max_dist: f64) -> Self {
+        let origin = lo - Vec2::new(max_dist, max_dist);
+        let w = ((hi.x - lo.x + 2.0 * max_dist) / res).ceil() as usize + 1;
+        let h = ((hi.y - lo.y + 2.0 * max_dist) / res).ceil() as usize + 1;
+        let mut dist = vec![max_dist as f32; w * h];
+        for (j, row) in dist.chunks_mut(w).enumerate() {
+            for (i, d) in row.iter_mut().enumerate() {
+                let p = origin + Vec2::new(i as f64 * res, j as f64 * res);
+                let near = walls
+                    .iter()
+                    .map(|s| s.distance(p))
+                    .fold(max_dist, f64::min);
+                *d = near as f32;
+            }
+        }
+        Self {
+            origin,
+            res,
+            w,
+            h,
+            dist,
+            max_dist,
+        }
+    }
+
+    /// Distance to the nearest wall at `p` (the cap outside the grid).
+    pub fn distance(&self, p: Vec2) -> f64 {
+        let i = ((p.x - self.origin.x) / self.res).round();
+        let j = ((p.y - self.origin.y) / self.res).round();
+        if i < 0.0 || j < 0.0 || i >= self.w as f64 || j >= self.h as f64 {
+            return self.max_dist;
+        }
+        f64::from(self.dist[j as usize * self.w + i as usize])
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Particle {
+    pose: Pose2,
+    weight: f64,
+}
+
+/// The `particles` localiser's state.
+#[derive(Debug, Clone)]
+pub struct ParticlesLocaliser {
+    cfg: ParticlesConfig,
+    field: LikelihoodField,
+    map: Map,
+    particles: Vec<Particle>,
+    rng: Pcg64,
+    last_odometry: Option<Pose2>,
+    status: LocaliserStatus,
+    estimate: Pose2,
+    spread: (f64, f64),
+    w_slow: f64,
+    w_fast: f64,
+    converged_for: u32,
+}
+
+fn gaussian(rng: &mut impl Rng) -> f64 {
+    // Box–Muller.
+    let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.gen_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl ParticlesLocaliser {
+    /// A localiser on `map` that initialises globally over the start area (or
+    /// the whole map without one), heading unknown. `seed` makes it repeatable.
+    pub fn new(cfg: ParticlesConfig, map: &Map, seed: u64) -> Self {
+        let walls: Vec<Segment> = crate::walls::map_walls(map);
+        let (lo, hi) = map.bounds();
+        let field = LikelihoodField::new(&walls, lo, hi, 0.02, cfg.max_dist_m);
+        let mut me = Self {
+            cfg,
+            field,
+            map: map.clone(),
+            particles: Vec::new(),
+            rng: Pcg64::seed_from_u64(seed),
+            last_odometry: None,
+            status: LocaliserStatus::Initialising,
+            estimate: Pose2::default(),
+            spread: (f64::INFINITY, f64::INFINITY),
+            w_slow: 0.0,
+            w_fast: 0.0,
+            converged_for: 0,
+        };
+        me.scatter_over_start();
+        me
+    }
+
+    fn scatter_over_start(&mut self) {
+        let n = self.cfg.init_particles;
+        let area = self.map.start_area.clone();
+        let (lo, hi) = if area.is_empty() {
+            self.map.bounds()
+        } else {
+            area.iter().fold(
+                (Vec2::new(f64::MAX, f64::MAX), Vec2::new(f64::MIN, f64::MIN)),
+                |(lo, hi), p| {
+                    (
+                        Vec2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                        Vec2::new(hi.x.max(p.x), hi.y.max(p.y)),
+                    )
+                },
+            )
+        };
+        self.particles.clear();
+        let mut tries = 0;
+        while self.particles.len() < n && tries < 100 * n {
+            tries += 1;
+            let p = Vec2::new(self.rng.gen_range(lo.x..=hi.x), self.rng.gen_range(lo.y..=hi.y));
+            let inside = if area.is_empty() {
+                self.free(p)
+            } else {
+                self.map.in_start_area(p)
+            };
+            if inside {
+                let yaw = self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+                self.particles.push(Particle {
+                    pose: Pose2 { p, yaw },
+                    weight: 1.0 / n as f64,
+                });
+            }
+        }
+        self.status = LocaliserStatus::Initialising;
+    }
+
+    /// Whether `p` is free space inside the map, clear of walls.
+    fn free(&self, p: Vec2) -> bool {
+        self.map.encloses(p) && self.field.distance(p) > 0.2
+    }
+
+    /// Re-seeds the cloud around a known pose (a hot swap, `mission/initial-pose`):
+    /// tracking at once. Without a heading, initialises over a disc around `p`.
+    pub fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
+        let n = self.cfg.particles;
+        self.particles.clear();
+        for _ in 0..n {
+            let pose = match yaw {
+                Some(y) => Pose2 {
+                    p: p + Vec2::new(0.02 * gaussian(&mut self.rng), 0.02 * gaussian(&mut self.rng)),
+                    yaw: wrap_angle(y + 0.02 * gaussian(&mut self.rng)),
+                },
+                None => Pose2 {
+                    p: p + Vec2::new(0.2 * gaussian(&mut self.rng), 0.2 * gaussian(&mut self.rng)),
+                    yaw: self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
+                },
+            };
+            self.particles.push(Particle {
+                pose,
+                weight: 1.0 / n as f64,
+            });
+        }
+        self.estimate_pose();
+        self.status = if yaw.is_some() {
+            LocaliserStatus::Tracking
+        } else {
+            LocaliserStatus::Initialising
+        };
+    }
+
+    /// The estimate and its status.
+    pub fn pose(&self) -> (Pose2, LocaliserStatus) {
+        (self.estimate, self.status)
+    }
+
+    /// The cloud's one-sigma position and heading spread.
+    pub fn spread(&self) -> (f64, f64) {
+        self.spread
+    }
+
+    /// Particles now.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Whether there are no particles (never, after construction).
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// Moves every particle by the odometry's step since the last call.
+    pub fn odometry(&mut self, odometry: Pose2) {
+        let Some(prev) = self.last_odometry.replace(odometry) else {
+            return;
+        };
+        let d = prev.to_local(odometry.p);
+        let dyaw = wrap_angle(odometry.yaw - prev.yaw);
+        let dist = d.norm();
+        let c = &self.cfg;
+        let s_xy = c.noise_xy_per_m * dist + c.jitter_m;
+        let s_yaw = c.noise_yaw_per_rad * dyaw.abs() + c.noise_yaw_per_m * dist + c.jitter_rad;
+        self.estimate = Pose2 {
+            p: self.estimate.to_world(d),
+            yaw: wrap_angle(self.estimate.yaw + dyaw),
+        };
+        for p in &mut self.particles {
+            let step = Vec2::new(
+                d.x + s_xy * gaussian(&mut self.rng),
+                d.y + s_xy * gaussian(&mut self.rng),
+            );
+            p.pose = Pose2 {
+                p: p.pose.to_world(step),
+                yaw: wrap_angle(p.pose.yaw + dyaw + s_yaw * gaussian(&mut self.rng)),
+            };
+        }
+    }
+
+    /// Weighs the cloud by one scan's points (robot frame) and resamples.
+    pub fn scan(&mut self, points: &[Vec2]) {
+        let used: Vec<Vec2> = points.iter().step_by(self.cfg.beam_step).copied().collect();
+        if used.is_empty() {
+            return;
+        }
+        let c = &self.cfg;
+        let inv = 1.0 / (2.0 * c.hit_sigma_m * c.hit_sigma_m);
+        let floor = c.z_rand;
+        let mut log_w = Vec::with_capacity(self.particles.len());
+        for p in &self.particles {
+            let (s, co) = p.pose.yaw.sin_cos();
+            let mut sum = 0.0;
+            for b in &used {
+                let w = Vec2::new(
+                    p.pose.p.x + co * b.x - s * b.y,
+                    p.pose.p.y + s * b.x + co * b.y,
+                );
+                let d = self.field.distance(w);
+                sum += ((1.0 - floor) * (-d * d * inv).exp() + floor).ln();
+            }
+            log_w.push(sum);
+        }
+        // Normalise in log space; the mean per-beam likelihood drives recovery.
+        let best = log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut total = 0.0;
+        for (p, lw) in self.particles.iter_mut().zip(&log_w) {
+            p.weight *= (lw - best).exp();
+            total += p.weight;
+        }
+        if !(total > 0.0 && total.is_finite()) {
+            let n = self.particles.len() as f64;
+            self.particles.iter_mut().for_each(|p| p.weight = 1.0 / n);
+        } else {
+            self.particles.iter_mut().for_each(|p| p.weight /= total);
+        }
+        let mean_beam = (log_w.iter().sum::<f64>() / log_w.len() as f64 / used.len() as f64).exp();
+        if self.w_slow == 0.0 {
+            self.w_slow = mean_beam;
+            self.w_fast = mean_beam;
+        } else {
+            self.w_slow += c.alpha_slow * (mean_beam - self.w_slow);
+            self.w_fast += c.alpha_fast * (mean_beam - self.w_fast);
+        }
+        let prior = self.estimate;
+        self.estimate_pose();
+        let steady = self.estimate.p.dist(prior.p) < 0.01
+            && wrap_angle(self.estimate.yaw - prior.yaw).abs() < 0.01;
+        self.update_status(steady);
+        let n_eff = 1.0 / self.particles.iter().map(|p| p.weight * p.weight).sum::<f64>();
+        if n_eff < self.cfg.resample_below * self.particles.len() as f64 {
+            self.resample();
+        }
+    }
+
+    /// Tracking once the cloud has been tight and its estimate `steady` (moving
+    /// with the odometry only) for `converged-scans` scans; lost when a
+    /// tracked cloud spreads.
+    fn update_status(&mut self, steady: bool) {
+        let (sxy, syaw) = self.spread;
+        let converged = steady && sxy < self.cfg.converged_m && syaw < self.cfg.converged_rad;
+        self.converged_for = if converged { self.converged_for + 1 } else { 0 };
+        self.status = match self.status {
+            LocaliserStatus::Tracking if sxy > self.cfg.lost_m => LocaliserStatus::Lost,
+            LocaliserStatus::Tracking => LocaliserStatus::Tracking,
+            _ if self.converged_for >= self.cfg.converged_scans => LocaliserStatus::Tracking,
+            s => s,
+        };
+    }
+
+    /// Low-variance resampling to the tracking size once converged, with
+    /// random particles injected over the free map when the short-term
+    /// likelihood has collapsed below the long-term one.
+    fn resample(&mut self) {
+        let n = if self.status == LocaliserStatus::Tracking {
+            self.cfg.particles
+        } else {
+            self.particles.len().max(self.cfg.particles)
+        };
+        let inject = if self.status == LocaliserStatus::Initialising {
+            0.0
+        } else {
+            (1.0 - self.w_fast / self.w_slow.max(1e-12)).clamp(0.0, 0.1)
+        };
+        let step = 1.0 / n as f64;
+        let mut r = self.rng.gen_range(0.0..step);
+        let mut c = self.particles[0].weight;
+        let mut i = 0;
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            while r > c && i + 1 < self.particles.len() {
+                i += 1;
+                c += self.particles[i].weight;
+            }
+            r += step;
+            let mut p = self.particles[i];
+            p.weight = step;
+            if inject > 0.0 && self.rng.gen_bool(inject) {
+                p.pose = self.random_free_pose();
+            } else if self.status != LocaliserStatus::Tracking {
+                // Roughening while converging, so the cloud can still move
+                // onto the true pose between the initial samples.
+                p.pose.p = p.pose.p
+                    + Vec2::new(0.01 * gaussian(&mut self.rng), 0.01 * gaussian(&mut self.rng));
+                p.pose.yaw = wrap_angle(p.pose.yaw + 0.01 * gaussian(&mut self.rng));
+            }
+            out.push(p);
+        }
+        self.particles = out;
+    }
+
+    fn random_free_pose(&mut self) -> Pose2 {
+        let (lo, hi) = self.map.bounds();
+        for _ in 0..1000 {
+            let p = Vec2::new(self.rng.gen_range(lo.x..=hi.x), self.rng.gen_range(lo.y..=hi.y));
+            if self.free(p) {
+                let yaw = self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+                return Pose2 { p, yaw };
+            }
+        }
+        self.estimate
+    }
+
+    /// The weighted mean of the particles near the best one (so a few
+    /// stray particles do not pull it), and the cloud's spread.
+    fn estimate_pose(&mut self) {
+        let Some(best) = self
+            .particles
+            .iter()
+            .max_by(|a, b| a.weight.total_cmp(&b.weight))
+            .map(|p| p.pose)
+        else {
+            return;
+        };
+        let (mut w, mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in self.particles.iter().filter(|p| {
+            p.pose.p.dist(best.p) < 0.5 && wrap_angle(p.pose.yaw - best.yaw).abs() < 0.5
+        }) {
+            w += p.weight;
+            x += p.weight * p.pose.p.x;
+            y += p.weight * p.pose.p.y;
+            s += p.weight * p.pose.yaw.sin();
+            c += p.weight * p.pose.yaw.cos();
+        }
+        if w <= 0.0 {
+            return;
+        }
+        self.estimate = Pose2::new(x / w, y / w, s.atan2(c));
+        // The spread over the whole cloud (weighted).
+        let total: f64 = self.particles.iter().map(|p| p.weight).sum();
+        let (mut vxy, mut vyaw) = (0.0, 0.0);
+        for p in &self.particles {
+            vxy += p.weight * p.pose.p.dist(self.estimate.p).powi(2);
+            vyaw += p.weight * wrap_angle(p.pose.yaw - self.estimate.yaw).powi(2);
+        }
+        self.spread = ((vxy / total).sqrt(), (vyaw / total).sqrt());
+    }
+}
