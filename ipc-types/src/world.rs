@@ -44,9 +44,16 @@ pub struct Pose {
     /// A raw [`LocaliserStatus`]; read it with [`Pose::status`].
     pub status_raw: u32,
     _pad: u32,
+    /// The odometry pose (odometry frame) this estimate was carried to: a
+    /// localiser seeded from this pose carries it on by the odometry since.
+    pub odom_x_m: f64,
+    /// See `odom_x_m`.
+    pub odom_y_m: f64,
+    /// See `odom_x_m`.
+    pub odom_yaw_rad: f64,
 }
 
-const _: () = assert!(core::mem::size_of::<Pose>() == 80);
+const _: () = assert!(core::mem::size_of::<Pose>() == 104);
 
 impl Pose {
     /// A pose with the given values; the harness stamps the header.
@@ -81,6 +88,65 @@ impl Validate for Pose {
         self.status().map(|_| ())
     }
     impl_header!();
+}
+
+/// A generation's pose stream is dead when another generation's pose is
+/// this many ticks newer than its last.
+pub const GENERATION_STALE_TICKS: u64 = 3;
+
+/// Which localiser generation a pose consumer follows: during a hot swap two
+/// localisers publish `world/pose`; consumers follow the newest generation
+/// once it tracks, and fall back to an older one whose poses keep coming if
+/// the newest goes silent (a replacement that died).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LiveGeneration {
+    current: Option<(u32, u64)>,
+}
+
+impl LiveGeneration {
+    /// Follows nothing yet.
+    pub const fn new() -> Self {
+        Self { current: None }
+    }
+
+    /// The generation followed, if any.
+    pub fn generation(&self) -> Option<u32> {
+        self.current.map(|(g, _)| g)
+    }
+
+    /// Whether to use `p`, updating the generation followed.
+    pub fn follow(&mut self, p: &Pose) -> bool {
+        let tick = p.header.tick;
+        let Some((cur, last)) = self.current else {
+            self.current = Some((p.generation, tick));
+            return true;
+        };
+        let stale = tick > last + GENERATION_STALE_TICKS;
+        let take = if p.generation == cur {
+            true
+        } else if p.generation > cur {
+            p.status() == Ok(LocaliserStatus::Tracking) || stale
+        } else {
+            stale
+        };
+        if take {
+            self.current = Some((
+                p.generation,
+                tick.max(if p.generation == cur { last } else { 0 }),
+            ));
+        }
+        take
+    }
+}
+
+/// The name of a localiser variant id ([`Pose::localiser_id`]).
+pub fn localiser_name(id: u32) -> &'static str {
+    match id {
+        1 => "odometry",
+        2 => "corners",
+        3 => "particles",
+        _ => "unknown",
+    }
 }
 
 /// A pose to start or re-seed a localiser from (`mission/initial-pose`).
@@ -231,6 +297,47 @@ pub struct MissionGoal {
 }
 
 const _: () = assert!(core::mem::size_of::<MissionGoal>() == 312);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(generation: u32, tick: u64, status: LocaliserStatus) -> Pose {
+        let mut p = Pose::new(0.0, 0.0, 0.0, status);
+        p.generation = generation;
+        p.header.tick = tick;
+        p
+    }
+
+    #[test]
+    fn a_newer_generation_is_followed_once_it_tracks() {
+        use LocaliserStatus::*;
+        let mut live = LiveGeneration::new();
+        assert!(live.follow(&pose(1, 10, Tracking)));
+        assert!(!live.follow(&pose(2, 11, Initialising)));
+        assert!(live.follow(&pose(1, 11, Tracking)));
+        assert!(live.follow(&pose(2, 12, Tracking)));
+        assert_eq!(live.generation(), Some(2));
+        // The old one, still publishing, is ignored now.
+        assert!(!live.follow(&pose(1, 12, Tracking)));
+        assert!(live.follow(&pose(2, 13, Tracking)));
+    }
+
+    #[test]
+    fn an_older_generation_is_followed_again_when_the_newest_goes_silent() {
+        use LocaliserStatus::*;
+        let mut live = LiveGeneration::new();
+        assert!(live.follow(&pose(1, 10, Tracking)));
+        assert!(live.follow(&pose(2, 11, Tracking)));
+        assert!(!live.follow(&pose(1, 12, Tracking)));
+        assert!(!live.follow(&pose(1, 14, Tracking)));
+        assert!(live.follow(&pose(1, 15, Tracking)), "generation 2 is dead");
+        assert_eq!(live.generation(), Some(1));
+        // A restarted localiser that is still initialising is followed once the old is silent.
+        assert!(!live.follow(&pose(3, 16, Initialising)));
+        assert!(live.follow(&pose(3, 19, Initialising)));
+    }
+}
 
 impl MissionGoal {
     /// No goal.

@@ -11,6 +11,7 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::DRIVE)?;
     let mut targets = node.subscribe(&topics::DRIVE_TARGET)?;
     let mut poses = node.subscribe(&topics::POSE)?;
+    let mut live = pico_ipc_types::LiveGeneration::new();
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut alerts = node.subscribe(&topics::ALERT)?;
     let mut commands = node.publisher(&topics::BASE_COMMAND)?;
@@ -25,7 +26,7 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
             }
         }
         targets.refresh()?;
-        poses.refresh()?;
+        poses.refresh_with(|p| live.follow(p))?;
         scans.refresh()?;
         let (Some(target), Some(scan)) = (targets.latest(), scans.latest()) else {
             return Ok(Flow::Wait);

@@ -263,6 +263,20 @@ impl<T: Payload> Subscriber<T> {
         Ok(any)
     }
 
+    /// Drains the queue like [`Subscriber::refresh`], but only samples `keep`
+    /// accepts become [`Subscriber::latest`]; returns whether one did.
+    pub fn refresh_with(&mut self, mut keep: impl FnMut(&T) -> bool) -> Result<bool, HarnessError> {
+        let before = self.latest.take();
+        let mut kept = None;
+        while let Some(s) = self.receive()? {
+            if keep(&s) {
+                kept = Some(s);
+            }
+        }
+        self.latest = kept.or(before);
+        Ok(kept.is_some())
+    }
+
     /// The newest valid sample received so far.
     pub fn latest(&self) -> Option<&T> {
         self.latest.as_ref()

@@ -269,6 +269,12 @@ impl CornersLocaliser {
         0.02 + 0.05 * self.driven_m
     }
 
+    /// Takes `odometry` as the odometry pose the estimate stands at (after a
+    /// seed from another localiser's pose).
+    pub fn set_odometry_origin(&mut self, odometry: Pose2) {
+        self.last_odometry = Some(odometry);
+    }
+
     /// Carries the pose by the odometry's motion since the last call
     /// (`odometry` is the odometry pose in its own frame).
     pub fn odometry(&mut self, odometry: Pose2) {

@@ -44,6 +44,7 @@ pub fn run_map(
     let mut poses = node.publisher(&topics::POSE)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
+    let mut odo_now = Pose2::default();
     node.run(|_wake| {
         while let Some(i) = initial.receive()? {
             let yaw = (i.yaw_known == 1).then_some(i.yaw_rad);
@@ -57,7 +58,8 @@ pub fn run_map(
         let mut odo_tick = odometry.latest().map(|o| o.header.tick);
         while odo_tick.is_none_or(|t| want.is_some_and(|w| t < w)) {
             let Some(o) = odometry.receive()? else { break };
-            loc.odometry(odometry_pose2(&o));
+            odo_now = odometry_pose2(&o);
+            loc.odometry(odo_now);
             odo_tick = Some(o.header.tick);
         }
         let (Some(f), Some(s)) = (features.latest(), scans.latest()) else {
@@ -71,7 +73,15 @@ pub fn run_map(
         loc.observe(f, s);
         let (p, status, xy_std) = loc.estimate();
         if status != before {
-            tracing::info!(tick, ?before, ?status, x = p.p.x, y = p.p.y, yaw = p.yaw, "status");
+            tracing::info!(
+                tick,
+                ?before,
+                ?status,
+                x = p.p.x,
+                y = p.p.y,
+                yaw = p.yaw,
+                "status"
+            );
         }
         let mut out = Pose::new(p.p.x, p.p.y, p.yaw, status);
         out.header = Header::at(tick, f.header.stamp_ns);
@@ -79,6 +89,7 @@ pub fn run_map(
         out.yaw_std_rad = 0.01;
         out.localiser_id = loc.id();
         out.generation = generation;
+        (out.odom_x_m, out.odom_y_m, out.odom_yaw_rad) = (odo_now.p.x, odo_now.p.y, odo_now.yaw);
         poses.publish(out)?;
         Ok::<_, HarnessError>(Flow::Wait)
     })?;

@@ -39,6 +39,9 @@ pub trait MapLocaliser {
     fn observe(&mut self, features: &Features, scan: &ConditionedScan);
     /// Re-seeds the estimate: a known heading tracks at once.
     fn reset(&mut self, p: Vec2, yaw: Option<f64>);
+    /// Takes `odometry` as the odometry pose the estimate stands at now (a
+    /// seed from another localiser's pose): the next odometry moves it on.
+    fn odometry_origin(&mut self, odometry: Pose2);
     /// The estimate, its status and its one-sigma position uncertainty.
     fn estimate(&self) -> (Pose2, LocaliserStatus, f64);
 }
@@ -52,7 +55,11 @@ impl MapLocaliser for corners::CornersLocaliser {
     }
     fn observe(&mut self, features: &Features, _scan: &ConditionedScan) {
         let f64v = |x: f32, y: f32| Vec2::new(f64::from(x), f64::from(y));
-        let seen: Vec<Vec2> = features.corners().iter().map(|c| f64v(c.x_m, c.y_m)).collect();
+        let seen: Vec<Vec2> = features
+            .corners()
+            .iter()
+            .map(|c| f64v(c.x_m, c.y_m))
+            .collect();
         let walls: Vec<(Vec2, Vec2)> = features
             .segments()
             .iter()
@@ -65,6 +72,9 @@ impl MapLocaliser for corners::CornersLocaliser {
     }
     fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
         corners::CornersLocaliser::reset(self, p, yaw);
+    }
+    fn odometry_origin(&mut self, odometry: Pose2) {
+        self.set_odometry_origin(odometry);
     }
     fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
         let (p, s) = self.pose();
@@ -90,6 +100,9 @@ impl MapLocaliser for particles::ParticlesLocaliser {
     fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
         particles::ParticlesLocaliser::reset(self, p, yaw);
     }
+    fn odometry_origin(&mut self, odometry: Pose2) {
+        self.set_odometry_origin(odometry);
+    }
     fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
         let (p, s) = self.pose();
         (p, s, self.spread().0)
@@ -103,6 +116,7 @@ pub fn odometry_pose(odo: &ConditionedOdometry, generation: u32) -> Pose {
     p.header = odo.header;
     p.localiser_id = ids::ODOMETRY;
     p.generation = generation;
+    (p.odom_x_m, p.odom_y_m, p.odom_yaw_rad) = (odo.x_m, odo.y_m, odo.yaw_rad);
     p
 }
 

@@ -24,8 +24,12 @@ struct Cli {
     map: Option<PathBuf>,
     /// Start tracking from this pose, `X,Y,YAW` in the map frame (a hot swap
     /// or a restart mid-run), instead of searching the start area.
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
     initial_pose: Option<(f64, f64, f64)>,
+    /// The odometry pose (`X,Y,YAW`, odometry frame) at which `--initial-pose`
+    /// held: the seed is carried on by the odometry since.
+    #[arg(long, value_parser = parse_pose, requires = "initial_pose", allow_hyphen_values = true)]
+    initial_odometry: Option<(f64, f64, f64)>,
     /// Parameters (TOML; see config/README.md). Defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -103,6 +107,9 @@ fn main() -> ExitCode {
         if let Some((x, y, yaw)) = cli.initial_pose {
             tracing::info!(x, y, yaw, "seeded");
             loc.reset(pico_world::Vec2::new(x, y), Some(yaw));
+            if let Some((ox, oy, oyaw)) = cli.initial_odometry {
+                loc.odometry_origin(pico_world::Pose2::new(ox, oy, oyaw));
+            }
         }
         pico_localiser::io::run_map(&cli.node, cli.generation, loc.as_mut())?;
         Ok::<_, ProcessError>(())

@@ -93,7 +93,9 @@ impl ParticlesConfig {
     /// Checks the values, naming the first bad key.
     pub fn check(&self) -> Result<(), String> {
         if self.particles < 10 || self.init_particles < self.particles {
-            return Err("particles must be at least 10 and init-particles at least particles".into());
+            return Err(
+                "particles must be at least 10 and init-particles at least particles".into(),
+            );
         }
         if self.beam_step == 0 {
             return Err("beam-step must be at least 1".into());
@@ -110,7 +112,10 @@ impl ParticlesConfig {
             }
         }
         if !(0.0..1.0).contains(&self.z_rand) {
-            return Err(format!("z-rand = {}: expected 0 <= z-rand < 1", self.z_rand));
+            return Err(format!(
+                "z-rand = {}: expected 0 <= z-rand < 1",
+                self.z_rand
+            ));
         }
         Ok(())
     }
@@ -137,10 +142,7 @@ impl LikelihoodField {
         for (j, row) in dist.chunks_mut(w).enumerate() {
             for (i, d) in row.iter_mut().enumerate() {
                 let p = origin + Vec2::new(i as f64 * res, j as f64 * res);
-                let near = walls
-                    .iter()
-                    .map(|s| s.distance(p))
-                    .fold(max_dist, f64::min);
+                let near = walls.iter().map(|s| s.distance(p)).fold(max_dist, f64::min);
                 *d = near as f32;
             }
         }
@@ -240,14 +242,19 @@ impl ParticlesLocaliser {
         let mut tries = 0;
         while self.particles.len() < n && tries < 100 * n {
             tries += 1;
-            let p = Vec2::new(self.rng.gen_range(lo.x..=hi.x), self.rng.gen_range(lo.y..=hi.y));
+            let p = Vec2::new(
+                self.rng.gen_range(lo.x..=hi.x),
+                self.rng.gen_range(lo.y..=hi.y),
+            );
             let inside = if area.is_empty() {
                 self.free(p)
             } else {
                 self.map.in_start_area(p)
             };
             if inside {
-                let yaw = self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+                let yaw = self
+                    .rng
+                    .gen_range(-std::f64::consts::PI..std::f64::consts::PI);
                 self.particles.push(Particle {
                     pose: Pose2 { p, yaw },
                     weight: 1.0 / n as f64,
@@ -270,12 +277,17 @@ impl ParticlesLocaliser {
         for _ in 0..n {
             let pose = match yaw {
                 Some(y) => Pose2 {
-                    p: p + Vec2::new(0.02 * gaussian(&mut self.rng), 0.02 * gaussian(&mut self.rng)),
+                    p: p + Vec2::new(
+                        0.02 * gaussian(&mut self.rng),
+                        0.02 * gaussian(&mut self.rng),
+                    ),
                     yaw: wrap_angle(y + 0.02 * gaussian(&mut self.rng)),
                 },
                 None => Pose2 {
                     p: p + Vec2::new(0.2 * gaussian(&mut self.rng), 0.2 * gaussian(&mut self.rng)),
-                    yaw: self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
+                    yaw: self
+                        .rng
+                        .gen_range(-std::f64::consts::PI..std::f64::consts::PI),
                 },
             };
             self.particles.push(Particle {
@@ -309,6 +321,12 @@ impl ParticlesLocaliser {
     /// Whether there are no particles (never, after construction).
     pub fn is_empty(&self) -> bool {
         self.particles.is_empty()
+    }
+
+    /// Takes `odometry` as the odometry pose the estimate stands at (after a
+    /// seed from another localiser's pose).
+    pub fn set_odometry_origin(&mut self, odometry: Pose2) {
+        self.last_odometry = Some(odometry);
     }
 
     /// Moves every particle by the odometry's step since the last call.
@@ -387,7 +405,12 @@ impl ParticlesLocaliser {
         let steady = self.estimate.p.dist(prior.p) < 0.01
             && wrap_angle(self.estimate.yaw - prior.yaw).abs() < 0.01;
         self.update_status(steady);
-        let n_eff = 1.0 / self.particles.iter().map(|p| p.weight * p.weight).sum::<f64>();
+        let n_eff = 1.0
+            / self
+                .particles
+                .iter()
+                .map(|p| p.weight * p.weight)
+                .sum::<f64>();
         if n_eff < self.cfg.resample_below * self.particles.len() as f64 {
             self.resample();
         }
@@ -441,7 +464,10 @@ impl ParticlesLocaliser {
                 // Roughening while converging, so the cloud can still move
                 // onto the true pose between the initial samples.
                 p.pose.p = p.pose.p
-                    + Vec2::new(0.01 * gaussian(&mut self.rng), 0.01 * gaussian(&mut self.rng));
+                    + Vec2::new(
+                        0.01 * gaussian(&mut self.rng),
+                        0.01 * gaussian(&mut self.rng),
+                    );
                 p.pose.yaw = wrap_angle(p.pose.yaw + 0.01 * gaussian(&mut self.rng));
             }
             out.push(p);
@@ -452,9 +478,14 @@ impl ParticlesLocaliser {
     fn random_free_pose(&mut self) -> Pose2 {
         let (lo, hi) = self.map.bounds();
         for _ in 0..1000 {
-            let p = Vec2::new(self.rng.gen_range(lo.x..=hi.x), self.rng.gen_range(lo.y..=hi.y));
+            let p = Vec2::new(
+                self.rng.gen_range(lo.x..=hi.x),
+                self.rng.gen_range(lo.y..=hi.y),
+            );
             if self.free(p) {
-                let yaw = self.rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+                let yaw = self
+                    .rng
+                    .gen_range(-std::f64::consts::PI..std::f64::consts::PI);
                 return Pose2 { p, yaw };
             }
         }

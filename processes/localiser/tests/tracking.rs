@@ -97,7 +97,9 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
         if std::env::var("DEBUG_LOC").is_ok()
             && (status != before || status == LocaliserStatus::Lost && tick % 10 == 0)
         {
-            eprintln!("{name} {seed} tick {tick}: {before:?} -> {status:?} truth {truth:?} est {est:?}");
+            eprintln!(
+                "{name} {seed} tick {tick}: {before:?} -> {status:?} truth {truth:?} est {est:?}"
+            );
         }
         f.ticks += 1;
         match status {

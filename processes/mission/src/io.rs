@@ -11,6 +11,7 @@ pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessErro
     let mut node = Node::new(args, topics::roles::MISSION)?;
     let mut features = node.subscribe(&topics::FEATURES)?;
     let mut poses = node.subscribe(&topics::POSE)?;
+    let mut live = pico_ipc_types::LiveGeneration::new();
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
     let mut states = node.publisher(&topics::MISSION_STATE)?;
@@ -20,7 +21,7 @@ pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessErro
     let mut announced = false;
     node.run(|_wake| {
         features.refresh()?;
-        poses.refresh()?;
+        poses.refresh_with(|p| live.follow(p))?;
         scans.refresh()?;
         let (Some(f), Some(p), Some(s)) = (features.latest(), poses.latest(), scans.latest())
         else {
@@ -72,6 +73,7 @@ pub fn run_hospital(
 ) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::MISSION)?;
     let mut poses = node.subscribe(&topics::POSE)?;
+    let mut live = pico_ipc_types::LiveGeneration::new();
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut routes = node.subscribe(&topics::ROUTE)?;
     let mut goals = node.publisher(&topics::GOAL)?;
@@ -81,7 +83,7 @@ pub fn run_hospital(
     let mut gate = TickGate::new();
     let mut announced = false;
     node.run(|_wake| {
-        poses.refresh()?;
+        poses.refresh_with(|p| live.follow(p))?;
         scans.refresh()?;
         routes.refresh()?;
         let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {

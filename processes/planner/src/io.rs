@@ -12,13 +12,14 @@ use pico_world::PointMap;
 pub fn run(args: &NodeArgs, pm: &PointMap) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::PLANNER)?;
     let mut poses = node.subscribe(&topics::POSE)?;
+    let mut live = pico_ipc_types::LiveGeneration::new();
     let mut goals = node.subscribe(&topics::GOAL)?;
     let mut routes = node.publisher(&topics::ROUTE)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut last_answer = None;
     node.run(|_wake| {
-        poses.refresh()?;
+        poses.refresh_with(|p| live.follow(p))?;
         goals.refresh()?;
         let Some(pose) = poses.latest() else {
             return Ok(Flow::Wait);

@@ -5,7 +5,7 @@ use crate::referee::Call;
 use crate::report::{Report, TraceLine};
 use crate::{Sim, SimError};
 use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher, StopReason};
-use pico_ipc_types::{LocaliserStatus, RawScan, RefereeEvent, RefereeKind, Text, topics};
+use pico_ipc_types::{RawScan, RefereeEvent, RefereeKind, Text, topics};
 use pico_world::{Scenario, WorldError};
 use std::io::Write;
 use std::path::PathBuf;
@@ -192,10 +192,7 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
             out.publish_calls(&sim, calls)?;
         }
         while let Some(p) = poses.receive()? {
-            // A localiser still converging makes no claim yet.
-            if p.status() != Ok(LocaliserStatus::Initialising) {
-                sim.estimate(p.header.tick, p.x_m, p.y_m);
-            }
+            sim.pose_heard(&p);
         }
         while let Some(c) = commands.receive()? {
             any_command = true;

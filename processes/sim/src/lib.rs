@@ -16,8 +16,7 @@ pub mod world;
 
 use base::{Base, Twist};
 use lidar::{BEAMS, Lidar};
-use pico_ipc_types::{Header, MAX_PEOPLE, MissionState, Odometry, RawScan, SimTruth};
-use pico_world::geometry::Vec2;
+use pico_ipc_types::{Header, MAX_PEOPLE, MissionState, Odometry, Pose, RawScan, SimTruth};
 use pico_world::{NoiseModel, Pose2, Scenario, footprint};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -271,11 +270,10 @@ impl Sim {
         self.referee.on_announce(self.tick, self.pose, msg)
     }
 
-    /// Scores a localiser's estimate against the truth (same tick only).
-    pub fn estimate(&mut self, tick: u64, x_m: f64, y_m: f64) {
-        if tick == self.tick {
-            self.referee.on_estimate(self.pose, Vec2::new(x_m, y_m));
-        }
+    /// Hears a localiser's pose: the referee follows the generation the
+    /// consumers follow and scores it against the truth (same tick only).
+    pub fn pose_heard(&mut self, p: &Pose) {
+        self.referee.on_pose(self.tick, self.pose, p);
     }
 
     /// Ends the run from outside.

@@ -1,7 +1,9 @@
 //! The referee: independent of the robot stack, it judges bumps, standstills,
 //! cabinet visits, the escape and the time limit from the ground truth.
 
-use pico_ipc_types::{MissionEvent, MissionState};
+use pico_ipc_types::{
+    LiveGeneration, LocaliserStatus, MissionEvent, MissionState, Pose, localiser_name,
+};
 use pico_world::geometry::Segment;
 use pico_world::{CABINET_REGION_DEPTH_M, Challenge, Map, Pose2, Vec2, wrap_angle};
 use serde::Serialize;
@@ -84,6 +86,60 @@ pub struct Heard {
     pub text: String,
 }
 
+/// The pose stream the consumers follow: generation changes and gaps.
+#[derive(Debug, Clone, Default)]
+struct PoseWatch {
+    live: LiveGeneration,
+    last_tick: Option<u64>,
+    /// (tick, ticks missing before it) for every gap.
+    gaps: Vec<(u64, u64)>,
+    /// (tick, from variant, to variant) of every generation change.
+    changes: Vec<(u64, u32, u32)>,
+    current: Option<(u32, u32)>,
+}
+
+impl PoseWatch {
+    fn observe(&mut self, p: &Pose) -> bool {
+        if !self.live.follow(p) {
+            return false;
+        }
+        let tick = p.header.tick;
+        if let Some(last) = self.last_tick
+            && tick > last + 1
+        {
+            self.gaps.push((tick, tick - last - 1));
+        }
+        self.last_tick = Some(self.last_tick.map_or(tick, |l| l.max(tick)));
+        match self.current {
+            Some((g, id)) if g != p.generation => {
+                self.changes.push((tick, id, p.localiser_id));
+                self.current = Some((p.generation, p.localiser_id));
+            }
+            None => self.current = Some((p.generation, p.localiser_id)),
+            _ => {}
+        }
+        true
+    }
+
+    fn swaps(&self) -> Vec<crate::report::Swap> {
+        self.changes
+            .iter()
+            .map(|&(tick, from, to)| crate::report::Swap {
+                tick,
+                from: localiser_name(from).to_owned(),
+                to: localiser_name(to).to_owned(),
+                gap_ticks: self
+                    .gaps
+                    .iter()
+                    .filter(|(t, _)| t.abs_diff(tick) <= 60)
+                    .map(|&(_, g)| g)
+                    .max()
+                    .unwrap_or(0),
+            })
+            .collect()
+    }
+}
+
 /// What the footprint touched this tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Contact {
@@ -124,6 +180,7 @@ pub struct Referee {
     pub claims: Vec<Claim>,
     /// Everything the mission said, in order.
     pub heard: Vec<Heard>,
+    poses: PoseWatch,
     /// Cabinets visited (accepted), in order.
     pub visited: Vec<u32>,
     /// Whether the finish line was crossed.
@@ -160,6 +217,7 @@ impl Referee {
             max_standstill_s: 0.0,
             claims: Vec::new(),
             heard: Vec::new(),
+            poses: PoseWatch::default(),
             visited: Vec::new(),
             escaped: false,
             loc_sq: 0.0,
@@ -343,6 +401,24 @@ impl Referee {
             _ => {}
         }
         calls
+    }
+
+    /// Hears a pose on `world/pose` at `tick`, with PICO truly at `truth`:
+    /// follows the generation the consumers follow (noting swaps and gaps)
+    /// and scores the followed poses that are not initialising.
+    pub fn on_pose(&mut self, tick: u64, truth: Pose2, p: &Pose) {
+        if !self.poses.observe(p) {
+            return;
+        }
+        if p.header.tick == tick && p.status() != Ok(LocaliserStatus::Initialising) {
+            self.on_estimate(truth, Vec2::new(p.x_m, p.y_m));
+        }
+    }
+
+    /// The swaps seen, each with the longest gap in the followed pose stream
+    /// within 2 s of it.
+    pub fn swaps(&self) -> Vec<crate::report::Swap> {
+        self.poses.swaps()
     }
 
     /// Compares a localiser's estimate with the truth of the same tick.

@@ -8,7 +8,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-/// A hot swap of the localiser (filled in by the supervisor).
+/// A hot swap of the localiser, as the pose stream shows it.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Swap {
     /// Tick of the swap.
@@ -60,7 +60,8 @@ pub struct Report {
     pub localisation_max_m: Option<f64>,
     /// Restarts per process (filled in by the supervisor).
     pub restarts: BTreeMap<String, u32>,
-    /// Hot swaps (filled in by the supervisor).
+    /// Localiser generation changes the pose consumers followed, with the
+    /// longest gap in the followed pose stream around each.
     pub swaps: Vec<Swap>,
     /// Everything the mission said (state changes with their reasons, what
     /// PICO said), with the tick.
@@ -113,7 +114,7 @@ impl Report {
             localisation_rms_m: loc.map(|l| l.0),
             localisation_max_m: loc.map(|l| l.1),
             restarts: BTreeMap::new(),
-            swaps: Vec::new(),
+            swaps: referee.swaps(),
             mission_log: referee.heard.clone(),
             start: [start.p.x, start.p.y, start.yaw],
             end: [end.p.x, end.p.y, end.yaw],

@@ -48,6 +48,10 @@ pub enum Cmd {
         /// The localiser variant to start with (default: the set's).
         #[arg(long)]
         localiser: Option<String>,
+        /// Hot-swap the localiser to VARIANT when the run reaches TICK
+        /// (`TICK=VARIANT`), as `pico swap` would.
+        #[arg(long, value_parser = parse_swap_at)]
+        swap_at: Option<(u64, String)>,
     },
     /// Start a process set in real time and keep it up until `pico stop`.
     Up {
@@ -96,6 +100,17 @@ pub enum Cmd {
         #[arg(long)]
         instance: Option<String>,
     },
+    /// Hot-swap the localiser of a running set to another variant (or a
+    /// freshly built binary of the same one) while PICO drives.
+    Swap {
+        /// The worker (`localiser`).
+        worker: String,
+        /// The variant: odometry, corners or particles.
+        variant: String,
+        /// The instance (default: the only one running).
+        #[arg(long)]
+        instance: Option<String>,
+    },
     /// Restart one worker of a running set.
     Restart {
         /// The worker.
@@ -130,4 +145,17 @@ pub enum TapCmd {
         #[arg(long, default_value_t = 0)]
         rounds: u32,
     },
+}
+
+fn parse_swap_at(s: &str) -> Result<(u64, String), String> {
+    let (tick, variant) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected TICK=VARIANT"))?;
+    let tick = tick
+        .parse()
+        .map_err(|e| format!("`{tick}`: {e}; expected a tick number"))?;
+    if variant.is_empty() {
+        return Err(format!("`{s}`: the variant is missing"));
+    }
+    Ok((tick, variant.to_owned()))
 }

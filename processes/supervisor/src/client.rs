@@ -60,6 +60,15 @@ pub fn pick_instance(named: Option<&str>) -> Result<Instance, ClientError> {
 
 /// Sends one request and waits (at most 3 s) for the reply.
 pub fn request(instance: &Instance, req: ControlRequest) -> Result<ControlReply, ClientError> {
+    request_within(instance, req, Duration::from_secs(3))
+}
+
+/// Sends one request and waits at most `wait` for the reply.
+pub fn request_within(
+    instance: &Instance,
+    req: ControlRequest,
+    wait: Duration,
+) -> Result<ControlReply, ClientError> {
     let fail = |e: String| ClientError::Unreachable(instance.name().to_owned(), e);
     pico_harness::logging::quiet_iceoryx2();
     let node = NodeBuilder::new()
@@ -79,7 +88,8 @@ pub fn request(instance: &Instance, req: ControlRequest) -> Result<ControlReply,
         .create()
         .map_err(|e| fail(format!("{e:?}")))?;
     let pending = client.send_copy(req).map_err(|e| fail(format!("{e:?}")))?;
-    for _ in 0..300 {
+    let rounds = (wait.as_millis() / 10).max(1);
+    for _ in 0..rounds {
         if let Some(reply) = pending.receive().map_err(|e| fail(format!("{e:?}")))? {
             let reply = *reply.payload();
             return if reply.ok == 1 {
@@ -90,7 +100,19 @@ pub fn request(instance: &Instance, req: ControlRequest) -> Result<ControlReply,
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    Err(fail("no reply within 3 s".into()))
+    Err(fail(format!("no reply within {} s", wait.as_secs())))
+}
+
+/// `pico swap WORKER VARIANT`: waits until the swap is done or rolled back.
+pub fn swap(named: Option<&str>, worker: &str, variant: &str) -> Result<String, ClientError> {
+    let instance = pick_instance(named)?;
+    let wait = crate::swap::SWAP_DEADLINE + Duration::from_secs(5);
+    let reply = request_within(
+        &instance,
+        ControlRequest::new(ControlKind::Swap, worker, variant),
+        wait,
+    )?;
+    Ok(reply.text.as_str().to_owned())
 }
 
 /// `pico status` / `pico stop` / `pico restart NAME`: the reply's text.

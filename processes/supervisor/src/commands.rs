@@ -47,6 +47,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             instance,
             set,
             localiser,
+            swap_at,
         } => {
             let req = run::RunRequest {
                 scenario,
@@ -59,6 +60,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 trace,
                 instance,
                 localiser,
+                swap_at,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };
@@ -122,6 +124,17 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Cmd::Restart { name, instance } => {
             control(instance.as_deref(), ControlKind::Restart, &name)
         }
+        Cmd::Swap {
+            worker,
+            variant,
+            instance,
+        } => match client::swap(instance.as_deref(), &worker, &variant) {
+            Ok(text) => {
+                println!("{}", text.trim_end());
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(&e.into()),
+        },
     }
 }
 

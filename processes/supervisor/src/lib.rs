@@ -18,4 +18,5 @@ pub mod print;
 pub mod run;
 pub mod set;
 pub mod supervise;
+pub mod swap;
 pub mod tap;

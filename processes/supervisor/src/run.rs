@@ -30,6 +30,8 @@ pub struct RunRequest {
     pub instance: Option<String>,
     /// Localiser variant to start with (default: the set's).
     pub localiser: Option<String>,
+    /// Hot-swap the localiser to a variant at a tick.
+    pub swap_at: Option<(u64, String)>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -159,7 +161,8 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
     );
     set.expand(&vars).map_err(BadInput::Other)?;
     if let Some(v) = &req.localiser {
-        set.set_variant(LOCALISER_WORKER, v).map_err(BadInput::Other)?;
+        set.set_variant(LOCALISER_WORKER, v)
+            .map_err(BadInput::Other)?;
     }
     println!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
@@ -186,6 +189,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         base_args,
         print_mission: true,
         worker_log: Some("warn".into()),
+        swap_at: req.swap_at.clone(),
     };
     let outcome = supervise(&launch);
     let _ = instance.remove_leftovers();
@@ -295,6 +299,7 @@ pub fn up(
         base_args,
         print_mission: true,
         worker_log: None,
+        swap_at: None,
     };
     let outcome = supervise(&launch);
     // A refused second `pico up` must not clean up the live instance.

@@ -1,7 +1,8 @@
 //! The supervising loop: start the set, watch it, restart, stop it cleanly.
 
 use crate::policy::{self, Exit, Intensity, Stall, StandstillWatch};
-use crate::set::{ProcessSet, WorkerSpec};
+use crate::set::{LOCALISER_WORKER, ProcessSet, WorkerSpec, with_variant};
+use crate::swap::{PoseView, SWAP_DEADLINE, SwapState, Swapping};
 use iceoryx2::prelude::*;
 use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher};
 use pico_ipc_types::{
@@ -40,6 +41,8 @@ pub struct Launch {
     pub print_mission: bool,
     /// Log filter for the workers (`PICO_LOG`), unless the user set one.
     pub worker_log: Option<String>,
+    /// Hot-swap the localiser to this variant once the base reaches this tick.
+    pub swap_at: Option<(u64, String)>,
 }
 
 /// Why the set stopped.
@@ -66,6 +69,8 @@ pub struct Outcome {
     pub restarts: BTreeMap<String, u32>,
     /// Alerts raised and escalations carried out, as log lines.
     pub alerts: Vec<String>,
+    /// Hot swaps done or rolled back, as log lines.
+    pub swaps: Vec<String>,
 }
 
 /// Why supervision could not run at all.
@@ -105,6 +110,8 @@ struct Worker {
     progress: Option<(Instant, u64)>,
     restarts: u32,
     intensity: Intensity,
+    /// Arguments for the next start only (a localiser restarted with the pose).
+    seed_args: Option<Vec<String>>,
 }
 
 impl Worker {
@@ -164,6 +171,12 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
     let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
     let mut beats = node.subscribe(&topics::HEARTBEAT)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;
+    let mut poses = node.subscribe(&topics::POSE)?;
+    let mut view = PoseView::default();
+    let mut swapping: Option<Swapping<Pending>> = None;
+    let mut retiring: Vec<(Child, Instant)> = Vec::new();
+    let mut swap_log: Vec<String> = Vec::new();
+    let mut swap_at = launch.swap_at.clone();
     let mut alerts: Publisher<SupervisorAlert> = node.publisher(&topics::ALERT)?;
     let control_name =
         ServiceName::new(CONTROL_SERVICE).map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
@@ -209,6 +222,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             rate: 0.0,
             progress: None,
             restarts: 0,
+            seed_args: None,
             intensity: Intensity::new(
                 sup.intensity,
                 Duration::from_secs_f64(sup.intensity_period_s),
@@ -216,11 +230,11 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         })
         .collect();
     let my_pid = std::process::id().to_string();
-    let spawn = |w: &mut Worker, now: Instant| -> Result<(), String> {
-        let mut cmd = Command::new(&w.path);
-        cmd.args(&w.spec.args)
+    let command = |spec: &WorkerSpec, path: &PathBuf, args: &[String]| {
+        let mut cmd = Command::new(path);
+        cmd.args(args)
             .env("PICO_INSTANCE", &launch.instance)
-            .env("PICO_WORKER", &w.spec.name)
+            .env("PICO_WORKER", &spec.name)
             .env(
                 "PICO_CLOCK",
                 match launch.clock {
@@ -233,7 +247,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             // Its own process group: a Ctrl-C in the terminal reaches only the
             // supervisor, which then stops the workers in order.
             .process_group(0);
-        if w.spec.base {
+        if spec.base {
             cmd.args(&launch.base_args);
         }
         if let Some(filter) = &launch.worker_log
@@ -241,6 +255,11 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         {
             cmd.env("PICO_LOG", filter);
         }
+        cmd
+    };
+    let spawn = |w: &mut Worker, now: Instant| -> Result<(), String> {
+        let args = w.seed_args.take().unwrap_or_else(|| w.spec.args.clone());
+        let mut cmd = command(&w.spec, &w.path, &args);
         let child = cmd
             .spawn()
             .map_err(|e| format!("cannot start `{}` ({}): {e}", w.spec.name, w.path.display()))?;
@@ -343,11 +362,17 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                 w.started = now;
             }
         }
-        // Restarts that are due.
+        // Restarts that are due; a localiser restarts from the pose.
         for w in workers.iter_mut() {
             if let (None, Phase::Waiting(at)) = (&w.child, &w.phase)
                 && now >= *at
                 && announced_up
+                && {
+                    if w.spec.name == LOCALISER_WORKER && view.tracking.is_some() {
+                        w.seed_args = Some(view.seeded_args(&w.spec.args));
+                    }
+                    true
+                }
                 && let Err(e) = spawn(w, now)
             {
                 tracing::error!("{e}");
@@ -385,6 +410,72 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             alert.header = odo.header;
             alerts.publish(alert)?;
         }
+        while let Some(p) = poses.receive()? {
+            view.observe(&p);
+        }
+        // A scheduled swap (`pico run --swap-at`), once the base is there.
+        if let Some((tick, variant)) = swap_at.clone()
+            && base_tick >= tick
+            && view.tracking.is_some()
+            && swapping.is_none()
+        {
+            swap_at = None;
+            match start_swap(&workers, &view, &variant, now, &command) {
+                Ok(sw) => swapping = Some(sw),
+                Err(e) => swap_log.push(format!("tick {base_tick}: swap to {variant} refused: {e}")),
+            }
+        }
+        if let Some(sw) = swapping.as_mut() {
+            let state = sw.check(&view, now);
+            if state != SwapState::Pending
+                && let Some(mut sw) = swapping.take()
+            {
+                let text = match state {
+                    SwapState::Done => {
+                        let w = workers.iter_mut().find(|w| w.spec.name == LOCALISER_WORKER);
+                        if let Some(w) = w {
+                            if let Some(mut old) = w.child.take() {
+                                send(libc::SIGTERM, old.id());
+                                let _ = old.try_wait();
+                                retiring.push((old, now));
+                            }
+                            w.child = Some(sw.child);
+                            w.spec.args = sw.args.clone();
+                            w.phase = Phase::Running;
+                            w.started = now;
+                            w.beat = None;
+                            w.progress = None;
+                        }
+                        format!("tick {base_tick}: swapped the localiser {} → {} (generation {})", sw.from, sw.variant, sw.generation)
+                    }
+                    SwapState::Failed(why) => {
+                        let _ = sw.child.kill();
+                        let _ = sw.child.wait();
+                        format!("tick {base_tick}: swap {} → {} rolled back: {why}; {} kept", sw.from, sw.variant, sw.from)
+                    }
+                    SwapState::Pending => String::new(),
+                };
+                let ok = !text.contains("rolled back");
+                if ok { tracing::info!("{text}") } else { tracing::warn!("{text}") }
+                if launch.print_mission {
+                    println!("[supervisor] {text}");
+                }
+                swap_log.push(text.clone());
+                if let Some(req) = sw.reply_to.take() {
+                    let _ = req.send_copy(ControlReply::new(ok, &text));
+                }
+            }
+        }
+        // Replaced localisers: reaped, killed after the grace.
+        retiring.retain_mut(|(child, since)| match child.try_wait() {
+            Ok(Some(_)) => false,
+            _ if now.saturating_duration_since(*since) > STOP_GRACE => {
+                let _ = child.kill();
+                let _ = child.wait();
+                false
+            }
+            _ => true,
+        });
         if let Some(says) = says.as_mut() {
             while let Some(m) = says.receive()? {
                 crate::print::mission(&m);
@@ -399,7 +490,14 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         while let Ok(Some(request)) = server.receive() {
             let req = *request.payload();
             let reply = match req.kind() {
-                Some(ControlKind::Status) => ControlReply::new(true, &status_table(&launch.set.name, &launch.instance, &workers, now)),
+                Some(ControlKind::Status) => {
+                    let mut table = status_table(&launch.set.name, &launch.instance, &workers, now);
+                    table.push_str(&format!("localiser: {}\n", view.describe()));
+                    if let Some(sw) = &swapping {
+                        table.push_str(&format!("swapping to {} (generation {})\n", sw.variant, sw.generation));
+                    }
+                    ControlReply::new(true, &table)
+                }
                 Some(ControlKind::Stop) => {
                     cause = Some(StopCause::StopRequested);
                     ControlReply::new(true, "stopping the set")
@@ -413,7 +511,22 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                     }
                     None => ControlReply::new(false, &format!("no worker named `{}` in this set", req.name)),
                 },
-                Some(ControlKind::Swap) => ControlReply::new(false, "hot swap is not available in this version"),
+                Some(ControlKind::Swap) => {
+                    if swapping.is_some() {
+                        ControlReply::new(false, "a swap is already under way")
+                    } else if req.name.as_str() != LOCALISER_WORKER {
+                        ControlReply::new(false, &format!("only the `{LOCALISER_WORKER}` can be swapped, not `{}`", req.name))
+                    } else {
+                        match start_swap(&workers, &view, req.variant.as_str(), now, &command) {
+                            Ok(mut sw) => {
+                                sw.reply_to = Some(request);
+                                swapping = Some(sw);
+                                continue;
+                            }
+                            Err(e) => ControlReply::new(false, &e),
+                        }
+                    }
+                }
                 None => ControlReply::new(false, "unknown request"),
             };
             let _ = request.send_copy(reply);
@@ -436,6 +549,14 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         pico_harness::StopReason::Finished => StopCause::StopRequested,
         _ => StopCause::Signal,
     });
+    if let Some(mut sw) = swapping.take() {
+        let _ = sw.child.kill();
+        let _ = sw.child.wait();
+    }
+    for (mut child, _) in retiring {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
     stop_all(&mut workers);
     let restarts = workers
         .iter()
@@ -445,6 +566,57 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         cause,
         restarts,
         alerts: alert_log,
+        swaps: swap_log,
+    })
+}
+
+/// A control request whose reply waits for a swap.
+type Pending =
+    iceoryx2::active_request::ActiveRequest<ipc::Service, ControlRequest, (), ControlReply, ()>;
+
+/// Starts the replacement localiser of a swap to `variant`, seeded with the
+/// current pose and the next generation.
+fn start_swap<R>(
+    workers: &[Worker],
+    view: &PoseView,
+    variant: &str,
+    now: Instant,
+    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
+) -> Result<Swapping<R>, String> {
+    let w = workers
+        .iter()
+        .find(|w| w.spec.name == LOCALISER_WORKER)
+        .ok_or_else(|| format!("this set has no worker `{LOCALISER_WORKER}`"))?;
+    if w.child.is_none() {
+        return Err(format!("`{LOCALISER_WORKER}` is not running"));
+    }
+    if view.tracking.is_none() {
+        return Err("there is no tracked pose to seed the new localiser with".into());
+    }
+    let from = view
+        .latest
+        .map_or("?", |p| pico_ipc_types::localiser_name(p.localiser_id))
+        .to_owned();
+    let args = with_variant(&w.spec.args, variant);
+    let seeded = view.seeded_args(&args);
+    let generation = view.max_generation + 1;
+    let child = command(&w.spec, &w.path, &seeded)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", w.path.display()))?;
+    tracing::info!(
+        variant,
+        generation,
+        pid = child.id(),
+        "swap: the new localiser starts"
+    );
+    Ok(Swapping {
+        variant: variant.to_owned(),
+        from,
+        generation,
+        child,
+        args: crate::set::with_option(&args, "--generation", &generation.to_string()),
+        deadline: now + SWAP_DEADLINE,
+        reply_to: None,
     })
 }
 
