@@ -22,7 +22,11 @@ fn up(set: &str, instance: &str) -> Proc {
     while t0.elapsed() < WATCHDOG {
         let (code, out, _) = pico(&["status", "--instance", instance]);
         if code == Some(0)
-            && out.lines().skip(2).all(|l| l.contains("running"))
+            && out
+                .lines()
+                .skip(2)
+                .filter(|l| !l.starts_with("localiser:"))
+                .all(|l| l.contains("running"))
             && out.lines().count() >= 4
         {
             return p;

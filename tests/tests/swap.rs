@@ -1,0 +1,92 @@
+//! Hot swap of the localiser while PICO drives (issue 9): the whole hospital
+//! set under the supervisor, the replacement started beside the running
+//! localiser, the consumers moving over to it, the old one stopped.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+#![allow(clippy::disallowed_methods)] // tests bound their waits by wall time
+
+use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
+use std::time::{Duration, Instant};
+
+#[test]
+fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
+    // Tick 1500 (50 s) is on the way from cabinet 0 to cabinet 1.
+    let run = run_scenario("hospital-2019-final.toml", &["--swap-at", "1500=particles"]);
+    let r = &run.report;
+    assert_eq!(r["outcome"], "success", "{r:#}\n{}", run.stdout);
+    assert_eq!(r["bumps"], 0);
+    let swaps = r["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 1, "{swaps:?}");
+    assert_eq!(swaps[0]["from"], "corners");
+    assert_eq!(swaps[0]["to"], "particles");
+    assert!(swaps[0]["gap_ticks"].as_u64().unwrap() <= 1, "{swaps:?}");
+    assert!(swaps[0]["tick"].as_u64().unwrap() >= 1500);
+    assert!(
+        run.stdout
+            .contains("swapped the localiser corners → particles (generation 2)"),
+        "{}",
+        run.stdout
+    );
+    assert!(r["localisation_rms_m"].as_f64().unwrap() < 0.05, "{r:#}");
+}
+
+#[test]
+fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
+    // No such variant: the new localiser exits at once.
+    let run = run_scenario("hospital-2019-final.toml", &["--swap-at", "1500=crashing"]);
+    let r = &run.report;
+    assert_eq!(r["outcome"], "success", "{r:#}\n{}", run.stdout);
+    assert_eq!(r["bumps"], 0);
+    assert_eq!(r["swaps"], serde_json::json!([]));
+    assert!(
+        run.stdout.contains("swap corners → crashing rolled back")
+            && run.stdout.contains("corners kept"),
+        "{}",
+        run.stdout
+    );
+}
+
+#[test]
+fn pico_swap_on_a_running_set_and_pico_status_names_the_localiser() {
+    let instance = fresh_instance("swap");
+    let config = workspace().join("config").display().to_string();
+    let mut up = Proc::start_raw(
+        "pico",
+        &[
+            "--config-dir",
+            &config,
+            "up",
+            "hospital",
+            "--instance",
+            &instance,
+        ],
+    );
+    let status = || pico(&["status", "--instance", &instance]).1;
+    let t0 = Instant::now();
+    while !status().contains("localiser: corners, generation 1 (tracking)") {
+        assert!(t0.elapsed() < Duration::from_secs(20), "{}", status());
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let (code, out, err) = pico(&["swap", "localiser", "particles", "--instance", &instance]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(
+        out.contains("swapped the localiser corners → particles (generation 2)"),
+        "{out}"
+    );
+    let s = status();
+    assert!(s.contains("localiser: particles, generation 2"), "{s}");
+    // A freshly built binary of the same variant swaps in the same way.
+    let (code, out, err) = pico(&["swap", "localiser", "particles", "--instance", &instance]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("(generation 3)"), "{out}");
+    // A bad variant is refused with the reason, and the running one kept.
+    let (code, _, err) = pico(&["swap", "localiser", "nonsense", "--instance", &instance]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("rolled back") && err.contains("particles kept"),
+        "{err}"
+    );
+    assert!(status().contains("localiser: particles, generation 3"));
+    let (code, _, err) = pico(&["stop", "--instance", &instance]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(up.wait(Duration::from_secs(10)).is_some(), "pico up ended");
+}
