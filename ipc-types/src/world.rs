@@ -298,6 +298,33 @@ pub struct MissionGoal {
 
 const _: () = assert!(core::mem::size_of::<MissionGoal>() == 312);
 
+impl MissionGoal {
+    /// No goal.
+    pub const fn new(header: Header) -> Self {
+        Self {
+            header,
+            request: 0,
+            active: 0,
+            goal: 0,
+            from: u32::MAX,
+            blocked_count: 0,
+            blocked: [[0; 2]; MAX_BLOCKED],
+        }
+    }
+
+    /// The blocked paths; the count is clamped to the capacity.
+    pub fn blocked(&self) -> &[[u32; 2]] {
+        &self.blocked[..clamp(self.blocked_count, MAX_BLOCKED)]
+    }
+}
+
+impl Validate for MissionGoal {
+    fn validate(&self) -> Result<(), Invalid> {
+        count_fits("blocked_count", self.blocked_count, MAX_BLOCKED)
+    }
+    impl_header!();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,31 +364,4 @@ mod tests {
         assert!(!live.follow(&pose(3, 16, Initialising)));
         assert!(live.follow(&pose(3, 19, Initialising)));
     }
-}
-
-impl MissionGoal {
-    /// No goal.
-    pub const fn new(header: Header) -> Self {
-        Self {
-            header,
-            request: 0,
-            active: 0,
-            goal: 0,
-            from: u32::MAX,
-            blocked_count: 0,
-            blocked: [[0; 2]; MAX_BLOCKED],
-        }
-    }
-
-    /// The blocked paths; the count is clamped to the capacity.
-    pub fn blocked(&self) -> &[[u32; 2]] {
-        &self.blocked[..clamp(self.blocked_count, MAX_BLOCKED)]
-    }
-}
-
-impl Validate for MissionGoal {
-    fn validate(&self) -> Result<(), Invalid> {
-        count_fits("blocked_count", self.blocked_count, MAX_BLOCKED)
-    }
-    impl_header!();
 }

@@ -1,6 +1,8 @@
-//! Time per scan of the `corners` localiser: tracking (the sweep of ±0.3 rad,
-//! the position, the wall check) and searching (the start-up sweep of ±π), on
-//! features of scans ray-cast in the 2019 final with real-PICO noise.
+//! Time per scan of the map localisers, on scans ray-cast in the 2019 final
+//! with real-PICO noise: `corners` tracking (the sweep of ±0.3 rad, the
+//! position, the wall check) and searching (the start-up sweep of ±π);
+//! `particles` tracking (400 particles) and initialising (4000 over the start
+//! area), each with the odometry step of the tick.
 //!
 //! `cargo bench -p pico-localiser --bench per_scan`
 #![allow(clippy::unwrap_used, missing_docs)]
@@ -9,6 +11,7 @@
 use pico_detection::{DetectionConfig, Detector};
 use pico_ipc_types::{ConditionedScan, Features, Header, RawScan};
 use pico_localiser::corners::{CornersConfig, CornersLocaliser, Seen};
+use pico_localiser::particles::{ParticlesConfig, ParticlesLocaliser};
 use pico_perception::{PerceptionConfig, condition_scan};
 use pico_sim::Sim;
 use pico_world::{Pose2, Scenario, Vec2};
@@ -20,7 +23,7 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
-type Scene = (Pose2, Vec<Vec2>, Vec<(Vec2, Vec2)>);
+type Scene = (Pose2, Vec<Vec2>, Vec<(Vec2, Vec2)>, Vec<Vec2>);
 
 fn main() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -52,7 +55,12 @@ fn main() {
                     )
                 })
                 .collect();
-            scenes.push((sim.pose(), corners, walls));
+            let points = cond
+                .beams()
+                .iter()
+                .map(|b| Vec2::new(b.x_m.into(), b.y_m.into()))
+                .collect();
+            scenes.push((sim.pose(), corners, walls, points));
             let wz = if (k / 100) % 2 == 0 { 0.6 } else { -0.6 };
             let cmd = pico_sim::base::Twist {
                 vx: 0.0,
@@ -64,8 +72,26 @@ fn main() {
     }
     let guess = CornersLocaliser::start_guess(&scenario.map);
     let (mut tracking, mut searching) = (Vec::new(), Vec::new());
+    let (mut p_tracking, mut p_init) = (Vec::new(), Vec::new());
+    let mut tracker = ParticlesLocaliser::new(ParticlesConfig::default(), &scenario.map, 1);
     for _round in 0..3 {
-        for (truth, corners, walls) in &scenes {
+        for (truth, _, _, points) in &scenes {
+            tracker.reset(truth.p, Some(truth.yaw));
+            let t0 = Instant::now();
+            tracker.odometry(Pose2::new(0.0, 0.0, 0.0));
+            tracker.odometry(Pose2::new(0.01, 0.0, 0.02));
+            tracker.scan(points);
+            p_tracking.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        for (_, _, _, points) in scenes.iter().step_by(10) {
+            let mut init = ParticlesLocaliser::new(ParticlesConfig::default(), &scenario.map, 1);
+            let t0 = Instant::now();
+            init.odometry(Pose2::new(0.0, 0.0, 0.0));
+            init.odometry(Pose2::new(0.0, 0.0, 0.02));
+            init.scan(points);
+            p_init.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        for (truth, corners, walls, _) in &scenes {
             let seen = Seen { corners, walls };
             let mut loc = CornersLocaliser::new(CornersConfig::default(), &scenario.map, guess);
             let t0 = Instant::now();
@@ -92,5 +118,17 @@ fn main() {
         "| searching (±π sweep, two refinements, wall check) | {:.1} | {:.1} |",
         pct(&mut searching.clone(), 0.5),
         pct(&mut searching, 0.99)
+    );
+    println!("| particles localiser | median µs | p99 µs |");
+    println!("|---|---|---|");
+    println!(
+        "| tracking (400 particles, 50 beams, motion + weights + resampling) | {:.1} | {:.1} |",
+        pct(&mut p_tracking.clone(), 0.5),
+        pct(&mut p_tracking, 0.99)
+    );
+    println!(
+        "| initialising (4000 particles over the start area) | {:.1} | {:.1} |",
+        pct(&mut p_init.clone(), 0.5),
+        pct(&mut p_init, 0.99)
     );
 }

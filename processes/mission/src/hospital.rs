@@ -221,6 +221,17 @@ impl HospitalMission {
         })
     }
 
+    /// Goes on after a restart: the cabinets of the order already announced
+    /// (`visited`, as the supervisor heard them) are not visited again.
+    pub fn skip_visited(&mut self, visited: &[u32]) {
+        self.visiting = self
+            .cabinets
+            .iter()
+            .take_while(|c| visited.contains(c))
+            .count()
+            .min(self.cabinets.len() - 1);
+    }
+
     /// The paths reported blocked so far.
     pub fn blocked(&self) -> &[[u32; 2]] {
         &self.blocked

@@ -28,6 +28,10 @@ struct Cli {
     /// Hospital: the cabinets to visit, in order.
     #[arg(long, num_args = 1..)]
     cabinets: Vec<u32>,
+    /// Hospital: cabinets already announced (a restarted mission goes on from
+    /// there; the supervisor passes them).
+    #[arg(long, num_args = 1..)]
+    visited: Vec<u32>,
     /// Hospital: where the snapshots at the cabinets are saved.
     #[arg(long)]
     out_dir: Option<PathBuf>,
@@ -86,8 +90,12 @@ fn hospital(cli: &Cli, cfg: pico_mission::hospital::HospitalConfig) -> Result<()
     let map = pico_world::Map::load(&map_path).map_err(|e| bad(e.to_string()))?;
     let pm = pico_world::PointMap::load(&need(&cli.pointmap, "pointmap")?, Some(&map))
         .map_err(|e| bad(e.to_string()))?;
-    let mission = pico_mission::hospital::HospitalMission::new(cfg, &map, &pm, &cli.cabinets)
+    let mut mission = pico_mission::hospital::HospitalMission::new(cfg, &map, &pm, &cli.cabinets)
         .map_err(|e| bad(format!("--cabinets: {e}")))?;
+    if !cli.visited.is_empty() {
+        tracing::info!(visited = ?cli.visited, "going on after a restart");
+        mission.skip_visited(&cli.visited);
+    }
     let setup = pico_mission::io::HospitalSetup {
         map,
         out_dir: cli.out_dir.clone(),

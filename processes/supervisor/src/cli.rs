@@ -52,6 +52,44 @@ pub enum Cmd {
         /// (`TICK=VARIANT`), as `pico swap` would.
         #[arg(long, value_parser = parse_swap_at)]
         swap_at: Option<(u64, String)>,
+        /// Inject faults at sim-time intervals: `kill:every=20s` (SIGKILL a
+        /// random worker), `hang:every=…` (SIGSTOP one), `swap:every=…` (hot
+        /// swaps); comma-separated.
+        #[arg(long)]
+        chaos: Option<String>,
+    },
+    /// Many runs of a scenario with different seeds, in parallel instances;
+    /// one JSON line per run, a summary table at the end.
+    Campaign {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// How many runs.
+        #[arg(long, default_value_t = 100)]
+        runs: u64,
+        /// Runs at a time (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// The first seed (runs use seed, seed + 1, …).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The results file (default `out/campaign/<scenario>.jsonl`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Finish an interrupted campaign: skip the seeds the results file has.
+        #[arg(long)]
+        resume: bool,
+        /// Only the I-th of K deterministic slices (`I/K`), to spread a campaign over machines.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(u64, u64)>,
+        /// Faults to inject in every run (see `pico run --chaos`).
+        #[arg(long)]
+        chaos: Option<String>,
+        /// The localiser variant.
+        #[arg(long)]
+        localiser: Option<String>,
+        /// The process set.
+        #[arg(long)]
+        set: Option<String>,
     },
     /// Start a process set in real time and keep it up until `pico stop`.
     Up {
@@ -158,4 +196,18 @@ fn parse_swap_at(s: &str) -> Result<(u64, String), String> {
         return Err(format!("`{s}`: the variant is missing"));
     }
     Ok((tick, variant.to_owned()))
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let (i, k) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`{s}`: expected I/K, e.g. 1/4"))?;
+    let (i, k): (u64, u64) = (
+        i.parse().map_err(|e| format!("`{i}`: {e}"))?,
+        k.parse().map_err(|e| format!("`{k}`: {e}"))?,
+    );
+    if k == 0 || i == 0 || i > k {
+        return Err(format!("`{s}`: expected 1 <= I <= K"));
+    }
+    Ok((i, k))
 }

@@ -3,7 +3,7 @@
 
 use crate::cli::{Cli, Cmd};
 use pico_ipc_types::ControlKind;
-use pico_supervisor::{client, run};
+use pico_supervisor::{campaign, client, run};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -48,6 +48,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             set,
             localiser,
             swap_at,
+            chaos,
         } => {
             let req = run::RunRequest {
                 scenario,
@@ -61,6 +62,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 instance,
                 localiser,
                 swap_at,
+                chaos,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };
@@ -123,6 +125,57 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Cmd::Status { instance } => control(instance.as_deref(), ControlKind::Status, ""),
         Cmd::Restart { name, instance } => {
             control(instance.as_deref(), ControlKind::Restart, &name)
+        }
+        Cmd::Campaign {
+            scenario,
+            runs,
+            jobs,
+            seed,
+            out,
+            resume,
+            shard,
+            chaos,
+            localiser,
+            set,
+        } => {
+            let name = scenario
+                .file_stem()
+                .map_or("campaign".into(), |s| s.to_string_lossy().into_owned());
+            let mut run_args = Vec::new();
+            for (flag, v) in [
+                ("--chaos", chaos),
+                ("--localiser", localiser),
+                ("--set", set),
+            ] {
+                if let Some(v) = v {
+                    run_args.extend([flag.to_owned(), v]);
+                }
+            }
+            let req = campaign::CampaignRequest {
+                out: out
+                    .unwrap_or_else(|| PathBuf::from("out/campaign").join(format!("{name}.jsonl"))),
+                scenario: std::path::absolute(&scenario).unwrap_or(scenario),
+                runs,
+                jobs: jobs
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
+                seed,
+                resume,
+                shard,
+                run_args,
+                pico: bin_dir().join("pico"),
+                config_dir: std::path::absolute(&config).unwrap_or(config),
+            };
+            if let Err(e) = pico_world::Scenario::load(&req.scenario, None) {
+                return fail(&run::BadInput::from(e).into());
+            }
+            match campaign::run(&req) {
+                Ok(lines) => {
+                    print!("{}", campaign::summary(&name, &lines));
+                    println!("results: {}", req.out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e.into()),
+            }
         }
         Cmd::Swap {
             worker,

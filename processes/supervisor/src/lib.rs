@@ -12,6 +12,8 @@
 //! `pico status`, `pico stop` and `pico restart` reach the running supervisor
 //! over an iceoryx2 request-response service of its instance.
 
+pub mod campaign;
+pub mod chaos;
 pub mod client;
 pub mod policy;
 pub mod print;

@@ -32,6 +32,8 @@ pub struct RunRequest {
     pub localiser: Option<String>,
     /// Hot-swap the localiser to a variant at a tick.
     pub swap_at: Option<(u64, String)>,
+    /// Faults to inject (`kill:every=20s,…`).
+    pub chaos: Option<String>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -164,6 +166,12 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         set.set_variant(LOCALISER_WORKER, v)
             .map_err(BadInput::Other)?;
     }
+    let chaos = req
+        .chaos
+        .as_deref()
+        .map(|spec| crate::chaos::Chaos::parse(spec, scenario.seed))
+        .transpose()
+        .map_err(BadInput::Other)?;
     println!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
         scenario.name,
@@ -190,6 +198,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         print_mission: true,
         worker_log: Some("warn".into()),
         swap_at: req.swap_at.clone(),
+        chaos,
     };
     let outcome = supervise(&launch);
     let _ = instance.remove_leftovers();
@@ -212,6 +221,7 @@ fn finish(
     let _ = std::fs::remove_file(sim_report);
     report["restarts"] = serde_json::to_value(&outcome.restarts)?;
     report["alerts"] = serde_json::to_value(&outcome.alerts)?;
+    report["chaos"] = serde_json::to_value(&outcome.chaos)?;
     match &outcome.cause {
         StopCause::BaseFinished => {}
         StopCause::Intensity(why) | StopCause::StartFailed(why) => {
@@ -300,6 +310,7 @@ pub fn up(
         print_mission: true,
         worker_log: None,
         swap_at: None,
+        chaos: None,
     };
     let outcome = supervise(&launch);
     // A refused second `pico up` must not clean up the live instance.

@@ -43,6 +43,8 @@ pub struct Launch {
     pub worker_log: Option<String>,
     /// Hot-swap the localiser to this variant once the base reaches this tick.
     pub swap_at: Option<(u64, String)>,
+    /// Faults to inject (`--chaos`).
+    pub chaos: Option<crate::chaos::Chaos>,
 }
 
 /// Why the set stopped.
@@ -71,6 +73,8 @@ pub struct Outcome {
     pub alerts: Vec<String>,
     /// Hot swaps done or rolled back, as log lines.
     pub swaps: Vec<String>,
+    /// Faults injected, as log lines.
+    pub chaos: Vec<String>,
 }
 
 /// Why supervision could not run at all.
@@ -177,6 +181,10 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
     let mut retiring: Vec<(Child, Instant)> = Vec::new();
     let mut swap_log: Vec<String> = Vec::new();
     let mut swap_at = launch.swap_at.clone();
+    let mut chaos = launch.chaos.clone();
+    let mut chaos_log: Vec<String> = Vec::new();
+    // Cabinets the mission announced, so that a restarted mission goes on.
+    let mut arrived: Vec<u32> = Vec::new();
     let mut alerts: Publisher<SupervisorAlert> = node.publisher(&topics::ALERT)?;
     let control_name =
         ServiceName::new(CONTROL_SERVICE).map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
@@ -191,11 +199,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         .create()
         .map_err(|e| SuperviseError::Control(format!("{e:?}")))?;
 
-    let mut says = if launch.print_mission {
-        Some(node.subscribe(&topics::MISSION_STATE)?)
-    } else {
-        None
-    };
+    let mut says = node.subscribe(&topics::MISSION_STATE)?;
     let mut calls = if launch.print_mission {
         Some(node.subscribe(&topics::REFEREE)?)
     } else {
@@ -371,6 +375,12 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                     if w.spec.name == LOCALISER_WORKER && view.tracking.is_some() {
                         w.seed_args = Some(view.seeded_args(&w.spec.args));
                     }
+                    if w.spec.name == MISSION_WORKER && !arrived.is_empty() {
+                        let mut args = w.spec.args.clone();
+                        args.push("--visited".into());
+                        args.extend(arrived.iter().map(u32::to_string));
+                        w.seed_args = Some(args);
+                    }
                     true
                 }
                 && let Err(e) = spawn(w, now)
@@ -382,6 +392,14 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         // The no-stall rule, in sim time from the base's odometry.
         while let Some(odo) = odometry.receive()? {
             base_tick = odo.header.tick;
+            for kind in chaos.as_mut().map(|c| c.due(odo.header.stamp_s())).unwrap_or_default() {
+                let text = inject(kind, &mut workers, chaos.as_mut(), &view, &mut swapping, now, &command);
+                tracing::warn!(tick = base_tick, "chaos: {text}");
+                if launch.print_mission {
+                    println!("[supervisor] chaos: {text}");
+                }
+                chaos_log.push(format!("tick {base_tick}: {text}"));
+            }
             let Some(stall) = watch.observe(odo.x_m, odo.y_m, odo.yaw_rad, odo.header.stamp_s()) else { continue };
             let (kind, text) = match stall {
                 Stall::Warn(s) => (AlertKind::Standstill, format!("PICO has stood still for {s:.1} s: recover")),
@@ -476,8 +494,11 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             }
             _ => true,
         });
-        if let Some(says) = says.as_mut() {
-            while let Some(m) = says.receive()? {
+        while let Some(m) = says.receive()? {
+            if m.event() == Ok(pico_ipc_types::MissionEvent::ArrivedAtCabinet) && !arrived.contains(&m.cabinet) {
+                arrived.push(m.cabinet);
+            }
+            if launch.print_mission {
                 crate::print::mission(&m);
             }
         }
@@ -567,7 +588,64 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         restarts,
         alerts: alert_log,
         swaps: swap_log,
+        chaos: chaos_log,
     })
+}
+
+/// The worker whose restarts get `--visited` with the cabinets announced.
+const MISSION_WORKER: &str = "mission";
+
+/// Carries out one chaos action; returns what was done.
+fn inject<R>(
+    kind: crate::chaos::ChaosKind,
+    workers: &mut [Worker],
+    chaos: Option<&mut crate::chaos::Chaos>,
+    view: &PoseView,
+    swapping: &mut Option<Swapping<R>>,
+    now: Instant,
+    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
+) -> String {
+    use crate::chaos::ChaosKind;
+    let Some(chaos) = chaos else {
+        return String::new();
+    };
+    match kind {
+        ChaosKind::Kill | ChaosKind::Hang => {
+            let alive: Vec<usize> = (0..workers.len())
+                .filter(|&i| !workers[i].spec.base && workers[i].pid().is_some())
+                .collect();
+            if alive.is_empty() {
+                return "nothing to hit".into();
+            }
+            let w = &workers[alive[chaos.pick(alive.len())]];
+            let Some(pid) = w.pid() else {
+                return "nothing to hit".into();
+            };
+            if kind == ChaosKind::Kill {
+                send(libc::SIGKILL, pid);
+                format!("killed `{}` (pid {pid})", w.spec.name)
+            } else {
+                send(libc::SIGSTOP, pid);
+                format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
+            }
+        }
+        ChaosKind::Swap => {
+            if swapping.is_some() {
+                return "swap skipped: one is under way".into();
+            }
+            let to = match view.latest.map(|p| p.localiser_id) {
+                Some(3) => "corners",
+                _ => "particles",
+            };
+            match start_swap(workers, view, to, now, command) {
+                Ok(sw) => {
+                    *swapping = Some(sw);
+                    format!("swapping the localiser to {to}")
+                }
+                Err(e) => format!("swap to {to} refused: {e}"),
+            }
+        }
+    }
 }
 
 /// A control request whose reply waits for a swap.

@@ -1,0 +1,441 @@
+//! `pico campaign`: many runs of one scenario with different seeds, in
+//! parallel instances, each a real `pico run` (the whole set under its own
+//! supervisor, lockstep). One JSON line per run is appended to the results
+//! file as it finishes, so an interrupted campaign keeps what it did and
+//! `--resume` finishes it; the picture of every failed run is kept.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct CampaignRequest {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// How many runs (seeds `seed`, `seed + 1`, …).
+    pub runs: u64,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// The first seed.
+    pub seed: u64,
+    /// The results file (JSON lines).
+    pub out: PathBuf,
+    /// Finish an interrupted campaign: skip the seeds `out` already has.
+    pub resume: bool,
+    /// Only this slice: run i (0-based) belongs to shard `i % k + 1` of `k`.
+    pub shard: Option<(u64, u64)>,
+    /// Extra `pico run` arguments (`--localiser`, `--chaos`, `--set`, …).
+    pub run_args: Vec<String>,
+    /// The `pico` binary.
+    pub pico: PathBuf,
+    /// The config folder.
+    pub config_dir: PathBuf,
+}
+
+/// One run's line in the results file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunLine {
+    /// The seed.
+    pub seed: u64,
+    /// "success", "failed", "timeout", "aborted", or "error" (no report).
+    pub outcome: String,
+    /// Why.
+    pub reason: String,
+    /// Contacts.
+    pub bumps: u64,
+    /// The longest standstill.
+    pub max_standstill_s: f64,
+    /// Sim time at the end.
+    pub sim_time_s: f64,
+    /// Wall time of the run.
+    pub wall_time_s: f64,
+    /// RMS localisation error.
+    pub localisation_rms_m: Option<f64>,
+    /// Largest localisation error.
+    pub localisation_max_m: Option<f64>,
+    /// Worker restarts, all workers.
+    pub restarts: u64,
+    /// Hot swaps.
+    pub swaps: u64,
+    /// Chaos actions carried out.
+    pub chaos: u64,
+    /// The kept picture (failed runs).
+    pub picture: Option<String>,
+}
+
+impl RunLine {
+    fn from_report(seed: u64, r: &serde_json::Value, picture: Option<String>) -> Self {
+        let f = |k: &str| r[k].as_f64().unwrap_or(0.0);
+        Self {
+            seed,
+            outcome: r["outcome"].as_str().unwrap_or("error").to_owned(),
+            reason: r["reason"].as_str().unwrap_or_default().to_owned(),
+            bumps: r["bumps"].as_u64().unwrap_or(0),
+            max_standstill_s: f("max_standstill_s"),
+            sim_time_s: f("sim_time_s"),
+            wall_time_s: f("wall_time_s"),
+            localisation_rms_m: r["localisation_rms_m"].as_f64(),
+            localisation_max_m: r["localisation_max_m"].as_f64(),
+            restarts: r["restarts"]
+                .as_object()
+                .map_or(0, |m| m.values().filter_map(|v| v.as_u64()).sum()),
+            swaps: r["swaps"].as_array().map_or(0, |a| a.len() as u64),
+            chaos: r["chaos"].as_array().map_or(0, |a| a.len() as u64),
+            picture,
+        }
+    }
+
+    fn error(seed: u64, why: String) -> Self {
+        Self {
+            seed,
+            outcome: "error".into(),
+            reason: why,
+            bumps: 0,
+            max_standstill_s: 0.0,
+            sim_time_s: 0.0,
+            wall_time_s: 0.0,
+            localisation_rms_m: None,
+            localisation_max_m: None,
+            restarts: 0,
+            swaps: 0,
+            chaos: 0,
+            picture: None,
+        }
+    }
+}
+
+/// Why a campaign could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// The results file is unreadable or holds a bad line.
+    #[error("{}: line {line}: {why}", path.display())]
+    BadResults {
+        /// The file.
+        path: PathBuf,
+        /// The line number (1-based).
+        line: usize,
+        /// What is wrong.
+        why: String,
+    },
+    /// Writing the results failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The seeds a campaign (or its shard) runs.
+pub fn seeds(first: u64, runs: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
+    (0..runs)
+        .filter(|i| shard.is_none_or(|(k, of)| i % of == k - 1))
+        .map(|i| first + i)
+        .collect()
+}
+
+/// Reads a results file; a missing file is empty.
+pub fn read_results(path: &Path) -> Result<Vec<RunLine>, CampaignError> {
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(source) => {
+            return Err(CampaignError::Io {
+                path: path.to_owned(),
+                source,
+            });
+        }
+    };
+    let mut out = Vec::new();
+    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|source| CampaignError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        out.push(
+            serde_json::from_str(&line).map_err(|e| CampaignError::BadResults {
+                path: path.to_owned(),
+                line: i + 1,
+                why: e.to_string(),
+            })?,
+        );
+    }
+    Ok(out)
+}
+
+/// Runs one seed: `pico run` in its own instance; its report becomes the line.
+fn run_one(req: &CampaignRequest, dir: &Path, seed: u64) -> RunLine {
+    let report = dir.join(format!("seed{seed}.json"));
+    let picture = dir.join(format!("seed{seed}.svg"));
+    let log = dir.join(format!("seed{seed}.log"));
+    let instance = format!("campaign-{}-{seed}", std::process::id());
+    let log_file = match std::fs::File::create(&log) {
+        Ok(f) => f,
+        Err(e) => return RunLine::error(seed, format!("cannot create {}: {e}", log.display())),
+    };
+    let err_file = match log_file.try_clone() {
+        Ok(f) => f,
+        Err(e) => return RunLine::error(seed, format!("{}: {e}", log.display())),
+    };
+    let status = Command::new(&req.pico)
+        .arg("--config-dir")
+        .arg(&req.config_dir)
+        .arg("run")
+        .arg(&req.scenario)
+        .args(["--seed", &seed.to_string(), "--instance", &instance])
+        .arg("--report")
+        .arg(&report)
+        .arg("--picture")
+        .arg(&picture)
+        .args(&req.run_args)
+        .stdin(Stdio::null())
+        .stdout(log_file)
+        .stderr(err_file)
+        .status();
+    if let Err(e) = status {
+        return RunLine::error(seed, format!("cannot start {}: {e}", req.pico.display()));
+    }
+    let parsed = std::fs::read_to_string(&report)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let Some(r) = parsed else {
+        return RunLine::error(seed, format!("no report; see {}", log.display()));
+    };
+    let ok = r["outcome"] == "success"
+        && r["bumps"].as_u64() == Some(0)
+        && r["max_standstill_s"].as_f64().is_some_and(|s| s <= 30.0);
+    let kept = if ok {
+        let _ = std::fs::remove_file(&picture);
+        None
+    } else {
+        Some(picture.display().to_string())
+    };
+    RunLine::from_report(seed, &r, kept)
+}
+
+/// Runs the campaign, appending each run's line to `req.out`; returns every
+/// line of the campaign (resumed ones included), by seed.
+pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| CampaignError::Io {
+            path: path.clone(),
+            source,
+        }
+    };
+    let wanted = seeds(req.seed, req.runs, req.shard);
+    let done = if req.resume {
+        read_results(&req.out)?
+    } else {
+        Vec::new()
+    };
+    let have: BTreeSet<u64> = done.iter().map(|l| l.seed).collect();
+    let todo: Vec<u64> = wanted
+        .iter()
+        .copied()
+        .filter(|s| !have.contains(s))
+        .collect();
+    if let Some(parent) = req.out.parent() {
+        std::fs::create_dir_all(parent).map_err(io(parent))?;
+    }
+    let dir = req.out.with_extension("runs");
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&req.out)
+        .map_err(io(&req.out))?;
+    if !req.resume {
+        file.set_len(0).map_err(io(&req.out))?;
+    }
+    let results = Mutex::new((file, Vec::<RunLine>::new()));
+    let next = AtomicUsize::new(0);
+    let total = todo.len();
+    let write_err: Mutex<Option<CampaignError>> = Mutex::new(None);
+    progress(0, total, &[]);
+    std::thread::scope(|scope| {
+        for _ in 0..req.jobs.max(1).min(total.max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&seed) = todo.get(i) else { break };
+                    let line = run_one(req, &dir, seed);
+                    let Ok(mut guard) = results.lock() else { break };
+                    let (file, lines) = &mut *guard;
+                    let text = serde_json::to_string(&line).unwrap_or_default();
+                    if let Err(source) = writeln!(file, "{text}").and_then(|()| file.flush()) {
+                        if let Ok(mut w) = write_err.lock() {
+                            *w = Some(CampaignError::Io {
+                                path: req.out.clone(),
+                                source,
+                            });
+                        }
+                        break;
+                    }
+                    lines.push(line);
+                    progress(lines.len(), total, lines);
+                }
+            });
+        }
+    });
+    let _ = writeln!(std::io::stderr());
+    if let Some(e) = write_err.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let mut all = done;
+    if let Ok((_, lines)) = results.into_inner() {
+        all.extend(lines);
+    }
+    all.retain(|l| wanted.contains(&l.seed));
+    all.sort_by_key(|l| l.seed);
+    Ok(all)
+}
+
+fn progress(done: usize, total: usize, lines: &[RunLine]) {
+    let ok = lines.iter().filter(|l| l.outcome == "success").count();
+    let width = 30;
+    let filled = (done * width).checked_div(total).unwrap_or(width);
+    let mut err = std::io::stderr();
+    let _ = write!(
+        err,
+        "\r[{}{}] {done}/{total} runs, {ok} succeeded, {} not",
+        "#".repeat(filled),
+        " ".repeat(width - filled),
+        done - ok
+    );
+    let _ = err.flush();
+}
+
+/// The Wilson score interval of `k` successes in `n` at 95 %.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (k, n, z) = (k as f64, n as f64, 1.96);
+    let p = k / n;
+    let d = 1.0 + z * z / n;
+    let c = (p + z * z / (2.0 * n)) / d;
+    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
+    ((c - h).max(0.0), (c + h).min(1.0))
+}
+
+/// The summary table of a campaign's lines.
+pub fn summary(name: &str, lines: &[RunLine]) -> String {
+    use std::fmt::Write as _;
+    let n = lines.len();
+    let ok: Vec<&RunLine> = lines.iter().filter(|l| l.outcome == "success").collect();
+    let (lo, hi) = wilson(ok.len(), n);
+    let stalls = lines.iter().filter(|l| l.max_standstill_s > 30.0).count();
+    let mut times: Vec<f64> = ok.iter().map(|l| l.sim_time_s).collect();
+    times.sort_by(f64::total_cmp);
+    let rms: Vec<f64> = lines.iter().filter_map(|l| l.localisation_rms_m).collect();
+    let all_rms = (rms.iter().map(|r| r * r).sum::<f64>() / rms.len().max(1) as f64).sqrt();
+    let worst = lines
+        .iter()
+        .filter_map(|l| l.localisation_max_m)
+        .fold(0.0, f64::max);
+    let mut s = String::new();
+    let _ = writeln!(s, "campaign {name}: {n} runs");
+    let _ = writeln!(s, "| figure | value |");
+    let _ = writeln!(s, "|---|---|");
+    let _ = writeln!(
+        s,
+        "| success | {}/{n} = {:.1} % (95 % interval {:.1}–{:.1} %) |",
+        ok.len(),
+        100.0 * ok.len() as f64 / n.max(1) as f64,
+        100.0 * lo,
+        100.0 * hi
+    );
+    let _ = writeln!(
+        s,
+        "| bumps | {} in {} runs |",
+        lines.iter().map(|l| l.bumps).sum::<u64>(),
+        lines.iter().filter(|l| l.bumps > 0).count()
+    );
+    let _ = writeln!(s, "| standstills over 30 s | {stalls} |");
+    if let Some(last) = times.last() {
+        let _ = writeln!(
+            s,
+            "| sim time of the successes | median {:.1} s, max {last:.1} s |",
+            times[times.len() / 2]
+        );
+    }
+    if !rms.is_empty() {
+        let _ = writeln!(
+            s,
+            "| localisation error | RMS {all_rms:.3} m over the runs, worst moment {worst:.3} m |"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "| restarts, swaps, chaos actions | {}, {}, {} |",
+        lines.iter().map(|l| l.restarts).sum::<u64>(),
+        lines.iter().map(|l| l.swaps).sum::<u64>(),
+        lines.iter().map(|l| l.chaos).sum::<u64>()
+    );
+    for l in lines
+        .iter()
+        .filter(|l| l.outcome != "success" || l.bumps > 0)
+    {
+        let _ = writeln!(
+            s,
+            "seed {}: {} ({}), bumps {}{}",
+            l.seed,
+            l.outcome,
+            l.reason,
+            l.bumps,
+            l.picture
+                .as_deref()
+                .map(|p| format!(", picture {p}"))
+                .unwrap_or_default()
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_seeds() {
+        let all = seeds(1, 10, None);
+        let a = seeds(1, 10, Some((1, 3)));
+        let b = seeds(1, 10, Some((2, 3)));
+        let c = seeds(1, 10, Some((3, 3)));
+        let mut joined: Vec<u64> = a.iter().chain(&b).chain(&c).copied().collect();
+        joined.sort_unstable();
+        assert_eq!(joined, all);
+        assert_eq!(a, vec![1, 4, 7, 10]);
+    }
+
+    #[test]
+    fn the_wilson_interval_brackets_the_rate() {
+        let (lo, hi) = wilson(95, 100);
+        assert!(
+            lo > 0.88 && lo < 0.95 && hi > 0.95 && hi < 0.99,
+            "{lo} {hi}"
+        );
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn a_bad_results_line_is_reported_with_its_number() {
+        let dir = std::env::temp_dir().join(format!("pico-campaign-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.jsonl");
+        std::fs::write(&path, "{\"seed\": 1}\nnot json\n").unwrap();
+        let e = read_results(&path).unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
+    }
+}

@@ -1,0 +1,136 @@
+//! Fault injection for campaigns (`pico run --chaos SPEC`): at fixed sim-time
+//! intervals the supervisor kills a random worker (SIGKILL), hangs one
+//! (SIGSTOP, so the heartbeat watch must catch it), or hot-swaps the
+//! localiser. Choices come from a generator seeded by the run's seed, so a
+//! lockstep run with chaos is repeatable in what it does and when.
+
+/// What a chaos action does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChaosKind {
+    /// SIGKILL a random worker other than the base.
+    Kill,
+    /// SIGSTOP a random worker other than the base.
+    Hang,
+    /// Hot-swap the localiser (alternating variants).
+    Swap,
+}
+
+/// One kind of fault and how often, in sim seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChaosRule {
+    /// The fault.
+    pub kind: ChaosKind,
+    /// Its period, sim seconds.
+    pub every_s: f64,
+}
+
+/// A chaos schedule: `kill:every=20s,hang:every=45s,swap:every=30s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chaos {
+    rules: Vec<(ChaosRule, f64)>,
+    state: u64,
+}
+
+impl Chaos {
+    /// Parses a spec; the error says what was expected.
+    pub fn parse(spec: &str, seed: u64) -> Result<Self, String> {
+        let mut rules = Vec::new();
+        for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (kind, opts) = part.split_once(':').unwrap_or((part, ""));
+            let kind = match kind {
+                "kill" => ChaosKind::Kill,
+                "hang" => ChaosKind::Hang,
+                "swap" => ChaosKind::Swap,
+                other => {
+                    return Err(format!(
+                        "--chaos: unknown fault `{other}`: expected kill, hang or swap"
+                    ));
+                }
+            };
+            let every = opts.strip_prefix("every=").ok_or_else(|| {
+                format!(
+                    "--chaos: `{part}`: expected {kind_s}:every=<seconds>s",
+                    kind_s = part.split(':').next().unwrap_or("kill")
+                )
+            })?;
+            let secs: f64 = every
+                .trim_end_matches('s')
+                .parse()
+                .map_err(|e| format!("--chaos: `{every}`: {e}; expected seconds, e.g. 20s"))?;
+            if !(secs.is_finite() && secs >= 1.0) {
+                return Err(format!("--chaos: `{every}`: expected at least 1 s"));
+            }
+            rules.push((
+                ChaosRule {
+                    kind,
+                    every_s: secs,
+                },
+                secs,
+            ));
+        }
+        if rules.is_empty() {
+            return Err("--chaos: expected at least one fault, e.g. kill:every=20s".into());
+        }
+        Ok(Self {
+            rules,
+            state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+        })
+    }
+
+    /// The faults due at sim time `t_s` (each rule at most once per call).
+    pub fn due(&mut self, t_s: f64) -> Vec<ChaosKind> {
+        let mut out = Vec::new();
+        for (rule, next) in &mut self.rules {
+            if t_s >= *next {
+                out.push(rule.kind);
+                *next += rule.every_s;
+            }
+        }
+        out
+    }
+
+    /// A number in `0..n` from the schedule's generator (xorshift64*).
+    pub fn pick(&mut self, n: usize) -> usize {
+        let mut x = self.state;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.state = x;
+        (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 33) as usize % n.max(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spec_parses_and_fires_on_schedule() {
+        let mut c = Chaos::parse("kill:every=20s,swap:every=30s", 7).unwrap();
+        assert!(c.due(19.9).is_empty());
+        assert_eq!(c.due(20.0), vec![ChaosKind::Kill]);
+        assert_eq!(c.due(30.0), vec![ChaosKind::Swap]);
+        assert_eq!(c.due(40.0), vec![ChaosKind::Kill]);
+        let picks: Vec<usize> = (0..100).map(|_| c.pick(6)).collect();
+        assert!(picks.iter().all(|&p| p < 6));
+        assert!((0..6).all(|k| picks.contains(&k)), "{picks:?}");
+        // Repeatable from the seed.
+        let mut a = Chaos::parse("kill:every=5s", 3).unwrap();
+        let mut b = Chaos::parse("kill:every=5s", 3).unwrap();
+        assert_eq!((a.pick(10), a.pick(10)), (b.pick(10), b.pick(10)));
+    }
+
+    #[test]
+    fn bad_specs_say_what_was_expected() {
+        for (spec, want) in [
+            ("explode:every=3s", "unknown fault"),
+            ("kill", "every="),
+            ("kill:every=xs", "expected seconds"),
+            ("kill:every=0.5s", "at least 1 s"),
+            ("", "at least one fault"),
+        ] {
+            let e = Chaos::parse(spec, 1).unwrap_err();
+            assert!(e.contains(want), "{spec}: {e}");
+        }
+    }
+}

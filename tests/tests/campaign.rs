@@ -1,0 +1,122 @@
+//! `pico campaign` end to end (issue 10): real `pico run`s in parallel
+//! instances, one JSON line per run, resume and shards.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+
+use pico_tests::{pico, workspace};
+use std::path::{Path, PathBuf};
+
+fn scenario() -> String {
+    workspace()
+        .join("config/scenarios/escape-random.toml")
+        .display()
+        .to_string()
+}
+
+fn out(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pico-campaign-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(format!("{tag}.jsonl"))
+}
+
+fn lines(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn campaign(path: &Path, extra: &[&str]) -> String {
+    let sc = scenario();
+    let mut args = vec![
+        "campaign",
+        &sc,
+        "--jobs",
+        "2",
+        "--out",
+        path.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (code, stdout, stderr) = pico(&args);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+    stdout
+}
+
+fn by_seed(v: &[serde_json::Value]) -> Vec<(u64, String, f64)> {
+    let mut out: Vec<(u64, String, f64)> = v
+        .iter()
+        .map(|l| {
+            (
+                l["seed"].as_u64().unwrap(),
+                l["outcome"].as_str().unwrap().to_owned(),
+                l["sim_time_s"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    out.sort_by_key(|l| l.0);
+    out
+}
+
+#[test]
+fn a_campaign_of_4_runs_writes_4_lines_and_a_summary() {
+    let path = out("four");
+    let stdout = campaign(&path, &["--runs", "4"]);
+    let l = lines(&path);
+    assert_eq!(l.len(), 4);
+    assert_eq!(
+        by_seed(&l).iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![1, 2, 3, 4]
+    );
+    assert!(l.iter().all(|r| r["outcome"] == "success"), "{l:?}");
+    assert!(
+        stdout.contains("campaign escape-random: 4 runs"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("| success | 4/4 = 100.0 %"), "{stdout}");
+    assert!(stdout.contains("95 % interval"), "{stdout}");
+}
+
+#[test]
+fn an_interrupted_campaign_resumes_without_repeating_finished_runs() {
+    let path = out("resume");
+    campaign(&path, &["--runs", "2"]);
+    let before = std::fs::read_to_string(&path).unwrap();
+    // As if the campaign of 4 had been interrupted after 2 runs.
+    let stdout = campaign(&path, &["--runs", "4", "--resume"]);
+    let after = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        after.starts_with(&before),
+        "finished lines are kept as they were"
+    );
+    let l = lines(&path);
+    assert_eq!(
+        by_seed(&l).iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![1, 2, 3, 4],
+        "each seed once"
+    );
+    assert!(stdout.contains("4 runs"), "{stdout}");
+}
+
+#[test]
+fn shards_1_of_2_and_2_of_2_together_equal_the_whole() {
+    let whole = out("whole");
+    campaign(&whole, &["--runs", "4"]);
+    let (a, b) = (out("shard1"), out("shard2"));
+    campaign(&a, &["--runs", "4", "--shard", "1/2"]);
+    campaign(&b, &["--runs", "4", "--shard", "2/2"]);
+    let mut joined = lines(&a);
+    joined.extend(lines(&b));
+    // Lockstep runs are deterministic: the same seeds give the same runs.
+    assert_eq!(by_seed(&joined), by_seed(&lines(&whole)));
+    assert_eq!(lines(&a).len(), 2);
+}
+
+#[test]
+fn bad_campaign_arguments_are_refused() {
+    let sc = scenario();
+    let (code, _, err) = pico(&["campaign", &sc, "--shard", "3/2"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("1 <= I <= K"), "{err}");
+    let (code, _, err) = pico(&["campaign", "/nonexistent.toml", "--runs", "1"]);
+    assert_eq!(code, Some(2), "{err}");
+}
