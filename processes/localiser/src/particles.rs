@@ -54,6 +54,9 @@ pub struct ParticlesConfig {
     pub alpha_slow: f64,
     /// Recovery: smoothing of the short-term likelihood average.
     pub alpha_fast: f64,
+    /// Recovery: a tracked cloud gets random particles only when the
+    /// short-term likelihood falls below this share of the long-term one.
+    pub collapse_ratio: f64,
     /// The cloud counts as converged within this position spread, m.
     pub converged_m: f64,
     /// … and this heading spread, rad.
@@ -81,6 +84,7 @@ impl Default for ParticlesConfig {
             resample_below: 0.5,
             alpha_slow: 0.001,
             alpha_fast: 0.1,
+            collapse_ratio: 0.2,
             converged_m: 0.08,
             converged_rad: 0.08,
             lost_m: 0.3,
@@ -440,10 +444,16 @@ impl ParticlesLocaliser {
         } else {
             self.particles.len().max(self.cfg.particles)
         };
-        let inject = if self.status == LocaliserStatus::Initialising {
-            0.0
-        } else {
-            (1.0 - self.w_fast / self.w_slow.max(1e-12)).clamp(0.0, 0.1)
+        // Recovery only when the measurements have collapsed, not merely
+        // worsened: a closed door or a person in view lowers the likelihood
+        // a little, and random particles then find "better" poses behind
+        // the door. A lost cloud always gets them.
+        let ratio = self.w_fast / self.w_slow.max(1e-12);
+        let inject = match self.status {
+            LocaliserStatus::Initialising => 0.0,
+            LocaliserStatus::Lost => 0.05,
+            LocaliserStatus::Tracking if ratio < self.cfg.collapse_ratio => 0.02,
+            LocaliserStatus::Tracking => 0.0,
         };
         let step = 1.0 / n as f64;
         let mut r = self.rng.gen_range(0.0..step);

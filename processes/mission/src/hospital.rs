@@ -53,6 +53,9 @@ pub struct HospitalConfig {
     pub blocked_wait_s: f64,
     /// No progress towards a point for this long counts as blocked, s.
     pub no_progress_s: f64,
+    /// Standing still this long (outside announcing), PICO turns to the most
+    /// open direction and moves a little, then plans again, s.
+    pub unstick_after_s: f64,
 }
 
 impl Default for HospitalConfig {
@@ -73,6 +76,7 @@ impl Default for HospitalConfig {
             blocked_half_width_m: 0.22,
             blocked_wait_s: 4.0,
             no_progress_s: 8.0,
+            unstick_after_s: 12.0,
         }
     }
 }
@@ -102,6 +106,9 @@ pub enum State {
     BackOff,
     /// The pose is lost: stopped, turning in place until it is found.
     Relocalise,
+    /// Stuck (a way blocked right where PICO stands, or standing still too
+    /// long): turning to the most open direction and moving a little.
+    Unstick,
     /// Every cabinet visited.
     Done,
     /// No way to the next cabinet.
@@ -156,6 +163,10 @@ pub struct HospitalMission {
     visited_last: bool,
     /// The leg state a Wait returns to.
     resume: State,
+    /// Where and when PICO last moved (position, heading, time).
+    still: (Vec2, f64, f64),
+    /// The heading Unstick turns to.
+    unstick_yaw: f64,
     unreachable: u32,
 }
 
@@ -217,6 +228,8 @@ impl HospitalMission {
             back_from: Vec2::default(),
             visited_last: false,
             resume: State::Drive,
+            still: (Vec2::default(), 0.0, 0.0),
+            unstick_yaw: 0.0,
             unreachable: 0,
         })
     }
@@ -314,6 +327,19 @@ impl HospitalMission {
                 &format!("the localiser reports {status:?}"),
                 now,
             );
+        }
+        // The no-stall guard: standing (nearly) still for `unstick-after-s`
+        // outside the states that stand on purpose, PICO gets itself out.
+        let (mark, mark_yaw, since) = self.still;
+        if here.dist(mark) > 0.1 || wrap_angle(pose.yaw_rad - mark_yaw).abs() > 0.3 {
+            self.still = (here, pose.yaw_rad, now);
+        } else if now - since > self.cfg.unstick_after_s
+            && !matches!(
+                self.chart.state(),
+                State::Announce | State::Done | State::GaveUp | State::Unstick
+            )
+        {
+            self.begin_unstick(pose, scan, "standing still too long", now);
         }
         let target = match self.chart.state() {
             State::Localise | State::Relocalise => {
@@ -421,6 +447,22 @@ impl HospitalMission {
                 } else {
                     let mut t = Self::target(DriveMode::Velocity);
                     t.vx_mps = -0.15;
+                    t
+                }
+            }
+            State::Unstick => {
+                if self.chart.in_state_s(now) > 4.0 {
+                    self.still = (here, pose.yaw_rad, now);
+                    self.at_point = None;
+                    self.plan("moved clear", now);
+                    Self::target(DriveMode::Idle)
+                } else if wrap_angle(self.unstick_yaw - pose.yaw_rad).abs() > 0.15
+                    && self.chart.in_state_s(now) < 2.5
+                {
+                    Self::face(self.unstick_yaw)
+                } else {
+                    let mut t = Self::target(DriveMode::Velocity);
+                    t.vx_mps = 0.15;
                     t
                 }
             }
@@ -622,8 +664,20 @@ impl HospitalMission {
                 .at_point
                 .or_else(|| self.nearest_point(here))
                 .unwrap_or(id);
-            if from != id && self.blocked.len() < MAX_BLOCKED {
-                self.blocked.push([from as u32, id as u32]);
+            let pair = [from as u32, id as u32];
+            if from == id || self.blocked.contains(&pair) {
+                // Blocked right where the route starts, or again: replanning
+                // would give the same leg.
+                self.begin_unstick(
+                    pose,
+                    scan,
+                    &format!("the way to point {id} stays blocked"),
+                    now,
+                );
+                return Self::target(DriveMode::Halt);
+            }
+            if self.blocked.len() < MAX_BLOCKED {
+                self.blocked.push(pair);
             }
             self.at_point = Some(from);
             self.plan(&format!("path {from}-{id} is blocked"), now);
@@ -637,6 +691,39 @@ impl HospitalMission {
         self.clear_since_s = None;
         self.chart.go(State::Wait, why, now);
         Self::target(DriveMode::Halt)
+    }
+
+    /// Enters Unstick: faces the most open direction the LRF sees (of 20
+    /// sectors over its field of view, the one whose nearest return is
+    /// farthest; a sector without returns is open), then moves a little.
+    fn begin_unstick(&mut self, pose: &Pose, scan: &ConditionedScan, why: &str, now: f64) {
+        const SECTORS: usize = 20;
+        const HALF_FOV: f64 = 2.0;
+        let mut nearest = [f32::INFINITY; SECTORS];
+        for b in scan.beams() {
+            let a = f64::from(b.y_m).atan2(f64::from(b.x_m));
+            let k = ((a + HALF_FOV) / (2.0 * HALF_FOV) * SECTORS as f64).floor();
+            if (0.0..SECTORS as f64).contains(&k) {
+                nearest[k as usize] = nearest[k as usize].min(b.range_m);
+            }
+        }
+        // The most open sector; among equals the one nearest straight ahead.
+        let best = (0..SECTORS)
+            .map(|k| {
+                (
+                    k,
+                    -HALF_FOV + (k as f64 + 0.5) * 2.0 * HALF_FOV / SECTORS as f64,
+                )
+            })
+            .max_by(|a, b| {
+                nearest[a.0]
+                    .total_cmp(&nearest[b.0])
+                    .then(b.1.abs().total_cmp(&a.1.abs()))
+            })
+            .map_or(0.0, |(_, angle)| angle);
+        self.unstick_yaw = wrap_angle(pose.yaw_rad + best);
+        self.still = (Vec2::new(pose.x_m, pose.y_m), pose.yaw_rad, now);
+        self.chart.go(State::Unstick, why, now);
     }
 
     fn nearest_point(&self, p: Vec2) -> Option<usize> {
@@ -657,3 +744,7 @@ impl HospitalMission {
         )
     }
 }
+
+#[cfg(test)]
+#[path = "hospital_tests.rs"]
+mod tests;

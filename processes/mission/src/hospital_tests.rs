@@ -1,0 +1,139 @@
+//! Unit tests of the hospital chart, without shared memory.
+use super::*;
+use pico_ipc_types::{Beam, Header, RoutePoint};
+use std::path::Path;
+
+fn mission(cabinets: &[u32]) -> HospitalMission {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+    let map = Map::load(&dir.join("hospital-2019.json")).unwrap();
+    let pm = PointMap::load(&dir.join("hospital-2019.points.json"), Some(&map)).unwrap();
+    HospitalMission::new(HospitalConfig::default(), &map, &pm, cabinets).unwrap()
+}
+
+fn pose(x: f64, y: f64, yaw: f64) -> Pose {
+    Pose::new(x, y, yaw, LocaliserStatus::Tracking)
+}
+
+/// A scan with a wall across the way `ahead_m` in front (or nothing).
+fn scan(ahead_m: Option<f32>) -> Box<ConditionedScan> {
+    let mut s = Box::new(ConditionedScan::new(Header::default()));
+    if let Some(d) = ahead_m {
+        for k in -20..=20 {
+            let y = k as f32 * 0.03;
+            s.push(Beam {
+                x_m: d,
+                y_m: y,
+                range_m: d.hypot(y),
+                index: (500 + k) as u32,
+            });
+        }
+    }
+    s
+}
+
+fn route(m: &HospitalMission, ids: &[(u32, f32, f32)]) -> Route {
+    let mut r = Route::new(Header::default());
+    r.request = m.goal.request;
+    r.goal = m.goal.goal;
+    r.status_raw = RouteStatus::Found.raw();
+    r.count = ids.len() as u32;
+    for (slot, &(id, x, y)) in r.points.iter_mut().zip(ids) {
+        *slot = RoutePoint { id, x_m: x, y_m: y };
+    }
+    r
+}
+
+/// At point 14 facing point 15 (the door on 14-15 ahead), cabinet 1 wanted.
+fn at_the_door() -> (HospitalMission, Pose, Route) {
+    let mut m = mission(&[1]);
+    let p = pose(1.25, 2.7, -std::f64::consts::FRAC_PI_2);
+    m.step(&p, &scan(None), None, 0.0);
+    assert_eq!(m.chart.state(), State::Plan);
+    assert_eq!(m.goal.goal, 1, "the cabinet's point");
+    let r = route(&m, &[(14, 1.25, 2.7), (15, 1.25, 1.5), (1, 0.4, 0.8)]);
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", m.chart.said);
+    (m, p, r)
+}
+
+#[test]
+fn a_blocked_way_is_waited_on_then_reported_and_the_route_asked_again() {
+    let (mut m, p, r) = at_the_door();
+    let door = scan(Some(0.55));
+    let out = m.step(&p, &door, Some(&r), 0.2);
+    assert_eq!(m.chart.state(), State::Wait);
+    assert_eq!(out.target.mode(), Ok(DriveMode::Halt));
+    // Still closed 4 s later: reported, and a new request without it.
+    let before = m.goal.request;
+    let mut t = 0.2;
+    while m.chart.state() == State::Wait && t < 10.0 {
+        t += 1.0 / 30.0;
+        m.step(&p, &door, Some(&r), t);
+    }
+    assert!((t - 0.2 - 4.0).abs() < 0.1, "reported after {t} s");
+    assert_eq!(m.chart.state(), State::Plan);
+    assert_eq!(m.blocked(), &[[14, 15]]);
+    assert!(m.goal.request > before);
+    assert_eq!(m.goal.blocked(), &[[14, 15]]);
+    let said: Vec<String> = m
+        .chart
+        .said
+        .iter()
+        .map(|s| s.text.as_str().to_owned())
+        .collect();
+    assert!(
+        said.iter().any(|s| s == "path 14-15 is blocked"),
+        "{said:?}"
+    );
+}
+
+#[test]
+fn a_way_that_clears_is_driven_on() {
+    let (mut m, p, r) = at_the_door();
+    m.step(&p, &scan(Some(0.5)), Some(&r), 0.2);
+    assert_eq!(m.chart.state(), State::Wait);
+    // A person walked through: clear for half a second, then on.
+    for k in 1..=20 {
+        m.step(&p, &scan(None), Some(&r), 0.2 + f64::from(k) / 30.0);
+    }
+    assert_eq!(m.chart.state(), State::Drive);
+    assert!(m.blocked().is_empty());
+}
+
+#[test]
+fn the_same_way_blocked_again_gets_pico_unstuck_instead_of_looping() {
+    let (mut m, p, r) = at_the_door();
+    let door = scan(Some(0.55));
+    let mut t = 0.2;
+    while m.chart.state() != State::Plan || t < 1.0 {
+        t += 1.0 / 30.0;
+        m.step(&p, &door, Some(&r), t);
+    }
+    // A route over the same path again (as a confused planner might give).
+    let again = route(&m, &[(14, 1.25, 2.7), (15, 1.25, 1.5), (1, 0.4, 0.8)]);
+    t += 0.1;
+    m.step(&p, &scan(None), Some(&again), t);
+    while m.chart.state() != State::Unstick && t < 30.0 {
+        t += 1.0 / 30.0;
+        m.step(&p, &door, Some(&again), t);
+    }
+    assert_eq!(m.chart.state(), State::Unstick);
+    // It turns away from the door, to an open side.
+    let out = m.step(&p, &door, Some(&again), t + 0.1);
+    assert_eq!(out.target.mode(), Ok(DriveMode::Face));
+    let off = wrap_angle(out.target.yaw_rad - p.yaw_rad).abs();
+    assert!(off > 0.85, "{off}");
+}
+
+#[test]
+fn unknown_cabinets_are_refused() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+    let map = Map::load(&dir.join("hospital-2019.json")).unwrap();
+    let pm = PointMap::load(&dir.join("hospital-2019.points.json"), Some(&map)).unwrap();
+    let e = HospitalMission::new(HospitalConfig::default(), &map, &pm, &[0, 9]).unwrap_err();
+    assert_eq!(e, HospitalError::UnknownCabinet(9));
+    assert_eq!(
+        HospitalMission::new(HospitalConfig::default(), &map, &pm, &[]).unwrap_err(),
+        HospitalError::NoCabinets
+    );
+}
