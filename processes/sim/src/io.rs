@@ -173,6 +173,10 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
     let mut started: Option<Instant> = None;
     let mut last_wake: Option<Instant> = None;
     let mut published_at = None::<Instant>;
+    // When the current tick's samples went out, and the scan → command times.
+    let mut sent_at = None::<Instant>;
+    let mut answered_tick = None::<u64>;
+    let mut latencies_us: Vec<f64> = Vec::new();
     let mut latest: Option<(u64, Twist)> = None;
     let mut any_command = false;
     let reason = node.run(|wake| -> Result<Flow, SimRunError> {
@@ -182,6 +186,7 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
             started = Some(now);
             out.publish_tick(&mut sim)?;
             published_at = Some(now);
+            sent_at = Some(now);
             return Ok(Flow::WaitAtMost(match clock {
                 ClockMode::Realtime => period,
                 ClockMode::Lockstep => Duration::from_millis(50),
@@ -196,6 +201,13 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
         }
         while let Some(c) = commands.receive()? {
             any_command = true;
+            if c.header.tick == sim.tick()
+                && answered_tick != Some(c.header.tick)
+                && let Some(t0) = sent_at
+            {
+                answered_tick = Some(c.header.tick);
+                latencies_us.push(now.saturating_duration_since(t0).as_secs_f64() * 1e6);
+            }
             if latest.is_none_or(|(t, _)| c.header.tick >= t) {
                 latest = Some((
                     c.header.tick,
@@ -245,6 +257,7 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
             let calls = sim.advance(latest);
             out.publish_calls(&sim, calls)?;
             out.publish_tick(&mut sim)?;
+            sent_at = Some(now);
             let next = match clock {
                 // Keep the 30 Hz grid; resynchronise after a stall longer than a tick.
                 ClockMode::Realtime if now.saturating_duration_since(published) < 2 * period => {
@@ -274,7 +287,8 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
         (Some(s), Some(e)) => e.saturating_duration_since(s).as_secs_f64(),
         _ => 0.0,
     };
-    let report = sim.report(wall);
+    let mut report = sim.report(wall);
+    report.command_latency_us = crate::report::Latency::of(&mut latencies_us);
     let mut end = RefereeEvent {
         kind_raw: RefereeKind::RunEnded.raw(),
         text: Text::new(&format!("{}: {}", report.outcome, report.reason)),

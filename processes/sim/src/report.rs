@@ -21,6 +21,37 @@ pub struct Swap {
     pub gap_ticks: u64,
 }
 
+/// Scan → command times: from the sim publishing a tick's scan to the base
+/// command answering it arriving (wall clock, microseconds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Latency {
+    /// Ticks measured.
+    pub n: usize,
+    /// Median.
+    pub median: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Latency {
+    /// The figures of `samples` (sorted in place), or `None` without any.
+    pub fn of(samples: &mut [f64]) -> Option<Self> {
+        if samples.is_empty() {
+            return None;
+        }
+        samples.sort_by(f64::total_cmp);
+        let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
+        Some(Self {
+            n: samples.len(),
+            median: at(0.5),
+            p99: at(0.99),
+            max: at(1.0),
+        })
+    }
+}
+
 /// The run report (keys as in DESIGN.md; other tools read it).
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -66,6 +97,8 @@ pub struct Report {
     /// Everything the mission said (state changes with their reasons, what
     /// PICO said), with the tick.
     pub mission_log: Vec<Heard>,
+    /// Scan → command latency of the run (null when no command answered a tick).
+    pub command_latency_us: Option<Latency>,
     /// Where PICO started.
     pub start: [f64; 3],
     /// Where PICO ended.
@@ -116,6 +149,7 @@ impl Report {
             restarts: BTreeMap::new(),
             swaps: referee.swaps(),
             mission_log: referee.heard.clone(),
+            command_latency_us: None,
             start: [start.p.x, start.p.y, start.yaw],
             end: [end.p.x, end.p.y, end.yaw],
         }
