@@ -84,13 +84,13 @@ pub const PERCEPTION_ODOMETRY: Topic<ConditionedOdometry> = Topic::new("percepti
 /// Walls, corners and gaps.
 pub const FEATURES: Topic<Features> = Topic::new("detection/features");
 /// The localiser's pose.
-pub const POSE: Topic<Pose> = Topic::new("world/pose");
+pub const POSE: Topic<Pose> = Topic::new("world/pose").buffer(8);
 /// A pose to (re)initialise the localiser from.
 pub const INITIAL_POSE: Topic<InitialPose> = Topic::new("mission/initial-pose");
 /// The planner's route.
 pub const ROUTE: Topic<Route> = Topic::new("world/route");
 /// The mission's goal for the planner.
-pub const GOAL: Topic<MissionGoal> = Topic::new("mission/goal");
+pub const GOAL: Topic<MissionGoal> = Topic::new("mission/goal").buffer(8);
 /// The mission's target for drive.
 pub const DRIVE_TARGET: Topic<DriveTarget> = Topic::new("drive/target");
 /// What the mission says.

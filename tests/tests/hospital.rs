@@ -132,3 +132,35 @@ fn an_unknown_cabinet_is_refused_before_anything_starts() {
     assert_eq!(code, Some(2), "{out}{err}");
     assert!(err.contains("cabinet 7 does not exist"), "{err}");
 }
+
+#[test]
+fn a_lockstep_hospital_run_is_repeatable() {
+    let strip = |mut r: serde_json::Value| {
+        for k in ["wall_time_s", "command_latency_us"] {
+            r.as_object_mut().unwrap().remove(k);
+        }
+        r
+    };
+    let a = strip(run_scenario("hospital-2019-final.toml", &["--seed", "7"]).report);
+    let b = strip(
+        run_scenario(
+            "hospital-2019-final.toml",
+            &["--seed", "7", "--cabinets", "0", "1", "3"],
+        )
+        .report,
+    );
+    let keys: Vec<&String> = a
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| a[k.as_str()] != b[k.as_str()])
+        .collect();
+    assert!(
+        keys.is_empty(),
+        "the same seed gives the same run; these differ: {keys:?}\n{}",
+        keys.iter()
+            .map(|k| format!("{k}: {} vs {}", a[k.as_str()], b[k.as_str()]))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}

@@ -109,8 +109,10 @@ fn the_same_seed_gives_the_same_report_and_trace_across_processes() {
             )
         })
         .collect();
+    // Wall-clock figures differ from run to run; everything else may not.
     let strip = |mut r: serde_json::Value| {
         r["wall_time_s"] = serde_json::Value::Null;
+        r["command_latency_us"] = serde_json::Value::Null;
         r
     };
     assert_eq!(strip(runs[0].0.clone()), strip(runs[1].0.clone()));

@@ -29,8 +29,10 @@ fn run_report(instance: &str, report: &std::path::Path) -> Proc {
     )
 }
 
+/// The report without its wall-clock figures.
 fn strip(mut r: serde_json::Value) -> serde_json::Value {
     r["wall_time_s"] = serde_json::Value::Null;
+    r["command_latency_us"] = serde_json::Value::Null;
     r
 }
 

@@ -82,21 +82,41 @@ pub fn run_hospital(
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut announced = false;
+    // The planner is kept off the critical path of a tick: tick k uses the
+    // route of tick k-1 (already there, as it answered pose k-1), while the
+    // planner works on pose k beside the mission. Keeping the last routes
+    // lets tick k pick exactly k-1 even when route k is in too.
+    let mut recent: std::collections::VecDeque<pico_ipc_types::Route> = Default::default();
     node.run(|_wake| {
         poses.refresh_with(|p| live.follow(p))?;
         scans.refresh()?;
-        routes.refresh()?;
+        while let Some(r) = routes.receive()? {
+            recent.push_back(r);
+            if recent.len() > 4 {
+                recent.pop_front();
+            }
+        }
         let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {
             return Ok(Flow::Wait);
         };
-        let route_tick = routes.latest().map(|r| r.header.tick);
+        // Ready for tick k once a route of tick k-1 or later exists.
+        let route_ready = recent.back().map(|r| r.header.tick + 1);
         let Some(tick) = gate.ready(
             clock,
             Some(p.header.tick),
-            &[Some(s.header.tick), route_tick],
+            &[Some(s.header.tick), route_ready],
         ) else {
             return Ok(Flow::Wait);
         };
+        let route = recent
+            .iter()
+            .rev()
+            .find(|r| r.header.tick < tick)
+            .or(match clock {
+                pico_harness::ClockMode::Realtime => recent.back(),
+                pico_harness::ClockMode::Lockstep => None,
+            })
+            .copied();
         let t_s = s.header.stamp_s();
         if !announced {
             announced = true;
@@ -104,7 +124,7 @@ pub fn run_hospital(
                 .chart
                 .say("I am PICO. I will visit the cabinets in order.");
         }
-        let out = mission.step(p, s, routes.latest(), t_s);
+        let out = mission.step(p, s, route.as_ref(), t_s);
         let header = Header::at(tick, s.header.stamp_ns);
         for mut said in mission.chart.said.drain(..) {
             said.header = header;
@@ -112,8 +132,8 @@ pub fn run_hospital(
             states.publish(said)?;
         }
         if let (Some(c), Some(dir)) = (out.snapshot, &setup.out_dir) {
-            let route: Vec<pico_world::Vec2> = routes
-                .latest()
+            let route: Vec<pico_world::Vec2> = route
+                .as_ref()
                 .map(|r| {
                     r.points()
                         .iter()

@@ -424,6 +424,14 @@ impl Referee {
     /// Compares a localiser's estimate with the truth of the same tick.
     pub fn on_estimate(&mut self, truth: Pose2, estimate: Vec2) {
         let e = truth.p.dist(estimate);
+        if e > 0.1 {
+            tracing::debug!(
+                truth = ?truth,
+                estimate = ?estimate,
+                error_m = e,
+                "the localiser is off by more than 0.1 m"
+            );
+        }
         self.loc_sq += e * e;
         self.loc_n += 1;
         self.loc_max = self.loc_max.max(e);
