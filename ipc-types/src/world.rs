@@ -139,6 +139,9 @@ impl LiveGeneration {
     }
 }
 
+/// The localiser variants, by name.
+pub const LOCALISER_VARIANTS: [&str; 3] = ["odometry", "corners", "particles"];
+
 /// The name of a localiser variant id ([`Pose::localiser_id`]).
 pub fn localiser_name(id: u32) -> &'static str {
     match id {

@@ -90,3 +90,14 @@ fn pico_swap_on_a_running_set_and_pico_status_names_the_localiser() {
     assert_eq!(code, Some(0), "{err}");
     assert!(up.wait(Duration::from_secs(10)).is_some(), "pico up ended");
 }
+
+#[test]
+fn an_unknown_localiser_variant_is_refused_before_anything_starts() {
+    let sc = workspace().join("config/scenarios/hospital-2019-final.toml");
+    let (code, out, err) = pico(&["run", sc.to_str().unwrap(), "--localiser", "magic"]);
+    assert_eq!(code, Some(2), "{out}{err}");
+    assert!(
+        err.contains("--localiser magic: expected one of odometry, corners, particles"),
+        "{err}"
+    );
+}

@@ -163,6 +163,13 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
     );
     set.expand(&vars).map_err(BadInput::Other)?;
     if let Some(v) = &req.localiser {
+        if !pico_ipc_types::LOCALISER_VARIANTS.contains(&v.as_str()) {
+            return Err(BadInput::Other(format!(
+                "--localiser {v}: expected one of {}",
+                pico_ipc_types::LOCALISER_VARIANTS.join(", ")
+            ))
+            .into());
+        }
         set.set_variant(LOCALISER_WORKER, v)
             .map_err(BadInput::Other)?;
     }
