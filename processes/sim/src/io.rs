@@ -192,13 +192,10 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
                 ClockMode::Lockstep => Duration::from_millis(50),
             }));
         };
-        while let Some(msg) = states.receive()? {
-            let calls = sim.announce(&msg);
-            out.publish_calls(&sim, calls)?;
-        }
-        while let Some(p) = poses.receive()? {
-            sim.pose_heard(&p);
-        }
+        // Commands first: whatever the mission said and the localiser
+        // estimated for this tick was published before its command, so it is
+        // all in by the time the command is (in lockstep the same run hears the
+        // same things at the same tick, however loaded the machine is).
         while let Some(c) = commands.receive()? {
             any_command = true;
             if c.header.tick == sim.tick()
@@ -218,6 +215,13 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
                     },
                 ));
             }
+        }
+        while let Some(msg) = states.receive()? {
+            let calls = sim.announce(&msg);
+            out.publish_calls(&sim, calls)?;
+        }
+        while let Some(p) = poses.receive()? {
+            sim.pose_heard(&p);
         }
         if sim.ended() {
             return Ok(Flow::Stop);

@@ -335,6 +335,11 @@ impl Referee {
     /// Hears what the mission says at `tick`, with PICO truly at `pose`.
     pub fn on_announce(&mut self, tick: u64, pose: Pose2, msg: &MissionState) -> Vec<Call> {
         let mut calls = Vec::new();
+        // Once the run is over nothing more counts (and what arrives after
+        // the deciding announcement depends only on timing).
+        if self.outcome.is_some() {
+            return calls;
+        }
         self.heard.push(Heard {
             tick,
             event: match msg.event() {
