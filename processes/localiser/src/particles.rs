@@ -16,7 +16,7 @@
 //!   with many particles that are thinned once the cloud has converged.
 
 use pico_ipc_types::LocaliserStatus;
-use pico_world::geometry::Segment;
+use pico_world::geometry::{Segment, point_in_polygon};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -134,6 +134,9 @@ pub struct LikelihoodField {
     h: usize,
     dist: Vec<f32>,
     max_dist: f64,
+    /// Cells inside solid matter (a thick wall's interior, outside the
+    /// building, a cabinet), when the walls close into loops; else empty.
+    solid: Vec<bool>,
 }
 
 impl LikelihoodField {
@@ -157,7 +160,37 @@ impl LikelihoodField {
             h,
             dist,
             max_dist,
+            solid: Vec::new(),
         }
+    }
+
+    /// Marks the cells outside the free space bounded by `loops` (closed
+    /// wall chains; a point is free inside an odd number of them) or inside
+    /// one of `blocks` (cabinets).
+    pub fn with_solid(mut self, loops: &[Vec<Vec2>], blocks: &[Vec<Vec2>]) -> Self {
+        if loops.is_empty() {
+            return self;
+        }
+        let mut solid = vec![false; self.w * self.h];
+        for (j, row) in solid.chunks_mut(self.w).enumerate() {
+            for (i, cell) in row.iter_mut().enumerate() {
+                let p = self.origin + Vec2::new(i as f64 * self.res, j as f64 * self.res);
+                let inside = loops.iter().filter(|l| point_in_polygon(p, l)).count();
+                *cell = inside % 2 == 0 || blocks.iter().any(|b| point_in_polygon(p, b));
+            }
+        }
+        self.solid = solid;
+        self
+    }
+
+    /// Whether `p` lies in solid matter (never without loops).
+    pub fn solid(&self, p: Vec2) -> bool {
+        let i = ((p.x - self.origin.x) / self.res).round();
+        let j = ((p.y - self.origin.y) / self.res).round();
+        if self.solid.is_empty() || i < 0.0 || j < 0.0 || i >= self.w as f64 || j >= self.h as f64 {
+            return !self.solid.is_empty();
+        }
+        self.solid[j as usize * self.w + i as usize]
     }
 
     /// Distance to the nearest wall at `p` (the cap outside the grid).
@@ -169,6 +202,41 @@ impl LikelihoodField {
         }
         f64::from(self.dist[j as usize * self.w + i as usize])
     }
+}
+
+/// The closed chains the walls form (the building's outline, inner blocks);
+/// chains that do not close are left out.
+pub fn wall_loops(walls: &[Segment]) -> Vec<Vec<Vec2>> {
+    let same = |a: Vec2, b: Vec2| a.dist(b) < 1e-6;
+    let mut used = vec![false; walls.len()];
+    let mut loops = Vec::new();
+    for start in 0..walls.len() {
+        if used[start] {
+            continue;
+        }
+        used[start] = true;
+        let mut chain = vec![walls[start].a];
+        let mut end = walls[start].b;
+        let closed = loop {
+            if same(end, chain[0]) {
+                break true;
+            }
+            chain.push(end);
+            let next = (0..walls.len())
+                .find(|&k| !used[k] && (same(walls[k].a, end) || same(walls[k].b, end)));
+            let Some(k) = next else { break false };
+            used[k] = true;
+            end = if same(walls[k].a, end) {
+                walls[k].b
+            } else {
+                walls[k].a
+            };
+        };
+        if closed && chain.len() >= 3 {
+            loops.push(chain);
+        }
+    }
+    loops
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -207,7 +275,13 @@ impl ParticlesLocaliser {
     pub fn new(cfg: ParticlesConfig, map: &Map, seed: u64) -> Self {
         let walls: Vec<Segment> = crate::walls::map_walls(map);
         let (lo, hi) = map.bounds();
-        let field = LikelihoodField::new(&walls, lo, hi, 0.02, cfg.max_dist_m);
+        let blocks: Vec<Vec<Vec2>> = map
+            .cabinets
+            .iter()
+            .map(|c| c.sides.iter().map(|e| e.a).collect())
+            .collect();
+        let field = LikelihoodField::new(&walls, lo, hi, 0.02, cfg.max_dist_m)
+            .with_solid(&wall_loops(&map.walls), &blocks);
         let mut me = Self {
             cfg,
             field,
@@ -362,7 +436,22 @@ impl ParticlesLocaliser {
 
     /// Weighs the cloud by one scan's points (robot frame) and resamples.
     pub fn scan(&mut self, points: &[Vec2]) {
-        let used: Vec<Vec2> = points.iter().step_by(self.cfg.beam_step).copied().collect();
+        // Each used beam's end, and the point 8 cm before it.
+        let used: Vec<(Vec2, Vec2)> = points
+            .iter()
+            .step_by(self.cfg.beam_step)
+            .map(|&b| {
+                let r = b.norm();
+                (
+                    b,
+                    if r > 0.1 {
+                        b * ((r - 0.08) / r)
+                    } else {
+                        b * 0.0
+                    },
+                )
+            })
+            .collect();
         if used.is_empty() {
             return;
         }
@@ -373,11 +462,22 @@ impl ParticlesLocaliser {
         for p in &self.particles {
             let (s, co) = p.pose.yaw.sin_cos();
             let mut sum = 0.0;
-            for b in &used {
+            for (b, before) in &used {
                 let w = Vec2::new(
                     p.pose.p.x + co * b.x - s * b.y,
                     p.pose.p.y + s * b.x + co * b.y,
                 );
+                // A beam cannot have passed through solid matter on its way:
+                // a pose that puts the point just before its end inside a
+                // wall (matching the far face of a thick wall) is unlikely.
+                let pre = Vec2::new(
+                    p.pose.p.x + co * before.x - s * before.y,
+                    p.pose.p.y + s * before.x + co * before.y,
+                );
+                if self.field.solid(pre) {
+                    sum += (0.1 * floor).ln();
+                    continue;
+                }
                 let d = self.field.distance(w);
                 sum += ((1.0 - floor) * (-d * d * inv).exp() + floor).ln();
             }
@@ -535,5 +635,35 @@ impl ParticlesLocaliser {
             vyaw += p.weight * wrap_angle(p.pose.yaw - self.estimate.yaw).powi(2);
         }
         self.spread = ((vxy / total).sqrt(), (vyaw / total).sqrt());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn the_hospital_walls_close_into_two_loops_and_thick_walls_are_solid() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let map = Map::load(&dir.join("hospital-2019.json")).unwrap();
+        assert_eq!(
+            wall_loops(&map.walls).len(),
+            2,
+            "the outline and the inner block"
+        );
+        let loc = ParticlesLocaliser::new(ParticlesConfig::default(), &map, 1);
+        let f = &loc.field;
+        for (p, solid) in [
+            (Vec2::new(5.0, 2.5), false), // the right room
+            (Vec2::new(3.5, 3.0), false), // the hallway
+            (Vec2::new(4.4, 3.0), true),  // inside the wall between them
+            (Vec2::new(2.6, 3.0), true),  // inside the wall of the inner block
+            (Vec2::new(2.1, 3.0), false), // room 0
+            (Vec2::new(0.4, 3.6), true),  // inside cabinet 0
+            (Vec2::new(7.0, 3.0), true),  // outside the building
+        ] {
+            assert_eq!(f.solid(p), solid, "{p:?}");
+        }
     }
 }
