@@ -194,7 +194,7 @@ pub struct Seen<'a> {
 pub struct CornersLocaliser {
     cfg: CornersConfig,
     corners: Vec<Vec2>,
-    walls: Vec<Segment>,
+    walls: Vec<(Segment, Option<Vec2>)>,
     pose: Pose2,
     status: LocaliserStatus,
     last_odometry: Option<Pose2>,
@@ -216,7 +216,7 @@ impl CornersLocaliser {
         Self {
             cfg,
             corners: map_corners(map),
-            walls: walls::map_walls(map),
+            walls: walls::map_walls_facing(map),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
             last_odometry: None,

@@ -16,7 +16,7 @@
 //!   with many particles that are thinned once the cloud has converged.
 
 use pico_ipc_types::LocaliserStatus;
-use pico_world::geometry::{Segment, point_in_polygon};
+use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -175,8 +175,7 @@ impl LikelihoodField {
         for (j, row) in solid.chunks_mut(self.w).enumerate() {
             for (i, cell) in row.iter_mut().enumerate() {
                 let p = self.origin + Vec2::new(i as f64 * self.res, j as f64 * self.res);
-                let inside = loops.iter().filter(|l| point_in_polygon(p, l)).count();
-                *cell = inside % 2 == 0 || blocks.iter().any(|b| point_in_polygon(p, b));
+                *cell = !crate::walls::is_free(p, loops, blocks);
             }
         }
         self.solid = solid;
@@ -202,41 +201,6 @@ impl LikelihoodField {
         }
         f64::from(self.dist[j as usize * self.w + i as usize])
     }
-}
-
-/// The closed chains the walls form (the building's outline, inner blocks);
-/// chains that do not close are left out.
-pub fn wall_loops(walls: &[Segment]) -> Vec<Vec<Vec2>> {
-    let same = |a: Vec2, b: Vec2| a.dist(b) < 1e-6;
-    let mut used = vec![false; walls.len()];
-    let mut loops = Vec::new();
-    for start in 0..walls.len() {
-        if used[start] {
-            continue;
-        }
-        used[start] = true;
-        let mut chain = vec![walls[start].a];
-        let mut end = walls[start].b;
-        let closed = loop {
-            if same(end, chain[0]) {
-                break true;
-            }
-            chain.push(end);
-            let next = (0..walls.len())
-                .find(|&k| !used[k] && (same(walls[k].a, end) || same(walls[k].b, end)));
-            let Some(k) = next else { break false };
-            used[k] = true;
-            end = if same(walls[k].a, end) {
-                walls[k].b
-            } else {
-                walls[k].a
-            };
-        };
-        if closed && chain.len() >= 3 {
-            loops.push(chain);
-        }
-    }
-    loops
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -281,7 +245,7 @@ impl ParticlesLocaliser {
             .map(|c| c.sides.iter().map(|e| e.a).collect())
             .collect();
         let field = LikelihoodField::new(&walls, lo, hi, 0.02, cfg.max_dist_m)
-            .with_solid(&wall_loops(&map.walls), &blocks);
+            .with_solid(&crate::walls::wall_loops(&map.walls), &blocks);
         let mut me = Self {
             cfg,
             field,
@@ -648,7 +612,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
         let map = Map::load(&dir.join("hospital-2019.json")).unwrap();
         assert_eq!(
-            wall_loops(&map.walls).len(),
+            crate::walls::wall_loops(&map.walls).len(),
             2,
             "the outline and the inner block"
         );

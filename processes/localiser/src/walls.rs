@@ -7,7 +7,7 @@
 //! false corner match does not) and to keep heading and sideways position
 //! corrected in corridors, where too few corners are in view.
 
-use pico_world::geometry::Segment;
+use pico_world::geometry::{Segment, point_in_polygon};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 /// Seen walls shorter than this are not used.
@@ -28,6 +28,84 @@ pub fn map_walls(map: &Map) -> Vec<Segment> {
         .collect()
 }
 
+/// The closed chains the walls form (the building's outline, inner blocks);
+/// chains that do not close are left out.
+pub fn wall_loops(walls: &[Segment]) -> Vec<Vec<Vec2>> {
+    let same = |a: Vec2, b: Vec2| a.dist(b) < 1e-6;
+    let mut used = vec![false; walls.len()];
+    let mut loops = Vec::new();
+    for start in 0..walls.len() {
+        if used[start] {
+            continue;
+        }
+        used[start] = true;
+        let mut chain = vec![walls[start].a];
+        let mut end = walls[start].b;
+        let closed = loop {
+            if same(end, chain[0]) {
+                break true;
+            }
+            chain.push(end);
+            let next = (0..walls.len())
+                .find(|&k| !used[k] && (same(walls[k].a, end) || same(walls[k].b, end)));
+            let Some(k) = next else { break false };
+            used[k] = true;
+            end = if same(walls[k].a, end) {
+                walls[k].b
+            } else {
+                walls[k].a
+            };
+        };
+        if closed && chain.len() >= 3 {
+            loops.push(chain);
+        }
+    }
+    loops
+}
+
+/// Whether `p` is free space: inside an odd number of the wall `loops`
+/// (inside the outline, outside the inner blocks) and in none of the
+/// `blocks` (cabinets). Without loops everything is free.
+pub fn is_free(p: Vec2, loops: &[Vec<Vec2>], blocks: &[Vec<Vec2>]) -> bool {
+    if loops.is_empty() {
+        return true;
+    }
+    let inside = loops.iter().filter(|l| point_in_polygon(p, l)).count();
+    inside % 2 == 1 && !blocks.iter().any(|b| point_in_polygon(p, b))
+}
+
+/// The map's walls with the side they can be seen from: the unit normal
+/// towards free space, or `None` when both sides are free (or neither).
+/// A wall of a thick wall is seen only from its room, never through the
+/// wall from its other face.
+pub fn map_walls_facing(map: &Map) -> Vec<(Segment, Option<Vec2>)> {
+    let loops = wall_loops(&map.walls);
+    let blocks: Vec<Vec<Vec2>> = map
+        .cabinets
+        .iter()
+        .map(|c| c.sides.iter().map(|e| e.a).collect())
+        .collect();
+    map_walls(map)
+        .into_iter()
+        .map(|w| {
+            let d = w.b - w.a;
+            let len = d.norm();
+            if len < 1e-9 {
+                return (w, None);
+            }
+            let n = Vec2::new(-d.y / len, d.x / len);
+            let mid = (w.a + w.b) * 0.5;
+            let free = |s: f64| is_free(mid + n * (0.05 * s), &loops, &blocks);
+            let side = match (free(1.0), free(-1.0)) {
+                (true, false) => Some(n),
+                (false, true) => Some(n * -1.0),
+                _ => None,
+            };
+            (w, side)
+        })
+        .collect()
+}
+
 /// What a wall fit found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallFit {
@@ -44,12 +122,20 @@ pub struct WallFit {
 
 /// The map wall `seg` (robot-frame ends `p`, `q`, put into the map by
 /// `pose`) lies on, if any: the one with the smallest mean distance.
-fn match_wall(walls: &[Segment], pose: Pose2, (p, q): (Vec2, Vec2)) -> Option<Segment> {
+fn match_wall(
+    walls: &[(Segment, Option<Vec2>)],
+    pose: Pose2,
+    (p, q): (Vec2, Vec2),
+) -> Option<Segment> {
     let (a, b) = (pose.to_world(p), pose.to_world(q));
     let d = b - a;
     let seen_angle = d.y.atan2(d.x);
     let mut best: Option<(f64, Segment)> = None;
-    for w in walls {
+    for (w, side) in walls {
+        // Only a face PICO stands in front of can be seen.
+        if side.is_some_and(|n| n.dot(pose.p - w.a) < 0.0) {
+            continue;
+        }
         let wd = w.b - w.a;
         let len = wd.norm();
         if len < 1e-9 {
@@ -81,7 +167,7 @@ fn match_wall(walls: &[Segment], pose: Pose2, (p, q): (Vec2, Vec2)) -> Option<Se
 
 /// Fits `pose` so the seen walls (`seen`, robot frame) lie on the map's
 /// `walls`. Directions the matched walls do not constrain stay as they are.
-pub fn fit(walls: &[Segment], seen: &[(Vec2, Vec2)], pose: Pose2) -> WallFit {
+pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2) -> WallFit {
     let long: Vec<(Vec2, Vec2)> = seen
         .iter()
         .copied()
@@ -167,7 +253,11 @@ fn solve3(h: [[f64; 3]; 3], g: [f64; 3]) -> Option<[f64; 3]> {
 mod tests {
     use super::*;
 
-    fn room() -> Vec<Segment> {
+    fn room() -> Vec<(Segment, Option<Vec2>)> {
+        room_walls().into_iter().map(|w| (w, None)).collect()
+    }
+
+    fn room_walls() -> Vec<Segment> {
         let p = |x, y| Vec2::new(x, y);
         vec![
             Segment::new(p(0.0, 0.0), p(4.0, 0.0)),
@@ -179,7 +269,7 @@ mod tests {
 
     /// The walls of `room` as seen from `truth`, in its frame.
     fn seen_from(truth: Pose2) -> Vec<(Vec2, Vec2)> {
-        room()
+        room_walls()
             .iter()
             .map(|w| (truth.to_local(w.a), truth.to_local(w.b)))
             .collect()
@@ -218,6 +308,30 @@ mod tests {
             f.pose
         );
         assert!(f.pose.yaw.abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_far_face_of_a_thick_wall_is_never_matched() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let map = Map::load(&dir.join("hospital-2019.json")).unwrap();
+        let walls = map_walls_facing(&map);
+        // In the right room facing west, the west wall x = 4.5 is 0.59 m
+        // ahead; the hallway's wall x = 4.3 is its other face.
+        let truth = Pose2::new(5.09, 2.36, std::f64::consts::PI);
+        let seen = [(
+            truth.to_local(Vec2::new(4.5, 2.1)),
+            truth.to_local(Vec2::new(4.5, 3.9)),
+        )];
+        // From a guess 0.15 m west of the truth the x = 4.3 face is nearer,
+        // but it faces the hallway: the fit goes to x = 4.5.
+        let f = fit(&walls, &seen, Pose2::new(4.94, 2.36, std::f64::consts::PI));
+        assert_eq!(
+            f.matched, 0,
+            "4.5 is 0.15 m off the gate, 4.3 faces away: {f:?}"
+        );
+        let f = fit(&walls, &seen, Pose2::new(5.0, 2.36, std::f64::consts::PI));
+        assert_eq!(f.matched, 1);
+        assert!((f.pose.p.x - 5.09).abs() < 1e-3, "{f:?}");
     }
 
     #[test]
