@@ -8,12 +8,9 @@ use std::fmt::Write as _;
 /// Draws the snapshot as SVG (100 px/m, map frame, y up).
 pub fn draw(map: &Map, scan: &ConditionedScan, pose: &Pose, route: &[Vec2], title: &str) -> String {
     let (lo, hi) = map.bounds();
-    let (margin, scale) = (0.3, 100.0);
-    let (w, h) = (
-        (hi.x - lo.x + 2.0 * margin) * scale,
-        (hi.y - lo.y + 2.0 * margin) * scale,
-    );
-    let px = |p: Vec2| ((p.x - lo.x + margin) * scale, (hi.y - p.y + margin) * scale);
+    let canvas = pico_world::svg::Canvas::new(lo, hi, 0.3, 100.0);
+    let (w, h) = canvas.size();
+    let px = |p: Vec2| canvas.px(p);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -21,14 +18,7 @@ pub fn draw(map: &Map, scan: &ConditionedScan, pose: &Pose, route: &[Vec2], titl
         h + 30.0
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let mut line = |a: Vec2, b: Vec2, style: &str| {
-        let (a, b) = (px(a), px(b));
-        let _ = writeln!(
-            s,
-            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" {style}/>"#,
-            a.0, a.1, b.0, b.1
-        );
-    };
+    let mut line = |a: Vec2, b: Vec2, style: &str| canvas.line(&mut s, a, b, style);
     for wall in &map.walls {
         line(wall.a, wall.b, r#"stroke="black" stroke-width="3""#);
     }

@@ -188,12 +188,10 @@ pub fn svg(
             hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
         }
     }
-    let (margin, scale) = (0.3, 100.0);
-    let (w, h) = (
-        (hi.x - lo.x + 2.0 * margin) * scale,
-        (hi.y - lo.y + 2.0 * margin) * scale,
-    );
-    let px = |p: Vec2| ((p.x - lo.x + margin) * scale, (hi.y - p.y + margin) * scale);
+    let scale = 100.0;
+    let canvas = pico_world::svg::Canvas::new(lo, hi, 0.3, scale);
+    let (w, h) = canvas.size();
+    let px = |p: Vec2| canvas.px(p);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -202,14 +200,7 @@ pub fn svg(
         h + 40.0
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let line = |s: &mut String, a: Vec2, b: Vec2, style: &str| {
-        let (a, b) = (px(a), px(b));
-        let _ = writeln!(
-            s,
-            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" {style}/>"#,
-            a.0, a.1, b.0, b.1
-        );
-    };
+    let line = |s: &mut String, a: Vec2, b: Vec2, style: &str| canvas.line(s, a, b, style);
     // The `points` attribute of a polygon or polyline.
     let points = |pts: &mut dyn Iterator<Item = Vec2>| {
         pts.map(|v| {

@@ -11,6 +11,7 @@ pub mod map;
 pub mod noise;
 pub mod pointmap;
 pub mod scenario;
+pub mod svg;
 
 pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
 pub use map::{Cabinet, Map};
