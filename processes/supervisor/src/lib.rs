@@ -22,3 +22,4 @@ pub mod set;
 pub mod supervise;
 pub mod swap;
 pub mod tap;
+mod workers;

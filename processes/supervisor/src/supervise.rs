@@ -3,16 +3,17 @@
 use crate::policy::{self, Exit, Intensity, Stall, StandstillWatch};
 use crate::set::{LOCALISER_WORKER, ProcessSet, WorkerSpec, with_variant};
 use crate::swap::{PoseView, SWAP_DEADLINE, SwapState, Swapping};
+use crate::workers::{Phase, STOP_GRACE, Worker, describe, send, status_table, stop_all};
 use iceoryx2::prelude::*;
 use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher};
 use pico_ipc_types::{
-    AlertKind, CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest, Heartbeat,
-    SupervisorAlert, Text, topics,
+    AlertKind, CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest, SupervisorAlert, Text,
+    topics,
 };
 use std::collections::BTreeMap;
-use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -21,8 +22,6 @@ use std::time::{Duration, Instant};
 pub const SUPERVISOR_NODE: &str = "pico-supervisor";
 /// A worker that handled no new tick for this long while the base goes on has stale outputs.
 const STALE_AFTER: Duration = Duration::from_secs(1);
-/// How long stopping waits for workers to exit after SIGTERM before SIGKILL.
-const STOP_GRACE: Duration = Duration::from_secs(2);
 
 /// What to start and how.
 #[derive(Debug, Clone)]
@@ -96,43 +95,6 @@ pub enum SuperviseError {
     Signals(#[source] std::io::Error),
 }
 
-enum Phase {
-    Running,
-    Waiting(Instant),
-}
-
-struct Worker {
-    spec: WorkerSpec,
-    path: PathBuf,
-    child: Option<Child>,
-    phase: Phase,
-    started: Instant,
-    beat: Option<(Instant, Heartbeat)>,
-    /// Samples published per second, from the last two heartbeats.
-    rate: f64,
-    /// When the worker last handled a new tick, and how many it had then.
-    progress: Option<(Instant, u64)>,
-    restarts: u32,
-    intensity: Intensity,
-    /// Arguments for the next start only (a localiser restarted with the pose).
-    seed_args: Option<Vec<String>>,
-}
-
-impl Worker {
-    fn pid(&self) -> Option<u32> {
-        self.child.as_ref().map(Child::id)
-    }
-}
-
-fn describe(status: ExitStatus) -> (Exit, String) {
-    match (status.code(), status.signal()) {
-        (Some(0), _) => (Exit::Normal, "exited with status 0".into()),
-        (Some(c), _) => (Exit::Abnormal, format!("exited with status {c}")),
-        (None, Some(s)) => (Exit::Abnormal, format!("was killed by signal {s}")),
-        _ => (Exit::Abnormal, "ended".into()),
-    }
-}
-
 /// Whether `instance` has a live supervisor node.
 pub fn supervisor_alive(instance: &pico_harness::Instance) -> bool {
     let mut alive = false;
@@ -146,13 +108,6 @@ pub fn supervisor_alive(instance: &pico_harness::Instance) -> bool {
         CallbackProgression::Continue
     });
     alive
-}
-
-fn send(signal: i32, pid: u32) {
-    // SAFETY: kill(2) with a pid we spawned; no memory is touched.
-    unsafe {
-        libc::kill(pid as i32, signal);
-    }
 }
 
 /// Starts the set and supervises it until it stops; returns why.
@@ -696,69 +651,4 @@ fn start_swap<R>(
         deadline: now + SWAP_DEADLINE,
         reply_to: None,
     })
-}
-
-/// Stops every worker: SIGTERM in reverse start order, SIGKILL after the grace.
-fn stop_all(workers: &mut [Worker]) {
-    for w in workers.iter().rev() {
-        if let Some(pid) = w.pid() {
-            send(libc::SIGTERM, pid);
-        }
-    }
-    #[allow(clippy::disallowed_methods)] // stopping is bounded by wall time
-    let deadline = Instant::now() + STOP_GRACE;
-    for w in workers.iter_mut().rev() {
-        let Some(child) = w.child.as_mut() else {
-            continue;
-        };
-        loop {
-            if let Ok(Some(_)) = child.try_wait() {
-                break;
-            }
-            #[allow(clippy::disallowed_methods)]
-            if Instant::now() >= deadline {
-                tracing::warn!(worker = %w.spec.name, "did not stop within {STOP_GRACE:?}; killing it");
-                let _ = child.kill();
-                let _ = child.wait();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        w.child = None;
-    }
-}
-
-fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> String {
-    use std::fmt::Write as _;
-    let mut s = format!("set `{set}` in instance `{instance}`\n");
-    let _ = writeln!(
-        s,
-        "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
-        "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published", "rate/s"
-    );
-    for w in workers {
-        let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
-            (Some(_), _, Some((t, hb))) => (
-                "running",
-                format!("{} ms", now.saturating_duration_since(t).as_millis()),
-                hb.header.tick.to_string(),
-                hb.published.to_string(),
-            ),
-            (Some(_), _, None) => ("starting", "-".into(), "-".into(), "-".into()),
-            (None, Phase::Waiting(_), _) => ("restarting", "-".into(), "-".into(), "-".into()),
-            (None, Phase::Running, _) => ("exited", "-".into(), "-".into(), "-".into()),
-        };
-        let pid = w.pid().map_or("-".to_owned(), |p| p.to_string());
-        let rate = if w.beat.is_some() {
-            format!("{:.1}", w.rate)
-        } else {
-            "-".into()
-        };
-        let _ = writeln!(
-            s,
-            "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
-            w.spec.name, pid, state, w.restarts, age, tick, published, rate
-        );
-    }
-    s
 }

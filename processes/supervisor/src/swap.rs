@@ -9,8 +9,9 @@ use pico_ipc_types::{LiveGeneration, LocaliserStatus, Pose, localiser_name};
 use std::process::Child;
 use std::time::{Duration, Instant};
 
-/// How long a replacement has to reach tracking.
-pub const SWAP_DEADLINE: Duration = Duration::from_secs(10);
+/// How long a replacement has to reach tracking (it may first build its map
+/// model, which takes seconds on a loaded machine).
+pub const SWAP_DEADLINE: Duration = Duration::from_secs(30);
 
 /// What the supervisor knows of the pose stream: the generation the
 /// consumers follow, its newest tracking pose (to seed a replacement or a

@@ -1,0 +1,130 @@
+//! The workers of a supervised set: their state, signalling them, stopping
+//! them all, and the status table.
+
+use crate::policy::{Exit, Intensity};
+use crate::set::WorkerSpec;
+use pico_ipc_types::Heartbeat;
+use std::os::unix::process::ExitStatusExt;
+use std::path::PathBuf;
+use std::process::{Child, ExitStatus};
+use std::time::{Duration, Instant};
+
+/// How long stopping waits for workers to exit after SIGTERM before SIGKILL.
+pub(crate) const STOP_GRACE: Duration = Duration::from_secs(2);
+
+/// Whether a worker runs or waits to be (re)started.
+pub(crate) enum Phase {
+    /// Started (or being started).
+    Running,
+    /// To be started at this time.
+    Waiting(Instant),
+}
+
+/// One worker of the set and what the supervisor knows of it.
+pub(crate) struct Worker {
+    pub(crate) spec: WorkerSpec,
+    pub(crate) path: PathBuf,
+    pub(crate) child: Option<Child>,
+    pub(crate) phase: Phase,
+    pub(crate) started: Instant,
+    pub(crate) beat: Option<(Instant, Heartbeat)>,
+    /// Samples published per second, from the last two heartbeats.
+    pub(crate) rate: f64,
+    /// When the worker last handled a new tick, and how many it had then.
+    pub(crate) progress: Option<(Instant, u64)>,
+    pub(crate) restarts: u32,
+    pub(crate) intensity: Intensity,
+    /// Arguments for the next start only (a localiser restarted with the pose).
+    pub(crate) seed_args: Option<Vec<String>>,
+}
+
+impl Worker {
+    /// The pid of its current process.
+    pub(crate) fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+}
+
+/// An exit status in words, and whether it was normal.
+pub(crate) fn describe(status: ExitStatus) -> (Exit, String) {
+    match (status.code(), status.signal()) {
+        (Some(0), _) => (Exit::Normal, "exited with status 0".into()),
+        (Some(c), _) => (Exit::Abnormal, format!("exited with status {c}")),
+        (None, Some(s)) => (Exit::Abnormal, format!("was killed by signal {s}")),
+        _ => (Exit::Abnormal, "ended".into()),
+    }
+}
+
+/// Sends `signal` to `pid`.
+pub(crate) fn send(signal: i32, pid: u32) {
+    // SAFETY: kill(2) with a pid we spawned; no memory is touched.
+    unsafe {
+        libc::kill(pid as i32, signal);
+    }
+}
+
+/// Stops every worker: SIGTERM in reverse start order, SIGKILL after the grace.
+pub(crate) fn stop_all(workers: &mut [Worker]) {
+    for w in workers.iter().rev() {
+        if let Some(pid) = w.pid() {
+            send(libc::SIGTERM, pid);
+        }
+    }
+    #[allow(clippy::disallowed_methods)] // stopping is bounded by wall time
+    let deadline = Instant::now() + STOP_GRACE;
+    for w in workers.iter_mut().rev() {
+        let Some(child) = w.child.as_mut() else {
+            continue;
+        };
+        loop {
+            if let Ok(Some(_)) = child.try_wait() {
+                break;
+            }
+            #[allow(clippy::disallowed_methods)]
+            if Instant::now() >= deadline {
+                tracing::warn!(worker = %w.spec.name, "did not stop within {STOP_GRACE:?}; killing it");
+                let _ = child.kill();
+                let _ = child.wait();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        w.child = None;
+    }
+}
+
+/// The table `pico status` prints.
+pub(crate) fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> String {
+    use std::fmt::Write as _;
+    let mut s = format!("set `{set}` in instance `{instance}`\n");
+    let _ = writeln!(
+        s,
+        "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
+        "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published", "rate/s"
+    );
+    for w in workers {
+        let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
+            (Some(_), _, Some((t, hb))) => (
+                "running",
+                format!("{} ms", now.saturating_duration_since(t).as_millis()),
+                hb.header.tick.to_string(),
+                hb.published.to_string(),
+            ),
+            (Some(_), _, None) => ("starting", "-".into(), "-".into(), "-".into()),
+            (None, Phase::Waiting(_), _) => ("restarting", "-".into(), "-".into(), "-".into()),
+            (None, Phase::Running, _) => ("exited", "-".into(), "-".into(), "-".into()),
+        };
+        let pid = w.pid().map_or("-".to_owned(), |p| p.to_string());
+        let rate = if w.beat.is_some() {
+            format!("{:.1}", w.rate)
+        } else {
+            "-".into()
+        };
+        let _ = writeln!(
+            s,
+            "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
+            w.spec.name, pid, state, w.restarts, age, tick, published, rate
+        );
+    }
+    s
+}
