@@ -182,24 +182,27 @@ impl LikelihoodField {
         self
     }
 
-    /// Whether `p` lies in solid matter (never without loops).
+    /// Whether `p` lies in solid matter (never without loops; off the grid
+    /// is outside the building).
     pub fn solid(&self, p: Vec2) -> bool {
+        if self.solid.is_empty() {
+            return false;
+        }
+        self.cell(p).is_none_or(|k| self.solid[k])
+    }
+
+    /// The index of the cell holding `p`, if it is on the grid.
+    fn cell(&self, p: Vec2) -> Option<usize> {
         let i = ((p.x - self.origin.x) / self.res).round();
         let j = ((p.y - self.origin.y) / self.res).round();
-        if self.solid.is_empty() || i < 0.0 || j < 0.0 || i >= self.w as f64 || j >= self.h as f64 {
-            return !self.solid.is_empty();
-        }
-        self.solid[j as usize * self.w + i as usize]
+        (i >= 0.0 && j >= 0.0 && i < self.w as f64 && j < self.h as f64)
+            .then(|| j as usize * self.w + i as usize)
     }
 
     /// Distance to the nearest wall at `p` (the cap outside the grid).
     pub fn distance(&self, p: Vec2) -> f64 {
-        let i = ((p.x - self.origin.x) / self.res).round();
-        let j = ((p.y - self.origin.y) / self.res).round();
-        if i < 0.0 || j < 0.0 || i >= self.w as f64 || j >= self.h as f64 {
-            return self.max_dist;
-        }
-        f64::from(self.dist[j as usize * self.w + i as usize])
+        self.cell(p)
+            .map_or(self.max_dist, |k| f64::from(self.dist[k]))
     }
 }
 

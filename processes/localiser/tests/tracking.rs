@@ -63,6 +63,14 @@ struct Figures {
 }
 
 impl Figures {
+    /// Pools another run's tracked ticks into these.
+    fn add(&mut self, other: &Figures) {
+        self.tracked += other.tracked;
+        self.sq_xy += other.sq_xy;
+        self.sq_yaw += other.sq_yaw;
+        self.max_xy = self.max_xy.max(other.max_xy);
+    }
+
     fn rms_xy(&self) -> f64 {
         (self.sq_xy / self.tracked.max(1) as f64).sqrt()
     }
@@ -71,28 +79,57 @@ impl Figures {
     }
 }
 
+/// The simulated robot and its sensing chain (perception, detection) as the
+/// processes run it, in one place.
+struct Robot {
+    sim: Sim,
+    raw: Box<RawScan>,
+    scan: Box<ConditionedScan>,
+    features: Box<Features>,
+    detector: Detector,
+    odo: OdometryConditioner,
+}
+
+impl Robot {
+    fn new(sc: Scenario) -> Self {
+        Self {
+            sim: Sim::new(sc, None).unwrap(),
+            raw: Box::new(RawScan::new(Header::default())),
+            scan: Box::new(ConditionedScan::new(Header::default())),
+            features: Box::new(Features::new(Header::default())),
+            detector: Detector::new(DetectionConfig::default()),
+            odo: OdometryConditioner::new(),
+        }
+    }
+
+    /// This tick's odometry and scan into the localiser.
+    fn sense(&mut self, loc: &mut dyn MapLocaliser) {
+        let o = self.odo.condition(&self.sim.odometry());
+        loc.odometry(Pose2::new(o.x_m, o.y_m, o.yaw_rad));
+        self.sim.scan(&mut self.raw);
+        condition_scan(&self.raw, &PerceptionConfig::default(), &mut self.scan);
+        self.detector.detect(&self.scan, &mut self.features);
+        loc.observe(&self.features, &self.scan);
+    }
+
+    fn advance(&mut self, cmd: Twist) {
+        let tick = self.sim.tick();
+        self.sim.advance(Some((tick, cmd)));
+    }
+}
+
 /// Drives along `points` (point-map ids) and scores the localiser each tick.
 fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
     let sc = scenario(name, seed);
     let pm = PointMap::load(sc.pointmap.as_deref().unwrap(), Some(&sc.map)).unwrap();
     let mut loc = make(&sc.map);
-    let mut sim = Sim::new(sc.clone(), None).unwrap();
-    let mut raw = Box::new(RawScan::new(Header::default()));
-    let mut scan = Box::new(ConditionedScan::new(Header::default()));
-    let mut features = Box::new(Features::new(Header::default()));
-    let mut detector = Detector::new(DetectionConfig::default());
-    let mut odo = OdometryConditioner::new();
+    let mut robot = Robot::new(sc);
     let mut f = Figures::default();
     let mut next = 0;
     for tick in 0..30 * 240 {
-        sim.scan(&mut raw);
-        condition_scan(&raw, &PerceptionConfig::default(), &mut scan);
-        detector.detect(&scan, &mut features);
-        let o = odo.condition(&sim.odometry());
-        loc.odometry(Pose2::new(o.x_m, o.y_m, o.yaw_rad));
         let before = loc.estimate().1;
-        loc.observe(&features, &scan);
-        let truth = sim.pose();
+        robot.sense(loc.as_mut());
+        let truth = robot.sim.pose();
         let (est, status, _) = loc.estimate();
         if std::env::var("DEBUG_LOC").is_ok()
             && (status != before || status == LocaliserStatus::Lost && tick % 10 == 0)
@@ -127,13 +164,13 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
             }
             follow(truth, pm.points[points[next]])
         };
-        sim.advance(Some((sim.tick(), cmd)));
+        robot.advance(cmd);
     }
     assert_eq!(
         next,
         points.len(),
         "{name} seed {seed}: the drive did not finish: at {:?}, localiser at {:?}, going to point {}",
-        sim.pose(),
+        robot.sim.pose(),
         loc.estimate(),
         points[next]
     );
@@ -160,10 +197,7 @@ fn open_tour(make: Make, what: &str) -> Figures {
             f.max_xy
         );
         assert_eq!(f.lost, 0, "seed {seed} lost its pose");
-        all.tracked += f.tracked;
-        all.sq_xy += f.sq_xy;
-        all.sq_yaw += f.sq_yaw;
-        all.max_xy = all.max_xy.max(f.max_xy);
+        all.add(&f);
     }
     eprintln!(
         "{what}, open, seeds 1-3: rms {:.4} m, {:.4} rad, max {:.3} m",
@@ -195,31 +229,20 @@ fn start_up(make: Make, what: &str) {
         // while the localiser initialises (it may face a corner of the room).
         let sc = scenario("hospital-2019-open.toml", seed);
         let mut loc = make(&sc.map);
-        let mut sim = Sim::new(sc, None).unwrap();
-        let mut raw = Box::new(RawScan::new(Header::default()));
-        let mut scan = Box::new(ConditionedScan::new(Header::default()));
-        let mut features = Box::new(Features::new(Header::default()));
-        let mut detector = Detector::new(DetectionConfig::default());
+        let mut robot = Robot::new(sc);
         let mut converged = None;
-        let mut odo = OdometryConditioner::new();
         for tick in 0..90 {
-            let o = odo.condition(&sim.odometry());
-            loc.odometry(Pose2::new(o.x_m, o.y_m, o.yaw_rad));
-            sim.scan(&mut raw);
-            condition_scan(&raw, &PerceptionConfig::default(), &mut scan);
-            detector.detect(&scan, &mut features);
-            loc.observe(&features, &scan);
+            robot.sense(loc.as_mut());
             if loc.estimate().1 == LocaliserStatus::Tracking {
                 converged = Some(tick);
                 break;
             }
-            let turn = Twist {
+            robot.advance(Twist {
                 wz: 0.6,
                 ..Twist::default()
-            };
-            sim.advance(Some((sim.tick(), turn)));
+            });
         }
-        let truth = sim.pose();
+        let truth = robot.sim.pose();
         let (est, _, _) = loc.estimate();
         let (e, ey) = (est.p.dist(truth.p), wrap_angle(est.yaw - truth.yaw).abs());
         eprintln!(

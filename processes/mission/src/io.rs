@@ -3,8 +3,8 @@
 
 use crate::escape::{EscapeConfig, EscapeMission};
 use pico_harness::lockstep::TickGate;
-use pico_harness::{Flow, HarnessError, Node, NodeArgs};
-use pico_ipc_types::{Header, topics};
+use pico_harness::{Flow, HarnessError, Node, NodeArgs, Publisher};
+use pico_ipc_types::{Header, MissionState, topics};
 
 /// Runs the escape chart until stopped.
 pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessError> {
@@ -42,17 +42,59 @@ pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessErro
                 .say("I am PICO. I will find the way out of this room.");
         }
         let out = mission.step(p, f, s, t_s);
-        for mut said in mission.chart.said.drain(..) {
-            said.header = Header::at(tick, s.header.stamp_ns);
-            tracing::info!(tick, "{} → {}: {}", said.from, said.to, said.text);
-            states.publish(said)?;
-        }
+        publish_said(
+            &mut mission.chart.said,
+            Header::at(tick, s.header.stamp_ns),
+            &mut states,
+        )?;
         let mut target = out.target;
         target.header = Header::at(tick, s.header.stamp_ns);
         targets.publish(target)?;
         Ok::<_, HarnessError>(Flow::Wait)
     })?;
     Ok(())
+}
+
+/// Publishes (and logs) what a chart said this tick, stamped with `header`.
+fn publish_said(
+    said: &mut Vec<MissionState>,
+    header: Header,
+    states: &mut Publisher<MissionState>,
+) -> Result<(), HarnessError> {
+    for mut m in said.drain(..) {
+        m.header = header;
+        tracing::info!(tick = header.tick, "{} → {}: {}", m.from, m.to, m.text);
+        states.publish(m)?;
+    }
+    Ok(())
+}
+
+/// Saves `cabinet-N.svg` (map, scan, pose, route) into the output folder, if
+/// there is one; a failure is logged, never fatal.
+fn save_snapshot(
+    setup: &HospitalSetup,
+    cabinet: u32,
+    scan: &pico_ipc_types::ConditionedScan,
+    pose: &pico_ipc_types::Pose,
+    route: Option<&pico_ipc_types::Route>,
+    t_s: f64,
+) {
+    let Some(dir) = &setup.out_dir else { return };
+    let points: Vec<pico_world::Vec2> = route
+        .map(|r| {
+            r.points()
+                .iter()
+                .map(|q| pico_world::Vec2::new(q.x_m.into(), q.y_m.into()))
+                .collect()
+        })
+        .unwrap_or_default();
+    let title = format!("PICO at cabinet {cabinet}, t = {t_s:.1} s");
+    let svg = crate::snapshot::draw(&setup.map, scan, pose, &points, &title);
+    let path = dir.join(format!("cabinet-{cabinet}.svg"));
+    match std::fs::create_dir_all(dir).and_then(|()| std::fs::write(&path, svg)) {
+        Ok(()) => tracing::info!(path = %path.display(), "snapshot saved"),
+        Err(e) => tracing::warn!(path = %path.display(), "cannot save the snapshot: {e}"),
+    }
 }
 
 /// Where the hospital chart finds the map and saves its snapshots.
@@ -126,28 +168,9 @@ pub fn run_hospital(
         }
         let out = mission.step(p, s, route.as_ref(), t_s);
         let header = Header::at(tick, s.header.stamp_ns);
-        for mut said in mission.chart.said.drain(..) {
-            said.header = header;
-            tracing::info!(tick, "{} → {}: {}", said.from, said.to, said.text);
-            states.publish(said)?;
-        }
-        if let (Some(c), Some(dir)) = (out.snapshot, &setup.out_dir) {
-            let route: Vec<pico_world::Vec2> = route
-                .as_ref()
-                .map(|r| {
-                    r.points()
-                        .iter()
-                        .map(|q| pico_world::Vec2::new(q.x_m.into(), q.y_m.into()))
-                        .collect()
-                })
-                .unwrap_or_default();
-            let title = format!("PICO at cabinet {c}, t = {t_s:.1} s");
-            let svg = crate::snapshot::draw(&setup.map, s, p, &route, &title);
-            let path = dir.join(format!("cabinet-{c}.svg"));
-            match std::fs::create_dir_all(dir).and_then(|()| std::fs::write(&path, svg)) {
-                Ok(()) => tracing::info!(path = %path.display(), "snapshot saved"),
-                Err(e) => tracing::warn!(path = %path.display(), "cannot save the snapshot: {e}"),
-            }
+        publish_said(&mut mission.chart.said, header, &mut states)?;
+        if let Some(c) = out.snapshot {
+            save_snapshot(setup, c, s, p, route.as_ref(), t_s);
         }
         let mut goal = out.goal;
         goal.header = header;

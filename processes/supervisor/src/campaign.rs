@@ -38,7 +38,7 @@ pub struct CampaignRequest {
 }
 
 /// One run's line in the results file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunLine {
     /// The seed.
     pub seed: u64,
@@ -95,16 +95,7 @@ impl RunLine {
             seed,
             outcome: "error".into(),
             reason: why,
-            bumps: 0,
-            max_standstill_s: 0.0,
-            sim_time_s: 0.0,
-            wall_time_s: 0.0,
-            localisation_rms_m: None,
-            localisation_max_m: None,
-            restarts: 0,
-            swaps: 0,
-            chaos: 0,
-            picture: None,
+            ..Self::default()
         }
     }
 }

@@ -271,8 +271,7 @@ pub fn with_option(args: &[String], name: &str, value: &str) -> Vec<String> {
             it.next();
             out.push(a.clone());
             out.push(value.to_owned());
-        } else if let Some(v) = a.strip_prefix(name).and_then(|r| r.strip_prefix('=')) {
-            let _ = v;
+        } else if a.strip_prefix(name).is_some_and(|r| r.starts_with('=')) {
             found = true;
             out.push(format!("{name}={value}"));
         } else {

@@ -321,27 +321,18 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                 w.started = now;
             }
         }
-        // Restarts that are due; a localiser restarts from the pose.
+        // Restarts that are due; a localiser restarts from the pose, a
+        // mission from the cabinets already announced.
         for w in workers.iter_mut() {
             if let (None, Phase::Waiting(at)) = (&w.child, &w.phase)
                 && now >= *at
                 && announced_up
-                && {
-                    if w.spec.name == LOCALISER_WORKER && view.tracking.is_some() {
-                        w.seed_args = Some(view.seeded_args(&w.spec.args));
-                    }
-                    if w.spec.name == MISSION_WORKER && !arrived.is_empty() {
-                        let mut args = w.spec.args.clone();
-                        args.push("--visited".into());
-                        args.extend(arrived.iter().map(u32::to_string));
-                        w.seed_args = Some(args);
-                    }
-                    true
-                }
-                && let Err(e) = spawn(w, now)
             {
-                tracing::error!("{e}");
-                w.phase = Phase::Waiting(now + Duration::from_millis(sup.backoff_max_ms));
+                w.seed_args = restart_args(&w.spec, &view, &arrived);
+                if let Err(e) = spawn(w, now) {
+                    tracing::error!("{e}");
+                    w.phase = Phase::Waiting(now + Duration::from_millis(sup.backoff_max_ms));
+                }
             }
         }
         // The no-stall rule, in sim time from the base's odometry.
@@ -549,6 +540,22 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
 
 /// The worker whose restarts get `--visited` with the cabinets announced.
 const MISSION_WORKER: &str = "mission";
+
+/// The arguments a restarted worker starts with when they differ from its
+/// own: the localiser seeded with the newest tracked pose, the mission told
+/// which cabinets it has announced.
+fn restart_args(spec: &WorkerSpec, view: &PoseView, arrived: &[u32]) -> Option<Vec<String>> {
+    if spec.name == LOCALISER_WORKER && view.tracking.is_some() {
+        return Some(view.seeded_args(&spec.args));
+    }
+    if spec.name == MISSION_WORKER && !arrived.is_empty() {
+        let mut args = spec.args.clone();
+        args.push("--visited".into());
+        args.extend(arrived.iter().map(u32::to_string));
+        return Some(args);
+    }
+    None
+}
 
 /// Carries out one chaos action; returns what was done.
 fn inject<R>(
