@@ -3,6 +3,7 @@
 
 use crate::{Header, Invalid, Text, Validate, finite, impl_header, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 wire_enum! {
     /// What drive is asked to do.
@@ -21,7 +22,18 @@ wire_enum! {
 }
 
 /// A drive target (`drive/target`), published by the mission every tick.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.DriveTarget")]
 pub struct DriveTarget {
@@ -86,7 +98,18 @@ impl Validate for DriveTarget {
 }
 
 /// A velocity command for the holonomic base (`base/command`), robot frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.BaseCommand")]
 pub struct BaseCommand {
@@ -128,7 +151,19 @@ wire_enum! {
 /// What the mission says (`mission/state`): state changes with their reason, and
 /// announcements. The seed requires the software to say when it changes state,
 /// why, and to what.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.MissionState")]
 pub struct MissionState {
@@ -144,6 +179,8 @@ pub struct MissionState {
     pub to: Text<32>,
     /// The reason of a transition, or what is said.
     pub text: Text<120>,
+    /// Explicit padding (zero), so that the sample has no uninitialised bytes.
+    pub _pad: [u8; 4],
 }
 
 const _: () = assert!(core::mem::size_of::<MissionState>() == 240);

@@ -2,6 +2,7 @@
 
 use crate::{Header, Invalid, Validate, clamp, count_fits, finite, impl_header, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// Capacity of [`Features::segments`].
 pub const MAX_SEGMENTS: usize = 128;
@@ -11,7 +12,18 @@ pub const MAX_CORNERS: usize = 64;
 pub const MAX_GAPS: usize = 16;
 
 /// A fitted wall segment in the robot frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Segment")]
 pub struct Segment {
@@ -54,7 +66,18 @@ wire_enum! {
 }
 
 /// A corner where two fitted segments meet, in the robot frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Corner")]
 pub struct Corner {
@@ -69,7 +92,18 @@ pub struct Corner {
 }
 
 /// An opening between two wall ends wide enough to be a doorway, robot frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Gap")]
 pub struct Gap {
@@ -91,7 +125,7 @@ impl Gap {
 }
 
 /// Walls, corners and gaps found in one scan (`detection/features`).
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Features")]
 pub struct Features {

@@ -1,6 +1,7 @@
 //! The header every sample starts with.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// The common header of every sample.
 ///
@@ -8,7 +9,19 @@ use iceoryx2::prelude::ZeroCopySend;
 /// of the scan it was computed from); `stamp_ns` is the robot clock at that tick.
 /// `source` is the publishing role (see `topics::roles`), `pid` the publishing
 /// OS process, useful to tell a restarted worker from its predecessor.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Header")]
 pub struct Header {

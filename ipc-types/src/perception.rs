@@ -2,9 +2,21 @@
 
 use crate::{Header, Invalid, SCAN_BEAMS, Validate, clamp, count_fits, finite, impl_header};
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// One valid laser return in the robot frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Beam")]
 pub struct Beam {
@@ -20,7 +32,7 @@ pub struct Beam {
 
 /// The filtered, cartesian scan (`perception/scan`): only valid returns, in
 /// beam order.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.ConditionedScan")]
 pub struct ConditionedScan {
@@ -92,7 +104,18 @@ impl Validate for ConditionedScan {
 
 /// Conditioned odometry (`perception/odometry`): unwrapped heading and the motion
 /// since the previous tick.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.ConditionedOdometry")]
 pub struct ConditionedOdometry {

@@ -2,6 +2,7 @@
 
 use crate::{Header, Invalid, Text, Validate, clamp, count_fits, finite, impl_header, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// Capacity of [`SimTruth::people`].
 pub const MAX_PEOPLE: usize = 8;
@@ -20,7 +21,19 @@ wire_enum! {
 
 /// A liveness beat (`health/heartbeat`), sent by every process on a wall-clock
 /// period whether or not data flows.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Heartbeat")]
 pub struct Heartbeat {
@@ -32,6 +45,8 @@ pub struct Heartbeat {
     pub health_raw: u32,
     /// Samples dropped because they failed validation, since start.
     pub rejected: u32,
+    /// Explicit padding (zero), so that the sample has no uninitialised bytes.
+    pub _pad: [u8; 4],
     /// Steps (ticks handled) since start.
     pub steps: u64,
     /// Samples published since start.
@@ -69,7 +84,18 @@ wire_enum! {
 }
 
 /// A supervisor alert (`supervisor/alert`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.SupervisorAlert")]
 pub struct SupervisorAlert {
@@ -81,6 +107,8 @@ pub struct SupervisorAlert {
     pub standstill_s: f32,
     /// Human-readable detail.
     pub text: Text<96>,
+    /// Explicit padding (zero), so that the sample has no uninitialised bytes.
+    pub _pad: [u8; 4],
 }
 
 impl SupervisorAlert {
@@ -102,7 +130,18 @@ impl Validate for SupervisorAlert {
 
 /// The simulator's ground truth (`sim/truth`). For the referee, the tap and
 /// tests only: no robot process may read it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.SimTruth")]
 pub struct SimTruth {
@@ -160,7 +199,18 @@ wire_enum! {
 }
 
 /// A referee event (`sim/referee`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.RefereeEvent")]
 pub struct RefereeEvent {
@@ -176,6 +226,8 @@ pub struct RefereeEvent {
     pub y_m: f32,
     /// Human-readable detail.
     pub text: Text<96>,
+    /// Explicit padding (zero), so that the sample has no uninitialised bytes.
+    pub _pad: [u8; 4],
 }
 
 impl RefereeEvent {

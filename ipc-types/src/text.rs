@@ -1,23 +1,28 @@
 //! Bounded UTF-8 text for samples.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// UTF-8 text of at most `N` bytes, stored inline.
 ///
 /// Longer input is cut at a character boundary. Reading never trusts the stored
 /// length: it is clamped to `N`, and invalid UTF-8 is cut at the first bad byte.
-#[derive(Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(
+    Clone, Copy, PartialEq, Eq, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Text")]
 pub struct Text<const N: usize> {
-    len: u32,
+    // The length as native-endian bytes: byte-aligned, so that a `Text` of any
+    // `N` adds no padding to the samples that hold it.
+    len: [u8; 4],
     bytes: [u8; N],
 }
 
 impl<const N: usize> Text<N> {
     /// The empty text.
     pub const EMPTY: Self = Self {
-        len: 0,
+        len: [0; 4],
         bytes: [0; N],
     };
 
@@ -30,14 +35,14 @@ impl<const N: usize> Text<N> {
         let mut bytes = [0; N];
         bytes[..end].copy_from_slice(&s.as_bytes()[..end]);
         Self {
-            len: end as u32,
+            len: (end as u32).to_ne_bytes(),
             bytes,
         }
     }
 
     /// The text; never panics, whatever the stored bytes.
     pub fn as_str(&self) -> &str {
-        let bytes = &self.bytes[..(self.len as usize).min(N)];
+        let bytes = &self.bytes[..(u32::from_ne_bytes(self.len) as usize).min(N)];
         match core::str::from_utf8(bytes) {
             Ok(s) => s,
             Err(e) => {
@@ -82,7 +87,7 @@ mod tests {
     #[test]
     fn corrupt_length_and_bytes_never_panic() {
         let mut t = Text::<4>::new("ab");
-        t.len = u32::MAX;
+        t.len = u32::MAX.to_ne_bytes();
         assert_eq!(t.as_str(), "ab\0\0");
         t.bytes = [b'a', 0xff, b'b', b'c'];
         assert_eq!(t.as_str(), "a");

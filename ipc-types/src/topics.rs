@@ -66,6 +66,10 @@ impl<T> Topic<T> {
 /// How many subscribers any topic admits: every robot consumer, the supervisor
 /// and several taps at once.
 pub const MAX_SUBSCRIBERS: usize = 16;
+/// The queue a tap subscribes with (every topic admits it): deep enough that a
+/// recorder keeps up with a lockstep run going many times faster than real
+/// time. The robot's own subscribers use their topic's `buffer`.
+pub const TAP_BUFFER: usize = 256;
 /// How many nodes may open any service (processes, restarts in flight, taps).
 pub const MAX_NODES: usize = 48;
 

@@ -2,6 +2,7 @@
 
 use crate::{Header, Invalid, Validate, clamp, count_fits, finite, impl_header, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// Capacity of [`Route::points`].
 pub const MAX_ROUTE_POINTS: usize = 64;
@@ -21,7 +22,18 @@ wire_enum! {
 }
 
 /// The robot's pose in the map frame (`world/pose`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.Pose")]
 pub struct Pose {
@@ -153,7 +165,18 @@ pub fn localiser_name(id: u32) -> &'static str {
 }
 
 /// A pose to start or re-seed a localiser from (`mission/initial-pose`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.InitialPose")]
 pub struct InitialPose {
@@ -184,7 +207,18 @@ impl Validate for InitialPose {
 }
 
 /// One point of a route: a point-map id and its position in the map frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    ZeroCopySend,
+    FromBytes,
+    IntoBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[repr(C)]
 #[type_name("pico.v1.RoutePoint")]
 pub struct RoutePoint {
@@ -210,7 +244,7 @@ wire_enum! {
 
 /// The planner's route (`world/route`): point-map points from the robot's
 /// nearest point to the goal.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Route")]
 pub struct Route {
@@ -277,7 +311,7 @@ impl Validate for Route {
 /// What the mission asks the planner for (`mission/goal`): a goal point and the
 /// paths found blocked so far. It carries the whole blocked list every time, so
 /// a restarted planner knows everything at once.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.MissionGoal")]
 pub struct MissionGoal {

@@ -146,7 +146,19 @@ impl Node {
         &mut self,
         topic: &Topic<T>,
     ) -> Result<Subscriber<T>, HarnessError> {
-        let (subscriber, listener) = Subscriber::new(&self.node, topic, Rc::clone(&self.counters))?;
+        self.subscribe_with_buffer(topic, topic.buffer)
+    }
+
+    /// A subscriber with a queue of `buffer` samples (at most
+    /// [`TAP_BUFFER`](pico_ipc_types::topics::TAP_BUFFER)), for taps that must
+    /// not lose samples to a fast run.
+    pub fn subscribe_with_buffer<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+        buffer: usize,
+    ) -> Result<Subscriber<T>, HarnessError> {
+        let (subscriber, listener) =
+            Subscriber::new(&self.node, topic, buffer, Rc::clone(&self.counters))?;
         if let Some(listener) = listener {
             self.listeners.push((topic.name.to_owned(), listener));
         }

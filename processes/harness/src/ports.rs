@@ -5,7 +5,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
+use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS, TAP_BUFFER};
 use pico_ipc_types::{Topic, Validate};
 use std::cell::Cell;
 use std::fmt::Debug;
@@ -46,7 +46,7 @@ pub(crate) fn open_pubsub<T: Payload>(
         .max_subscribers(MAX_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .history_size(topic.history)
-        .subscriber_max_buffer_size(topic.buffer)
+        .subscriber_max_buffer_size(topic.buffer.max(TAP_BUFFER))
         .subscriber_max_borrowed_samples(2)
         .enable_safe_overflow(true)
         .open_or_create()
@@ -182,10 +182,12 @@ pub struct Subscriber<T: Payload> {
 }
 
 impl<T: Payload> Subscriber<T> {
-    /// Creates the subscriber and, for waking topics, the listener the node waits on.
+    /// Creates the subscriber with a queue of `buffer` samples and, for waking
+    /// topics, the listener the node waits on.
     pub(crate) fn new(
         node: &iceoryx2::node::Node<ipc::Service>,
         topic: &Topic<T>,
+        buffer: usize,
         counters: Rc<Counters>,
     ) -> Result<(Self, Option<Listener<ipc::Service>>), HarnessError> {
         let service = open_pubsub(node, topic)?;
@@ -195,7 +197,7 @@ impl<T: Payload> Subscriber<T> {
         };
         let port = service
             .subscriber_builder()
-            .buffer_size(topic.buffer)
+            .buffer_size(buffer)
             .create()
             .map_err(|e| port_err(&e))?;
         let listener = if topic.wakes {
@@ -280,5 +282,15 @@ impl<T: Payload> Subscriber<T> {
     /// The newest valid sample received so far.
     pub fn latest(&self) -> Option<&T> {
         self.latest.as_ref()
+    }
+
+    /// How many publishers and subscribers the service has now (this one included).
+    pub fn ports(&self) -> (usize, usize) {
+        use iceoryx2::service::port_factory::PortFactory;
+        let config = self._service.dynamic_config();
+        (
+            config.number_of_publishers(),
+            config.number_of_subscribers(),
+        )
     }
 }

@@ -57,6 +57,10 @@ pub enum Cmd {
         /// swaps); comma-separated.
         #[arg(long)]
         chaos: Option<String>,
+        /// Record every service from the first tick into FILE (`pico tap
+        /// record` started before the base); replay it with `pico tap replay`.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
     },
     /// Many runs of a scenario with different seeds, in parallel instances;
     /// one JSON line per run, a summary table at the end.
@@ -182,6 +186,66 @@ pub enum TapCmd {
         /// Stop after this many updates (default: until Ctrl-C).
         #[arg(long, default_value_t = 0)]
         rounds: u32,
+    },
+    /// Record every sample of the given services (all when none), with its
+    /// arrival time, into FILE until Ctrl-C, `--seconds` or the set's end.
+    Record {
+        /// The recording to write (an existing file is never overwritten).
+        file: PathBuf,
+        /// Services (all when none).
+        services: Vec<String>,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// The scenario the set runs, noted in the recording for replay.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
+    /// The services, sample counts, ticks and duration of a recording, every
+    /// record checked.
+    Info {
+        /// The recording.
+        file: PathBuf,
+    },
+    /// Replay a recording through perception, detection and the localiser in
+    /// a fresh instance and compare their outputs with the recorded ones
+    /// (exit 0 when equal, 1 when not).
+    Replay {
+        /// The recording.
+        file: PathBuf,
+        /// Real time at this multiple of the recorded pace (default: lockstep).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// The process set (default `replay`).
+        #[arg(long)]
+        set: Option<String>,
+        /// The localiser variant (default: the one the recording used).
+        #[arg(long)]
+        localiser: Option<String>,
+        /// The map (default: the recorded scenario's).
+        #[arg(long)]
+        map: Option<PathBuf>,
+        /// Where to write the comparison (default `out/replay/<name>.json`).
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// The base of a replay (started by `pico tap replay`).
+    #[command(hide = true)]
+    Play {
+        /// The recording.
+        file: PathBuf,
+        /// Services the set publishes: compared, not replayed.
+        #[arg(long, value_delimiter = ',')]
+        live: Vec<String>,
+        /// Lockstep: the service whose answer to a tick releases the next.
+        #[arg(long = "await", default_value = "world/pose")]
+        await_service: String,
+        /// Real time at this multiple of the recorded pace.
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Where to write the comparison.
+        #[arg(long)]
+        report: PathBuf,
     },
 }
 

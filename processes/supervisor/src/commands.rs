@@ -49,6 +49,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             localiser,
             swap_at,
             chaos,
+            record,
         } => {
             let req = run::RunRequest {
                 scenario,
@@ -63,6 +64,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 localiser,
                 swap_at,
                 chaos,
+                record,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };
@@ -80,7 +82,8 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 println!("the set stopped: {:?}", outcome.cause);
                 match outcome.cause {
                     pico_supervisor::supervise::StopCause::Intensity(_)
-                    | pico_supervisor::supervise::StopCause::StartFailed(_) => ExitCode::FAILURE,
+                    | pico_supervisor::supervise::StopCause::StartFailed(_)
+                    | pico_supervisor::supervise::StopCause::BaseFailed(_) => ExitCode::FAILURE,
                     _ => ExitCode::SUCCESS,
                 }
             }
@@ -93,34 +96,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             block,
             map,
         } => plan(&pointmap, from, to, &block, map),
-        Cmd::Tap { what, instance } => {
-            let result = match what {
-                crate::cli::TapCmd::List => {
-                    pico_supervisor::tap::hz(instance.as_deref(), &[], 1, false)
-                }
-                crate::cli::TapCmd::Echo {
-                    services,
-                    count,
-                    json,
-                } => pico_supervisor::tap::echo(instance.as_deref(), &services, count, json),
-                crate::cli::TapCmd::Hz { services, rounds } => {
-                    pico_supervisor::tap::hz(instance.as_deref(), &services, rounds, rounds != 1)
-                }
-            };
-            match result {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    tracing::error!("{e}");
-                    ExitCode::from(
-                        if matches!(e, pico_supervisor::tap::TapError::UnknownService(_)) {
-                            2
-                        } else {
-                            1
-                        },
-                    )
-                }
-            }
-        }
+        Cmd::Tap { what, instance } => tap(what, instance.as_deref(), config),
         Cmd::Stop { instance } => control(instance.as_deref(), ControlKind::Stop, ""),
         Cmd::Status { instance } => control(instance.as_deref(), ControlKind::Status, ""),
         Cmd::Restart { name, instance } => {
@@ -266,4 +242,106 @@ fn plan(
             ExitCode::FAILURE
         }
     }
+}
+
+/// `pico tap …`.
+fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> ExitCode {
+    use crate::cli::TapCmd;
+    use pico_supervisor::tap;
+    let result = match what {
+        TapCmd::List => tap::hz(instance, &[], 1, false).map(|()| ExitCode::SUCCESS),
+        TapCmd::Echo {
+            services,
+            count,
+            json,
+        } => tap::echo(instance, &services, count, json).map(|()| ExitCode::SUCCESS),
+        TapCmd::Hz { services, rounds } => {
+            tap::hz(instance, &services, rounds, rounds != 1).map(|()| ExitCode::SUCCESS)
+        }
+        TapCmd::Record {
+            file,
+            services,
+            seconds,
+            scenario,
+        } => {
+            let req = tap::record::RecordRequest {
+                file,
+                services,
+                seconds,
+                scenario,
+            };
+            tap::record::record(instance, &req).map(|s| {
+                println!(
+                    "recorded {} samples ({:.1} MB) into {}",
+                    s.records,
+                    s.bytes as f64 / 1e6,
+                    req.file.display()
+                );
+                for (service, n) in &s.lost {
+                    println!("lost {n} samples of {service} (the recorder fell behind)");
+                }
+                ExitCode::SUCCESS
+            })
+        }
+        TapCmd::Info { file } => tap::replay::info(&file).map(|info| {
+            print!("{info}");
+            if let Some(n) = tap::replay::truncation_notice(&file, &info) {
+                println!("notice: {n}");
+            }
+            ExitCode::SUCCESS
+        }),
+        TapCmd::Replay {
+            file,
+            speed,
+            set,
+            localiser,
+            map,
+            report,
+        } => {
+            let req = tap::replay::ReplayRequest {
+                file,
+                speed,
+                instance: instance.map(str::to_owned),
+                set,
+                localiser,
+                map,
+                report,
+                config_dir: config,
+                bin_dir: bin_dir(),
+            };
+            tap::replay::replay(&req).map(|r| {
+                print!("{}", r.report);
+                println!(
+                    "{}; comparison: {}",
+                    if r.equal {
+                        "the replayed outputs equal the recorded ones"
+                    } else {
+                        "the replayed outputs differ from the recorded ones"
+                    },
+                    r.report_path.display()
+                );
+                ExitCode::from(if r.equal { 0 } else { 1 })
+            })
+        }
+        TapCmd::Play {
+            file,
+            live,
+            await_service,
+            speed,
+            report,
+        } => {
+            let req = tap::play::PlayRequest {
+                file,
+                live,
+                await_service,
+                speed,
+                report,
+            };
+            tap::play::play(&req).map(|_| ExitCode::SUCCESS)
+        }
+    };
+    result.unwrap_or_else(|e| {
+        tracing::error!("{e}");
+        ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
+    })
 }

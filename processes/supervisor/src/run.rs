@@ -34,6 +34,8 @@ pub struct RunRequest {
     pub swap_at: Option<(u64, String)>,
     /// Faults to inject (`kill:every=20s,…`).
     pub chaos: Option<String>,
+    /// Record every service from the first tick into this file.
+    pub record: Option<PathBuf>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -173,6 +175,17 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         set.set_variant(LOCALISER_WORKER, v)
             .map_err(BadInput::Other)?;
     }
+    if let Some(file) = &req.record {
+        if file.exists() {
+            return Err(BadInput::Other(format!(
+                "--record {}: the file exists; a recording never overwrites one",
+                file.display()
+            ))
+            .into());
+        }
+        set.workers
+            .insert(0, recorder(file, &req.scenario, &instance_name));
+    }
     let chaos = req
         .chaos
         .as_deref()
@@ -231,7 +244,7 @@ fn finish(
     report["chaos"] = serde_json::to_value(&outcome.chaos)?;
     match &outcome.cause {
         StopCause::BaseFinished => {}
-        StopCause::Intensity(why) | StopCause::StartFailed(why) => {
+        StopCause::Intensity(why) | StopCause::StartFailed(why) | StopCause::BaseFailed(why) => {
             report["outcome"] = "aborted".into();
             report["reason"] = why.clone().into();
         }
@@ -257,6 +270,28 @@ fn finish(
         report_path,
         picture_path,
     })
+}
+
+/// The worker that records a whole run: `pico tap record` started before
+/// the base, so that it hears the first tick.
+fn recorder(file: &Path, scenario: &Path, instance: &str) -> crate::set::WorkerSpec {
+    crate::set::WorkerSpec {
+        name: "recorder".into(),
+        binary: "pico".into(),
+        args: vec![
+            "tap".into(),
+            "record".into(),
+            abs(file).display().to_string(),
+            "--scenario".into(),
+            abs(scenario).display().to_string(),
+            "--instance".into(),
+            instance.to_owned(),
+        ],
+        restart: crate::set::Restart::Temporary,
+        base: false,
+        heartbeat_timeout_ms: None,
+        observer: true,
+    }
 }
 
 /// The placeholder values a scenario gives: its map, point map and cabinets.

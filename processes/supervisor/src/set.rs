@@ -38,6 +38,10 @@ pub struct WorkerSpec {
     pub base: bool,
     /// Heartbeat deadline for this worker in ms (default: the set's).
     pub heartbeat_timeout_ms: Option<u64>,
+    /// Whether this worker only watches the set (a recorder): never a
+    /// target of `--chaos`.
+    #[serde(default)]
+    pub observer: bool,
 }
 
 fn default_restart() -> Restart {

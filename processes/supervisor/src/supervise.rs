@@ -59,6 +59,8 @@ pub enum StopCause {
     Intensity(String),
     /// A worker could not be started.
     StartFailed(String),
+    /// The base exited abnormally and is not restarted (its restart policy).
+    BaseFailed(String),
 }
 
 /// What supervision leaves behind.
@@ -292,6 +294,10 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
             }
             if !policy::restarts(w.spec.restart, exit) {
                 tracing::warn!(worker = %w.spec.name, "{how}; not restarted ({:?})", w.spec.restart);
+                if w.spec.base {
+                    cause = Some(StopCause::BaseFailed(format!("the base `{}` {how}", w.spec.name)));
+                    return Ok(Flow::Stop);
+                }
                 continue;
             }
             if !w.intensity.record(now) {
@@ -574,7 +580,9 @@ fn inject<R>(
     match kind {
         ChaosKind::Kill | ChaosKind::Hang => {
             let alive: Vec<usize> = (0..workers.len())
-                .filter(|&i| !workers[i].spec.base && workers[i].pid().is_some())
+                .filter(|&i| {
+                    !workers[i].spec.base && !workers[i].spec.observer && workers[i].pid().is_some()
+                })
                 .collect();
             if alive.is_empty() {
                 return "nothing to hit".into();

@@ -1,0 +1,484 @@
+//! `pico tap play`: the robot base of a replay. It publishes a recording into
+//! the replay's own instance and compares what the set's live workers publish
+//! with what the recording holds. `pico tap replay` starts it; it is not meant
+//! to be run by hand.
+//!
+//! In lockstep, tick k goes out in the order it was made: first the base's
+//! samples (scan, odometry, truth), then — once the awaited service (the last
+//! live stage, `world/pose`) has answered tick k — the recorded samples of the
+//! stages after it (mission, planner, drive), which the live workers may read
+//! (`mission/initial-pose`) exactly as they did in the recorded run. With
+//! `--speed X` every sample goes out at its recorded arrival time divided by X.
+
+use super::recording::{Reader, Record};
+use super::{Replayer, Service, TapError, Tapped, services, tap_node};
+use pico_harness::{Flow, Instance};
+use pico_ipc_types::{Header, topics};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+use std::hash::{Hash, Hasher};
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How far (in ticks) a sample may arrive out of order in a recording: a
+/// recorder drains its queues of at most `TAP_BUFFER` samples one by one.
+const LOOKAHEAD: u64 = 2 * topics::TAP_BUFFER as u64;
+/// Lockstep: how long to wait for the first tick's answer (the set starting).
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+/// Lockstep: how long to wait for a later tick's answer before going on.
+const LATE_TIMEOUT: Duration = Duration::from_secs(5);
+/// Real time: how long to listen after the last sample went out.
+const GRACE: Duration = Duration::from_secs(2);
+
+/// What `pico tap play` was asked.
+#[derive(Debug, Clone)]
+pub struct PlayRequest {
+    /// The recording.
+    pub file: PathBuf,
+    /// The services the set's workers publish: compared, never replayed.
+    pub live: Vec<String>,
+    /// Lockstep: the service whose answer to tick k lets tick k + 1 go out.
+    pub await_service: String,
+    /// Real time at this multiple of the recorded pace (lockstep when `None`).
+    pub speed: Option<f64>,
+    /// Where to write the comparison (JSON).
+    pub report: PathBuf,
+}
+
+/// The comparison of one live service.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Compared {
+    /// Samples the recording holds.
+    pub recorded: u64,
+    /// Samples the set published during the replay.
+    pub replayed: u64,
+    /// Replayed samples equal to a recorded one of the same tick (header
+    /// `seq` and `pid` aside).
+    pub equal: u64,
+    /// Replayed samples equal to no recorded one of their tick.
+    pub different: u64,
+    /// Recorded samples no replayed sample equalled.
+    pub missing: u64,
+    /// The first tick with a different sample.
+    pub first_difference_tick: Option<u64>,
+}
+
+/// What `pico tap play` writes to its report.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct PlayReport {
+    /// The recording.
+    pub file: String,
+    /// Ticks replayed.
+    pub ticks: u64,
+    /// Lockstep ticks the awaited service did not answer in time.
+    pub late_ticks: u64,
+    /// Samples published, per service.
+    pub published: BTreeMap<String, u64>,
+    /// The comparison, per live service.
+    pub compared: BTreeMap<String, Compared>,
+    /// Where the recording was cut short, if it was.
+    pub truncated_at: Option<u64>,
+}
+
+/// A sample's fingerprint: its bytes with the header's `seq` and `pid` (which
+/// differ between any two runs) left out.
+pub(crate) fn fingerprint(bytes: &[u8]) -> (u64, u64) {
+    let n = core::mem::size_of::<Header>();
+    let mut h = std::hash::DefaultHasher::new();
+    let (tick, rest) = match <Header as zerocopy::FromBytes>::read_from_prefix(bytes) {
+        Ok((header, _)) => {
+            (header.tick, header.stamp_ns, header.source).hash(&mut h);
+            (header.tick, &bytes[n..])
+        }
+        Err(_) => (0, bytes),
+    };
+    rest.hash(&mut h);
+    (tick, h.finish())
+}
+
+/// One recorded sample, decoded enough to schedule it.
+struct Item {
+    service: usize,
+    source: u32,
+    arrival_ns: u64,
+    payload: Vec<u8>,
+}
+
+/// Reads a recording in tick order (within the lookahead).
+struct Ticks<R: BufRead> {
+    reader: Reader<R>,
+    pending: BTreeMap<u64, Vec<Item>>,
+    newest: u64,
+    done: bool,
+}
+
+impl<R: BufRead> Ticks<R> {
+    fn item(record: Record) -> (u64, Item) {
+        let header = <Header as zerocopy::FromBytes>::read_from_prefix(&record.payload)
+            .map(|(h, _)| h)
+            .unwrap_or_default();
+        (
+            header.tick,
+            Item {
+                service: usize::from(record.service),
+                source: header.source,
+                arrival_ns: record.arrival_ns,
+                payload: record.payload,
+            },
+        )
+    }
+
+    /// The next tick and its samples in recorded order.
+    fn next_tick(&mut self) -> Result<Option<(u64, Vec<Item>)>, TapError> {
+        while !self.done
+            && self
+                .pending
+                .keys()
+                .next()
+                .is_none_or(|&first| self.newest < first + LOOKAHEAD)
+        {
+            match self.reader.next_record() {
+                None => self.done = true,
+                Some(Err(e)) => return Err(e.into()),
+                Some(Ok(r)) => {
+                    let (tick, item) = Self::item(r);
+                    self.newest = self.newest.max(tick);
+                    self.pending.entry(tick).or_default().push(item);
+                }
+            }
+        }
+        Ok(self.pending.pop_first())
+    }
+}
+
+/// Recorded samples of the live services, not yet equalled, by (service, tick).
+#[derive(Default)]
+struct Expected {
+    open: HashMap<(usize, u64), Vec<u64>>,
+    compared: Vec<Compared>,
+}
+
+impl Expected {
+    fn recorded(&mut self, service: usize, payload: &[u8]) {
+        let (tick, print) = fingerprint(payload);
+        self.open.entry((service, tick)).or_default().push(print);
+        self.compared[service].recorded += 1;
+    }
+
+    fn replayed(&mut self, service: usize, bytes: &[u8]) {
+        let (tick, print) = fingerprint(bytes);
+        let c = &mut self.compared[service];
+        c.replayed += 1;
+        let hit = self.open.get_mut(&(service, tick)).and_then(|v| {
+            let at = v.iter().position(|p| *p == print)?;
+            Some(v.swap_remove(at))
+        });
+        if hit.is_some() {
+            c.equal += 1;
+        } else {
+            c.different += 1;
+            c.first_difference_tick = Some(c.first_difference_tick.map_or(tick, |t| t.min(tick)));
+        }
+    }
+
+    fn finish(&mut self) {
+        for ((service, _), left) in self.open.drain() {
+            self.compared[service].missing += left.len() as u64;
+        }
+    }
+}
+
+/// The recording's services matched to the contract; an error names the first
+/// one this build does not share.
+pub(crate) fn contract_services<R: BufRead>(
+    reader: &Reader<R>,
+    path: &Path,
+) -> Result<Vec<Box<dyn Service>>, TapError> {
+    let mut all = services();
+    let mut out = Vec::new();
+    for entry in &reader.header().services {
+        let Some(at) = all.iter().position(|s| s.name() == entry.name) else {
+            return Err(super::recording::RecordingError::Header {
+                path: path.to_owned(),
+                detail: format!("service `{}` is not in this pico's contract", entry.name),
+            }
+            .into());
+        };
+        let s = all.swap_remove(at);
+        if s.type_name() != entry.type_name || s.size() != entry.size as usize {
+            return Err(super::recording::RecordingError::Header {
+                path: path.to_owned(),
+                detail: format!(
+                    "service `{}` was recorded as {} of {} bytes; this pico's is {} of {} bytes (another version recorded it)",
+                    entry.name, entry.type_name, entry.size, s.type_name(), s.size()
+                ),
+            }
+            .into());
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// What `tap play` does with each recorded service.
+enum Role {
+    /// Published into the instance.
+    Replayed(Box<dyn Replayer>),
+    /// Produced by the set: compared.
+    Live(Box<dyn Tapped>),
+    /// Supervision traffic of the recorded set: neither.
+    Skipped,
+}
+
+/// Runs the replay's base until the recording is through.
+#[allow(clippy::disallowed_methods)] // real-time pacing and lockstep time-outs are wall-clock
+pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
+    let reader = Reader::open(&req.file)?;
+    let kinds = contract_services(&reader, &req.file)?;
+    let name = std::env::var("PICO_INSTANCE").map_err(|_| {
+        TapError::BadInput(
+            "pico tap play is the base of a replay: run it through `pico tap replay`".into(),
+        )
+    })?;
+    let instance = Instance::new(&name).map_err(|e| TapError::BadInput(e.to_string()))?;
+    let mut node = tap_node(&instance, topics::roles::REPLAY)?;
+    let mut roles = Vec::with_capacity(kinds.len());
+    for s in &kinds {
+        roles.push(if req.live.iter().any(|l| l == s.name()) {
+            Role::Live(s.subscribe(&mut node)?)
+        } else if s.name() == topics::HEARTBEAT.name || s.name() == topics::ALERT.name {
+            Role::Skipped
+        } else {
+            Role::Replayed(s.publisher(&mut node)?)
+        });
+    }
+    let awaited = kinds
+        .iter()
+        .position(|s| s.name() == req.await_service)
+        .filter(|&i| matches!(roles[i], Role::Live(_)));
+    if req.speed.is_none() && awaited.is_none() {
+        return Err(TapError::BadInput(format!(
+            "--await {}: a lockstep replay waits for a live service the recording holds",
+            req.await_service
+        )));
+    }
+    let mut ticks = Ticks {
+        reader,
+        pending: BTreeMap::new(),
+        newest: 0,
+        done: false,
+    };
+    let mut expected = Expected {
+        compared: vec![Compared::default(); kinds.len()],
+        ..Default::default()
+    };
+    let mut published = vec![0u64; kinds.len()];
+    let mut report = PlayReport {
+        file: req.file.display().to_string(),
+        ..Default::default()
+    };
+    // The tick in flight: its id, when it went out, and the samples that follow its answer.
+    let mut waiting: Option<(u64, Instant, Vec<Item>)> = None;
+    let mut answered: Option<u64> = None;
+    let mut queue: std::collections::VecDeque<Item> = Default::default();
+    let mut start: Option<Instant> = None;
+    let mut drained_at: Option<Instant> = None;
+    let mut publish = |roles: &mut [Role], item: &Item| -> Result<(), TapError> {
+        if let Role::Replayed(p) = &mut roles[item.service] {
+            p.publish(&item.payload)?;
+            published[item.service] += 1;
+        }
+        Ok(())
+    };
+    node.run(|wake| -> Result<Flow, TapError> {
+        let now = wake.now;
+        let t0 = *start.get_or_insert(now);
+        for (i, r) in roles.iter_mut().enumerate() {
+            if let Role::Live(sub) = r {
+                sub.drain(&mut |s| {
+                    if Some(i) == awaited {
+                        answered = answered.max(Some(s.head().tick));
+                    }
+                    expected.replayed(i, s.bytes());
+                    Ok(())
+                })?;
+            }
+        }
+        let Some(speed) = req.speed else {
+            // Lockstep.
+            loop {
+                if let Some((tick, sent, after)) = &mut waiting {
+                    let limit = if report.ticks == 1 {
+                        STARTUP_TIMEOUT
+                    } else {
+                        LATE_TIMEOUT
+                    };
+                    if answered.is_none_or(|a| a < *tick) {
+                        let waited = now.saturating_duration_since(*sent);
+                        if waited < limit {
+                            return Ok(Flow::WaitAtMost(limit - waited));
+                        }
+                        tracing::warn!(
+                            tick = *tick,
+                            "no {} for this tick in time; going on",
+                            req.await_service
+                        );
+                        report.late_ticks += 1;
+                    }
+                    for item in after.iter() {
+                        publish(&mut roles, item)?;
+                    }
+                    waiting = None;
+                }
+                let Some((tick, items)) = ticks.next_tick()? else {
+                    return Ok(Flow::Stop);
+                };
+                let mut after = Vec::new();
+                let mut based = false;
+                for item in items {
+                    match roles[item.service] {
+                        Role::Live(_) => expected.recorded(item.service, &item.payload),
+                        Role::Skipped => {}
+                        Role::Replayed(_) if item.source == topics::roles::SIM => {
+                            based = true;
+                            publish(&mut roles, &item)?;
+                        }
+                        Role::Replayed(_) => after.push(item),
+                    }
+                }
+                if based {
+                    // A tick of the base: the live stages answer it.
+                    report.ticks += 1;
+                    waiting = Some((tick, now, after));
+                } else {
+                    for item in &after {
+                        publish(&mut roles, item)?;
+                    }
+                }
+            }
+        };
+        // Real time: every sample at its recorded arrival, scaled.
+        loop {
+            if queue.is_empty() {
+                match ticks.reader.next_record() {
+                    None => {
+                        let end = *drained_at.get_or_insert(now);
+                        let left = GRACE.saturating_sub(now.saturating_duration_since(end));
+                        return Ok(if left.is_zero() {
+                            Flow::Stop
+                        } else {
+                            Flow::WaitAtMost(left)
+                        });
+                    }
+                    Some(Err(e)) => return Err(e.into()),
+                    Some(Ok(r)) => {
+                        let (tick, item) = Ticks::<std::io::BufReader<std::fs::File>>::item(r);
+                        report.ticks = report.ticks.max(tick + 1);
+                        queue.push_back(item);
+                    }
+                }
+            }
+            let Some(item) = queue.front() else { continue };
+            let due = t0 + Duration::from_nanos(item.arrival_ns).div_f64(speed);
+            if due > now {
+                return Ok(Flow::WaitAtMost(due - now));
+            }
+            if let Some(item) = queue.pop_front() {
+                match roles[item.service] {
+                    Role::Live(_) => expected.recorded(item.service, &item.payload),
+                    Role::Skipped => {}
+                    Role::Replayed(_) => publish(&mut roles, &item)?,
+                }
+            }
+        }
+    })?;
+    expected.finish();
+    report.truncated_at = ticks.reader.truncated_at();
+    for (i, s) in kinds.iter().enumerate() {
+        match roles[i] {
+            Role::Live(_) => {
+                report
+                    .compared
+                    .insert(s.name().to_owned(), expected.compared[i].clone());
+            }
+            Role::Replayed(_) => {
+                report.published.insert(s.name().to_owned(), published[i]);
+            }
+            Role::Skipped => {}
+        }
+    }
+    let json = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
+    std::fs::write(&req.report, json + "\n")
+        .map_err(|e| TapError::BadInput(format!("cannot write {}: {e}", req.report.display())))?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pico_ipc_types::{LocaliserStatus, Pose};
+    use zerocopy::IntoBytes;
+
+    #[test]
+    fn fingerprints_ignore_seq_and_pid_only() {
+        let mut a = Pose::new(1.0, 2.0, 0.5, LocaliserStatus::Tracking);
+        a.header = Header::at(7, 700);
+        let mut b = a;
+        b.header.seq = 99;
+        b.header.pid = 1234;
+        assert_eq!(fingerprint(a.as_bytes()), fingerprint(b.as_bytes()));
+        assert_eq!(fingerprint(a.as_bytes()).0, 7);
+        let mut c = a;
+        c.x_m += 1e-9;
+        assert_ne!(fingerprint(a.as_bytes()), fingerprint(c.as_bytes()));
+        let mut d = a;
+        d.header.stamp_ns += 1;
+        assert_ne!(fingerprint(a.as_bytes()), fingerprint(d.as_bytes()));
+    }
+
+    #[test]
+    fn every_sample_starts_with_its_header() {
+        let mut checked = 0;
+        for s in services() {
+            let bytes = vec![0u8; s.size()];
+            // All-zero bytes are a valid sample of some services only; the
+            // header's place is what matters here.
+            if let Ok(sample) = s.decode(&bytes) {
+                assert_eq!(
+                    sample.head() as *const Header as *const u8,
+                    sample.bytes().as_ptr(),
+                    "{}",
+                    s.name()
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked >= 12, "only {checked} services checked");
+    }
+
+    #[test]
+    fn expected_counts_equal_different_and_missing() {
+        let mut e = Expected {
+            compared: vec![Compared::default()],
+            ..Default::default()
+        };
+        let pose = |tick: u64, x: f64| {
+            let mut p = Pose::new(x, 0.0, 0.0, LocaliserStatus::Tracking);
+            p.header = Header::at(tick, tick * 10);
+            p
+        };
+        for t in 0..3 {
+            e.recorded(0, pose(t, 1.0).as_bytes());
+        }
+        e.replayed(0, pose(0, 1.0).as_bytes());
+        e.replayed(0, pose(1, 1.5).as_bytes());
+        e.finish();
+        let c = &e.compared[0];
+        assert_eq!(
+            (c.recorded, c.replayed, c.equal, c.different, c.missing),
+            (3, 2, 1, 1, 2)
+        );
+        assert_eq!(c.first_difference_tick, Some(1));
+    }
+}
