@@ -1,55 +1,82 @@
-//! The monitoring tap attaches to a running lockstep set and detaches again
-//! without changing the run (issue 8, partly: list, echo, hz).
+//! The monitoring tap (issue 8): taps attach to a running lockstep hospital
+//! run and detach again without changing it; a recorded run replayed through
+//! perception, detection and the localiser gives the same features and
+//! poses; a cut or damaged recording is read up to its last whole record or
+//! refused at its first bad one.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
-use pico_tests::{Proc, fresh_instance, pico, workspace};
+use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-fn run_report(instance: &str, report: &std::path::Path) -> Proc {
-    let config = workspace().join("config").display().to_string();
-    let scenario = workspace()
-        .join("config/scenarios/escape-2019.toml")
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pico-tap-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scenario(name: &str) -> String {
+    workspace()
+        .join("config/scenarios")
+        .join(name)
         .display()
-        .to_string();
-    Proc::start_raw(
-        "pico",
-        &[
-            "--config-dir",
-            &config,
-            "run",
-            &scenario,
-            "--set",
-            "escape-wall-follower",
-            "--instance",
-            instance,
-            "--report",
-            report.to_str().unwrap(),
-        ],
-    )
+        .to_string()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
 }
 
 /// The report without its wall-clock figures.
-fn strip(mut r: serde_json::Value) -> serde_json::Value {
-    r["wall_time_s"] = serde_json::Value::Null;
-    r["command_latency_us"] = serde_json::Value::Null;
+fn strip(mut r: Value) -> Value {
+    r["wall_time_s"] = Value::Null;
+    r["command_latency_us"] = Value::Null;
     r
 }
 
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
 #[test]
-fn taps_attached_mid_run_do_not_change_a_lockstep_run() {
-    let dir = std::env::temp_dir().join(format!("pico-tap-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    // Without taps.
+fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
+    let dir = temp_dir("attach");
+    let final_2019 = scenario("hospital-2019-final.toml");
+    let run = |instance: &str, report: &Path| {
+        Proc::start_raw(
+            "pico",
+            &[
+                "--config-dir",
+                s(&workspace().join("config")),
+                "run",
+                &final_2019,
+                "--seed",
+                "3",
+                "--instance",
+                instance,
+                "--report",
+                s(report),
+            ],
+        )
+    };
     let (plain, tapped) = (dir.join("plain.json"), dir.join("tapped.json"));
     let a = fresh_instance("tap-a");
-    let mut run = run_report(&a, &plain);
-    assert!(run.wait(Duration::from_secs(120)).unwrap().success());
-    // With an echo and a hz tap attached while it runs, and detached before it ends.
+    assert!(
+        run(&a, &plain)
+            .wait(Duration::from_secs(300))
+            .unwrap()
+            .success()
+    );
+
+    // The same run with echo, hz and record attached while it runs, and
+    // detached before it ends.
     let b = fresh_instance("tap-b");
-    let mut run = run_report(&b, &tapped);
+    let mut set = run(&b, &tapped);
     let t0 = Instant::now();
-    let (echo, hz) = loop {
+    let echo = loop {
         let (code, out, _) = pico(&[
             "tap",
             "echo",
@@ -61,32 +88,203 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_run() {
             &b,
         ]);
         if code == Some(0) {
-            let (_, hz, _) = pico(&["tap", "hz", "--rounds", "1", "--instance", &b]);
-            break (out, hz);
+            break out;
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(30),
+            t0.elapsed() < Duration::from_secs(60),
             "the tap never attached"
         );
         std::thread::sleep(Duration::from_millis(20));
     };
-    assert!(run.wait(Duration::from_secs(120)).unwrap().success());
+    let recording = dir.join("attached.picorec");
+    let mut recorder = Proc::start_raw("pico", &["tap", "record", s(&recording), "--instance", &b]);
+    let (_, hz, _) = pico(&["tap", "hz", "--rounds", "1", "--instance", &b]);
+    recorder.signal(libc::SIGINT);
+    let stopped = recorder.wait(Duration::from_secs(30)).unwrap();
+    let detached_mid_run = set.child.try_wait().unwrap().is_none();
+    assert!(set.wait(Duration::from_secs(300)).unwrap().success());
+
+    assert!(
+        detached_mid_run,
+        "the taps were detached only after the run ended"
+    );
+    assert!(stopped.success(), "the recorder stops cleanly on SIGINT");
     assert_eq!(echo.lines().count(), 25, "{echo}");
     assert!(
         echo.lines()
             .all(|l| l.contains("drive/target") || l.contains("mission/state")),
         "{echo}"
     );
-    assert!(hz.contains("sensors/scan"), "{hz}");
-    let read = |p: &std::path::Path| {
-        strip(serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
-    };
-    let (ra, rb) = (read(&plain), read(&tapped));
+    assert!(
+        hz.lines()
+            .any(|l| l.starts_with("sensors/scan") && l.contains("pico.v1.RawScan")),
+        "{hz}"
+    );
+    let (code, info, err) = pico(&["tap", "info", s(&recording)]);
+    assert_eq!(code, Some(0), "{err}");
+    let scans: u64 = info
+        .lines()
+        .find_map(|l| l.strip_prefix("sensors/scan"))
+        .and_then(|l| l.split_whitespace().last()?.parse().ok())
+        .unwrap();
+    assert!(scans > 10, "the attached recorder recorded scans: {info}");
+
+    let (ra, rb) = (strip(read_json(&plain)), strip(read_json(&tapped)));
     assert_eq!(ra["outcome"], "success");
     assert_eq!(
         ra, rb,
         "the tapped run's report equals the plain run's, less wall time"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The comparison of `service` in a replay's report: (recorded, replayed, equal, different, missing).
+fn compared(report: &Value, service: &str) -> (u64, u64, u64, u64, u64) {
+    let c = &report["compared"][service];
+    let n = |k: &str| {
+        c[k].as_u64()
+            .unwrap_or_else(|| panic!("{service}.{k} in {report}"))
+    };
+    (
+        n("recorded"),
+        n("replayed"),
+        n("equal"),
+        n("different"),
+        n("missing"),
+    )
+}
+
+const LIVE: [&str; 4] = [
+    "perception/scan",
+    "perception/odometry",
+    "detection/features",
+    "world/pose",
+];
+
+#[test]
+fn a_recorded_run_replays_to_the_same_features_and_poses() {
+    let dir = temp_dir("replay");
+    let recording = dir.join("run.picorec");
+    let run = run_scenario(
+        "hospital-2019-final.toml",
+        &["--seed", "2", "--cabinets", "0", "--record", s(&recording)],
+    );
+    assert_eq!(run.report["outcome"], "success", "{}", run.stdout);
+    let ticks = run.report["ticks"].as_u64().unwrap();
+
+    // Replayed in lockstep through the same processes: the same outputs.
+    let report = dir.join("same.json");
+    let instance = fresh_instance("replay");
+    let (code, out, err) = pico(&[
+        "tap",
+        "replay",
+        s(&recording),
+        "--report",
+        s(&report),
+        "--instance",
+        &instance,
+    ]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    let same = read_json(&report);
+    for service in LIVE {
+        let (recorded, replayed, equal, different, missing) = compared(&same, service);
+        assert!(
+            recorded + 1 >= ticks,
+            "{service}: {recorded} of {ticks} ticks recorded"
+        );
+        assert_eq!(
+            (replayed, equal, different, missing),
+            (recorded, recorded, 0, 0),
+            "{service}: {out}"
+        );
+    }
+    assert_eq!(same["late_ticks"], 0, "{out}");
+
+    // Another localiser on the same laser data: the check notices.
+    let report = dir.join("particles.json");
+    let instance = fresh_instance("replay-p");
+    let (code, out, err) = pico(&[
+        "tap",
+        "replay",
+        s(&recording),
+        "--localiser",
+        "particles",
+        "--report",
+        s(&report),
+        "--instance",
+        &instance,
+    ]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    let other = read_json(&report);
+    let (_, replayed, _, different, _) = compared(&other, "world/pose");
+    assert!(replayed > 0 && different > 0, "{out}");
+    let (recorded, _, equal, _, _) = compared(&other, "detection/features");
+    assert_eq!(
+        equal, recorded,
+        "features do not depend on the localiser: {out}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
+    let dir = temp_dir("damage");
+    let recording = dir.join("run.picorec");
+    let run = run_scenario(
+        "escape-2019.toml",
+        &["--set", "escape-wall-follower", "--record", s(&recording)],
+    );
+    assert_eq!(run.report["outcome"], "success", "{}", run.stdout);
+    let bytes = std::fs::read(&recording).unwrap();
+    let (code, whole, err) = pico(&["tap", "info", s(&recording)]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!whole.contains("notice"), "{whole}");
+
+    // Cut in the middle: read up to the last whole record, with a notice.
+    let cut = dir.join("cut.picorec");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let (code, out, err) = pico(&["tap", "info", s(&cut)]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        out.contains("notice: ") && out.contains("the file ends inside record "),
+        "{out}"
+    );
+
+    // One flipped byte in the middle: an error naming the record and its
+    // offset, at or just before the damage; replay refuses before starting.
+    let at = bytes.len() / 2;
+    let mut damaged = bytes.clone();
+    damaged[at] ^= 0x10;
+    let bad = dir.join("bad.picorec");
+    std::fs::write(&bad, &damaged).unwrap();
+    for command in ["info", "replay"] {
+        let (code, out, err) = pico(&["tap", command, s(&bad)]);
+        assert_eq!(code, Some(2), "{command}: {out}{err}");
+        assert!(!out.contains("pico tap replay:"), "nothing started: {out}");
+        let offset: usize = err
+            .split(" at byte ")
+            .nth(1)
+            .and_then(|r| r.split(':').next()?.parse().ok())
+            .unwrap_or_else(|| panic!("{command}: no record offset in {err}"));
+        assert!(
+            err.contains(&format!("{}: record ", s(&bad))) && err.contains("CRC mismatch"),
+            "{err}"
+        );
+        assert!(
+            offset <= at && at - offset < 20_000,
+            "byte {at} is in the record at {offset}: {err}"
+        );
+    }
+
+    // Not a recording at all.
+    let (code, _, err) = pico(&[
+        "tap",
+        "info",
+        s(&workspace().join("config/sets/replay.toml")),
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("not a pico recording"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -95,4 +293,21 @@ fn a_tap_without_a_running_set_says_so() {
     let (code, _, err) = pico(&["tap", "echo", "sensors/scan", "--instance", &instance]);
     assert_eq!(code, Some(1));
     assert!(err.contains("no running pico set found"), "{err}");
+}
+
+#[test]
+fn a_recording_never_overwrites_a_file() {
+    let dir = temp_dir("exists");
+    let existing = dir.join("kept.picorec");
+    std::fs::write(&existing, b"precious").unwrap();
+    let (code, _, err) = pico(&[
+        "run",
+        &scenario("escape-2019.toml"),
+        "--record",
+        s(&existing),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("exists"), "{err}");
+    assert_eq!(std::fs::read(&existing).unwrap(), b"precious");
+    let _ = std::fs::remove_dir_all(&dir);
 }
