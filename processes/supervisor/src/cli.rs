@@ -229,6 +229,14 @@ pub enum TapCmd {
         #[arg(long)]
         report: Option<PathBuf>,
     },
+    /// A live terminal view: the map, laser points, detected walls and
+    /// corners, the pose (and the true one), the target, the route and the
+    /// mission's state. Keys: +/- zoom, arrows pan, f follow, space pause, q quit.
+    View {
+        /// The map to draw (default: the running scenario's).
+        #[arg(long)]
+        map: Option<PathBuf>,
+    },
     /// The base of a replay (started by `pico tap replay`).
     #[command(hide = true)]
     Play {

@@ -283,6 +283,9 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 ExitCode::SUCCESS
             })
         }
+        TapCmd::View { map } => {
+            tap::view::view(instance, map.as_deref()).map(|()| ExitCode::SUCCESS)
+        }
         TapCmd::Info { file } => tap::replay::info(&file).map(|info| {
             print!("{info}");
             if let Some(n) = tap::replay::truncation_notice(&file, &info) {

@@ -12,6 +12,7 @@
 //! `pico status`, `pico stop` and `pico restart` reach the running supervisor
 //! over an iceoryx2 request-response service of its instance.
 
+pub mod about;
 pub mod campaign;
 pub mod chaos;
 pub mod client;

@@ -219,6 +219,11 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         worker_log: Some("warn".into()),
         swap_at: req.swap_at.clone(),
         chaos,
+        about: crate::about::About {
+            set: set_name.clone(),
+            scenario: Some(abs(&req.scenario)),
+            map: scenario.map_path.as_deref().map(abs),
+        },
     };
     let outcome = supervise(&launch);
     let _ = instance.remove_leftovers();
@@ -325,9 +330,11 @@ pub fn up(
     let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
     let mut vars = ArgVars::default();
+    let mut map = None;
     if let Some(s) = &scenario {
         let loaded = Scenario::load(s, None).map_err(BadInput::from)?;
         vars = scenario_vars(&loaded);
+        map = loaded.map_path.as_deref().map(abs);
         vars.set(
             "out-dir",
             vec![abs(Path::new("out")).join(instance).display().to_string()],
@@ -343,6 +350,11 @@ pub fn up(
         ))
         .into());
     }
+    let about = crate::about::About {
+        set: set.name.clone(),
+        scenario: scenario.as_deref().map(abs),
+        map,
+    };
     let launch = Launch {
         set,
         instance: instance.to_owned(),
@@ -353,6 +365,7 @@ pub fn up(
         worker_log: None,
         swap_at: None,
         chaos: None,
+        about,
     };
     let outcome = supervise(&launch);
     // A refused second `pico up` must not clean up the live instance.

@@ -44,6 +44,8 @@ pub struct Launch {
     pub swap_at: Option<(u64, String)>,
     /// Faults to inject (`--chaos`).
     pub chaos: Option<crate::chaos::Chaos>,
+    /// The scenario and map, noted for taps (see [`crate::about`]).
+    pub about: crate::about::About,
 }
 
 /// Why the set stopped.
@@ -130,6 +132,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         supervisor_pid: None,
     };
     let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
+    launch.about.write(&instance);
     let mut beats = node.subscribe(&topics::HEARTBEAT)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;
     let mut poses = node.subscribe(&topics::POSE)?;

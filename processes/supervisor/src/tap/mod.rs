@@ -11,6 +11,7 @@ pub mod record;
 pub mod recording;
 pub mod replay;
 mod show;
+pub mod view;
 
 use pico_harness::{Flow, HarnessError, Instance, Node, NodeArgs, Payload, Publisher, Subscriber};
 use pico_ipc_types::topics::TAP_BUFFER;

@@ -21,7 +21,8 @@ pub struct RecordRequest {
     pub services: Vec<String>,
     /// Stop after this many seconds (wall time).
     pub seconds: Option<f64>,
-    /// The scenario the instance runs, noted in the header for replay.
+    /// The scenario the instance runs, noted in the header for replay
+    /// (default: the one its supervisor noted).
     pub scenario: Option<PathBuf>,
 }
 
@@ -72,6 +73,7 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
             .scenario
             .as_deref()
             .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.to_owned()))
+            .or_else(|| crate::about::About::read(&instance)?.scenario)
             .map(|p| p.display().to_string()),
         services: chosen
             .iter()

@@ -256,6 +256,11 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         req.speed
             .map_or("lockstep".to_owned(), |s| format!("real time × {s}"))
     );
+    let about = crate::about::About {
+        set: set.name.clone(),
+        scenario: info.scenario.as_ref().map(PathBuf::from),
+        map,
+    };
     let launch = Launch {
         set,
         instance: instance_name,
@@ -270,6 +275,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         worker_log: Some("warn".into()),
         swap_at: None,
         chaos: None,
+        about,
     };
     let outcome = supervise(&launch);
     let _ = instance.remove_leftovers();

@@ -1,0 +1,42 @@
+//! What a running set is about (its set, scenario and map), written by its
+//! supervisor beside the instance's iceoryx2 files, so that a tap attached
+//! later can draw the map (`pico tap view`) or note the scenario in a
+//! recording without being told.
+
+use pico_harness::Instance;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The file's name in the instance's directory.
+const FILE: &str = "set.json";
+
+/// What a running set is about.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct About {
+    /// The set's name.
+    pub set: String,
+    /// The scenario the base runs, if it runs one.
+    pub scenario: Option<PathBuf>,
+    /// The map of that scenario.
+    pub map: Option<PathBuf>,
+}
+
+impl About {
+    /// Writes it for `instance` (best effort: a tap then just knows less).
+    pub fn write(&self, instance: &Instance) {
+        let dir = instance.root_dir();
+        let written = std::fs::create_dir_all(&dir).and_then(|()| {
+            let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+            std::fs::write(dir.join(FILE), json + "\n")
+        });
+        if let Err(e) = written {
+            tracing::warn!(dir = %dir.display(), "cannot note what the set is about: {e}");
+        }
+    }
+
+    /// What the set running in `instance` is about, if its supervisor said.
+    pub fn read(instance: &Instance) -> Option<Self> {
+        let text = std::fs::read_to_string(instance.root_dir().join(FILE)).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+}
