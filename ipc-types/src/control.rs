@@ -22,18 +22,8 @@ wire_enum! {
 }
 
 /// A drive target (`drive/target`), published by the mission every tick.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.DriveTarget")]
 pub struct DriveTarget {
@@ -98,18 +88,8 @@ impl Validate for DriveTarget {
 }
 
 /// A velocity command for the holonomic base (`base/command`), robot frame.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.BaseCommand")]
 pub struct BaseCommand {
@@ -151,19 +131,8 @@ wire_enum! {
 /// What the mission says (`mission/state`): state changes with their reason, and
 /// announcements. The seed requires the software to say when it changes state,
 /// why, and to what.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.MissionState")]
 pub struct MissionState {

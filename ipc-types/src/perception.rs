@@ -5,18 +5,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 /// One valid laser return in the robot frame.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Beam")]
 pub struct Beam {
@@ -32,7 +22,8 @@ pub struct Beam {
 
 /// The filtered, cartesian scan (`perception/scan`): only valid returns, in
 /// beam order.
-#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[derive(Debug, Clone, Copy)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.ConditionedScan")]
 pub struct ConditionedScan {
@@ -104,18 +95,8 @@ impl Validate for ConditionedScan {
 
 /// Conditioned odometry (`perception/odometry`): unwrapped heading and the motion
 /// since the previous tick.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.ConditionedOdometry")]
 pub struct ConditionedOdometry {

@@ -13,7 +13,8 @@ pub const SCAN_BEAMS: usize = 1000;
 /// frame. A beam without a return reads about 0 m, as on the real PICO. Ranges
 /// are *not* validated for finiteness here: conditioning raw data is the
 /// perception process's job, and it must cope with anything.
-#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[derive(Debug, Clone, Copy)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.RawScan")]
 pub struct RawScan {
@@ -80,18 +81,8 @@ impl Validate for RawScan {
 
 /// Odometry as the base reports it (`sensors/odometry`): the pose relative to
 /// where the base started, with drift.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Odometry")]
 pub struct Odometry {

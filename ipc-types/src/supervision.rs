@@ -22,7 +22,8 @@ wire_enum! {
 }
 
 /// A control request.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(ZeroCopySend)]
 #[repr(C)]
 #[type_name("pico.v1.ControlRequest")]
 pub struct ControlRequest {
@@ -53,7 +54,8 @@ impl ControlRequest {
 }
 
 /// The supervisor's reply: whether it did what was asked, and text for the user.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(ZeroCopySend)]
 #[repr(C)]
 #[type_name("pico.v1.ControlReply")]
 pub struct ControlReply {

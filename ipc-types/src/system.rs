@@ -21,19 +21,8 @@ wire_enum! {
 
 /// A liveness beat (`health/heartbeat`), sent by every process on a wall-clock
 /// period whether or not data flows.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Heartbeat")]
 pub struct Heartbeat {
@@ -84,18 +73,8 @@ wire_enum! {
 }
 
 /// A supervisor alert (`supervisor/alert`).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.SupervisorAlert")]
 pub struct SupervisorAlert {
@@ -130,18 +109,8 @@ impl Validate for SupervisorAlert {
 
 /// The simulator's ground truth (`sim/truth`). For the referee, the tap and
 /// tests only: no robot process may read it.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.SimTruth")]
 pub struct SimTruth {
@@ -199,18 +168,8 @@ wire_enum! {
 }
 
 /// A referee event (`sim/referee`).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.RefereeEvent")]
 pub struct RefereeEvent {

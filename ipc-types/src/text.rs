@@ -7,9 +7,8 @@ use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 ///
 /// Longer input is cut at a character boundary. Reading never trusts the stored
 /// length: it is clamped to `N`, and invalid UTF-8 is cut at the first bad byte.
-#[derive(
-    Clone, Copy, PartialEq, Eq, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout,
-)]
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Text")]
 pub struct Text<const N: usize> {

@@ -22,18 +22,8 @@ wire_enum! {
 }
 
 /// The robot's pose in the map frame (`world/pose`).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Pose")]
 pub struct Pose {
@@ -165,18 +155,8 @@ pub fn localiser_name(id: u32) -> &'static str {
 }
 
 /// A pose to start or re-seed a localiser from (`mission/initial-pose`).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.InitialPose")]
 pub struct InitialPose {
@@ -207,18 +187,8 @@ impl Validate for InitialPose {
 }
 
 /// One point of a route: a point-map id and its position in the map frame.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    ZeroCopySend,
-    FromBytes,
-    IntoBytes,
-    Immutable,
-    KnownLayout,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.RoutePoint")]
 pub struct RoutePoint {
@@ -244,7 +214,8 @@ wire_enum! {
 
 /// The planner's route (`world/route`): point-map points from the robot's
 /// nearest point to the goal.
-#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[derive(Debug, Clone, Copy)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.Route")]
 pub struct Route {
@@ -311,7 +282,8 @@ impl Validate for Route {
 /// What the mission asks the planner for (`mission/goal`): a goal point and the
 /// paths found blocked so far. It carries the whole blocked list every time, so
 /// a restarted planner knows everything at once.
-#[derive(Debug, Clone, Copy, ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[derive(Debug, Clone, Copy)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
 #[type_name("pico.v1.MissionGoal")]
 pub struct MissionGoal {
