@@ -456,7 +456,8 @@ pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(),
         .filter(|s| watched.contains(&s.name()))
         .map(|s| s.subscribe(&mut node))
         .collect::<Result<_, _>>()?;
-    let mut terminal = ratatui::init();
+    let mut terminal = ratatui::try_init()
+        .map_err(|e| TapError::BadInput(format!("pico tap view needs a terminal: {e}")))?;
     let _guard = TerminalGuard;
     let size = terminal.size()?;
     let mut camera = Camera::fit(
