@@ -314,15 +314,14 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
             };
             tap::replay::replay(&req).map(|r| {
                 print!("{}", r.report);
-                println!(
-                    "{}; comparison: {}",
-                    if r.equal {
-                        "the replayed outputs equal the recorded ones"
-                    } else {
-                        "the replayed outputs differ from the recorded ones"
-                    },
-                    r.report_path.display()
-                );
+                let verdict = if r.report.compared.values().all(|c| c.recorded == 0) {
+                    "the recording holds none of the set's outputs: nothing to compare"
+                } else if r.equal {
+                    "the replayed outputs equal the recorded ones"
+                } else {
+                    "the replayed outputs differ from the recorded ones"
+                };
+                println!("{verdict}; comparison: {}", r.report_path.display());
                 ExitCode::from(if r.equal { 0 } else { 1 })
             })
         }

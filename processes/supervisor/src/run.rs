@@ -224,9 +224,10 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
             scenario: Some(abs(&req.scenario)),
             map: scenario.map_path.as_deref().map(abs),
         },
+        watch_standstill: true,
     };
     let outcome = supervise(&launch);
-    let _ = instance.remove_leftovers();
+    remove_leftovers(&instance, &outcome);
     let outcome = outcome?;
     finish(outcome, &sim_report, report_path, picture_path)
 }
@@ -275,6 +276,20 @@ fn finish(
         report_path,
         picture_path,
     })
+}
+
+/// Removes what a finished set left in its instance — unless supervision was
+/// refused because another set runs there, whose files must stay.
+pub(crate) fn remove_leftovers(
+    instance: &Instance,
+    outcome: &Result<Outcome, crate::supervise::SuperviseError>,
+) {
+    if !matches!(
+        outcome,
+        Err(crate::supervise::SuperviseError::AlreadyRunning(_))
+    ) {
+        let _ = instance.remove_leftovers();
+    }
 }
 
 /// The worker that records a whole run: `pico tap record` started before
@@ -366,14 +381,9 @@ pub fn up(
         swap_at: None,
         chaos: None,
         about,
+        watch_standstill: true,
     };
     let outcome = supervise(&launch);
-    // A refused second `pico up` must not clean up the live instance.
-    if !matches!(
-        outcome,
-        Err(crate::supervise::SuperviseError::AlreadyRunning(_))
-    ) {
-        let _ = inst.remove_leftovers();
-    }
+    remove_leftovers(&inst, &outcome);
     Ok(outcome?)
 }

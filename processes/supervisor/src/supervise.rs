@@ -46,6 +46,9 @@ pub struct Launch {
     pub chaos: Option<crate::chaos::Chaos>,
     /// The scenario and map, noted for taps (see [`crate::about`]).
     pub about: crate::about::About,
+    /// Whether to enforce the no-stall rule (not on a replay, whose base is a
+    /// recording that cannot be made to move).
+    pub watch_standstill: bool,
 }
 
 /// Why the set stopped.
@@ -355,7 +358,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
                 }
                 chaos_log.push(format!("tick {base_tick}: {text}"));
             }
-            let Some(stall) = watch.observe(odo.x_m, odo.y_m, odo.yaw_rad, odo.header.stamp_s()) else { continue };
+            let Some(stall) = watch.observe(odo.x_m, odo.y_m, odo.yaw_rad, odo.header.stamp_s()).filter(|_| launch.watch_standstill) else { continue };
             let (kind, text) = match stall {
                 Stall::Warn(s) => (AlertKind::Standstill, format!("PICO has stood still for {s:.1} s: recover")),
                 Stall::Escalate(s) => (AlertKind::StandstillEscalated, format!("PICO has stood still for {s:.1} s: escalating")),

@@ -11,7 +11,7 @@
 //! `--speed X` every sample goes out at its recorded arrival time divided by X.
 
 use super::recording::{Reader, Record};
-use super::{Replayer, Service, TapError, Tapped, services, tap_node};
+use super::{Replayer, Service, TapError, services, tap_node};
 use pico_harness::{Flow, Instance};
 use pico_ipc_types::{Header, topics};
 use serde::{Deserialize, Serialize};
@@ -157,6 +157,8 @@ impl<R: BufRead> Ticks<R> {
 struct Expected {
     open: HashMap<(usize, u64), Vec<u64>>,
     compared: Vec<Compared>,
+    /// Whether the recording holds the service at all (else nothing is compared).
+    held: Vec<bool>,
 }
 
 impl Expected {
@@ -170,6 +172,9 @@ impl Expected {
         let (tick, print) = fingerprint(bytes);
         let c = &mut self.compared[service];
         c.replayed += 1;
+        if !self.held[service] {
+            return;
+        }
         let hit = self.open.get_mut(&(service, tick)).and_then(|v| {
             let at = v.iter().position(|p| *p == print)?;
             Some(v.swap_remove(at))
@@ -225,8 +230,8 @@ pub(crate) fn contract_services<R: BufRead>(
 enum Role {
     /// Published into the instance.
     Replayed(Box<dyn Replayer>),
-    /// Produced by the set: compared.
-    Live(Box<dyn Tapped>),
+    /// Produced by the set (the index into the live services): compared.
+    Live(usize),
     /// Supervision traffic of the recorded set: neither.
     Skipped,
 }
@@ -243,23 +248,28 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     })?;
     let instance = Instance::new(&name).map_err(|e| TapError::BadInput(e.to_string()))?;
     let mut node = tap_node(&instance, topics::roles::REPLAY)?;
+    // The set's outputs are watched whether or not the recording holds them.
+    let live = super::select(&req.live)?;
+    let mut live_subs = live
+        .iter()
+        .map(|s| s.subscribe(&mut node))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut roles = Vec::with_capacity(kinds.len());
     for s in &kinds {
-        roles.push(if req.live.iter().any(|l| l == s.name()) {
-            Role::Live(s.subscribe(&mut node)?)
-        } else if s.name() == topics::HEARTBEAT.name || s.name() == topics::ALERT.name {
-            Role::Skipped
-        } else {
-            Role::Replayed(s.publisher(&mut node)?)
-        });
+        roles.push(
+            if let Some(i) = live.iter().position(|l| l.name() == s.name()) {
+                Role::Live(i)
+            } else if s.name() == topics::HEARTBEAT.name || s.name() == topics::ALERT.name {
+                Role::Skipped
+            } else {
+                Role::Replayed(s.publisher(&mut node)?)
+            },
+        );
     }
-    let awaited = kinds
-        .iter()
-        .position(|s| s.name() == req.await_service)
-        .filter(|&i| matches!(roles[i], Role::Live(_)));
+    let awaited = live.iter().position(|s| s.name() == req.await_service);
     if req.speed.is_none() && awaited.is_none() {
         return Err(TapError::BadInput(format!(
-            "--await {}: a lockstep replay waits for a live service the recording holds",
+            "--await {}: a lockstep replay waits for one of the --live services",
             req.await_service
         )));
     }
@@ -270,7 +280,11 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         done: false,
     };
     let mut expected = Expected {
-        compared: vec![Compared::default(); kinds.len()],
+        compared: vec![Compared::default(); live.len()],
+        held: live
+            .iter()
+            .map(|l| kinds.iter().any(|k| k.name() == l.name()))
+            .collect(),
         ..Default::default()
     };
     let mut published = vec![0u64; kinds.len()];
@@ -294,16 +308,14 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     node.run(|wake| -> Result<Flow, TapError> {
         let now = wake.now;
         let t0 = *start.get_or_insert(now);
-        for (i, r) in roles.iter_mut().enumerate() {
-            if let Role::Live(sub) = r {
-                sub.drain(&mut |s| {
-                    if Some(i) == awaited {
-                        answered = answered.max(Some(s.head().tick));
-                    }
-                    expected.replayed(i, s.bytes());
-                    Ok(())
-                })?;
-            }
+        for (i, sub) in live_subs.iter_mut().enumerate() {
+            sub.drain(&mut |s| {
+                if Some(i) == awaited {
+                    answered = answered.max(Some(s.head().tick));
+                }
+                expected.replayed(i, s.bytes());
+                Ok(())
+            })?;
         }
         let Some(speed) = req.speed else {
             // Lockstep.
@@ -338,7 +350,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                 let mut based = false;
                 for item in items {
                     match roles[item.service] {
-                        Role::Live(_) => expected.recorded(item.service, &item.payload),
+                        Role::Live(i) => expected.recorded(i, &item.payload),
                         Role::Skipped => {}
                         Role::Replayed(_) if item.source == topics::roles::SIM => {
                             based = true;
@@ -386,7 +398,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
             }
             if let Some(item) = queue.pop_front() {
                 match roles[item.service] {
-                    Role::Live(_) => expected.recorded(item.service, &item.payload),
+                    Role::Live(i) => expected.recorded(i, &item.payload),
                     Role::Skipped => {}
                     Role::Replayed(_) => publish(&mut roles, &item)?,
                 }
@@ -395,17 +407,12 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     })?;
     expected.finish();
     report.truncated_at = ticks.reader.truncated_at();
+    for (s, c) in live.iter().zip(&expected.compared) {
+        report.compared.insert(s.name().to_owned(), c.clone());
+    }
     for (i, s) in kinds.iter().enumerate() {
-        match roles[i] {
-            Role::Live(_) => {
-                report
-                    .compared
-                    .insert(s.name().to_owned(), expected.compared[i].clone());
-            }
-            Role::Replayed(_) => {
-                report.published.insert(s.name().to_owned(), published[i]);
-            }
-            Role::Skipped => {}
+        if let Role::Replayed(_) = roles[i] {
+            report.published.insert(s.name().to_owned(), published[i]);
         }
     }
     let json = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
@@ -461,6 +468,7 @@ mod tests {
     fn expected_counts_equal_different_and_missing() {
         let mut e = Expected {
             compared: vec![Compared::default()],
+            held: vec![true],
             ..Default::default()
         };
         let pose = |tick: u64, x: f64| {
@@ -480,5 +488,20 @@ mod tests {
             (3, 2, 1, 1, 2)
         );
         assert_eq!(c.first_difference_tick, Some(1));
+        // A service the recording does not hold is counted, not compared.
+        let mut e = Expected {
+            compared: vec![Compared::default()],
+            held: vec![false],
+            ..Default::default()
+        };
+        e.replayed(0, pose(0, 1.0).as_bytes());
+        e.finish();
+        assert_eq!(
+            e.compared[0],
+            Compared {
+                replayed: 1,
+                ..Default::default()
+            }
+        );
     }
 }

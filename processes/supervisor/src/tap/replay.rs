@@ -156,7 +156,8 @@ pub struct ReplayResult {
     pub info: Info,
     /// Where the comparison was written.
     pub report_path: PathBuf,
-    /// Whether every live service's samples equalled the recorded ones.
+    /// Whether the set's samples equalled the recorded ones, on every live
+    /// service the recording holds.
     pub equal: bool,
 }
 
@@ -276,9 +277,10 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         swap_at: None,
         chaos: None,
         about,
+        watch_standstill: false,
     };
     let outcome = supervise(&launch);
-    let _ = instance.remove_leftovers();
+    crate::run::remove_leftovers(&instance, &outcome);
     let outcome = outcome.map_err(|e| TapError::Replay(e.to_string()))?;
     if !matches!(outcome.cause, StopCause::BaseFinished) {
         return Err(TapError::Replay(format!(
@@ -292,10 +294,12 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
     let report: PlayReport = serde_json::from_str(&text)
         .map_err(|e| TapError::Replay(format!("the replay's report: {e}")))?;
     std::fs::write(&report_path, text)?;
+    // Only what the recording holds can be compared.
     let equal = report
         .compared
         .values()
-        .all(|c| c.different == 0 && c.missing == 0 && c.recorded > 0);
+        .filter(|c| c.recorded > 0)
+        .all(|c| c.different == 0 && c.missing == 0);
     Ok(ReplayResult {
         report,
         info,
