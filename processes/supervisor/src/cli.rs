@@ -213,7 +213,7 @@ pub enum TapCmd {
     Replay {
         /// The recording.
         file: PathBuf,
-        /// Real time at this multiple of the recorded pace (default: lockstep).
+        /// Real time at this multiple of the robot's recorded pace (default: lockstep).
         #[arg(long)]
         speed: Option<f64>,
         /// The process set (default `replay`).

@@ -8,7 +8,9 @@
 //! live stage, `world/pose`) has answered tick k — the recorded samples of the
 //! stages after it (mission, planner, drive), which the live workers may read
 //! (`mission/initial-pose`) exactly as they did in the recorded run. With
-//! `--speed X` every sample goes out at its recorded arrival time divided by X.
+//! `--speed X` every sample goes out at its robot time (header stamp) since the
+//! first, divided by X: a recording of a lockstep run replays at the pace of
+//! the simulated robot, not of the fast run.
 
 use super::recording::{Reader, Record};
 use super::{Replayer, Service, TapError, services, tap_node};
@@ -101,7 +103,7 @@ pub(crate) fn fingerprint(bytes: &[u8]) -> (u64, u64) {
 struct Item {
     service: usize,
     source: u32,
-    arrival_ns: u64,
+    stamp_ns: u64,
     payload: Vec<u8>,
 }
 
@@ -123,7 +125,7 @@ impl<R: BufRead> Ticks<R> {
             Item {
                 service: usize::from(record.service),
                 source: header.source,
-                arrival_ns: record.arrival_ns,
+                stamp_ns: header.stamp_ns,
                 payload: record.payload,
             },
         )
@@ -298,6 +300,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     let mut queue: std::collections::VecDeque<Item> = Default::default();
     let mut start: Option<Instant> = None;
     let mut drained_at: Option<Instant> = None;
+    let mut first_stamp: Option<u64> = None;
     let mut publish = |roles: &mut [Role], item: &Item| -> Result<(), TapError> {
         if let Role::Replayed(p) = &mut roles[item.service] {
             p.publish(&item.payload)?;
@@ -370,7 +373,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                 }
             }
         };
-        // Real time: every sample at its recorded arrival, scaled.
+        // Real time: every sample at its robot time, scaled.
         loop {
             if queue.is_empty() {
                 match ticks.reader.next_record() {
@@ -392,7 +395,8 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                 }
             }
             let Some(item) = queue.front() else { continue };
-            let due = t0 + Duration::from_nanos(item.arrival_ns).div_f64(speed);
+            let first = *first_stamp.get_or_insert(item.stamp_ns);
+            let due = t0 + Duration::from_nanos(item.stamp_ns.saturating_sub(first)).div_f64(speed);
             if due > now {
                 return Ok(Flow::WaitAtMost(due - now));
             }
