@@ -330,6 +330,8 @@ struct Rate {
     last: Option<Instant>,
     min_gap: Duration,
     max_gap: Duration,
+    sum_gap: Duration,
+    gaps: u32,
 }
 
 impl Default for Rate {
@@ -339,6 +341,8 @@ impl Default for Rate {
             last: None,
             min_gap: Duration::MAX,
             max_gap: Duration::ZERO,
+            sum_gap: Duration::ZERO,
+            gaps: 0,
         }
     }
 }
@@ -349,13 +353,23 @@ impl Rate {
             let gap = now.saturating_duration_since(last);
             self.min_gap = self.min_gap.min(gap);
             self.max_gap = self.max_gap.max(gap);
+            self.sum_gap += gap;
+            self.gaps += 1;
         }
         self.count += 1;
         self.last = Some(now);
     }
 
+    fn mean_gap(&self) -> Duration {
+        if self.gaps == 0 {
+            Duration::MAX
+        } else {
+            self.sum_gap / self.gaps
+        }
+    }
+
     fn gap(&self, d: Duration) -> String {
-        if self.count < 2 || d == Duration::MAX {
+        if self.gaps == 0 || d == Duration::MAX {
             "-".to_owned()
         } else {
             format!("{:.1} ms", d.as_secs_f64() * 1e3)
@@ -400,8 +414,8 @@ pub fn hz(
         writeln!(out, "instance `{}`", instance.name())?;
         writeln!(
             out,
-            "{:<22} {:<26} {:>4} {:>4} {:>9} {:>10} {:>10} {:>10}",
-            "service", "type", "pubs", "subs", "rate Hz", "min gap", "max gap", "last"
+            "{:<22} {:<26} {:>4} {:>4} {:>9} {:>10} {:>10} {:>10} {:>10}",
+            "service", "type", "pubs", "subs", "rate Hz", "mean gap", "min gap", "max gap", "last"
         )?;
         for (t, s) in taps.iter().zip(&chosen) {
             let r = stats.get(t.name()).copied().unwrap_or_default();
@@ -414,12 +428,13 @@ pub fn hz(
             });
             writeln!(
                 out,
-                "{:<22} {:<26} {:>4} {:>4} {:>9.1} {:>10} {:>10} {:>10}",
+                "{:<22} {:<26} {:>4} {:>4} {:>9.1} {:>10} {:>10} {:>10} {:>10}",
                 t.name(),
                 s.type_name(),
                 pubs,
                 subs.saturating_sub(1),
                 r.count as f64 / secs,
+                r.gap(r.mean_gap()),
                 r.gap(r.min_gap),
                 r.gap(r.max_gap),
                 age
