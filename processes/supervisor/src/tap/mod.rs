@@ -348,8 +348,10 @@ impl Default for Rate {
 }
 
 impl Rate {
-    fn arrived(&mut self, now: Instant) {
-        if let Some(last) = self.last {
+    /// A sample arrived at wake-up `now`; only the first of a wake-up's
+    /// batch measures an interval (the others arrived together with it).
+    fn arrived(&mut self, now: Instant, first_of_batch: bool) {
+        if let (Some(last), true) = (self.last, first_of_batch) {
             let gap = now.saturating_duration_since(last);
             self.min_gap = self.min_gap.min(gap);
             self.max_gap = self.max_gap.max(gap);
@@ -399,8 +401,10 @@ pub fn hz(
     node.run(|wake| -> Result<Flow, TapError> {
         for t in taps.iter_mut() {
             let e = stats.entry(t.name()).or_default();
+            let mut first = true;
             t.drain(&mut |_| {
-                e.arrived(wake.now);
+                e.arrived(wake.now, first);
+                first = false;
                 Ok(())
             })?;
         }
