@@ -227,6 +227,98 @@ fn a_recorded_run_replays_to_the_same_features_and_poses() {
 }
 
 #[test]
+fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
+    // The seed team's way: record on the robot in real time, test feature
+    // recognition offline. `perceive` is the base with perception and
+    // detection; the recorder attaches to it like any tap.
+    let dir = temp_dir("realtime");
+    let instance = fresh_instance("perceive");
+    let mut set = Proc::start_raw(
+        "pico",
+        &[
+            "--config-dir",
+            s(&workspace().join("config")),
+            "up",
+            "perceive",
+            "--instance",
+            &instance,
+        ],
+    );
+    let recording = dir.join("laser.picorec");
+    let t0 = Instant::now();
+    loop {
+        let (code, out, err) = pico(&[
+            "tap",
+            "record",
+            s(&recording),
+            "--seconds",
+            "2",
+            "--instance",
+            &instance,
+        ]);
+        if code == Some(0) {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "{out}{err}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    set.signal(libc::SIGTERM);
+    assert!(set.wait(Duration::from_secs(30)).unwrap().success());
+    let (_, info, _) = pico(&["tap", "info", s(&recording)]);
+    assert!(
+        info.contains("hospital-2019-final.toml"),
+        "the scenario comes from the set: {info}"
+    );
+
+    // In lockstep: every recorded conditioned scan and feature set again.
+    let report = dir.join("lockstep.json");
+    let replay = fresh_instance("replay-rt");
+    let (code, out, err) = pico(&[
+        "tap",
+        "replay",
+        s(&recording),
+        "--report",
+        s(&report),
+        "--instance",
+        &replay,
+    ]);
+    assert!(matches!(code, Some(0 | 1)), "{out}{err}");
+    let r = read_json(&report);
+    for service in ["perception/scan", "detection/features"] {
+        let (recorded, _, equal, different, missing) = compared(&r, service);
+        assert!(recorded > 20, "{service}: {out}");
+        assert_eq!(
+            (equal, different, missing),
+            (recorded, 0, 0),
+            "{service}: {out}"
+        );
+    }
+    // There was no localiser: its poses are replayed but not compared.
+    let (recorded, replayed, _, different, _) = compared(&r, "world/pose");
+    assert_eq!((recorded, different), (0, 0), "{out}");
+    assert!(replayed > 20, "{out}");
+
+    // In real time at 4× the robot's pace.
+    let report = dir.join("realtime.json");
+    let replay = fresh_instance("replay-rt4");
+    let (code, out, err) = pico(&[
+        "tap",
+        "replay",
+        s(&recording),
+        "--speed",
+        "4",
+        "--report",
+        s(&report),
+        "--instance",
+        &replay,
+    ]);
+    assert!(matches!(code, Some(0 | 1)), "{out}{err}");
+    let (recorded, replayed, _, _, _) = compared(&read_json(&report), "perception/scan");
+    assert!(replayed > recorded / 2, "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let dir = temp_dir("damage");
     let recording = dir.join("run.picorec");

@@ -30,6 +30,8 @@ const LOOKAHEAD: u64 = 2 * topics::TAP_BUFFER as u64;
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 /// Lockstep: how long to wait for a later tick's answer before going on.
 const LATE_TIMEOUT: Duration = Duration::from_secs(5);
+/// Real time: how far ahead (robot time) the recording is read.
+const READ_AHEAD_NS: u64 = 2_000_000_000;
 /// Real time: how long to listen after the last sample went out.
 const GRACE: Duration = Duration::from_secs(2);
 
@@ -58,8 +60,11 @@ pub struct Compared {
     /// Replayed samples equal to a recorded one of the same tick (header
     /// `seq` and `pid` aside).
     pub equal: u64,
-    /// Replayed samples equal to no recorded one of their tick.
+    /// Replayed samples equal to none of the recorded ones of their tick.
     pub different: u64,
+    /// Replayed samples of a tick the recording holds no sample of (before
+    /// the recording started, after it ended, or lost by the recorder).
+    pub unrecorded: u64,
     /// Recorded samples no replayed sample equalled.
     pub missing: u64,
     /// The first tick with a different sample.
@@ -159,8 +164,6 @@ impl<R: BufRead> Ticks<R> {
 struct Expected {
     open: HashMap<(usize, u64), Vec<u64>>,
     compared: Vec<Compared>,
-    /// Whether the recording holds the service at all (else nothing is compared).
-    held: Vec<bool>,
 }
 
 impl Expected {
@@ -174,14 +177,12 @@ impl Expected {
         let (tick, print) = fingerprint(bytes);
         let c = &mut self.compared[service];
         c.replayed += 1;
-        if !self.held[service] {
+        let Some(recorded) = self.open.get_mut(&(service, tick)) else {
+            c.unrecorded += 1;
             return;
-        }
-        let hit = self.open.get_mut(&(service, tick)).and_then(|v| {
-            let at = v.iter().position(|p| *p == print)?;
-            Some(v.swap_remove(at))
-        });
-        if hit.is_some() {
+        };
+        if let Some(at) = recorded.iter().position(|p| *p == print) {
+            recorded.swap_remove(at);
             c.equal += 1;
         } else {
             c.different += 1;
@@ -283,10 +284,6 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     };
     let mut expected = Expected {
         compared: vec![Compared::default(); live.len()],
-        held: live
-            .iter()
-            .map(|l| kinds.iter().any(|k| k.name() == l.name()))
-            .collect(),
         ..Default::default()
     };
     let mut published = vec![0u64; kinds.len()];
@@ -301,6 +298,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     let mut start: Option<Instant> = None;
     let mut drained_at: Option<Instant> = None;
     let mut first_stamp: Option<u64> = None;
+    let mut eof = false;
     let mut publish = |roles: &mut [Role], item: &Item| -> Result<(), TapError> {
         if let Role::Replayed(p) = &mut roles[item.service] {
             p.publish(&item.payload)?;
@@ -373,41 +371,50 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                 }
             }
         };
-        // Real time: every sample at its robot time, scaled.
-        loop {
-            if queue.is_empty() {
-                match ticks.reader.next_record() {
-                    None => {
-                        let end = *drained_at.get_or_insert(now);
-                        let left = GRACE.saturating_sub(now.saturating_duration_since(end));
-                        return Ok(if left.is_zero() {
-                            Flow::Stop
-                        } else {
-                            Flow::WaitAtMost(left)
-                        });
-                    }
-                    Some(Err(e)) => return Err(e.into()),
-                    Some(Ok(r)) => {
-                        let (tick, item) = Ticks::<std::io::BufReader<std::fs::File>>::item(r);
-                        report.ticks = report.ticks.max(tick + 1);
-                        queue.push_back(item);
+        // Real time: every sample at its robot time, scaled. The recorded
+        // outputs are read ahead of their time, so that they are expected
+        // before the set's answers to the same tick arrive.
+        while !eof
+            && queue
+                .front()
+                .zip(queue.back())
+                .is_none_or(|(a, b)| b.stamp_ns < a.stamp_ns + READ_AHEAD_NS)
+        {
+            match ticks.reader.next_record() {
+                None => eof = true,
+                Some(Err(e)) => return Err(e.into()),
+                Some(Ok(r)) => {
+                    let (tick, item) = Ticks::<std::io::BufReader<std::fs::File>>::item(r);
+                    report.ticks = report.ticks.max(tick + 1);
+                    match roles[item.service] {
+                        Role::Live(i) => expected.recorded(i, &item.payload),
+                        Role::Skipped => {}
+                        Role::Replayed(_) => queue.push_back(item),
                     }
                 }
             }
-            let Some(item) = queue.front() else { continue };
+        }
+        while let Some(item) = queue.front() {
             let first = *first_stamp.get_or_insert(item.stamp_ns);
             let due = t0 + Duration::from_nanos(item.stamp_ns.saturating_sub(first)).div_f64(speed);
             if due > now {
                 return Ok(Flow::WaitAtMost(due - now));
             }
             if let Some(item) = queue.pop_front() {
-                match roles[item.service] {
-                    Role::Live(i) => expected.recorded(i, &item.payload),
-                    Role::Skipped => {}
-                    Role::Replayed(_) => publish(&mut roles, &item)?,
-                }
+                publish(&mut roles, &item)?;
+            }
+            if !eof {
+                // Read further ahead before going on.
+                return Ok(Flow::WaitAtMost(Duration::ZERO));
             }
         }
+        let end = *drained_at.get_or_insert(now);
+        let left = GRACE.saturating_sub(now.saturating_duration_since(end));
+        Ok(if left.is_zero() {
+            Flow::Stop
+        } else {
+            Flow::WaitAtMost(left)
+        })
     })?;
     expected.finish();
     report.truncated_at = ticks.reader.truncated_at();
@@ -469,10 +476,9 @@ mod tests {
     }
 
     #[test]
-    fn expected_counts_equal_different_and_missing() {
+    fn expected_counts_equal_different_missing_and_unrecorded() {
         let mut e = Expected {
             compared: vec![Compared::default()],
-            held: vec![true],
             ..Default::default()
         };
         let pose = |tick: u64, x: f64| {
@@ -485,27 +491,21 @@ mod tests {
         }
         e.replayed(0, pose(0, 1.0).as_bytes());
         e.replayed(0, pose(1, 1.5).as_bytes());
+        // A tick the recording holds nothing of is counted, not compared.
+        e.replayed(0, pose(9, 1.0).as_bytes());
         e.finish();
         let c = &e.compared[0];
         assert_eq!(
-            (c.recorded, c.replayed, c.equal, c.different, c.missing),
-            (3, 2, 1, 1, 2)
+            (
+                c.recorded,
+                c.replayed,
+                c.equal,
+                c.different,
+                c.missing,
+                c.unrecorded
+            ),
+            (3, 3, 1, 1, 2, 1)
         );
         assert_eq!(c.first_difference_tick, Some(1));
-        // A service the recording does not hold is counted, not compared.
-        let mut e = Expected {
-            compared: vec![Compared::default()],
-            held: vec![false],
-            ..Default::default()
-        };
-        e.replayed(0, pose(0, 1.0).as_bytes());
-        e.finish();
-        assert_eq!(
-            e.compared[0],
-            Compared {
-                replayed: 1,
-                ..Default::default()
-            }
-        );
     }
 }

@@ -298,7 +298,6 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
     let equal = report
         .compared
         .values()
-        .filter(|c| c.recorded > 0)
         .all(|c| c.different == 0 && c.missing == 0);
     Ok(ReplayResult {
         report,
@@ -313,18 +312,19 @@ impl std::fmt::Display for PlayReport {
         writeln!(f, "{} ticks replayed, {} late", self.ticks, self.late_ticks)?;
         writeln!(
             f,
-            "{:<22} {:>9} {:>9} {:>9} {:>9} {:>9}  first difference",
-            "service", "recorded", "replayed", "equal", "different", "missing"
+            "{:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}  first difference",
+            "service", "recorded", "replayed", "equal", "different", "missing", "unrecorded"
         )?;
         for (name, c) in &self.compared {
             writeln!(
                 f,
-                "{name:<22} {:>9} {:>9} {:>9} {:>9} {:>9}  {}",
+                "{name:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}  {}",
                 c.recorded,
                 c.replayed,
                 c.equal,
                 c.different,
                 c.missing,
+                c.unrecorded,
                 c.first_difference_tick
                     .map_or("-".to_owned(), |t| format!("tick {t}"))
             )?;
