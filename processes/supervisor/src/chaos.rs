@@ -4,6 +4,13 @@
 //! localiser. Choices come from a generator seeded by the run's seed, so a
 //! lockstep run with chaos is repeatable in what it does and when.
 
+use crate::set::WorkerSpec;
+use crate::swap::{PoseView, Swapping, start_swap};
+use crate::workers::{Worker, send};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
 /// What a chaos action does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChaosKind {
@@ -97,6 +104,60 @@ impl Chaos {
         x ^= x >> 27;
         self.state = x;
         (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 33) as usize % n.max(1)
+    }
+}
+
+/// Carries out one chaos action; returns what was done.
+pub(crate) fn inject<R>(
+    kind: ChaosKind,
+    workers: &mut [Worker],
+    chaos: Option<&mut Chaos>,
+    view: &PoseView,
+    swapping: &mut Option<Swapping<R>>,
+    now: Instant,
+    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
+) -> String {
+    let Some(chaos) = chaos else {
+        return String::new();
+    };
+    match kind {
+        ChaosKind::Kill | ChaosKind::Hang => {
+            let alive: Vec<usize> = (0..workers.len())
+                .filter(|&i| {
+                    !workers[i].spec.base && !workers[i].spec.observer && workers[i].pid().is_some()
+                })
+                .collect();
+            if alive.is_empty() {
+                return "nothing to hit".into();
+            }
+            let w = &workers[alive[chaos.pick(alive.len())]];
+            let Some(pid) = w.pid() else {
+                return "nothing to hit".into();
+            };
+            if kind == ChaosKind::Kill {
+                send(libc::SIGKILL, pid);
+                format!("killed `{}` (pid {pid})", w.spec.name)
+            } else {
+                send(libc::SIGSTOP, pid);
+                format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
+            }
+        }
+        ChaosKind::Swap => {
+            if swapping.is_some() {
+                return "swap skipped: one is under way".into();
+            }
+            let to = match view.latest.map(|p| p.localiser_id) {
+                Some(3) => "corners",
+                _ => "particles",
+            };
+            match start_swap(workers, view, to, now, command) {
+                Ok(sw) => {
+                    *swapping = Some(sw);
+                    format!("swapping the localiser to {to}")
+                }
+                Err(e) => format!("swap to {to} refused: {e}"),
+            }
+        }
     }
 }
 

@@ -1,8 +1,9 @@
 //! The supervising loop: start the set, watch it, restart, stop it cleanly.
 
+use crate::chaos::inject;
 use crate::policy::{self, Exit, Intensity, Stall, StandstillWatch};
-use crate::set::{LOCALISER_WORKER, ProcessSet, WorkerSpec, with_variant};
-use crate::swap::{PoseView, SWAP_DEADLINE, SwapState, Swapping};
+use crate::set::{LOCALISER_WORKER, ProcessSet, WorkerSpec};
+use crate::swap::{PoseView, SwapState, Swapping, start_swap};
 use crate::workers::{Phase, STOP_GRACE, Worker, describe, send, status_table, stop_all};
 use iceoryx2::prelude::*;
 use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher};
@@ -569,107 +570,6 @@ fn restart_args(spec: &WorkerSpec, view: &PoseView, arrived: &[u32]) -> Option<V
     None
 }
 
-/// Carries out one chaos action; returns what was done.
-fn inject<R>(
-    kind: crate::chaos::ChaosKind,
-    workers: &mut [Worker],
-    chaos: Option<&mut crate::chaos::Chaos>,
-    view: &PoseView,
-    swapping: &mut Option<Swapping<R>>,
-    now: Instant,
-    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
-) -> String {
-    use crate::chaos::ChaosKind;
-    let Some(chaos) = chaos else {
-        return String::new();
-    };
-    match kind {
-        ChaosKind::Kill | ChaosKind::Hang => {
-            let alive: Vec<usize> = (0..workers.len())
-                .filter(|&i| {
-                    !workers[i].spec.base && !workers[i].spec.observer && workers[i].pid().is_some()
-                })
-                .collect();
-            if alive.is_empty() {
-                return "nothing to hit".into();
-            }
-            let w = &workers[alive[chaos.pick(alive.len())]];
-            let Some(pid) = w.pid() else {
-                return "nothing to hit".into();
-            };
-            if kind == ChaosKind::Kill {
-                send(libc::SIGKILL, pid);
-                format!("killed `{}` (pid {pid})", w.spec.name)
-            } else {
-                send(libc::SIGSTOP, pid);
-                format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
-            }
-        }
-        ChaosKind::Swap => {
-            if swapping.is_some() {
-                return "swap skipped: one is under way".into();
-            }
-            let to = match view.latest.map(|p| p.localiser_id) {
-                Some(3) => "corners",
-                _ => "particles",
-            };
-            match start_swap(workers, view, to, now, command) {
-                Ok(sw) => {
-                    *swapping = Some(sw);
-                    format!("swapping the localiser to {to}")
-                }
-                Err(e) => format!("swap to {to} refused: {e}"),
-            }
-        }
-    }
-}
-
 /// A control request whose reply waits for a swap.
 type Pending =
     iceoryx2::active_request::ActiveRequest<ipc::Service, ControlRequest, (), ControlReply, ()>;
-
-/// Starts the replacement localiser of a swap to `variant`, seeded with the
-/// current pose and the next generation.
-fn start_swap<R>(
-    workers: &[Worker],
-    view: &PoseView,
-    variant: &str,
-    now: Instant,
-    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
-) -> Result<Swapping<R>, String> {
-    let w = workers
-        .iter()
-        .find(|w| w.spec.name == LOCALISER_WORKER)
-        .ok_or_else(|| format!("this set has no worker `{LOCALISER_WORKER}`"))?;
-    if w.child.is_none() {
-        return Err(format!("`{LOCALISER_WORKER}` is not running"));
-    }
-    if view.tracking.is_none() {
-        return Err("there is no tracked pose to seed the new localiser with".into());
-    }
-    let from = view
-        .latest
-        .map_or("?", |p| pico_ipc_types::localiser_name(p.localiser_id))
-        .to_owned();
-    let args = with_variant(&w.spec.args, variant);
-    let seeded = view.seeded_args(&args);
-    let generation = view.max_generation + 1;
-    let child = command(&w.spec, &w.path, &seeded)
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", w.path.display()))?;
-    tracing::info!(
-        variant,
-        generation,
-        pid = child.id(),
-        "swap: the new localiser starts"
-    );
-    Ok(Swapping {
-        variant: variant.to_owned(),
-        from,
-        generation,
-        child,
-        args: crate::set::with_option(&args, "--generation", &generation.to_string()),
-        deadline: now + SWAP_DEADLINE,
-        reply_to: None,
-    })
-}

@@ -4,9 +4,12 @@
 //! replacement that exits, or does not reach tracking before the deadline, is
 //! killed and the old one kept.
 
-use crate::set::with_option;
+use crate::set::{LOCALISER_WORKER, WorkerSpec, with_option, with_variant};
+use crate::workers::Worker;
 use pico_ipc_types::{LiveGeneration, LocaliserStatus, Pose, localiser_name};
+use std::path::PathBuf;
 use std::process::Child;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// How long a replacement has to reach tracking (it may first build its map
@@ -136,6 +139,52 @@ impl<R> Swapping<R> {
         }
         SwapState::Pending
     }
+}
+
+/// Starts the replacement localiser of a swap to `variant`, seeded with the
+/// current pose and the next generation.
+pub(crate) fn start_swap<R>(
+    workers: &[Worker],
+    view: &PoseView,
+    variant: &str,
+    now: Instant,
+    command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
+) -> Result<Swapping<R>, String> {
+    let w = workers
+        .iter()
+        .find(|w| w.spec.name == LOCALISER_WORKER)
+        .ok_or_else(|| format!("this set has no worker `{LOCALISER_WORKER}`"))?;
+    if w.child.is_none() {
+        return Err(format!("`{LOCALISER_WORKER}` is not running"));
+    }
+    if view.tracking.is_none() {
+        return Err("there is no tracked pose to seed the new localiser with".into());
+    }
+    let from = view
+        .latest
+        .map_or("?", |p| pico_ipc_types::localiser_name(p.localiser_id))
+        .to_owned();
+    let args = with_variant(&w.spec.args, variant);
+    let seeded = view.seeded_args(&args);
+    let generation = view.max_generation + 1;
+    let child = command(&w.spec, &w.path, &seeded)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", w.path.display()))?;
+    tracing::info!(
+        variant,
+        generation,
+        pid = child.id(),
+        "swap: the new localiser starts"
+    );
+    Ok(Swapping {
+        variant: variant.to_owned(),
+        from,
+        generation,
+        child,
+        args: crate::set::with_option(&args, "--generation", &generation.to_string()),
+        deadline: now + SWAP_DEADLINE,
+        reply_to: None,
+    })
 }
 
 #[cfg(test)]
