@@ -84,7 +84,13 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
             })
             .collect(),
     };
-    let io_err = |e: std::io::Error| TapError::BadInput(format!("{}: {e}", req.file.display()));
+    // A write that fails (a full disk) is a runtime error, not bad input.
+    let io_err = |e: std::io::Error| {
+        TapError::Io(std::io::Error::new(
+            e.kind(),
+            format!("cannot write {}: {e}", req.file.display()),
+        ))
+    };
     let mut writer =
         Writer::new(BufWriter::with_capacity(1 << 20, file), &header).map_err(io_err)?;
     let (mut node, mut taps) = attach(&instance, &req.services)?;
