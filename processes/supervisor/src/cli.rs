@@ -121,12 +121,14 @@ pub enum Cmd {
         #[arg(long)]
         map: Option<PathBuf>,
     },
-    /// Watch a running set: list its services, echo samples, measure rates.
+    /// Watch a running set (list, echo, hz, view), record it, and replay
+    /// recordings.
     Tap {
         /// What to do.
         #[command(subcommand)]
         what: TapCmd,
-        /// The instance (default: the only one running).
+        /// The instance to watch or record (default: the only one running);
+        /// for replay, the fresh one to create (default `replay-<pid>`).
         #[arg(long, global = true)]
         instance: Option<String>,
     },
@@ -166,7 +168,8 @@ pub enum Cmd {
 /// `pico tap` subcommands.
 #[derive(Debug, clap::Subcommand)]
 pub enum TapCmd {
-    /// Every service of the contract with its rate over one second.
+    /// Every service of the contract with its sample type, publishers,
+    /// subscribers and rate over one second.
     List,
     /// Print samples of the given services (all when none), readably or as JSON lines.
     Echo {
@@ -179,7 +182,8 @@ pub enum TapCmd {
         #[arg(long)]
         json: bool,
     },
-    /// Rates, smallest and largest interval, and the age of the last sample, updated every second.
+    /// Rates, mean, smallest and largest interval, and the age of the last
+    /// sample, updated every second.
     Hz {
         /// Services (all when none).
         services: Vec<String>,
