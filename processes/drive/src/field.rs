@@ -10,6 +10,21 @@ pub const HALF_DEPTH_M: f32 = 0.175;
 /// Half of PICO's width, m.
 pub const HALF_WIDTH_M: f32 = 0.205;
 
+/// Half the footprint's diagonal, rounded up: a point farther than `d` plus
+/// this from PICO's centre is farther than `d` from the footprint.
+pub const HALF_DIAGONAL_M: f32 = 0.27;
+
+/// The points that can be within `reach` of the footprint (a cheap test that
+/// leaves out only points that cannot be, so that minima over the rest are
+/// the same as over all).
+pub fn within(beams: &[Beam], reach: f32) -> impl Iterator<Item = &Beam> + Clone {
+    let r = reach.max(0.0) + HALF_DIAGONAL_M + 1e-3;
+    let r2 = r * r;
+    beams
+        .iter()
+        .filter(move |b| b.x_m * b.x_m + b.y_m * b.y_m <= r2)
+}
+
 /// Distance from the footprint rectangle (robot frame) to a point; 0 inside.
 pub fn footprint_distance(x: f32, y: f32) -> f32 {
     let dx = (x.abs() - HALF_DEPTH_M).max(0.0);
@@ -25,7 +40,7 @@ pub fn footprint_distance(x: f32, y: f32) -> f32 {
 /// balance: equal walls on both sides cancel, a nearer one wins.
 pub fn repulsion(beams: &[Beam], region_m: f32, gain: f32, max_mps: f32) -> (f32, f32) {
     let (mut fx, mut fy, mut n) = (0.0f32, 0.0f32, 0u32);
-    for b in beams {
+    for b in within(beams, region_m) {
         let d = footprint_distance(b.x_m, b.y_m);
         if d >= region_m {
             continue;
@@ -55,6 +70,33 @@ pub fn repulsion(beams: &[Beam], region_m: f32, gain: f32, max_mps: f32) -> (f32
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// `within` leaves out only points that cannot be within reach: the
+        /// nearest point it keeps is the nearest of all whenever that one is
+        /// within reach.
+        #[test]
+        fn within_keeps_every_point_that_can_be_in_reach(
+            pts in proptest::collection::vec((-3.0f32..3.0, -3.0f32..3.0), 1..200),
+            reach in 0.0f32..1.0,
+        ) {
+            let beams: Vec<Beam> = pts
+                .iter()
+                .map(|&(x, y)| Beam { x_m: x, y_m: y, range_m: x.hypot(y), index: 0 })
+                .collect();
+            let min = |it: &mut dyn Iterator<Item = &Beam>| {
+                it.map(|b| footprint_distance(b.x_m, b.y_m)).fold(f32::INFINITY, f32::min)
+            };
+            let all = min(&mut beams.iter());
+            let kept = min(&mut within(&beams, reach));
+            if all < reach {
+                prop_assert_eq!(kept, all);
+            } else {
+                prop_assert!(kept >= reach);
+            }
+        }
+    }
 
     fn wall_at_y(y: f32, x0: f32, x1: f32) -> Vec<Beam> {
         (0..=100)

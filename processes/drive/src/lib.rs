@@ -365,15 +365,18 @@ impl Drive {
     /// closer than it is now.
     fn turn_blocked(&self, beams: &[Beam], wz: f64) -> bool {
         let angle = (wz.abs() * 0.3).max(0.05).copysign(wz) as f32;
-        let now = beams
-            .iter()
+        // Only points within the margin can matter (a turn keeps a point's
+        // distance from the centre): minima over them decide as over all.
+        let near = field::within(beams, self.cfg.stop_margin_m);
+        let now = near
+            .clone()
             .map(|b| field::footprint_distance(b.x_m, b.y_m))
             .fold(f32::INFINITY, f32::min);
         let turned = (1..=4)
             .flat_map(|k| {
                 let (s, c) = (angle * k as f32 / 4.0).sin_cos();
                 // A point seen from a footprint turned by `a` is the point turned by `-a`.
-                beams.iter().map(move |b| {
+                near.clone().map(move |b| {
                     field::footprint_distance(c * b.x_m + s * b.y_m, -s * b.x_m + c * b.y_m)
                 })
             })
@@ -390,12 +393,13 @@ impl Drive {
         }
         let (ux, uy) = ((vx / v) as f32, (vy / v) as f32);
         let horizon = 0.02 + v as f32 * 0.3;
-        let now = beams
-            .iter()
+        // Only points within the margin plus the sweep can matter (the
+        // footprint distance changes by at most the distance moved).
+        let margin = self.cfg.stop_margin_m;
+        let now = field::within(beams, margin)
             .map(|b| field::footprint_distance(b.x_m, b.y_m))
             .fold(f32::INFINITY, f32::min);
-        let swept = beams
-            .iter()
+        let swept = field::within(beams, margin + horizon)
             .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
             .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
             .fold(f32::INFINITY, f32::min);
