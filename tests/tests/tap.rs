@@ -341,6 +341,19 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
         out.contains("notice: ") && out.contains("the file ends inside record "),
         "{out}"
     );
+    // … and replays: the recorded outputs it holds come out again (a tick
+    // the cut leaves half of is published but not compared).
+    let instance = fresh_instance("replay-cut");
+    let (code, out, err) = pico(&[
+        "tap",
+        "replay",
+        s(&cut),
+        "--report",
+        s(&dir.join("cut.json")),
+        "--instance",
+        &instance,
+    ]);
+    assert_eq!(code, Some(0), "{out}{err}");
 
     // One flipped byte in the middle: an error naming the record and its
     // offset, at or just before the damage; replay refuses before starting.

@@ -4,9 +4,10 @@
 //! to be run by hand.
 //!
 //! In lockstep, tick k goes out in the order it was made: first the base's
-//! samples (scan, odometry, truth), then — once the awaited service (the last
-//! live stage, `world/pose`) has answered tick k — the recorded samples of the
-//! stages after it (mission, planner, drive), which the live workers may read
+//! samples (scan, odometry, truth), then — once every live service the
+//! recording holds a sample of tick k from has answered it (or, when it holds
+//! none, the awaited one, `world/pose`) — the recorded samples of the stages
+//! after them (mission, planner, drive), which the live workers may read
 //! (`mission/initial-pose`) exactly as they did in the recorded run. With
 //! `--speed X` every sample goes out at its robot time (header stamp) since the
 //! first, divided by X: a recording of a lockstep run replays at the pace of
@@ -80,6 +81,10 @@ pub struct PlayReport {
     pub ticks: u64,
     /// Lockstep ticks the awaited service did not answer in time.
     pub late_ticks: u64,
+    /// Lockstep ticks the recording holds only part of the scan and odometry
+    /// of: published, but neither awaited nor compared.
+    #[serde(default)]
+    pub partial_ticks: u64,
     /// Samples published, per service.
     pub published: BTreeMap<String, u64>,
     /// The comparison, per live service.
@@ -270,6 +275,12 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         );
     }
     let awaited = live.iter().position(|s| s.name() == req.await_service);
+    // The base's samples a tick needs whole to be answered: the laser scan
+    // and the odometry (perception needs both), where the recording has them.
+    let inputs: Vec<usize> = [topics::SCAN.name, topics::ODOMETRY.name]
+        .iter()
+        .filter_map(|n| kinds.iter().position(|k| k.name() == *n))
+        .collect();
     if req.speed.is_none() && awaited.is_none() {
         return Err(TapError::BadInput(format!(
             "--await {}: a lockstep replay waits for one of the --live services",
@@ -291,13 +302,16 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         file: req.file.display().to_string(),
         ..Default::default()
     };
-    // The tick in flight: its id, when it went out, and the samples that follow its answer.
-    let mut waiting: Option<(u64, Instant, Vec<Item>)> = None;
-    let mut answered: Option<u64> = None;
+    // The tick in flight: its id, when it went out, the samples that follow
+    // its answer, and the live services that answer it.
+    let mut waiting: Option<(u64, Instant, Vec<Item>, Vec<usize>)> = None;
     let mut queue: std::collections::VecDeque<Item> = Default::default();
     let mut start: Option<Instant> = None;
     let mut drained_at: Option<Instant> = None;
     let mut first_stamp: Option<u64> = None;
+    // Per live service, the newest tick it answered; the last whole tick.
+    let mut newest: Vec<Option<u64>> = vec![None; live.len()];
+    let mut last_tick = 0u64;
     let mut eof = false;
     let mut publish = |roles: &mut [Role], item: &Item| -> Result<(), TapError> {
         if let Role::Replayed(p) = &mut roles[item.service] {
@@ -311,9 +325,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         let t0 = *start.get_or_insert(now);
         for (i, sub) in live_subs.iter_mut().enumerate() {
             sub.drain(&mut |s| {
-                if Some(i) == awaited {
-                    answered = answered.max(Some(s.head().tick));
-                }
+                newest[i] = newest[i].max(Some(s.head().tick));
                 expected.replayed(i, s.bytes());
                 Ok(())
             })?;
@@ -321,13 +333,14 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         let Some(speed) = req.speed else {
             // Lockstep.
             loop {
-                if let Some((tick, sent, after)) = &mut waiting {
+                if let Some((tick, sent, after, need)) = &mut waiting {
                     let limit = if report.ticks == 1 {
                         STARTUP_TIMEOUT
                     } else {
                         LATE_TIMEOUT
                     };
-                    if answered.is_none_or(|a| a < *tick) {
+                    if let Some(&slow) = need.iter().find(|&&i| newest[i].is_none_or(|t| t < *tick))
+                    {
                         let waited = now.saturating_duration_since(*sent);
                         if waited < limit {
                             return Ok(Flow::WaitAtMost(limit - waited));
@@ -335,7 +348,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                         tracing::warn!(
                             tick = *tick,
                             "no {} for this tick in time; going on",
-                            req.await_service
+                            live[slow].name()
                         );
                         report.late_ticks += 1;
                     }
@@ -345,14 +358,39 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                     waiting = None;
                 }
                 let Some((tick, items)) = ticks.next_tick()? else {
-                    return Ok(Flow::Stop);
+                    // The end: the stages the awaited one does not wait for
+                    // (detection, beside an odometry localiser) may still be
+                    // answering the last ticks.
+                    let end = *drained_at.get_or_insert(now);
+                    let behind = newest.iter().any(|n| n.is_some_and(|t| t < last_tick));
+                    let waited = now.saturating_duration_since(end);
+                    return Ok(if behind && waited < GRACE {
+                        Flow::WaitAtMost(GRACE - waited)
+                    } else {
+                        Flow::Stop
+                    });
                 };
+                // A tick the recording holds only part of the base's inputs
+                // of (cut mid-tick at its start or end, or a sample the
+                // recorder lost) cannot be answered as it was: its samples
+                // go out, but nobody waits for it or compares its outputs.
+                let whole = inputs
+                    .iter()
+                    .all(|&i| items.iter().any(|it| it.service == i));
                 let mut after = Vec::new();
                 let mut based = false;
+                // What answers the tick: every live service the recording
+                // holds a sample of it from, else the awaited one.
+                let mut need = Vec::new();
                 for item in items {
                     match roles[item.service] {
-                        Role::Live(i) => expected.recorded(i, &item.payload),
-                        Role::Skipped => {}
+                        Role::Live(i) if whole => {
+                            expected.recorded(i, &item.payload);
+                            if !need.contains(&i) {
+                                need.push(i);
+                            }
+                        }
+                        Role::Live(_) | Role::Skipped => {}
                         Role::Replayed(_) if item.source == topics::roles::SIM => {
                             based = true;
                             publish(&mut roles, &item)?;
@@ -360,11 +398,16 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
                         Role::Replayed(_) => after.push(item),
                     }
                 }
-                if based {
+                if based && whole {
                     // A tick of the base: the live stages answer it.
                     report.ticks += 1;
-                    waiting = Some((tick, now, after));
+                    last_tick = tick;
+                    if need.is_empty() {
+                        need.extend(awaited);
+                    }
+                    waiting = Some((tick, now, after, need));
                 } else {
+                    report.partial_ticks += u64::from(based);
                     for item in &after {
                         publish(&mut roles, item)?;
                     }

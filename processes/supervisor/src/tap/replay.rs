@@ -309,7 +309,11 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
 
 impl std::fmt::Display for PlayReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "{} ticks replayed, {} late", self.ticks, self.late_ticks)?;
+        writeln!(
+            f,
+            "{} ticks replayed, {} late, {} partial (not compared)",
+            self.ticks, self.late_ticks, self.partial_ticks
+        )?;
         writeln!(
             f,
             "{:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}  first difference",
