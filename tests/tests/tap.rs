@@ -138,6 +138,27 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `pico tap replay RECORDING --report REPORT EXTRA…` in a fresh instance.
+fn replay(
+    recording: &Path,
+    report: &Path,
+    tag: &str,
+    extra: &[&str],
+) -> (Option<i32>, String, String) {
+    let instance = fresh_instance(tag);
+    let mut args = vec![
+        "tap",
+        "replay",
+        s(recording),
+        "--report",
+        s(report),
+        "--instance",
+        &instance,
+    ];
+    args.extend_from_slice(extra);
+    pico(&args)
+}
+
 /// The comparison of `service` in a replay's report: (recorded, replayed, equal, different, missing).
 fn compared(report: &Value, service: &str) -> (u64, u64, u64, u64, u64) {
     let c = &report["compared"][service];
@@ -174,16 +195,7 @@ fn a_recorded_run_replays_to_the_same_features_and_poses() {
 
     // Replayed in lockstep through the same processes: the same outputs.
     let report = dir.join("same.json");
-    let instance = fresh_instance("replay");
-    let (code, out, err) = pico(&[
-        "tap",
-        "replay",
-        s(&recording),
-        "--report",
-        s(&report),
-        "--instance",
-        &instance,
-    ]);
+    let (code, out, err) = replay(&recording, &report, "replay", &[]);
     assert_eq!(code, Some(0), "{out}{err}");
     let same = read_json(&report);
     for service in LIVE {
@@ -202,18 +214,12 @@ fn a_recorded_run_replays_to_the_same_features_and_poses() {
 
     // Another localiser on the same laser data: the check notices.
     let report = dir.join("particles.json");
-    let instance = fresh_instance("replay-p");
-    let (code, out, err) = pico(&[
-        "tap",
-        "replay",
-        s(&recording),
-        "--localiser",
-        "particles",
-        "--report",
-        s(&report),
-        "--instance",
-        &instance,
-    ]);
+    let (code, out, err) = replay(
+        &recording,
+        &report,
+        "replay-p",
+        &["--localiser", "particles"],
+    );
     assert_eq!(code, Some(1), "{out}{err}");
     let other = read_json(&report);
     let (_, replayed, _, different, _) = compared(&other, "world/pose");
@@ -272,16 +278,7 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
 
     // In lockstep: every recorded conditioned scan and feature set again.
     let report = dir.join("lockstep.json");
-    let replay = fresh_instance("replay-rt");
-    let (code, out, err) = pico(&[
-        "tap",
-        "replay",
-        s(&recording),
-        "--report",
-        s(&report),
-        "--instance",
-        &replay,
-    ]);
+    let (code, out, err) = replay(&recording, &report, "replay-rt", &[]);
     assert!(matches!(code, Some(0 | 1)), "{out}{err}");
     let r = read_json(&report);
     for service in ["perception/scan", "detection/features"] {
@@ -300,18 +297,7 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
 
     // In real time at 4× the robot's pace.
     let report = dir.join("realtime.json");
-    let replay = fresh_instance("replay-rt4");
-    let (code, out, err) = pico(&[
-        "tap",
-        "replay",
-        s(&recording),
-        "--speed",
-        "4",
-        "--report",
-        s(&report),
-        "--instance",
-        &replay,
-    ]);
+    let (code, out, err) = replay(&recording, &report, "replay-rt4", &["--speed", "4"]);
     assert!(matches!(code, Some(0 | 1)), "{out}{err}");
     let (recorded, replayed, _, _, _) = compared(&read_json(&report), "perception/scan");
     assert!(replayed > recorded / 2, "{out}");
@@ -343,16 +329,7 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     );
     // … and replays: the recorded outputs it holds come out again (a tick
     // the cut leaves half of is published but not compared).
-    let instance = fresh_instance("replay-cut");
-    let (code, out, err) = pico(&[
-        "tap",
-        "replay",
-        s(&cut),
-        "--report",
-        s(&dir.join("cut.json")),
-        "--instance",
-        &instance,
-    ]);
+    let (code, out, err) = replay(&cut, &dir.join("cut.json"), "replay-cut", &[]);
     assert_eq!(code, Some(0), "{out}{err}");
 
     // One flipped byte in the middle: an error naming the record and its
