@@ -75,7 +75,8 @@ pub struct RunResult {
     pub exit: u8,
 }
 
-fn abs(p: &Path) -> PathBuf {
+/// `p` made absolute (as it is when that fails).
+pub(crate) fn abs(p: &Path) -> PathBuf {
     std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
 }
 

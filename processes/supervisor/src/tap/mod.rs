@@ -86,6 +86,14 @@ pub trait Service: Sync {
     fn publisher(&self, node: &mut Node) -> Result<Box<dyn Replayer>, HarnessError>;
     /// The sample a byte image holds, if it is one of this service's valid samples.
     fn decode(&self, bytes: &[u8]) -> Result<Box<dyn Sample>, String>;
+    /// How a recording's header names the service.
+    fn entry(&self) -> recording::ServiceEntry {
+        recording::ServiceEntry {
+            name: self.name().to_owned(),
+            type_name: self.type_name().to_owned(),
+            size: self.size() as u32,
+        }
+    }
 }
 
 struct Of<T>(Topic<T>);
@@ -120,6 +128,75 @@ impl<T: TapPayload> Service for Of<T> {
         })?;
         value.validate().map_err(|e| e.to_string())?;
         Ok(Box::new(value))
+    }
+}
+
+/// The header a sample's byte image starts with (every sample's first field).
+pub(crate) fn header_of(bytes: &[u8]) -> Option<Header> {
+    <Header as FromBytes>::read_from_prefix(bytes)
+        .ok()
+        .map(|(h, _)| h)
+}
+
+/// The services a recording names, matched to this build's contract; an
+/// error names the first one it does not share.
+pub(crate) fn contract_services<R: std::io::BufRead>(
+    reader: &recording::Reader<R>,
+    path: &std::path::Path,
+) -> Result<Vec<Box<dyn Service>>, TapError> {
+    let mut all = services();
+    let mut out = Vec::new();
+    for entry in &reader.header().services {
+        let header_err = |detail: String| recording::RecordingError::Header {
+            path: path.to_owned(),
+            detail,
+        };
+        let Some(at) = all.iter().position(|s| s.name() == entry.name) else {
+            return Err(header_err(format!(
+                "service `{}` is not in this pico's contract",
+                entry.name
+            ))
+            .into());
+        };
+        let s = all.swap_remove(at);
+        if s.entry() != *entry {
+            return Err(header_err(format!(
+                "service `{}` was recorded as {} of {} bytes; this pico's is {} of {} bytes (another version recorded it)",
+                entry.name,
+                entry.type_name,
+                entry.size,
+                s.type_name(),
+                s.size()
+            ))
+            .into());
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Notices, at most once a second, that the set a tap watches has stopped.
+pub(crate) struct SetWatch<'a> {
+    instance: &'a Instance,
+    checked: Instant,
+}
+
+impl<'a> SetWatch<'a> {
+    /// Watches `instance` from `now`.
+    pub(crate) fn new(instance: &'a Instance, now: Instant) -> Self {
+        Self {
+            instance,
+            checked: now,
+        }
+    }
+
+    /// Whether the set's supervisor is gone (checked when a second has passed).
+    pub(crate) fn gone(&mut self, now: Instant) -> bool {
+        if now.saturating_duration_since(self.checked) < Duration::from_secs(1) {
+            return false;
+        }
+        self.checked = now;
+        !crate::supervise::supervisor_alive(self.instance)
     }
 }
 

@@ -14,14 +14,14 @@
 //! the simulated robot, not of the fast run.
 
 use super::recording::{Reader, Record};
-use super::{Replayer, Service, TapError, services, tap_node};
+use super::{Replayer, TapError, contract_services, header_of, tap_node};
 use pico_harness::{Flow, Instance};
 use pico_ipc_types::{Header, topics};
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::hash::{Hash, Hasher};
 use std::io::BufRead;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// How far (in ticks) a sample may arrive out of order in a recording: a
@@ -98,12 +98,12 @@ pub struct PlayReport {
 pub(crate) fn fingerprint(bytes: &[u8]) -> (u64, u64) {
     let n = core::mem::size_of::<Header>();
     let mut h = std::hash::DefaultHasher::new();
-    let (tick, rest) = match <Header as zerocopy::FromBytes>::read_from_prefix(bytes) {
-        Ok((header, _)) => {
+    let (tick, rest) = match header_of(bytes) {
+        Some(header) => {
             (header.tick, header.stamp_ns, header.source).hash(&mut h);
             (header.tick, &bytes[n..])
         }
-        Err(_) => (0, bytes),
+        None => (0, bytes),
     };
     rest.hash(&mut h);
     (tick, h.finish())
@@ -125,22 +125,21 @@ struct Ticks<R: BufRead> {
     done: bool,
 }
 
-impl<R: BufRead> Ticks<R> {
-    fn item(record: Record) -> (u64, Item) {
-        let header = <Header as zerocopy::FromBytes>::read_from_prefix(&record.payload)
-            .map(|(h, _)| h)
-            .unwrap_or_default();
-        (
-            header.tick,
-            Item {
-                service: usize::from(record.service),
-                source: header.source,
-                stamp_ns: header.stamp_ns,
-                payload: record.payload,
-            },
-        )
-    }
+/// A record as the player schedules it, with its tick.
+fn item(record: Record) -> (u64, Item) {
+    let header = header_of(&record.payload).unwrap_or_default();
+    (
+        header.tick,
+        Item {
+            service: usize::from(record.service),
+            source: header.source,
+            stamp_ns: header.stamp_ns,
+            payload: record.payload,
+        },
+    )
+}
 
+impl<R: BufRead> Ticks<R> {
     /// The next tick and its samples in recorded order.
     fn next_tick(&mut self) -> Result<Option<(u64, Vec<Item>)>, TapError> {
         while !self.done
@@ -154,7 +153,7 @@ impl<R: BufRead> Ticks<R> {
                 None => self.done = true,
                 Some(Err(e)) => return Err(e.into()),
                 Some(Ok(r)) => {
-                    let (tick, item) = Self::item(r);
+                    let (tick, item) = item(r);
                     self.newest = self.newest.max(tick);
                     self.pending.entry(tick).or_default().push(item);
                 }
@@ -202,38 +201,6 @@ impl Expected {
     }
 }
 
-/// The recording's services matched to the contract; an error names the first
-/// one this build does not share.
-pub(crate) fn contract_services<R: BufRead>(
-    reader: &Reader<R>,
-    path: &Path,
-) -> Result<Vec<Box<dyn Service>>, TapError> {
-    let mut all = services();
-    let mut out = Vec::new();
-    for entry in &reader.header().services {
-        let Some(at) = all.iter().position(|s| s.name() == entry.name) else {
-            return Err(super::recording::RecordingError::Header {
-                path: path.to_owned(),
-                detail: format!("service `{}` is not in this pico's contract", entry.name),
-            }
-            .into());
-        };
-        let s = all.swap_remove(at);
-        if s.type_name() != entry.type_name || s.size() != entry.size as usize {
-            return Err(super::recording::RecordingError::Header {
-                path: path.to_owned(),
-                detail: format!(
-                    "service `{}` was recorded as {} of {} bytes; this pico's is {} of {} bytes (another version recorded it)",
-                    entry.name, entry.type_name, entry.size, s.type_name(), s.size()
-                ),
-            }
-            .into());
-        }
-        out.push(s);
-    }
-    Ok(out)
-}
-
 /// What `tap play` does with each recorded service.
 enum Role {
     /// Published into the instance.
@@ -242,6 +209,222 @@ enum Role {
     Live(usize),
     /// Supervision traffic of the recorded set: neither.
     Skipped,
+}
+
+/// A tick sent in lockstep and not yet answered.
+struct InFlight {
+    tick: u64,
+    sent: Instant,
+    /// The recorded samples of the later stages, sent once it is answered.
+    after: Vec<Item>,
+    /// The live services that answer it.
+    need: Vec<usize>,
+}
+
+/// The replay's base: what it publishes, what it compares, where it is.
+struct Player<R: BufRead> {
+    roles: Vec<Role>,
+    live: Vec<Box<dyn super::Service>>,
+    live_subs: Vec<Box<dyn super::Tapped>>,
+    /// The recording's scan and odometry services (a whole tick has both).
+    inputs: Vec<usize>,
+    awaited: Option<usize>,
+    ticks: Ticks<R>,
+    expected: Expected,
+    published: Vec<u64>,
+    report: PlayReport,
+    /// Per live service, the newest tick it answered.
+    newest: Vec<Option<u64>>,
+    last_tick: u64,
+    waiting: Option<InFlight>,
+    /// Real time: samples read ahead, in recorded order.
+    queue: VecDeque<Item>,
+    eof: bool,
+    first_stamp: Option<u64>,
+    drained_at: Option<Instant>,
+}
+
+impl<R: BufRead> Player<R> {
+    fn publish(&mut self, item: &Item) -> Result<(), TapError> {
+        if let Role::Replayed(p) = &mut self.roles[item.service] {
+            p.publish(&item.payload)?;
+            self.published[item.service] += 1;
+        }
+        Ok(())
+    }
+
+    /// Takes in what the set published.
+    fn drain_live(&mut self) -> Result<(), TapError> {
+        let (newest, expected) = (&mut self.newest, &mut self.expected);
+        for (i, sub) in self.live_subs.iter_mut().enumerate() {
+            sub.drain(&mut |s| {
+                newest[i] = newest[i].max(Some(s.head().tick));
+                expected.replayed(i, s.bytes());
+                Ok(())
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Stops once nothing is left to wait for, at most `GRACE` after the end.
+    fn linger(&mut self, now: Instant, behind: bool) -> Flow {
+        let end = *self.drained_at.get_or_insert(now);
+        let waited = now.saturating_duration_since(end);
+        if behind && waited < GRACE {
+            Flow::WaitAtMost(GRACE - waited)
+        } else {
+            Flow::Stop
+        }
+    }
+
+    /// Lockstep: the next tick once the one in flight is answered.
+    fn lockstep(&mut self, now: Instant) -> Result<Flow, TapError> {
+        loop {
+            if let Some(w) = self.waiting.take() {
+                let slow = w
+                    .need
+                    .iter()
+                    .find(|&&i| self.newest[i].is_none_or(|t| t < w.tick));
+                if let Some(&slow) = slow {
+                    let limit = if self.report.ticks == 1 {
+                        STARTUP_TIMEOUT
+                    } else {
+                        LATE_TIMEOUT
+                    };
+                    let waited = now.saturating_duration_since(w.sent);
+                    if waited < limit {
+                        self.waiting = Some(w);
+                        return Ok(Flow::WaitAtMost(limit - waited));
+                    }
+                    tracing::warn!(
+                        tick = w.tick,
+                        "no {} for this tick in time; going on",
+                        self.live[slow].name()
+                    );
+                    self.report.late_ticks += 1;
+                }
+                for item in &w.after {
+                    self.publish(item)?;
+                }
+            }
+            let Some((tick, items)) = self.ticks.next_tick()? else {
+                // The end: live services nothing waited for (those the
+                // recording holds no samples of) may still be answering the
+                // last ticks.
+                let last = self.last_tick;
+                let behind = self.newest.iter().any(|n| n.is_some_and(|t| t < last));
+                return Ok(self.linger(now, behind));
+            };
+            // A tick the recording holds only part of the base's inputs of
+            // (cut mid-tick at its start or end, or a sample the recorder
+            // lost) cannot be answered as it was: its samples go out, but
+            // nobody waits for it or compares its outputs.
+            let whole = self
+                .inputs
+                .iter()
+                .all(|&i| items.iter().any(|it| it.service == i));
+            let mut after = Vec::new();
+            let mut based = false;
+            // What answers the tick: every live service the recording holds
+            // a sample of it from, else the awaited one.
+            let mut need = Vec::new();
+            for item in items {
+                match self.roles[item.service] {
+                    Role::Live(i) if whole => {
+                        self.expected.recorded(i, &item.payload);
+                        if !need.contains(&i) {
+                            need.push(i);
+                        }
+                    }
+                    Role::Live(_) | Role::Skipped => {}
+                    Role::Replayed(_) if item.source == topics::roles::SIM => {
+                        based = true;
+                        self.publish(&item)?;
+                    }
+                    Role::Replayed(_) => after.push(item),
+                }
+            }
+            if based && whole {
+                // A tick of the base: the live stages answer it.
+                self.report.ticks += 1;
+                self.last_tick = tick;
+                if need.is_empty() {
+                    need.extend(self.awaited);
+                }
+                self.waiting = Some(InFlight {
+                    tick,
+                    sent: now,
+                    after,
+                    need,
+                });
+            } else {
+                self.report.partial_ticks += u64::from(based);
+                for item in &after {
+                    self.publish(item)?;
+                }
+            }
+        }
+    }
+
+    /// Real time: every sample at its robot time, scaled. The recorded
+    /// outputs are read ahead of their time, so that they are expected before
+    /// the set's answers to the same tick arrive.
+    fn realtime(&mut self, now: Instant, t0: Instant, speed: f64) -> Result<Flow, TapError> {
+        while !self.eof
+            && self
+                .queue
+                .front()
+                .zip(self.queue.back())
+                .is_none_or(|(a, b)| b.stamp_ns < a.stamp_ns + READ_AHEAD_NS)
+        {
+            match self.ticks.reader.next_record() {
+                None => self.eof = true,
+                Some(Err(e)) => return Err(e.into()),
+                Some(Ok(r)) => {
+                    let (tick, item) = item(r);
+                    self.report.ticks = self.report.ticks.max(tick + 1);
+                    match self.roles[item.service] {
+                        Role::Live(i) => self.expected.recorded(i, &item.payload),
+                        Role::Skipped => {}
+                        Role::Replayed(_) => self.queue.push_back(item),
+                    }
+                }
+            }
+        }
+        while let Some(front) = self.queue.front() {
+            let first = *self.first_stamp.get_or_insert(front.stamp_ns);
+            let due =
+                t0 + Duration::from_nanos(front.stamp_ns.saturating_sub(first)).div_f64(speed);
+            if due > now {
+                return Ok(Flow::WaitAtMost(due - now));
+            }
+            if let Some(item) = self.queue.pop_front() {
+                self.publish(&item)?;
+            }
+            if !self.eof {
+                // Read further ahead before going on.
+                return Ok(Flow::WaitAtMost(Duration::ZERO));
+            }
+        }
+        Ok(self.linger(now, true))
+    }
+
+    /// The comparison, with what went out.
+    fn finish(mut self, kinds: &[Box<dyn super::Service>]) -> PlayReport {
+        self.expected.finish();
+        self.report.truncated_at = self.ticks.reader.truncated_at();
+        for (s, c) in self.live.iter().zip(&self.expected.compared) {
+            self.report.compared.insert(s.name().to_owned(), c.clone());
+        }
+        for (i, s) in kinds.iter().enumerate() {
+            if let Role::Replayed(_) = self.roles[i] {
+                self.report
+                    .published
+                    .insert(s.name().to_owned(), self.published[i]);
+            }
+        }
+        self.report
+    }
 }
 
 /// Runs the replay's base until the recording is through.
@@ -258,7 +441,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
     let mut node = tap_node(&instance, topics::roles::REPLAY)?;
     // The set's outputs are watched whether or not the recording holds them.
     let live = super::select(&req.live)?;
-    let mut live_subs = live
+    let live_subs = live
         .iter()
         .map(|s| s.subscribe(&mut node))
         .collect::<Result<Vec<_>, _>>()?;
@@ -275,200 +458,57 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
         );
     }
     let awaited = live.iter().position(|s| s.name() == req.await_service);
-    // The base's samples a tick needs whole to be answered: the laser scan
-    // and the odometry (perception needs both), where the recording has them.
-    let inputs: Vec<usize> = [topics::SCAN.name, topics::ODOMETRY.name]
-        .iter()
-        .filter_map(|n| kinds.iter().position(|k| k.name() == *n))
-        .collect();
     if req.speed.is_none() && awaited.is_none() {
         return Err(TapError::BadInput(format!(
             "--await {}: a lockstep replay waits for one of the --live services",
             req.await_service
         )));
     }
-    let mut ticks = Ticks {
-        reader,
-        pending: BTreeMap::new(),
-        newest: 0,
-        done: false,
+    // The base's samples a tick needs whole to be answered: the laser scan
+    // and the odometry (perception needs both), where the recording has them.
+    let inputs = [topics::SCAN.name, topics::ODOMETRY.name]
+        .iter()
+        .filter_map(|n| kinds.iter().position(|k| k.name() == *n))
+        .collect();
+    let mut player = Player {
+        roles,
+        expected: Expected {
+            compared: vec![Compared::default(); live.len()],
+            ..Default::default()
+        },
+        newest: vec![None; live.len()],
+        live,
+        live_subs,
+        inputs,
+        awaited,
+        ticks: Ticks {
+            reader,
+            pending: BTreeMap::new(),
+            newest: 0,
+            done: false,
+        },
+        published: vec![0; kinds.len()],
+        report: PlayReport {
+            file: req.file.display().to_string(),
+            ..Default::default()
+        },
+        last_tick: 0,
+        waiting: None,
+        queue: VecDeque::new(),
+        eof: false,
+        first_stamp: None,
+        drained_at: None,
     };
-    let mut expected = Expected {
-        compared: vec![Compared::default(); live.len()],
-        ..Default::default()
-    };
-    let mut published = vec![0u64; kinds.len()];
-    let mut report = PlayReport {
-        file: req.file.display().to_string(),
-        ..Default::default()
-    };
-    // The tick in flight: its id, when it went out, the samples that follow
-    // its answer, and the live services that answer it.
-    let mut waiting: Option<(u64, Instant, Vec<Item>, Vec<usize>)> = None;
-    let mut queue: std::collections::VecDeque<Item> = Default::default();
     let mut start: Option<Instant> = None;
-    let mut drained_at: Option<Instant> = None;
-    let mut first_stamp: Option<u64> = None;
-    // Per live service, the newest tick it answered; the last whole tick.
-    let mut newest: Vec<Option<u64>> = vec![None; live.len()];
-    let mut last_tick = 0u64;
-    let mut eof = false;
-    let mut publish = |roles: &mut [Role], item: &Item| -> Result<(), TapError> {
-        if let Role::Replayed(p) = &mut roles[item.service] {
-            p.publish(&item.payload)?;
-            published[item.service] += 1;
-        }
-        Ok(())
-    };
     node.run(|wake| -> Result<Flow, TapError> {
-        let now = wake.now;
-        let t0 = *start.get_or_insert(now);
-        for (i, sub) in live_subs.iter_mut().enumerate() {
-            sub.drain(&mut |s| {
-                newest[i] = newest[i].max(Some(s.head().tick));
-                expected.replayed(i, s.bytes());
-                Ok(())
-            })?;
+        let t0 = *start.get_or_insert(wake.now);
+        player.drain_live()?;
+        match req.speed {
+            None => player.lockstep(wake.now),
+            Some(speed) => player.realtime(wake.now, t0, speed),
         }
-        let Some(speed) = req.speed else {
-            // Lockstep.
-            loop {
-                if let Some((tick, sent, after, need)) = &mut waiting {
-                    let limit = if report.ticks == 1 {
-                        STARTUP_TIMEOUT
-                    } else {
-                        LATE_TIMEOUT
-                    };
-                    if let Some(&slow) = need.iter().find(|&&i| newest[i].is_none_or(|t| t < *tick))
-                    {
-                        let waited = now.saturating_duration_since(*sent);
-                        if waited < limit {
-                            return Ok(Flow::WaitAtMost(limit - waited));
-                        }
-                        tracing::warn!(
-                            tick = *tick,
-                            "no {} for this tick in time; going on",
-                            live[slow].name()
-                        );
-                        report.late_ticks += 1;
-                    }
-                    for item in after.iter() {
-                        publish(&mut roles, item)?;
-                    }
-                    waiting = None;
-                }
-                let Some((tick, items)) = ticks.next_tick()? else {
-                    // The end: the stages the awaited one does not wait for
-                    // (detection, beside an odometry localiser) may still be
-                    // answering the last ticks.
-                    let end = *drained_at.get_or_insert(now);
-                    let behind = newest.iter().any(|n| n.is_some_and(|t| t < last_tick));
-                    let waited = now.saturating_duration_since(end);
-                    return Ok(if behind && waited < GRACE {
-                        Flow::WaitAtMost(GRACE - waited)
-                    } else {
-                        Flow::Stop
-                    });
-                };
-                // A tick the recording holds only part of the base's inputs
-                // of (cut mid-tick at its start or end, or a sample the
-                // recorder lost) cannot be answered as it was: its samples
-                // go out, but nobody waits for it or compares its outputs.
-                let whole = inputs
-                    .iter()
-                    .all(|&i| items.iter().any(|it| it.service == i));
-                let mut after = Vec::new();
-                let mut based = false;
-                // What answers the tick: every live service the recording
-                // holds a sample of it from, else the awaited one.
-                let mut need = Vec::new();
-                for item in items {
-                    match roles[item.service] {
-                        Role::Live(i) if whole => {
-                            expected.recorded(i, &item.payload);
-                            if !need.contains(&i) {
-                                need.push(i);
-                            }
-                        }
-                        Role::Live(_) | Role::Skipped => {}
-                        Role::Replayed(_) if item.source == topics::roles::SIM => {
-                            based = true;
-                            publish(&mut roles, &item)?;
-                        }
-                        Role::Replayed(_) => after.push(item),
-                    }
-                }
-                if based && whole {
-                    // A tick of the base: the live stages answer it.
-                    report.ticks += 1;
-                    last_tick = tick;
-                    if need.is_empty() {
-                        need.extend(awaited);
-                    }
-                    waiting = Some((tick, now, after, need));
-                } else {
-                    report.partial_ticks += u64::from(based);
-                    for item in &after {
-                        publish(&mut roles, item)?;
-                    }
-                }
-            }
-        };
-        // Real time: every sample at its robot time, scaled. The recorded
-        // outputs are read ahead of their time, so that they are expected
-        // before the set's answers to the same tick arrive.
-        while !eof
-            && queue
-                .front()
-                .zip(queue.back())
-                .is_none_or(|(a, b)| b.stamp_ns < a.stamp_ns + READ_AHEAD_NS)
-        {
-            match ticks.reader.next_record() {
-                None => eof = true,
-                Some(Err(e)) => return Err(e.into()),
-                Some(Ok(r)) => {
-                    let (tick, item) = Ticks::<std::io::BufReader<std::fs::File>>::item(r);
-                    report.ticks = report.ticks.max(tick + 1);
-                    match roles[item.service] {
-                        Role::Live(i) => expected.recorded(i, &item.payload),
-                        Role::Skipped => {}
-                        Role::Replayed(_) => queue.push_back(item),
-                    }
-                }
-            }
-        }
-        while let Some(item) = queue.front() {
-            let first = *first_stamp.get_or_insert(item.stamp_ns);
-            let due = t0 + Duration::from_nanos(item.stamp_ns.saturating_sub(first)).div_f64(speed);
-            if due > now {
-                return Ok(Flow::WaitAtMost(due - now));
-            }
-            if let Some(item) = queue.pop_front() {
-                publish(&mut roles, &item)?;
-            }
-            if !eof {
-                // Read further ahead before going on.
-                return Ok(Flow::WaitAtMost(Duration::ZERO));
-            }
-        }
-        let end = *drained_at.get_or_insert(now);
-        let left = GRACE.saturating_sub(now.saturating_duration_since(end));
-        Ok(if left.is_zero() {
-            Flow::Stop
-        } else {
-            Flow::WaitAtMost(left)
-        })
     })?;
-    expected.finish();
-    report.truncated_at = ticks.reader.truncated_at();
-    for (s, c) in live.iter().zip(&expected.compared) {
-        report.compared.insert(s.name().to_owned(), c.clone());
-    }
-    for (i, s) in kinds.iter().enumerate() {
-        if let Role::Replayed(_) = roles[i] {
-            report.published.insert(s.name().to_owned(), published[i]);
-        }
-    }
+    let report = player.finish(&kinds);
     let json = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
     std::fs::write(&req.report, json + "\n")
         .map_err(|e| TapError::BadInput(format!("cannot write {}: {e}", req.report.display())))?;
@@ -478,6 +518,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tap::services;
     use pico_ipc_types::{LocaliserStatus, Pose};
     use zerocopy::IntoBytes;
 

@@ -1,8 +1,8 @@
 //! `pico tap record FILE [SERVICE…]`: every sample of the chosen services,
 //! with its arrival time, into one recording (see [`super::recording`]).
 
-use super::recording::{RecordingHeader, ServiceEntry, Writer, native_endian};
-use super::{TapError, attach, select};
+use super::recording::{RecordingHeader, Writer, native_endian};
+use super::{SetWatch, TapError, attach, select};
 use pico_harness::Flow;
 use std::collections::HashMap;
 use std::io::BufWriter;
@@ -72,17 +72,10 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
         scenario: req
             .scenario
             .as_deref()
-            .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.to_owned()))
+            .map(crate::run::abs)
             .or_else(|| crate::about::About::read(&instance)?.scenario)
             .map(|p| p.display().to_string()),
-        services: chosen
-            .iter()
-            .map(|s| ServiceEntry {
-                name: s.name().to_owned(),
-                type_name: s.type_name().to_owned(),
-                size: s.size() as u32,
-            })
-            .collect(),
+        services: chosen.iter().map(|s| s.entry()).collect(),
     };
     // A write that fails (a full disk) is a runtime error, not bad input.
     let io_err = |e: std::io::Error| {
@@ -96,7 +89,7 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
     let (mut node, mut taps) = attach(&instance, &req.services)?;
     let start = Instant::now();
     let mut flushed = start;
-    let mut checked = start;
+    let mut watch = SetWatch::new(&instance, start);
     let mut gaps = Gaps::default();
     let mut set_gone = false;
     let mut drain = |writer: &mut Writer<BufWriter<std::fs::File>>, now: Instant| {
@@ -122,12 +115,9 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
         {
             return Ok(Flow::Stop);
         }
-        if wake.now.saturating_duration_since(checked) >= Duration::from_secs(1) {
-            checked = wake.now;
-            if !crate::supervise::supervisor_alive(&instance) {
-                set_gone = true;
-                return Ok(Flow::Stop);
-            }
+        if watch.gone(wake.now) {
+            set_gone = true;
+            return Ok(Flow::Stop);
         }
         Ok(Flow::WaitAtMost(FLUSH_EVERY))
     })?;

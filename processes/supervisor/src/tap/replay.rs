@@ -7,8 +7,10 @@
 //! laser data recorded on the robot.
 
 use super::TapError;
-use super::play::{PlayReport, contract_services};
+use super::contract_services;
+use super::play::PlayReport;
 use super::recording::Reader;
+use crate::run::abs;
 use crate::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
 use crate::supervise::{Launch, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
@@ -159,10 +161,6 @@ pub struct ReplayResult {
     /// Whether the set's samples equalled the recorded ones, on every live
     /// service the recording holds.
     pub equal: bool,
-}
-
-fn abs(p: &Path) -> PathBuf {
-    std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
 }
 
 /// Replays `req.file` through a set and compares.

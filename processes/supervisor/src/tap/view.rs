@@ -57,9 +57,7 @@ impl ViewState {
                 .ok()
                 .filter(|s| s.validate().is_ok())
         }
-        let header = <Header as FromBytes>::read_from_prefix(bytes)
-            .map(|(h, _)| h)
-            .ok();
+        let header = super::header_of(bytes);
         if let Some(h) = header.filter(|h| h.tick >= self.tick && service != topics::HEARTBEAT.name)
         {
             self.tick = h.tick;
@@ -468,7 +466,7 @@ pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(),
     let mut state = ViewState::default();
     let mut paused = false;
     let mut drawn: Option<Instant> = None;
-    let mut checked = Instant::now();
+    let mut watch = super::SetWatch::new(&instance, Instant::now());
     let name = instance.name().to_owned();
     node.run(|wake| -> Result<Flow, TapError> {
         for t in taps.iter_mut() {
@@ -489,11 +487,8 @@ pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(),
             }
             drawn = None;
         }
-        if wake.now.saturating_duration_since(checked) >= Duration::from_secs(1) {
-            checked = wake.now;
-            if !crate::supervise::supervisor_alive(&instance) {
-                return Ok(Flow::Stop);
-            }
+        if watch.gone(wake.now) {
+            return Ok(Flow::Stop);
         }
         if drawn.is_none_or(|d| wake.now.saturating_duration_since(d) >= Duration::from_millis(50))
         {
