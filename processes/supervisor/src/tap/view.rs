@@ -465,18 +465,33 @@ pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(),
     );
     let mut state = ViewState::default();
     let mut paused = false;
+    let mut newest: Vec<u8> = Vec::new();
     let mut drawn: Option<Instant> = None;
     let mut watch = super::SetWatch::new(&instance, Instant::now());
     let name = instance.name().to_owned();
     node.run(|wake| -> Result<Flow, TapError> {
         for t in taps.iter_mut() {
             let service = t.name();
+            // Every mission message and pose counts (the log, the newest
+            // generation); of the rest only the newest is drawn, so only it
+            // is decoded.
+            let every = service == topics::MISSION_STATE.name || service == topics::POSE.name;
+            newest.clear();
             t.drain(&mut |s| {
-                if !paused {
+                if paused {
+                    return Ok(());
+                }
+                if every {
                     state.take(service, s.bytes());
+                } else {
+                    newest.clear();
+                    newest.extend_from_slice(s.bytes());
                 }
                 Ok(())
             })?;
+            if !newest.is_empty() {
+                state.take(service, &newest);
+            }
         }
         while event::poll(Duration::ZERO)? {
             if let Event::Key(k) = event::read()?
