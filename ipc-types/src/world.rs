@@ -98,7 +98,8 @@ pub const GENERATION_STALE_TICKS: u64 = 3;
 
 /// Which localiser generation a pose consumer follows: during a hot swap two
 /// localisers publish `world/pose`; consumers follow the newest generation
-/// once it tracks, and fall back to an older one whose poses keep coming if
+/// once it tracks within [`GENERATION_STALE_TICKS`] of the newest pose seen,
+/// and fall back to an older one whose poses keep coming if
 /// the newest goes silent (a replacement that died).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LiveGeneration {
@@ -124,18 +125,21 @@ impl LiveGeneration {
             return true;
         };
         let stale = tick > last + GENERATION_STALE_TICKS;
+        // A replacement's first tracking pose may come from a few ticks
+        // back (its step took longer than the set's); it is followed if it is
+        // within the stale window, and the newest tick seen stays the
+        // reference, so the old stream, a few ticks ahead, is not mistaken
+        // for the live one and followed back.
+        let current = tick + GENERATION_STALE_TICKS >= last;
         let take = if p.generation == cur {
             true
         } else if p.generation > cur {
-            p.status() == Ok(LocaliserStatus::Tracking) || stale
+            (p.status() == Ok(LocaliserStatus::Tracking) && current) || stale
         } else {
             stale
         };
         if take {
-            self.current = Some((
-                p.generation,
-                tick.max(if p.generation == cur { last } else { 0 }),
-            ));
+            self.current = Some((p.generation, tick.max(last)));
         }
         take
     }
@@ -357,6 +361,24 @@ mod tests {
         // The old one, still publishing, is ignored now.
         assert!(!live.follow(&pose(1, 12, Tracking)));
         assert!(live.follow(&pose(2, 13, Tracking)));
+    }
+
+    #[test]
+    fn a_replacement_that_tracks_a_few_ticks_behind_is_followed_without_flipping_back() {
+        use LocaliserStatus::*;
+        let mut live = LiveGeneration::new();
+        for t in 2177..=2183 {
+            assert!(live.follow(&pose(1, t, Tracking)));
+        }
+        // Its first tracking step took 6 ms: the pose is of tick 2180.
+        assert!(live.follow(&pose(2, 2180, Tracking)));
+        // The old one's next pose is not a sign that generation 2 died.
+        assert!(!live.follow(&pose(1, 2184, Tracking)));
+        assert!(live.follow(&pose(2, 2184, Tracking)));
+        assert_eq!(live.generation(), Some(2));
+        // One too far behind waits until it has caught up.
+        assert!(!live.follow(&pose(3, 2180, Tracking)));
+        assert!(live.follow(&pose(3, 2183, Tracking)));
     }
 
     #[test]

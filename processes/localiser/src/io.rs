@@ -1,5 +1,6 @@
 //! `pico-localiser` as a process.
 
+use crate::seed::{LiveSeed, Seed};
 use crate::{MapLocaliser, odometry_pose};
 use pico_harness::lockstep::TickGate;
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
@@ -31,9 +32,12 @@ fn odometry_pose2(o: &ConditionedOdometry) -> Pose2 {
 
 /// Runs a map localiser until stopped: one pose per features tick, after the
 /// odometry and the scan of the same tick. `mission/initial-pose` re-seeds it.
+/// With `live_seed` (a hot swap's replacement) it first starts from the
+/// running localiser's pose ([`crate::seed`]).
 pub fn run_map(
     args: &NodeArgs,
     generation: u32,
+    live_seed: bool,
     loc: &mut dyn MapLocaliser,
 ) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::LOCALISER)?;
@@ -42,6 +46,10 @@ pub fn run_map(
     let mut odometry = node.subscribe(&topics::PERCEPTION_ODOMETRY)?;
     let mut initial = node.subscribe(&topics::INITIAL_POSE)?;
     let mut poses = node.publisher(&topics::POSE)?;
+    let mut seeding = match live_seed {
+        true => Some((LiveSeed::new(generation), node.subscribe(&topics::POSE)?)),
+        false => None,
+    };
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut odo_now = Pose2::default();
@@ -69,6 +77,33 @@ pub fn run_map(
         else {
             return Ok(Flow::Wait);
         };
+        if let Some((seed, live)) = seeding.as_mut() {
+            while let Some(p) = live.receive()? {
+                seed.observe(&p);
+            }
+            match seed.decide(tick) {
+                Seed::Wait => return Ok(Flow::Wait),
+                Seed::From(p) => {
+                    tracing::info!(
+                        tick,
+                        from_generation = p.generation,
+                        pose_tick = p.header.tick,
+                        x = p.x_m,
+                        y = p.y_m,
+                        yaw = p.yaw_rad,
+                        "seeded from the live pose"
+                    );
+                    loc.reset(Vec2::new(p.x_m, p.y_m), Some(p.yaw_rad));
+                    loc.odometry_origin(Pose2::new(p.odom_x_m, p.odom_y_m, p.odom_yaw_rad));
+                    // Carried from the pose's tick to this one.
+                    loc.odometry(odo_now);
+                }
+                Seed::Keep => {
+                    tracing::info!(tick, "no live pose to start from; keeps the given seed");
+                }
+            }
+            seeding = None;
+        }
         let before = loc.estimate().1;
         loc.observe(f, s);
         let (p, status, xy_std) = loc.estimate();

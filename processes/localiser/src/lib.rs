@@ -13,6 +13,7 @@
 pub mod corners;
 pub mod io;
 pub mod particles;
+pub mod seed;
 pub mod walls;
 
 use pico_ipc_types::{ConditionedOdometry, ConditionedScan, Features, LocaliserStatus, Pose};

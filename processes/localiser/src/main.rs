@@ -30,6 +30,11 @@ struct Cli {
     /// held: the seed is carried on by the odometry since.
     #[arg(long, value_parser = parse_pose, requires = "initial_pose", allow_hyphen_values = true)]
     initial_odometry: Option<(f64, f64, f64)>,
+    /// A hot swap's replacement: once ready, start from the running
+    /// localiser's newest pose (`world/pose`, an older generation) instead
+    /// of `--initial-pose`, which is kept when none comes within 3 ticks.
+    #[arg(long)]
+    live_seed: bool,
     /// Parameters (TOML; see config/README.md). Defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -111,7 +116,7 @@ fn main() -> ExitCode {
                 loc.odometry_origin(pico_world::Pose2::new(ox, oy, oyaw));
             }
         }
-        pico_localiser::io::run_map(&cli.node, cli.generation, loc.as_mut())?;
+        pico_localiser::io::run_map(&cli.node, cli.generation, cli.live_seed, loc.as_mut())?;
         Ok::<_, ProcessError>(())
     })
 }

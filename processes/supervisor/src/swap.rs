@@ -165,7 +165,10 @@ pub(crate) fn start_swap<R>(
         .map_or("?", |p| pico_ipc_types::localiser_name(p.localiser_id))
         .to_owned();
     let args = with_variant(&w.spec.args, variant);
-    let seeded = view.seeded_args(&args);
+    // Its map model may take seconds to build; it then starts from the live
+    // pose of that moment rather than carry this seed on by odometry.
+    let mut seeded = view.seeded_args(&args);
+    seeded.push("--live-seed".into());
     let generation = view.max_generation + 1;
     let child = command(&w.spec, &w.path, &seeded)
         .spawn()
