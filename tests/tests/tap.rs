@@ -290,10 +290,12 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
             "{service}: {out}"
         );
     }
-    // There was no localiser: its poses are replayed but not compared.
+    // There was no localiser: its poses are replayed but not compared, and
+    // awaited all the same, one per feature set.
     let (recorded, replayed, _, different, _) = compared(&r, "world/pose");
     assert_eq!((recorded, different), (0, 0), "{out}");
-    assert!(replayed > 20, "{out}");
+    assert_eq!(replayed, compared(&r, "detection/features").1, "{out}");
+    assert_eq!(r["late_ticks"], 0, "{out}");
 
     // In real time at 4× the robot's pace.
     let report = dir.join("realtime.json");

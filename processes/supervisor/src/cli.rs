@@ -249,7 +249,8 @@ pub enum TapCmd {
         /// Services the set publishes: compared, not replayed.
         #[arg(long, value_delimiter = ',')]
         live: Vec<String>,
-        /// Lockstep: the service whose answer to a tick releases the next.
+        /// Lockstep: the service whose answer to a tick releases the next,
+        /// with those the recording holds samples of.
         #[arg(long = "await", default_value = "world/pose")]
         await_service: String,
         /// Real time at this multiple of the recorded pace.

@@ -135,8 +135,9 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         heartbeat_ms: 200,
         supervisor_pid: None,
     };
-    let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
+    // Before the node: a tap that finds the supervisor finds the note too.
     launch.about.write(&instance);
+    let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
     let mut beats = node.subscribe(&topics::HEARTBEAT)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;
     let mut poses = node.subscribe(&topics::POSE)?;

@@ -5,8 +5,8 @@
 //!
 //! In lockstep, tick k goes out in the order it was made: first the base's
 //! samples (scan, odometry, truth), then — once every live service the
-//! recording holds a sample of tick k from has answered it (or, when it holds
-//! none, the awaited one, `world/pose`) — the recorded samples of the stages
+//! recording holds a sample of tick k from, and the awaited one (`world/pose`,
+//! the set's last stage), have answered it — the recorded samples of the stages
 //! after them (mission, planner, drive), which the live workers may read
 //! (`mission/initial-pose`) exactly as they did in the recorded run. With
 //! `--speed X` every sample goes out at its robot time (header stamp) since the
@@ -326,7 +326,9 @@ impl<R: BufRead> Player<R> {
             let mut after = Vec::new();
             let mut based = false;
             // What answers the tick: every live service the recording holds
-            // a sample of it from, else the awaited one.
+            // a sample of it from, and the awaited one (the last stage: a
+            // recording of perception alone still waits for the localiser,
+            // which would otherwise fall behind or join late).
             let mut need = Vec::new();
             for item in items {
                 match self.roles[item.service] {
@@ -348,8 +350,10 @@ impl<R: BufRead> Player<R> {
                 // A tick of the base: the live stages answer it.
                 self.report.ticks += 1;
                 self.last_tick = tick;
-                if need.is_empty() {
-                    need.extend(self.awaited);
+                if let Some(a) = self.awaited
+                    && !need.contains(&a)
+                {
+                    need.push(a);
                 }
                 self.waiting = Some(InFlight {
                     tick,
