@@ -46,9 +46,10 @@ pub fn run_map(
     let mut odometry = node.subscribe(&topics::PERCEPTION_ODOMETRY)?;
     let mut initial = node.subscribe(&topics::INITIAL_POSE)?;
     let mut poses = node.publisher(&topics::POSE)?;
-    let mut seeding = match live_seed {
-        true => Some((LiveSeed::new(generation), node.subscribe(&topics::POSE)?)),
-        false => None,
+    let mut seeding = if live_seed {
+        Some((LiveSeed::new(generation), node.subscribe(&topics::POSE)?))
+    } else {
+        None
     };
     let clock = node.clock();
     let mut gate = TickGate::new();
