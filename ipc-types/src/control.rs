@@ -62,6 +62,35 @@ impl DriveTarget {
         }
     }
 
+    /// Drive to the map-frame point (`x_m`, `y_m`) at up to `max_speed_mps`
+    /// (0: drive's default), with the potential field on.
+    pub fn go_to(x_m: f64, y_m: f64, max_speed_mps: f32) -> Self {
+        Self {
+            x_m,
+            y_m,
+            max_speed_mps,
+            ..Self::with_mode(DriveMode::GoTo)
+        }
+    }
+
+    /// Rotate in place to the map-frame heading `yaw_rad`.
+    pub fn face(yaw_rad: f64) -> Self {
+        Self {
+            yaw_rad,
+            ..Self::with_mode(DriveMode::Face)
+        }
+    }
+
+    /// Hold a robot-frame velocity.
+    pub fn velocity(vx_mps: f32, vy_mps: f32, wz_radps: f32) -> Self {
+        Self {
+            vx_mps,
+            vy_mps,
+            wz_radps,
+            ..Self::with_mode(DriveMode::Velocity)
+        }
+    }
+
     /// The mode, or `BadEnum`.
     pub fn mode(&self) -> Result<DriveMode, Invalid> {
         DriveMode::from_raw(self.mode_raw).ok_or(Invalid::BadEnum("drive mode"))

@@ -133,28 +133,6 @@ fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
     (a.0 - b.0).hypot(a.1 - b.1)
 }
 
-fn velocity(vx: f32, vy: f32, wz: f32) -> DriveTarget {
-    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-    t.vx_mps = vx;
-    t.vy_mps = vy;
-    t.wz_radps = wz;
-    t
-}
-
-fn goto(x: f64, y: f64, speed: f32) -> DriveTarget {
-    let mut t = DriveTarget::with_mode(DriveMode::GoTo);
-    t.x_m = x;
-    t.y_m = y;
-    t.max_speed_mps = speed;
-    t
-}
-
-fn face(yaw: f64) -> DriveTarget {
-    let mut t = DriveTarget::with_mode(DriveMode::Face);
-    t.yaw_rad = yaw;
-    t
-}
-
 impl EscapeMission {
     /// The chart at its start.
     pub fn new(cfg: EscapeConfig) -> Self {
@@ -261,7 +239,7 @@ impl EscapeMission {
                         .go(State::FindWall, "a full turn showed no doorway", t_s);
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {
-                    velocity(0.0, 0.0, cfg.scan_turn_radps)
+                    DriveTarget::velocity(0.0, 0.0, cfg.scan_turn_radps)
                 }
             }
             State::ToDoor => {
@@ -285,13 +263,13 @@ impl EscapeMission {
                         .go(State::Through, "in front of the doorway", t_s);
                     self.passage = Some((m, n));
                     self.goal_yaw = n.1.atan2(n.0);
-                    face(self.goal_yaw)
+                    DriveTarget::face(self.goal_yaw)
                 } else if self.chart.in_state_s(t_s) > 40.0 {
                     self.chart
                         .go(State::FindWall, "the doorway could not be reached", t_s);
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {
-                    goto(a.0, a.1, 0.5)
+                    DriveTarget::go_to(a.0, a.1, 0.5)
                 }
             }
             State::Through => {
@@ -331,9 +309,9 @@ impl EscapeMission {
                         "a wall ahead: turning to keep it on the right",
                         t_s,
                     );
-                    face(self.goal_yaw)
+                    DriveTarget::face(self.goal_yaw)
                 } else {
-                    velocity(cfg.follow_speed_mps, 0.0, 0.0)
+                    DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0)
                 }
             }
             State::AlignWall | State::Corner => {
@@ -341,7 +319,7 @@ impl EscapeMission {
                     self.chart
                         .go(State::Follow, "the wall is on the right", t_s);
                 }
-                face(self.goal_yaw)
+                DriveTarget::face(self.goal_yaw)
             }
             State::Follow => self.follow(pose, scan, front, t_s),
             State::PastPost => {
@@ -352,9 +330,9 @@ impl EscapeMission {
                         "past the door post: turning right into the opening",
                         t_s,
                     );
-                    face(self.goal_yaw)
+                    DriveTarget::face(self.goal_yaw)
                 } else {
-                    velocity(cfg.follow_speed_mps, 0.0, 0.0)
+                    DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0)
                 }
             }
             State::IntoGap => {
@@ -370,7 +348,7 @@ impl EscapeMission {
                         t_s,
                     );
                 }
-                face(self.goal_yaw)
+                DriveTarget::face(self.goal_yaw)
             }
         };
         Output { target }
@@ -406,7 +384,7 @@ impl EscapeMission {
         } else {
             0.0
         };
-        velocity(vx, vy, wz)
+        DriveTarget::velocity(vx, vy, wz)
     }
 
     fn follow(&mut self, pose: &Pose, scan: &ConditionedScan, front: f32, t_s: f64) -> DriveTarget {
@@ -416,11 +394,11 @@ impl EscapeMission {
             self.goal_yaw = wrap_angle(pose.yaw_rad + FRAC_PI_2);
             self.chart
                 .go(State::Corner, "something ahead: turning left", t_s);
-            return face(self.goal_yaw);
+            return DriveTarget::face(self.goal_yaw);
         }
         let blind = dist((pose.x_m, pose.y_m), self.mark) < self.blind_m;
         if right > cfg.opening_m && blind {
-            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
         }
         if right > cfg.opening_m {
             self.open_ticks += 1;
@@ -430,12 +408,12 @@ impl EscapeMission {
                     .go(State::PastPost, "an opening on the right", t_s);
             }
             // The wall has ended: straight on, no steering towards the opening.
-            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
         }
         self.open_ticks = 0;
         if right > cfg.follow_distance_m + 0.3 {
             // The wall recedes (an opening begins): hold the course.
-            return velocity(cfg.follow_speed_mps, 0.0, 0.0);
+            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
         }
         // Parallel to the wall: the line through the right wall ahead and behind.
         let wz = match (point_towards(scan, -1.2), point_towards(scan, -1.9)) {
@@ -451,6 +429,6 @@ impl EscapeMission {
             0.0
         };
         let vy = (-1.2 * err).clamp(-0.15, 0.15);
-        velocity(cfg.follow_speed_mps, vy, wz)
+        DriveTarget::velocity(cfg.follow_speed_mps, vy, wz)
     }
 }

@@ -53,3 +53,72 @@ pub fn obstructed(
         .filter(|&(along, across)| along > from_m && along < reach && across < half_width_m)
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
+
+/// The bearing (robot frame, rad) of the most open of 20 sectors over the
+/// LRF's ±2 rad: the one whose nearest return is farthest, a sector without
+/// returns being open; among equals the one nearest straight ahead.
+pub fn most_open_bearing(scan: &ConditionedScan) -> f64 {
+    const SECTORS: usize = 20;
+    const HALF_FOV: f64 = 2.0;
+    let mut nearest = [f32::INFINITY; SECTORS];
+    for b in scan.beams() {
+        let a = f64::from(b.y_m).atan2(f64::from(b.x_m));
+        let k = ((a + HALF_FOV) / (2.0 * HALF_FOV) * SECTORS as f64).floor();
+        if (0.0..SECTORS as f64).contains(&k) {
+            nearest[k as usize] = nearest[k as usize].min(b.range_m);
+        }
+    }
+    (0..SECTORS)
+        .map(|k| {
+            (
+                k,
+                -HALF_FOV + (k as f64 + 0.5) * 2.0 * HALF_FOV / SECTORS as f64,
+            )
+        })
+        .max_by(|a, b| {
+            nearest[a.0]
+                .total_cmp(&nearest[b.0])
+                .then(b.1.abs().total_cmp(&a.1.abs()))
+        })
+        .map_or(0.0, |(_, angle)| angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pico_ipc_types::{Beam, Header};
+
+    /// Returns at `range(bearing)` every 0.01 rad over ±2 rad.
+    fn scan(range: impl Fn(f32) -> Option<f32>) -> Box<ConditionedScan> {
+        let mut s = Box::new(ConditionedScan::new(Header::default()));
+        for k in 0..400u32 {
+            let a = -2.0 + k as f32 * 0.01;
+            if let Some(r) = range(a) {
+                s.push(Beam {
+                    x_m: r * a.cos(),
+                    y_m: r * a.sin(),
+                    range_m: r,
+                    index: k,
+                });
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn the_most_open_bearing_is_the_sector_whose_nearest_return_is_farthest() {
+        // A wall at 0.5 m all round but for 2 m at 1.0-1.2 rad (to the left).
+        let s = scan(|a| Some(if (1.0..1.2).contains(&a) { 2.0 } else { 0.5 }));
+        assert!(
+            (most_open_bearing(&s) - 1.1).abs() < 1e-9,
+            "{}",
+            most_open_bearing(&s)
+        );
+        // A sector without returns is the most open.
+        let s = scan(|a| (!(-1.6..-1.4).contains(&a)).then_some(3.0));
+        assert!((most_open_bearing(&s) + 1.5).abs() < 1e-9);
+        // All alike: straight ahead (the two sectors beside 0, the right one first).
+        let s = scan(|_| Some(1.0));
+        assert!(most_open_bearing(&s).abs() <= 0.1 + 1e-9);
+    }
+}

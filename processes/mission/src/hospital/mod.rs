@@ -11,75 +11,15 @@
 //! visited.
 
 use crate::chart::Chart;
-use crate::scan::obstructed;
+use crate::scan::{most_open_bearing, obstructed};
 use pico_ipc_types::{
     ConditionedScan, DriveMode, DriveTarget, LocaliserStatus, MAX_BLOCKED, MissionEvent,
     MissionGoal, MissionState, Pose, Route, RouteStatus,
 };
 use pico_world::{Map, PointMap, Vec2, wrap_angle};
-use serde::Deserialize;
 
-/// The hospital chart's parameters (`[hospital]` in `config/mission.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
-pub struct HospitalConfig {
-    /// Standing still this long while the localiser initialises, PICO turns.
-    pub localise_wait_s: f64,
-    /// Turn rate while localising, rad/s.
-    pub localise_turn_radps: f32,
-    /// A path point closer than this is reached, m.
-    pub waypoint_tolerance_m: f64,
-    /// A next point farther off the heading than this is turned to first, rad.
-    pub rotate_first_rad: f64,
-    /// Cruising speed between points, m/s.
-    pub cruise_mps: f32,
-    /// PICO stops this far in front of a cabinet's front (its region is 0.4 m deep), m.
-    pub stand_off_m: f64,
-    /// PICO turns to face a cabinet this far in front of it, then docks, m.
-    pub pre_stand_m: f64,
-    /// Docking speed, m/s.
-    pub approach_mps: f32,
-    /// Facing a cabinet within this, PICO announces its arrival, rad.
-    pub face_tolerance_rad: f64,
-    /// How long PICO stays at a cabinet after announcing, s.
-    pub announce_s: f64,
-    /// How far PICO backs away from a cabinet, m.
-    pub back_off_m: f64,
-    /// Something on the way closer than this ahead blocks it, m.
-    pub blocked_look_m: f32,
-    /// Half-width of the way PICO needs, m.
-    pub blocked_half_width_m: f32,
-    /// A way blocked this long is reported blocked (well under the 30 s rule), s.
-    pub blocked_wait_s: f64,
-    /// No progress towards a point for this long counts as blocked, s.
-    pub no_progress_s: f64,
-    /// Standing still this long (outside announcing), PICO turns to the most
-    /// open direction and moves a little, then plans again, s.
-    pub unstick_after_s: f64,
-}
-
-impl Default for HospitalConfig {
-    fn default() -> Self {
-        Self {
-            localise_wait_s: 1.0,
-            localise_turn_radps: 0.5,
-            waypoint_tolerance_m: 0.12,
-            rotate_first_rad: 0.5,
-            cruise_mps: 0.45,
-            stand_off_m: 0.27,
-            pre_stand_m: 0.6,
-            approach_mps: 0.15,
-            face_tolerance_rad: 0.04,
-            announce_s: 1.0,
-            back_off_m: 0.25,
-            blocked_look_m: 0.6,
-            blocked_half_width_m: 0.22,
-            blocked_wait_s: 4.0,
-            no_progress_s: 8.0,
-            unstick_after_s: 12.0,
-        }
-    }
-}
+mod config;
+pub use config::HospitalConfig;
 
 /// The states of the hospital chart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -250,31 +190,6 @@ impl HospitalMission {
         &self.blocked
     }
 
-    fn target(mode: DriveMode) -> DriveTarget {
-        DriveTarget::with_mode(mode)
-    }
-
-    fn goto(p: Vec2, speed: f32, avoid: bool) -> DriveTarget {
-        let mut t = Self::target(DriveMode::GoTo);
-        t.x_m = p.x;
-        t.y_m = p.y;
-        t.max_speed_mps = speed;
-        t.avoid = u32::from(avoid);
-        t
-    }
-
-    fn face(yaw: f64) -> DriveTarget {
-        let mut t = Self::target(DriveMode::Face);
-        t.yaw_rad = yaw;
-        t
-    }
-
-    fn turn(wz: f32) -> DriveTarget {
-        let mut t = Self::target(DriveMode::Velocity);
-        t.wz_radps = wz;
-        t
-    }
-
     /// Asks the planner for a route to the current cabinet from `from`.
     fn request_route(&mut self, from: Option<usize>) {
         self.request += 1;
@@ -346,18 +261,18 @@ impl HospitalMission {
                 if status == LocaliserStatus::Tracking {
                     self.at_point = None;
                     self.plan("the localiser tracks the pose", now);
-                    Self::target(DriveMode::Idle)
+                    DriveTarget::with_mode(DriveMode::Idle)
                 } else if self.chart.in_state_s(now) > self.cfg.localise_wait_s {
-                    Self::turn(self.cfg.localise_turn_radps)
+                    DriveTarget::velocity(0.0, 0.0, self.cfg.localise_turn_radps)
                 } else {
-                    Self::target(DriveMode::Halt)
+                    DriveTarget::with_mode(DriveMode::Halt)
                 }
             }
             State::Plan => self.on_plan(route, pose, now),
             State::Rotate => {
                 let Some((_, wp)) = self.waypoint() else {
                     self.plan("the route ended", now);
-                    return self.output(Self::target(DriveMode::Idle), None);
+                    return self.output(DriveTarget::with_mode(DriveMode::Idle), None);
                 };
                 let d = wp - here;
                 let bearing = d.y.atan2(d.x);
@@ -365,7 +280,7 @@ impl HospitalMission {
                     self.start_leg(now);
                     self.chart.go(State::Drive, "facing the next point", now);
                 }
-                Self::face(bearing)
+                DriveTarget::face(bearing)
             }
             State::Drive => self.on_drive(pose, scan, here, now),
             State::Wait => self.on_wait(pose, scan, here, now),
@@ -378,13 +293,13 @@ impl HospitalMission {
                     let c = self.cabinets[self.visiting];
                     self.chart
                         .go(State::FaceCabinet, &format!("before cabinet {c}"), now);
-                    Self::face(stand.facing)
+                    DriveTarget::face(stand.facing)
                 } else if stuck {
                     self.wait(State::Approach, "no progress towards the cabinet", now)
                 } else if self.blocked_ahead(pose, scan, stand.pre).is_some() {
                     self.wait(State::Approach, "the way to the cabinet is blocked", now)
                 } else {
-                    Self::goto(stand.pre, self.cfg.cruise_mps, true)
+                    go_to(stand.pre, self.cfg.cruise_mps, true)
                 }
             }
             State::FaceCabinet => {
@@ -395,7 +310,7 @@ impl HospitalMission {
                     self.chart
                         .go(State::Dock, &format!("facing cabinet {c}"), now);
                 }
-                Self::face(stand.facing)
+                DriveTarget::face(stand.facing)
             }
             State::Dock => {
                 // Straight in, facing the cabinet, without the field.
@@ -415,9 +330,9 @@ impl HospitalMission {
                     snapshot = Some(c);
                     self.chart
                         .go(State::Announce, &format!("in front of cabinet {c}"), now);
-                    Self::target(DriveMode::Idle)
+                    DriveTarget::with_mode(DriveMode::Idle)
                 } else if there {
-                    Self::face(stand.facing)
+                    DriveTarget::face(stand.facing)
                 } else if stuck {
                     self.back_from = here;
                     self.chart.go(
@@ -425,9 +340,9 @@ impl HospitalMission {
                         "cannot reach the cabinet's front; backing off to retry",
                         now,
                     );
-                    Self::target(DriveMode::Halt)
+                    DriveTarget::with_mode(DriveMode::Halt)
                 } else {
-                    Self::goto(stand.point, self.cfg.approach_mps, false)
+                    go_to(stand.point, self.cfg.approach_mps, false)
                 }
             }
             State::Announce => {
@@ -437,7 +352,7 @@ impl HospitalMission {
                     self.visited_last = true;
                     self.chart.go(State::BackOff, "announced the arrival", now);
                 }
-                Self::target(DriveMode::Idle)
+                DriveTarget::with_mode(DriveMode::Idle)
             }
             State::BackOff => {
                 if here.dist(self.back_from) >= self.cfg.back_off_m
@@ -445,7 +360,7 @@ impl HospitalMission {
                 {
                     self.after_back_off(now)
                 } else {
-                    let mut t = Self::target(DriveMode::Velocity);
+                    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
                     t.vx_mps = -0.15;
                     t
                 }
@@ -455,18 +370,18 @@ impl HospitalMission {
                     self.still = (here, pose.yaw_rad, now);
                     self.at_point = None;
                     self.plan("moved clear", now);
-                    Self::target(DriveMode::Idle)
+                    DriveTarget::with_mode(DriveMode::Idle)
                 } else if wrap_angle(self.unstick_yaw - pose.yaw_rad).abs() > 0.15
                     && self.chart.in_state_s(now) < 2.5
                 {
-                    Self::face(self.unstick_yaw)
+                    DriveTarget::face(self.unstick_yaw)
                 } else {
-                    let mut t = Self::target(DriveMode::Velocity);
+                    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
                     t.vx_mps = 0.15;
                     t
                 }
             }
-            State::Done | State::GaveUp => Self::target(DriveMode::Idle),
+            State::Done | State::GaveUp => DriveTarget::with_mode(DriveMode::Idle),
         };
         self.output(target, snapshot)
     }
@@ -484,13 +399,13 @@ impl HospitalMission {
                     0,
                     "every cabinet visited",
                 ));
-                return Self::target(DriveMode::Idle);
+                return DriveTarget::with_mode(DriveMode::Idle);
             }
         } else {
             self.at_point = None;
         }
         self.plan("backed off from the cabinet", now);
-        Self::target(DriveMode::Idle)
+        DriveTarget::with_mode(DriveMode::Idle)
     }
 
     fn output(&self, target: DriveTarget, snapshot: Option<u32>) -> Output {
@@ -523,7 +438,7 @@ impl HospitalMission {
     fn on_plan(&mut self, route: Option<&Route>, pose: &Pose, now: f64) -> DriveTarget {
         let here = Vec2::new(pose.x_m, pose.y_m);
         let Some(r) = route.filter(|r| r.request == self.request) else {
-            return Self::target(DriveMode::Halt);
+            return DriveTarget::with_mode(DriveMode::Halt);
         };
         match r.status() {
             Ok(RouteStatus::Found) => {
@@ -552,7 +467,7 @@ impl HospitalMission {
                     r.length_m
                 );
                 self.next_leg(pose, &why, now);
-                Self::target(DriveMode::Idle)
+                DriveTarget::with_mode(DriveMode::Idle)
             }
             _ => {
                 self.unreachable += 1;
@@ -569,7 +484,7 @@ impl HospitalMission {
                     self.chart
                         .say("every way is blocked; trying them all again");
                 }
-                Self::target(DriveMode::Halt)
+                DriveTarget::with_mode(DriveMode::Halt)
             }
         }
     }
@@ -600,14 +515,14 @@ impl HospitalMission {
     ) -> DriveTarget {
         let Some((id, wp)) = self.waypoint() else {
             self.plan("the route ended", now);
-            return Self::target(DriveMode::Idle);
+            return DriveTarget::with_mode(DriveMode::Idle);
         };
         let dist = here.dist(wp);
         if dist < self.cfg.waypoint_tolerance_m {
             self.at_point = Some(id);
             self.next += 1;
             self.next_leg(pose, &format!("reached point {id}"), now);
-            return Self::goto(wp, self.cfg.cruise_mps, true);
+            return go_to(wp, self.cfg.cruise_mps, true);
         }
         if let Some((along, across)) = self.blocked_ahead(pose, scan, wp) {
             let why = format!(
@@ -622,7 +537,7 @@ impl HospitalMission {
                 now,
             );
         }
-        Self::goto(wp, self.cfg.cruise_mps, true)
+        go_to(wp, self.cfg.cruise_mps, true)
     }
 
     /// Where the current leg goes: the next path point, or on the cabinet's
@@ -647,14 +562,14 @@ impl HospitalMission {
     ) -> DriveTarget {
         let Some((id, goal)) = self.leg_goal() else {
             self.plan("the route ended", now);
-            return Self::target(DriveMode::Idle);
+            return DriveTarget::with_mode(DriveMode::Idle);
         };
         if self.blocked_ahead(pose, scan, goal).is_none() {
             let since = *self.clear_since_s.get_or_insert(now);
             if now - since > 0.5 {
                 self.start_leg(now);
                 self.chart.go(self.resume, "the way is clear again", now);
-                return Self::target(DriveMode::Halt);
+                return DriveTarget::with_mode(DriveMode::Halt);
             }
         } else {
             self.clear_since_s = None;
@@ -674,7 +589,7 @@ impl HospitalMission {
                     &format!("the way to point {id} stays blocked"),
                     now,
                 );
-                return Self::target(DriveMode::Halt);
+                return DriveTarget::with_mode(DriveMode::Halt);
             }
             if self.blocked.len() < MAX_BLOCKED {
                 self.blocked.push(pair);
@@ -682,7 +597,7 @@ impl HospitalMission {
             self.at_point = Some(from);
             self.plan(&format!("path {from}-{id} is blocked"), now);
         }
-        Self::target(DriveMode::Halt)
+        DriveTarget::with_mode(DriveMode::Halt)
     }
 
     /// Enters Wait from the leg state `from`.
@@ -690,37 +605,13 @@ impl HospitalMission {
         self.resume = from;
         self.clear_since_s = None;
         self.chart.go(State::Wait, why, now);
-        Self::target(DriveMode::Halt)
+        DriveTarget::with_mode(DriveMode::Halt)
     }
 
-    /// Enters Unstick: faces the most open direction the LRF sees (of 20
-    /// sectors over its field of view, the one whose nearest return is
-    /// farthest; a sector without returns is open), then moves a little.
+    /// Enters Unstick: faces the most open direction the LRF sees
+    /// ([`most_open_bearing`]), then moves a little.
     fn begin_unstick(&mut self, pose: &Pose, scan: &ConditionedScan, why: &str, now: f64) {
-        const SECTORS: usize = 20;
-        const HALF_FOV: f64 = 2.0;
-        let mut nearest = [f32::INFINITY; SECTORS];
-        for b in scan.beams() {
-            let a = f64::from(b.y_m).atan2(f64::from(b.x_m));
-            let k = ((a + HALF_FOV) / (2.0 * HALF_FOV) * SECTORS as f64).floor();
-            if (0.0..SECTORS as f64).contains(&k) {
-                nearest[k as usize] = nearest[k as usize].min(b.range_m);
-            }
-        }
-        // The most open sector; among equals the one nearest straight ahead.
-        let best = (0..SECTORS)
-            .map(|k| {
-                (
-                    k,
-                    -HALF_FOV + (k as f64 + 0.5) * 2.0 * HALF_FOV / SECTORS as f64,
-                )
-            })
-            .max_by(|a, b| {
-                nearest[a.0]
-                    .total_cmp(&nearest[b.0])
-                    .then(b.1.abs().total_cmp(&a.1.abs()))
-            })
-            .map_or(0.0, |(_, angle)| angle);
+        let best = most_open_bearing(scan);
         self.unstick_yaw = wrap_angle(pose.yaw_rad + best);
         self.still = (Vec2::new(pose.x_m, pose.y_m), pose.yaw_rad, now);
         self.chart.go(State::Unstick, why, now);
@@ -745,6 +636,14 @@ impl HospitalMission {
     }
 }
 
+/// Drive to `p`, with the potential field on or (the last centimetres to a
+/// cabinet) off.
+fn go_to(p: Vec2, speed: f32, avoid: bool) -> DriveTarget {
+    DriveTarget {
+        avoid: u32::from(avoid),
+        ..DriveTarget::go_to(p.x, p.y, speed)
+    }
+}
+
 #[cfg(test)]
-#[path = "hospital_tests.rs"]
 mod tests;

@@ -1,0 +1,65 @@
+//! The hospital chart's parameters.
+
+use serde::Deserialize;
+
+/// The hospital chart's parameters (`[hospital]` in `config/mission.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct HospitalConfig {
+    /// Standing still this long while the localiser initialises, PICO turns.
+    pub localise_wait_s: f64,
+    /// Turn rate while localising, rad/s.
+    pub localise_turn_radps: f32,
+    /// A path point closer than this is reached, m.
+    pub waypoint_tolerance_m: f64,
+    /// A next point farther off the heading than this is turned to first, rad.
+    pub rotate_first_rad: f64,
+    /// Cruising speed between points, m/s.
+    pub cruise_mps: f32,
+    /// PICO stops this far in front of a cabinet's front (its region is 0.4 m deep), m.
+    pub stand_off_m: f64,
+    /// PICO turns to face a cabinet this far in front of it, then docks, m.
+    pub pre_stand_m: f64,
+    /// Docking speed, m/s.
+    pub approach_mps: f32,
+    /// Facing a cabinet within this, PICO announces its arrival, rad.
+    pub face_tolerance_rad: f64,
+    /// How long PICO stays at a cabinet after announcing, s.
+    pub announce_s: f64,
+    /// How far PICO backs away from a cabinet, m.
+    pub back_off_m: f64,
+    /// Something on the way closer than this ahead blocks it, m.
+    pub blocked_look_m: f32,
+    /// Half-width of the way PICO needs, m.
+    pub blocked_half_width_m: f32,
+    /// A way blocked this long is reported blocked (well under the 30 s rule), s.
+    pub blocked_wait_s: f64,
+    /// No progress towards a point for this long counts as blocked, s.
+    pub no_progress_s: f64,
+    /// Standing still this long (outside announcing), PICO turns to the most
+    /// open direction and moves a little, then plans again, s.
+    pub unstick_after_s: f64,
+}
+
+impl Default for HospitalConfig {
+    fn default() -> Self {
+        Self {
+            localise_wait_s: 1.0,
+            localise_turn_radps: 0.5,
+            waypoint_tolerance_m: 0.12,
+            rotate_first_rad: 0.5,
+            cruise_mps: 0.45,
+            stand_off_m: 0.27,
+            pre_stand_m: 0.6,
+            approach_mps: 0.15,
+            face_tolerance_rad: 0.04,
+            announce_s: 1.0,
+            back_off_m: 0.25,
+            blocked_look_m: 0.6,
+            blocked_half_width_m: 0.22,
+            blocked_wait_s: 4.0,
+            no_progress_s: 8.0,
+            unstick_after_s: 12.0,
+        }
+    }
+}
