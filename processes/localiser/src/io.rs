@@ -55,14 +55,16 @@ pub fn run_map(
     let mut gate = TickGate::new();
     let mut odo_now = Pose2::default();
     node.run(|_wake| {
+        // Odometry runs ahead of (or level with) the features; use each in order.
+        features.refresh()?;
+        scans.refresh()?;
+        // After the features: a re-seed sent at tick k (before the features
+        // of k+1) is in by the time those are, however late this wake-up ran.
         while let Some(i) = initial.receive()? {
             let yaw = (i.yaw_known == 1).then_some(i.yaw_rad);
             tracing::info!(x = i.x_m, y = i.y_m, ?yaw, "re-seeded");
             loc.reset(Vec2::new(i.x_m, i.y_m), yaw);
         }
-        // Odometry runs ahead of (or level with) the features; use each in order.
-        features.refresh()?;
-        scans.refresh()?;
         let want = features.latest().map(|f| f.header.tick);
         let mut odo_tick = odometry.latest().map(|o| o.header.tick);
         while odo_tick.is_none_or(|t| want.is_some_and(|w| t < w)) {

@@ -23,13 +23,16 @@ pub fn run(args: &NodeArgs, pm: &PointMap) -> Result<(), HarnessError> {
     let mut recent: VecDeque<MissionGoal> = VecDeque::new();
     let mut last_answer = None;
     node.run(|_wake| {
-        while let Some(g) = goals.receive()? {
-            recent.push_back(g);
-            if recent.len() > 16 {
-                recent.pop_front();
-            }
-        }
         while let Some(pose) = poses.receive()? {
+            // The goals after the pose: every goal published before it (the
+            // mission's goal of tick k-1 comes before pose k) is in now,
+            // however late this wake-up ran.
+            while let Some(g) = goals.receive()? {
+                recent.push_back(g);
+                if recent.len() > 16 {
+                    recent.pop_front();
+                }
+            }
             if !live.follow(&pose) {
                 continue;
             }
