@@ -96,8 +96,10 @@ pub fn run_map(
                         yaw = p.yaw_rad,
                         "seeded from the live pose"
                     );
-                    loc.reset(Vec2::new(p.x_m, p.y_m), Some(p.yaw_rad));
-                    loc.odometry_origin(Pose2::new(p.odom_x_m, p.odom_y_m, p.odom_yaw_rad));
+                    loc.seed(
+                        Pose2::new(p.x_m, p.y_m, p.yaw_rad),
+                        Some(Pose2::new(p.odom_x_m, p.odom_y_m, p.odom_yaw_rad)),
+                    );
                     // Carried from the pose's tick to this one.
                     loc.odometry(odo_now);
                 }

@@ -43,6 +43,15 @@ pub trait MapLocaliser {
     /// Takes `odometry` as the odometry pose the estimate stands at now (a
     /// seed from another localiser's pose): the next odometry moves it on.
     fn odometry_origin(&mut self, odometry: Pose2);
+    /// Starts tracking from `pose` (a pose another localiser tracked), which
+    /// held at the odometry pose `odometry` if that is known: the next
+    /// odometry carries it on from there.
+    fn seed(&mut self, pose: Pose2, odometry: Option<Pose2>) {
+        self.reset(pose.p, Some(pose.yaw));
+        if let Some(o) = odometry {
+            self.odometry_origin(o);
+        }
+    }
     /// The estimate, its status and its one-sigma position uncertainty.
     fn estimate(&self) -> (Pose2, LocaliserStatus, f64);
 }

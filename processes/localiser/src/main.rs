@@ -111,10 +111,10 @@ fn main() -> ExitCode {
         };
         if let Some((x, y, yaw)) = cli.initial_pose {
             tracing::info!(x, y, yaw, "seeded");
-            loc.reset(pico_world::Vec2::new(x, y), Some(yaw));
-            if let Some((ox, oy, oyaw)) = cli.initial_odometry {
-                loc.odometry_origin(pico_world::Pose2::new(ox, oy, oyaw));
-            }
+            let odometry = cli
+                .initial_odometry
+                .map(|(ox, oy, oyaw)| pico_world::Pose2::new(ox, oy, oyaw));
+            loc.seed(pico_world::Pose2::new(x, y, yaw), odometry);
         }
         pico_localiser::io::run_map(&cli.node, cli.generation, cli.live_seed, loc.as_mut())?;
         Ok::<_, ProcessError>(())

@@ -65,10 +65,15 @@ impl PoseView {
         }
     }
 
+    /// The generation a restarted or replacement localiser gets.
+    pub fn next_generation(&self) -> u32 {
+        self.max_generation + 1
+    }
+
     /// The arguments that start a localiser from `args` seeded with the
     /// newest tracking pose (if any) and the next generation.
     pub fn seeded_args(&self, args: &[String]) -> Vec<String> {
-        let mut out = with_option(args, "--generation", &(self.max_generation + 1).to_string());
+        let mut out = with_option(args, "--generation", &self.next_generation().to_string());
         if let Some(p) = self.tracking {
             out = with_option(
                 &out,
@@ -162,14 +167,14 @@ pub(crate) fn start_swap<R>(
     }
     let from = view
         .latest
-        .map_or("?", |p| pico_ipc_types::localiser_name(p.localiser_id))
+        .map_or("?", |p| localiser_name(p.localiser_id))
         .to_owned();
     let args = with_variant(&w.spec.args, variant);
     // Its map model may take seconds to build; it then starts from the live
     // pose of that moment rather than carry this seed on by odometry.
     let mut seeded = view.seeded_args(&args);
     seeded.push("--live-seed".into());
-    let generation = view.max_generation + 1;
+    let generation = view.next_generation();
     let child = command(&w.spec, &w.path, &seeded)
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", w.path.display()))?;
@@ -184,7 +189,7 @@ pub(crate) fn start_swap<R>(
         from,
         generation,
         child,
-        args: crate::set::with_option(&args, "--generation", &generation.to_string()),
+        args: with_option(&args, "--generation", &generation.to_string()),
         deadline: now + SWAP_DEADLINE,
         reply_to: None,
     })
