@@ -42,11 +42,16 @@ pub enum ConfigError {
 
 /// Reads and parses `path` as `T`.
 pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+    let text = read_capped(path, pico_world::MAX_INPUT_BYTES).map_err(|source| ConfigError::Read {
         path: path.to_owned(),
         source,
     })?;
     parse(path, &text)
+}
+
+/// Reads the regular file `path` (never a FIFO or device), at most `limit` bytes.
+pub fn read_capped(path: &Path, limit: u64) -> std::io::Result<String> {
+    pico_world::read_text(path, limit)
 }
 
 /// Parses `text` (read from `path`, used in messages) as `T`.

@@ -42,11 +42,12 @@ pub mod lockstep;
 pub mod logging;
 mod node;
 mod ports;
+pub mod private;
 mod signals;
 
 pub use args::{ClockMode, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
-pub use instance::{INSTANCES_ROOT, Instance, InstanceError};
+pub use instance::{Instance, InstanceError, InstanceLock, MAX_INSTANCE_LEN};
 pub use node::{Flow, Node, StopReason, Wake};
 pub use ports::{Payload, Publisher, Subscriber};
 pub use signals::StopSignal;

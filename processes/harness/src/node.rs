@@ -62,6 +62,7 @@ impl Node {
     /// cleaning up what dead nodes of the instance left behind.
     pub fn new(args: &NodeArgs, role: u32) -> Result<Self, HarnessError> {
         let instance = Instance::new(&args.instance)?;
+        instance.prepare()?;
         let name = args.worker_name.clone().unwrap_or_else(default_name);
         let stop = StopSignal::install(args.supervisor_pid).map_err(HarnessError::Signals)?;
         crate::logging::quiet_iceoryx2();
@@ -76,6 +77,8 @@ impl Node {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| node_err(format!("{e:?}")))?;
+        // iceoryx2 makes its node-counting segment writable by everyone.
+        instance.restrict_memory();
         let cleaned = node.try_cleanup_dead_nodes();
         if cleaned.cleanups > 0 {
             tracing::info!(

@@ -22,21 +22,23 @@ pub struct About {
 }
 
 impl About {
-    /// Writes it for `instance` (best effort: a tap then just knows less).
+    /// Writes it for `instance`, owner only and never through a link (a
+    /// failure is logged: a tap then just knows less).
     pub fn write(&self, instance: &Instance) {
-        let dir = instance.root_dir();
-        let written = std::fs::create_dir_all(&dir).and_then(|()| {
-            let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-            std::fs::write(dir.join(FILE), json + "\n")
-        });
+        let written = serde_json::to_string_pretty(self)
+            .map_err(|e| e.to_string())
+            .and_then(|json| {
+                instance
+                    .write_file(FILE, (json + "\n").as_bytes())
+                    .map_err(|e| e.to_string())
+            });
         if let Err(e) = written {
-            tracing::warn!(dir = %dir.display(), "cannot note what the set is about: {e}");
+            tracing::warn!("cannot note what the set is about: {e}");
         }
     }
 
     /// What the set running in `instance` is about, if its supervisor said.
     pub fn read(instance: &Instance) -> Option<Self> {
-        let text = std::fs::read_to_string(instance.root_dir().join(FILE)).ok()?;
-        serde_json::from_str(&text).ok()
+        serde_json::from_str(&instance.read_file(FILE)?).ok()
     }
 }

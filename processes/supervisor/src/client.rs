@@ -2,7 +2,7 @@
 
 use crate::supervise::supervisor_alive;
 use iceoryx2::prelude::*;
-use pico_harness::{INSTANCES_ROOT, Instance};
+use pico_harness::Instance;
 use pico_ipc_types::{CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest};
 use std::time::Duration;
 
@@ -12,6 +12,11 @@ pub enum ClientError {
     /// No supervisor runs.
     #[error("no running pico set found{0}")]
     NoneRunning(String),
+    /// The instance belongs to another user.
+    #[error(
+        "instance `{0}` belongs to uid {1}: permission denied (a set can be reached only by the user who started it)"
+    )]
+    Foreign(String, u32),
     /// More than one runs and none was named.
     #[error("several pico sets run ({0}); name one with --instance")]
     Ambiguous(String),
@@ -28,14 +33,7 @@ pub enum ClientError {
 
 /// The instances under which a supervisor is alive.
 pub fn running_instances() -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(INSTANCES_ROOT)
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
+    let mut names = Instance::list();
     names.retain(|n| Instance::new(n).is_ok_and(|i| supervisor_alive(&i)));
     names
 }
@@ -44,18 +42,36 @@ pub fn running_instances() -> Vec<String> {
 pub fn pick_instance(named: Option<&str>) -> Result<Instance, ClientError> {
     if let Some(n) = named {
         let i = Instance::new(n)?;
-        return if supervisor_alive(&i) {
-            Ok(i)
-        } else {
-            Err(ClientError::NoneRunning(format!(" in instance `{n}`")))
-        };
+        if supervisor_alive(&i) {
+            return Ok(i);
+        }
+        if let Some((_, uid)) = Instance::foreign().into_iter().find(|(f, _)| f == n) {
+            return Err(ClientError::Foreign(n.to_owned(), uid));
+        }
+        return Err(ClientError::NoneRunning(format!(" in instance `{n}`")));
     }
     let running = running_instances();
     match running.as_slice() {
-        [] => Err(ClientError::NoneRunning(String::new())),
+        [] => Err(ClientError::NoneRunning(others_hint())),
         [one] => Ok(Instance::new(one)?),
         many => Err(ClientError::Ambiguous(many.join(", "))),
     }
+}
+
+/// What to add when no set of this user runs but other users' sets do.
+fn others_hint() -> String {
+    let foreign = Instance::foreign();
+    if foreign.is_empty() {
+        return String::new();
+    }
+    let list: Vec<String> = foreign
+        .iter()
+        .map(|(n, uid)| format!("`{n}` of uid {uid}"))
+        .collect();
+    format!(
+        " of yours; other users run {} (permission denied: a set can be reached only by the user who started it)",
+        list.join(", ")
+    )
 }
 
 /// Sends one request and waits (at most 3 s) for the reply.

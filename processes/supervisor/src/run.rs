@@ -109,7 +109,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("run-{}", std::process::id()));
-    let instance = Instance::new(&instance_name).map_err(BadInput::from)?;
+    Instance::new(&instance_name).map_err(BadInput::from)?;
     let out_dir = PathBuf::from("out").join(format!("{}-seed{}", scenario.name, scenario.seed));
     let report_path = abs(&req
         .report
@@ -227,9 +227,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         },
         watch_standstill: true,
     };
-    let outcome = supervise(&launch);
-    remove_leftovers(&instance, &outcome);
-    let outcome = outcome?;
+    let outcome = supervise(&launch)?;
     finish(outcome, &sim_report, report_path, picture_path)
 }
 
@@ -277,20 +275,6 @@ fn finish(
         report_path,
         picture_path,
     })
-}
-
-/// Removes what a finished set left in its instance — unless supervision was
-/// refused because another set runs there, whose files must stay.
-pub(crate) fn remove_leftovers(
-    instance: &Instance,
-    outcome: &Result<Outcome, crate::supervise::SuperviseError>,
-) {
-    if !matches!(
-        outcome,
-        Err(crate::supervise::SuperviseError::AlreadyRunning(_))
-    ) {
-        let _ = instance.remove_leftovers();
-    }
 }
 
 /// The worker that records a whole run: `pico tap record` started before
@@ -342,7 +326,7 @@ pub fn up(
 ) -> Result<Outcome, anyhow::Error> {
     let set_path = ProcessSet::find(set_name, config_dir);
     let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
-    let inst = Instance::new(instance).map_err(BadInput::from)?;
+    Instance::new(instance).map_err(BadInput::from)?;
     let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
     let mut vars = ArgVars::default();
@@ -384,7 +368,5 @@ pub fn up(
         about,
         watch_standstill: true,
     };
-    let outcome = supervise(&launch);
-    remove_leftovers(&inst, &outcome);
-    Ok(outcome?)
+    Ok(supervise(&launch)?)
 }

@@ -119,12 +119,32 @@ pub fn supervisor_alive(instance: &pico_harness::Instance) -> bool {
 }
 
 /// Starts the set and supervises it until it stops; returns why.
-#[allow(clippy::too_many_lines)]
+///
+/// The instance is locked for the set's whole life, so a second set can
+/// never run in it at the same time, and what the set leaves there is
+/// removed before the lock is let go.
 pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
     let instance = pico_harness::Instance::new(&launch.instance).map_err(HarnessError::from)?;
+    let lock = instance.lock().map_err(|e| match e {
+        pico_harness::InstanceError::Locked(name) => SuperviseError::AlreadyRunning(name),
+        other => SuperviseError::Harness(other.into()),
+    })?;
     if supervisor_alive(&instance) {
         return Err(SuperviseError::AlreadyRunning(launch.instance.clone()));
     }
+    let outcome = supervise_locked(launch, &instance);
+    if let Err(e) = instance.remove_leftovers() {
+        tracing::warn!(instance = %launch.instance, "cannot remove what the set left: {e}");
+    }
+    drop(lock);
+    outcome
+}
+
+#[allow(clippy::too_many_lines)]
+fn supervise_locked(
+    launch: &Launch,
+    instance: &pico_harness::Instance,
+) -> Result<Outcome, SuperviseError> {
     let child_exited = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGCHLD, Arc::clone(&child_exited))
         .map_err(SuperviseError::Signals)?;
@@ -136,7 +156,7 @@ pub fn supervise(launch: &Launch) -> Result<Outcome, SuperviseError> {
         supervisor_pid: None,
     };
     // Before the node: a tap that finds the supervisor finds the note too.
-    launch.about.write(&instance);
+    launch.about.write(instance);
     let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
     let mut beats = node.subscribe(&topics::HEARTBEAT)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;

@@ -6,6 +6,7 @@
 //! status 2.
 
 pub mod escape;
+pub mod files;
 pub mod geometry;
 pub mod map;
 pub mod noise;
@@ -14,6 +15,7 @@ pub mod scenario;
 pub mod svg;
 
 pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
+pub use files::{MAX_INPUT_BYTES, read_text};
 pub use map::{Cabinet, Map};
 pub use noise::NoiseModel;
 pub use pointmap::PointMap;

@@ -221,7 +221,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("replay-{}", std::process::id()));
-    let instance = Instance::new(&instance_name).map_err(|e| bad(e.to_string()))?;
+    Instance::new(&instance_name).map_err(|e| bad(e.to_string()))?;
     let stem = req
         .file
         .file_stem()
@@ -277,9 +277,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         about,
         watch_standstill: false,
     };
-    let outcome = supervise(&launch);
-    crate::run::remove_leftovers(&instance, &outcome);
-    let outcome = outcome.map_err(|e| TapError::Replay(e.to_string()))?;
+    let outcome = supervise(&launch).map_err(|e| TapError::Replay(e.to_string()))?;
     if !matches!(outcome.cause, StopCause::BaseFinished) {
         return Err(TapError::Replay(format!(
             "the replay did not finish: {:?}",
