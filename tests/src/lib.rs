@@ -9,7 +9,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::Once;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc::{Receiver, channel};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -257,4 +257,71 @@ pub fn run_scenario(scenario: &str, extra: &[&str]) -> RunOutput {
         stdout: out,
         dir,
     }
+}
+
+/// How long the set helpers wait for a set to answer.
+const SET_WATCHDOG: Duration = Duration::from_secs(20);
+
+/// The workspace's `config/`, as a string.
+pub fn config() -> String {
+    workspace().join("config").display().to_string()
+}
+
+/// Starts `pico up SET` in `instance` and waits until `pico status` answers.
+pub fn up(set: &str, instance: &str) -> Proc {
+    let config = config();
+    let p = Proc::start_raw(
+        "pico",
+        &["--config-dir", &config, "up", set, "--instance", instance],
+    );
+    let t0 = Instant::now();
+    while t0.elapsed() < SET_WATCHDOG {
+        let (code, out, _) = pico(&["status", "--instance", instance]);
+        if code == Some(0)
+            && out
+                .lines()
+                .skip(2)
+                .filter(|l| !l.starts_with("localiser:"))
+                .all(|l| l.contains("running"))
+            && out.lines().count() >= 4
+        {
+            return p;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("the set did not come up");
+}
+
+/// `pico status` of `instance`, which must answer.
+pub fn status(instance: &str) -> String {
+    let (code, out, err) = pico(&["status", "--instance", instance]);
+    assert_eq!(code, Some(0), "{err}");
+    out
+}
+
+/// Polls `pico status` until `worker` runs with a pid other than `old`.
+pub fn replaced(instance: &str, worker: &str, old: u32) -> Option<(u32, Duration)> {
+    let t0 = Instant::now();
+    while t0.elapsed() < SET_WATCHDOG {
+        let s = status(instance);
+        if let Some(pid) = worker_pid(&s, worker)
+            && pid != old
+            && s.lines()
+                .any(|l| l.starts_with(worker) && l.contains("running"))
+        {
+            return Some((pid, t0.elapsed()));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+/// `pico stop`, then waits for `pico up` to exit successfully.
+pub fn stop(instance: &str, mut up: Proc) {
+    let (code, _, err) = pico(&["stop", "--instance", instance]);
+    assert_eq!(code, Some(0), "{err}");
+    let status = up
+        .wait(SET_WATCHDOG)
+        .expect("pico up exits after pico stop");
+    assert!(status.success(), "{status:?}");
 }

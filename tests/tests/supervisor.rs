@@ -2,69 +2,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // tests measure wall time to report and bound it
 
-use pico_tests::{Proc, alive, fresh_instance, pico, worker_pid, workspace};
+use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up, worker_pid, workspace};
 use std::time::{Duration, Instant};
 
 const WATCHDOG: Duration = Duration::from_secs(20);
-
-fn config() -> String {
-    workspace().join("config").display().to_string()
-}
-
-/// Starts `pico up SET` in `instance` and waits until `pico status` answers.
-fn up(set: &str, instance: &str) -> Proc {
-    let config = config();
-    let p = Proc::start_raw(
-        "pico",
-        &["--config-dir", &config, "up", set, "--instance", instance],
-    );
-    let t0 = Instant::now();
-    while t0.elapsed() < WATCHDOG {
-        let (code, out, _) = pico(&["status", "--instance", instance]);
-        if code == Some(0)
-            && out
-                .lines()
-                .skip(2)
-                .filter(|l| !l.starts_with("localiser:"))
-                .all(|l| l.contains("running"))
-            && out.lines().count() >= 4
-        {
-            return p;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    panic!("the set did not come up");
-}
-
-fn status(instance: &str) -> String {
-    let (code, out, err) = pico(&["status", "--instance", instance]);
-    assert_eq!(code, Some(0), "{err}");
-    out
-}
-
-/// Polls `pico status` until `worker` runs with a pid other than `old`.
-fn replaced(instance: &str, worker: &str, old: u32) -> Option<(u32, Duration)> {
-    let t0 = Instant::now();
-    while t0.elapsed() < WATCHDOG {
-        let s = status(instance);
-        if let Some(pid) = worker_pid(&s, worker)
-            && pid != old
-            && s.lines()
-                .any(|l| l.starts_with(worker) && l.contains("running"))
-        {
-            return Some((pid, t0.elapsed()));
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    None
-}
-
-fn stop(instance: &str, mut up: Proc) {
-    let (code, _, err) = pico(&["stop", "--instance", instance]);
-    assert_eq!(code, Some(0), "{err}");
-    let status = up.wait(WATCHDOG).expect("pico up exits after pico stop");
-    assert!(status.success(), "{status:?}");
-}
 
 #[test]
 fn a_killed_worker_is_restarted_and_the_set_goes_on() {

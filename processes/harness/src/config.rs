@@ -42,10 +42,11 @@ pub enum ConfigError {
 
 /// Reads and parses `path` as `T`.
 pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
-    let text = read_capped(path, pico_world::MAX_INPUT_BYTES).map_err(|source| ConfigError::Read {
-        path: path.to_owned(),
-        source,
-    })?;
+    let text =
+        read_capped(path, pico_world::MAX_INPUT_BYTES).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
     parse(path, &text)
 }
 

@@ -320,7 +320,11 @@ impl Instance {
     pub fn foreign() -> Vec<(String, u32)> {
         let me = private::euid();
         let mut out: Vec<(String, u32)> = Vec::new();
-        for entry in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+        for entry in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
             let name = entry.file_name().to_string_lossy().into_owned();
             let Some(rest) = name.strip_prefix("pico_") else {
                 continue;
@@ -364,7 +368,10 @@ mod tests {
         assert!(max >= 19, "{max}");
         assert!(Instance::new(&"x".repeat(max)).is_ok());
         let e = Instance::new(&"x".repeat(max + 1)).unwrap_err();
-        assert!(e.to_string().contains(&format!("1 to {max} characters")), "{e}");
+        assert!(
+            e.to_string().contains(&format!("1 to {max} characters")),
+            "{e}"
+        );
     }
 
     #[test]

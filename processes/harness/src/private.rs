@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 pub enum PrivateError {
     /// It is there but not a plain directory of this user's (a link, a file,
     /// another owner, or writable by others).
-    #[error("{path}: {why}; refusing to use it (remove it, or set XDG_RUNTIME_DIR to a directory of yours)")]
+    #[error(
+        "{path}: {why}; refusing to use it (remove it, or set XDG_RUNTIME_DIR to a directory of yours)"
+    )]
     Unsafe {
         /// The directory.
         path: PathBuf,

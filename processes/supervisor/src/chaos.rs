@@ -1,7 +1,8 @@
 //! Fault injection for campaigns (`pico run --chaos SPEC`): at fixed sim-time
 //! intervals the supervisor kills a random worker (SIGKILL), hangs one
-//! (SIGSTOP, so the heartbeat watch must catch it), or hot-swaps the
-//! localiser. Choices come from a generator seeded by the run's seed, so a
+//! (SIGSTOP, so the heartbeat watch must catch it), hot-swaps the
+//! localiser, or kills the base (which restarts the whole set). Times are
+//! the sim time of the whole run, across restarts of the base. Choices come from a generator seeded by the run's seed, so a
 //! lockstep run with chaos is repeatable in what it does and when.
 
 use crate::set::WorkerSpec;
@@ -20,6 +21,8 @@ pub enum ChaosKind {
     Hang,
     /// Hot-swap the localiser (alternating variants).
     Swap,
+    /// SIGKILL the base, which restarts the whole set.
+    KillBase,
 }
 
 /// One kind of fault and how often, in sim seconds.
@@ -27,11 +30,12 @@ pub enum ChaosKind {
 pub struct ChaosRule {
     /// The fault.
     pub kind: ChaosKind,
-    /// Its period, sim seconds.
+    /// Its period, sim seconds (infinite for a fault done once, `at=`).
     pub every_s: f64,
 }
 
-/// A chaos schedule: `kill:every=20s,hang:every=45s,swap:every=30s`.
+/// A chaos schedule: `kill:every=20s,hang:every=45s,swap:every=30s`; a
+/// fault done once is `kill-base:at=12s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chaos {
     rules: Vec<(ChaosRule, f64)>,
@@ -48,29 +52,34 @@ impl Chaos {
                 "kill" => ChaosKind::Kill,
                 "hang" => ChaosKind::Hang,
                 "swap" => ChaosKind::Swap,
+                "kill-base" => ChaosKind::KillBase,
                 other => {
                     return Err(format!(
-                        "--chaos: unknown fault `{other}`: expected kill, hang or swap"
+                        "--chaos: unknown fault `{other}`: expected kill, hang, swap or kill-base"
                     ));
                 }
             };
-            let every = opts.strip_prefix("every=").ok_or_else(|| {
-                format!(
-                    "--chaos: `{part}`: expected {kind_s}:every=<seconds>s",
-                    kind_s = part.split(':').next().unwrap_or("kill")
-                )
-            })?;
+            let (once, every) = match (opts.strip_prefix("every="), opts.strip_prefix("at=")) {
+                (Some(every), _) => (false, every),
+                (None, Some(at)) => (true, at),
+                (None, None) => {
+                    return Err(format!(
+                        "--chaos: `{part}`: expected {kind_s}:every=<seconds>s or {kind_s}:at=<seconds>s",
+                        kind_s = part.split(':').next().unwrap_or("kill")
+                    ));
+                }
+            };
             let secs: f64 = every
                 .trim_end_matches('s')
                 .parse()
                 .map_err(|e| format!("--chaos: `{every}`: {e}; expected seconds, e.g. 20s"))?;
-            if !(secs.is_finite() && secs >= 1.0) {
-                return Err(format!("--chaos: `{every}`: expected at least 1 s"));
+            if !(secs.is_finite() && (1.0..=86_400.0).contains(&secs)) {
+                return Err(format!("--chaos: `{every}`: expected 1 to 86400 s"));
             }
             rules.push((
                 ChaosRule {
                     kind,
-                    every_s: secs,
+                    every_s: if once { f64::INFINITY } else { secs },
                 },
                 secs,
             ));
@@ -142,6 +151,16 @@ pub(crate) fn inject<R>(
                 format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
             }
         }
+        ChaosKind::KillBase => match workers.iter().find(|w| w.spec.base) {
+            Some(w) => match w.pid() {
+                Some(pid) => {
+                    send(libc::SIGKILL, pid);
+                    format!("killed the base `{}` (pid {pid})", w.spec.name)
+                }
+                None => "the base is not running".into(),
+            },
+            None => "the set has no base".into(),
+        },
         ChaosKind::Swap => {
             if swapping.is_some() {
                 return "swap skipped: one is under way".into();
@@ -182,12 +201,22 @@ mod tests {
     }
 
     #[test]
+    fn a_fault_at_a_time_happens_once() {
+        let mut c = Chaos::parse("kill-base:at=12s", 1).unwrap();
+        assert!(c.due(11.0).is_empty());
+        assert_eq!(c.due(12.5), vec![ChaosKind::KillBase]);
+        assert!(c.due(1e9).is_empty());
+    }
+
+    #[test]
     fn bad_specs_say_what_was_expected() {
         for (spec, want) in [
             ("explode:every=3s", "unknown fault"),
             ("kill", "every="),
             ("kill:every=xs", "expected seconds"),
-            ("kill:every=0.5s", "at least 1 s"),
+            ("kill:every=0.5s", "1 to 86400 s"),
+            ("kill:every=1e308s", "1 to 86400 s"),
+            ("kill-base:at=NaNs", "1 to 86400 s"),
             ("", "at least one fault"),
         ] {
             let e = Chaos::parse(spec, 1).unwrap_err();

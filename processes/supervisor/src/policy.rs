@@ -13,13 +13,20 @@ pub enum Exit {
     Normal,
     /// A non-zero status or a signal.
     Abnormal,
+    /// Status 2: the worker refused its configuration or an input file,
+    /// which a restart would not change.
+    BadInput,
 }
 
-/// Whether a worker that ended so is restarted under `policy`.
+/// Whether a worker that ended so is restarted under `policy` (one that
+/// refused its input never is).
 pub fn restarts(policy: Restart, exit: Exit) -> bool {
+    if exit == Exit::BadInput {
+        return false;
+    }
     match policy {
         Restart::Permanent => true,
-        Restart::Transient => exit == Exit::Abnormal,
+        Restart::Transient => exit != Exit::Normal,
         Restart::Temporary => false,
     }
 }
@@ -147,6 +154,62 @@ impl StandstillWatch {
     }
 }
 
+/// Watches that odometry keeps coming at all (wall time): a base that is
+/// alive but sends nothing leaves the robot unwatched, which is judged as
+/// standing still.
+#[derive(Debug, Clone)]
+pub struct SilenceWatch {
+    warn: Duration,
+    escalate: Duration,
+    last: Option<Instant>,
+    warned: bool,
+    escalated: bool,
+}
+
+impl SilenceWatch {
+    /// Warn after `warn`, escalate after `escalate` without odometry.
+    pub fn new(warn: Duration, escalate: Duration) -> Self {
+        Self {
+            warn,
+            escalate,
+            last: None,
+            warned: false,
+            escalated: false,
+        }
+    }
+
+    /// Odometry arrived at `now`; `Cleared` when it had been missed.
+    pub fn arrived(&mut self, now: Instant) -> Option<Stall> {
+        self.last = Some(now);
+        let was = self.warned;
+        self.warned = false;
+        self.escalated = false;
+        was.then_some(Stall::Cleared)
+    }
+
+    /// Starts the watch afresh (the set restarted): silence counts from `now`.
+    pub fn restart(&mut self, now: Instant) {
+        self.last = Some(now);
+        self.warned = false;
+        self.escalated = false;
+    }
+
+    /// What the silence up to `now` amounts to, once per threshold.
+    pub fn check(&mut self, now: Instant) -> Option<Stall> {
+        let silent = now.saturating_duration_since(self.last?);
+        if silent >= self.escalate && !self.escalated {
+            self.escalated = true;
+            self.warned = true;
+            return Some(Stall::Escalate(silent.as_secs_f64()));
+        }
+        if silent >= self.warn && !self.warned {
+            self.warned = true;
+            return Some(Stall::Warn(silent.as_secs_f64()));
+        }
+        None
+    }
+}
+
 /// Whether a worker's outputs went stale: it handled no new tick for longer
 /// than `limit` (wall time) while the base went on; a worker that never
 /// published per-tick data is not judged.
@@ -165,6 +228,34 @@ mod tests {
         assert!(restarts(Restart::Transient, Exit::Abnormal));
         assert!(!restarts(Restart::Transient, Exit::Normal));
         assert!(!restarts(Restart::Temporary, Exit::Abnormal));
+    }
+
+    #[test]
+    fn a_worker_that_refused_its_input_is_never_restarted() {
+        for policy in [Restart::Permanent, Restart::Transient, Restart::Temporary] {
+            assert!(!restarts(policy, Exit::BadInput), "{policy:?}");
+        }
+    }
+
+    #[test]
+    fn silent_odometry_warns_escalates_once_and_clears() {
+        let t0 = Instant::now();
+        let s = Duration::from_secs;
+        let mut w = SilenceWatch::new(s(15), s(20));
+        assert_eq!(
+            w.check(t0 + s(100)),
+            None,
+            "nothing is judged before the first odometry"
+        );
+        assert_eq!(w.arrived(t0), None);
+        assert_eq!(w.check(t0 + s(14)), None);
+        assert!(matches!(w.check(t0 + s(15)), Some(Stall::Warn(_))));
+        assert_eq!(w.check(t0 + s(16)), None);
+        assert!(matches!(w.check(t0 + s(20)), Some(Stall::Escalate(x)) if x >= 20.0));
+        assert_eq!(w.check(t0 + s(25)), None);
+        assert_eq!(w.arrived(t0 + s(26)), Some(Stall::Cleared));
+        w.restart(t0 + s(30));
+        assert_eq!(w.check(t0 + s(44)), None);
     }
 
     #[test]

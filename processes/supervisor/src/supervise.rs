@@ -1,10 +1,12 @@
 //! The supervising loop: start the set, watch it, restart, stop it cleanly.
 
 use crate::chaos::inject;
-use crate::policy::{self, Exit, Intensity, Stall, StandstillWatch};
+use crate::policy::{self, Exit, Intensity, SilenceWatch, Stall, StandstillWatch};
 use crate::set::{LOCALISER_WORKER, ProcessSet, WorkerSpec};
 use crate::swap::{PoseView, SwapState, Swapping, start_swap};
-use crate::workers::{Phase, STOP_GRACE, Worker, describe, send, status_table, stop_all};
+use crate::workers::{
+    Phase, STOP_GRACE, Worker, describe, send, status_table, stop_all, stop_where,
+};
 use iceoryx2::prelude::*;
 use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, Publisher};
 use pico_ipc_types::{
@@ -263,6 +265,14 @@ fn supervise_locked(
     let mut next_to_start = 0usize;
     let mut announced_up = false;
     let mut watch = StandstillWatch::new(sup.standstill_warn_s, sup.standstill_escalate_s);
+    let mut silence = SilenceWatch::new(
+        Duration::from_secs_f64(sup.standstill_warn_s),
+        Duration::from_secs_f64(sup.standstill_escalate_s),
+    );
+    let mut last_header = pico_ipc_types::Header::default();
+    // Sim time of the runs before the base's last restart (chaos counts
+    // the whole run's time).
+    let mut sim_offset_s = 0.0;
     let mut alert_log: Vec<String> = Vec::new();
     let mut cause: Option<StopCause> = None;
     let mut base_tick = 0u64;
@@ -288,11 +298,17 @@ fn supervise_locked(
         // Start the set in order, each once the one before is ready.
         while next_to_start < workers.len() {
             let w = &mut workers[next_to_start];
-            if w.child.is_none()
-                && let Err(e) = spawn(w, now)
-            {
-                cause = Some(StopCause::StartFailed(e));
-                return Ok(Flow::Stop);
+            if w.child.is_none() {
+                // A worker that failed while the set starts waits out its backoff.
+                if let Phase::Waiting(at) = w.phase
+                    && now < at
+                {
+                    break;
+                }
+                if let Err(e) = spawn(w, now) {
+                    cause = Some(StopCause::StartFailed(e));
+                    return Ok(Flow::Stop);
+                }
             }
             if w.beat.is_some() {
                 next_to_start += 1;
@@ -310,6 +326,7 @@ fn supervise_locked(
         }
         // Exits: seen at once (SIGCHLD wakes the loop).
         child_exited.store(false, Ordering::Relaxed);
+        let mut base_restart: Option<String> = None;
         for w in workers.iter_mut() {
             let Some(child) = w.child.as_mut() else { continue };
             let Ok(Some(status)) = child.try_wait() else { continue };
@@ -318,6 +335,12 @@ fn supervise_locked(
             if w.spec.base && exit == Exit::Normal {
                 tracing::info!(worker = %w.spec.name, "the base ended the run");
                 cause = Some(StopCause::BaseFinished);
+                return Ok(Flow::Stop);
+            }
+            if exit == Exit::BadInput && !w.spec.observer {
+                let msg = format!("`{}` {how}; the set cannot run without it", w.spec.name);
+                tracing::error!("{msg}");
+                cause = Some(StopCause::StartFailed(msg));
                 return Ok(Flow::Stop);
             }
             if !policy::restarts(w.spec.restart, exit) {
@@ -341,6 +364,44 @@ fn supervise_locked(
             tracing::warn!(worker = %w.spec.name, ?delay, "{how}; restarting");
             w.phase = Phase::Waiting(now + delay);
             w.restarts += 1;
+            if w.spec.base {
+                base_restart = Some(format!("the base `{}` {how}", w.spec.name));
+            }
+        }
+        // A restarted base starts its world, and its ticks, afresh: every
+        // worker that keeps the base's ticks starts afresh too, in order.
+        if let Some(why) = base_restart {
+            let text = format!("{why}: restarting the whole set, since every worker follows the base's ticks");
+            tracing::warn!(tick = base_tick, "{text}");
+            if launch.print_mission {
+                println!("[supervisor] {text}");
+            }
+            alert_log.push(format!("tick {base_tick}: {text}"));
+            stop_where(&mut workers, |w| !w.spec.base && !w.spec.observer);
+            for w in workers.iter_mut().filter(|w| !w.spec.observer) {
+                if !w.spec.base {
+                    w.phase = Phase::Waiting(now);
+                }
+                w.beat = None;
+                w.progress = None;
+                w.seed_args = None;
+            }
+            if let Some(mut sw) = swapping.take() {
+                let _ = sw.child.kill();
+                let _ = sw.child.wait();
+                if let Some(req) = sw.reply_to.take() {
+                    let _ = req.send_copy(ControlReply::new(false, "the base restarted, and the set with it: the swap was called off"));
+                }
+            }
+            next_to_start = 0;
+            announced_up = false;
+            watch = StandstillWatch::new(sup.standstill_warn_s, sup.standstill_escalate_s);
+            silence.restart(now);
+            sim_offset_s += last_header.stamp_s();
+            last_header = pico_ipc_types::Header::default();
+            base_tick = 0;
+            view = PoseView::default();
+            arrived.clear();
         }
         // Hangs: a stale heartbeat means kill (the restart follows the exit).
         for w in workers.iter_mut() {
@@ -372,7 +433,13 @@ fn supervise_locked(
         // The no-stall rule, in sim time from the base's odometry.
         while let Some(odo) = odometry.receive()? {
             base_tick = odo.header.tick;
-            for kind in chaos.as_mut().map(|c| c.due(odo.header.stamp_s())).unwrap_or_default() {
+            last_header = odo.header;
+            if silence.arrived(now) == Some(Stall::Cleared) && launch.watch_standstill {
+                let text = "odometry arrives again".to_owned();
+                tracing::info!(tick = base_tick, "{text}");
+                alert_log.push(format!("tick {base_tick}: {text}"));
+            }
+            for kind in chaos.as_mut().map(|c| c.due(sim_offset_s + odo.header.stamp_s())).unwrap_or_default() {
                 let text = inject(kind, &mut workers, chaos.as_mut(), &view, &mut swapping, now, &command);
                 tracing::warn!(tick = base_tick, "chaos: {text}");
                 if launch.print_mission {
@@ -406,6 +473,31 @@ fn supervise_locked(
             }
             let mut alert = SupervisorAlert { kind_raw: kind.raw(), standstill_s: watch.still_for(odo.header.stamp_s()) as f32, text: Text::new(&text), ..Default::default() };
             alert.header = odo.header;
+            alerts.publish(alert)?;
+        }
+        // A base that lives but sends no odometry leaves the robot
+        // unwatched: warn, then restart the base (and so the set).
+        if announced_up && launch.watch_standstill && let Some(stall) = silence.check(now) {
+            let silent = match stall {
+                Stall::Warn(s) | Stall::Escalate(s) => s,
+                Stall::Cleared => 0.0,
+            };
+            let text = format!("no odometry from the base for {silent:.1} s");
+            tracing::warn!(tick = base_tick, "{text}");
+            alert_log.push(format!("tick {base_tick}: {text}"));
+            let kind = if let Stall::Escalate(_) = stall {
+                if let Some(pid) = workers.iter().find(|w| w.spec.base).and_then(Worker::pid) {
+                    let msg = format!("restarting the base (pid {pid}), which restarts the set");
+                    tracing::warn!("{msg}");
+                    alert_log.push(format!("tick {base_tick}: {msg}"));
+                    send(libc::SIGKILL, pid);
+                }
+                AlertKind::StandstillEscalated
+            } else {
+                AlertKind::Standstill
+            };
+            let mut alert = SupervisorAlert { kind_raw: kind.raw(), standstill_s: silent as f32, text: Text::new(&text), ..Default::default() };
+            alert.header = last_header;
             alerts.publish(alert)?;
         }
         while let Some(p) = poses.receive()? {

@@ -49,6 +49,10 @@ impl Worker {
 pub(crate) fn describe(status: ExitStatus) -> (Exit, String) {
     match (status.code(), status.signal()) {
         (Some(0), _) => (Exit::Normal, "exited with status 0".into()),
+        (Some(2), _) => (
+            Exit::BadInput,
+            "exited with status 2 (bad input: restarting cannot help)".into(),
+        ),
         (Some(c), _) => (Exit::Abnormal, format!("exited with status {c}")),
         (None, Some(s)) => (Exit::Abnormal, format!("was killed by signal {s}")),
         _ => (Exit::Abnormal, "ended".into()),
@@ -65,7 +69,12 @@ pub(crate) fn send(signal: i32, pid: u32) {
 
 /// Stops every worker: SIGTERM in reverse start order, SIGKILL after the grace.
 pub(crate) fn stop_all(workers: &mut [Worker]) {
-    for w in workers.iter().rev() {
+    stop_where(workers, |_| true);
+}
+
+/// Stops the workers `pick` chooses, as [`stop_all`] does.
+pub(crate) fn stop_where(workers: &mut [Worker], pick: impl Fn(&Worker) -> bool) {
+    for w in workers.iter().rev().filter(|w| pick(w)) {
         if let Some(pid) = w.pid() {
             send(libc::SIGTERM, pid);
         }
@@ -73,6 +82,9 @@ pub(crate) fn stop_all(workers: &mut [Worker]) {
     #[allow(clippy::disallowed_methods)] // stopping is bounded by wall time
     let deadline = Instant::now() + STOP_GRACE;
     for w in workers.iter_mut().rev() {
+        if !pick(w) {
+            continue;
+        }
         let Some(child) = w.child.as_mut() else {
             continue;
         };

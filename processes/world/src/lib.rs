@@ -14,8 +14,8 @@ pub mod pointmap;
 pub mod scenario;
 pub mod svg;
 
-pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
 pub use files::{MAX_INPUT_BYTES, read_text};
+pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
 pub use map::{Cabinet, Map};
 pub use noise::NoiseModel;
 pub use pointmap::PointMap;

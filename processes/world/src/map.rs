@@ -98,7 +98,8 @@ pub struct Map {
 impl Map {
     /// Loads and validates a map file.
     pub fn load(path: &Path) -> Result<Self, WorldError> {
-        let text = crate::read_text(path, crate::MAX_INPUT_BYTES).map_err(|e| WorldError::read(path, e))?;
+        let text = crate::read_text(path, crate::MAX_INPUT_BYTES)
+            .map_err(|e| WorldError::read(path, e))?;
         Self::parse(path, &text)
     }
 

@@ -51,7 +51,8 @@ impl PointMap {
     /// Loads and validates a point map; cabinet points without a position are
     /// placed from `map`'s cabinets.
     pub fn load(path: &Path, map: Option<&Map>) -> Result<Self, WorldError> {
-        let text = crate::read_text(path, crate::MAX_INPUT_BYTES).map_err(|e| WorldError::read(path, e))?;
+        let text = crate::read_text(path, crate::MAX_INPUT_BYTES)
+            .map_err(|e| WorldError::read(path, e))?;
         Self::parse(path, &text, map)
     }
 

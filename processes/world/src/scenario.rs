@@ -215,7 +215,8 @@ fn finite(path: &Path, field: &str, v: f64, what: &str, ok: bool) -> Result<f64,
 impl Scenario {
     /// Loads and validates a scenario; `seed` overrides the file's seed.
     pub fn load(path: &Path, seed: Option<u64>) -> Result<Self, WorldError> {
-        let text = crate::read_text(path, crate::MAX_INPUT_BYTES).map_err(|e| WorldError::read(path, e))?;
+        let text = crate::read_text(path, crate::MAX_INPUT_BYTES)
+            .map_err(|e| WorldError::read(path, e))?;
         Self::parse(path, &text, seed)
     }
 

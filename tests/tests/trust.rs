@@ -1,0 +1,144 @@
+//! What a hostile but fair user or a fault must not break (issue 19): a
+//! restarted base, two sets on one instance, bad and impossible inputs,
+//! another local user, a full disk. Real processes throughout.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+#![allow(clippy::disallowed_methods)] // tests bound waits by wall time
+
+use pico_tests::{fresh_instance, status, stop, up, worker_pid, workspace};
+use std::time::{Duration, Instant};
+
+fn scenario(name: &str) -> String {
+    workspace()
+        .join("config/scenarios")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// The `last tick` column of `worker` in a status table.
+fn last_tick(status: &str, worker: &str) -> Option<u64> {
+    status.lines().find_map(|l| {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        (f.first() == Some(&worker) && f.get(2) == Some(&"running"))
+            .then(|| f.get(6)?.parse().ok())?
+    })
+}
+
+#[test]
+fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
+    let instance = fresh_instance("base-rt");
+    let set = up("hospital", &instance);
+    // Let it drive for a while, so that every worker is well past tick 0.
+    let t0 = Instant::now();
+    while last_tick(&status(&instance), "drive").unwrap_or(0) < 90 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "drive never got past tick 90"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let before = status(&instance);
+    let sim = worker_pid(&before, "sim").unwrap();
+    let drive = worker_pid(&before, "drive").unwrap();
+    let killed = Instant::now();
+    unsafe { libc::kill(sim as i32, libc::SIGKILL) };
+    // Driving again: a new drive handles the new base's ticks, and goes on.
+    let mut first: Option<(u64, Duration)> = None;
+    let again = loop {
+        let s = status(&instance);
+        if let (Some(pid), Some(tick)) = (worker_pid(&s, "drive"), last_tick(&s, "drive"))
+            && pid != drive
+        {
+            match first {
+                None => first = Some((tick, killed.elapsed())),
+                Some((t, at)) if tick > t => break (s, at),
+                _ => {}
+            }
+        }
+        assert!(
+            killed.elapsed() < Duration::from_secs(30),
+            "the set did not drive again within 30 s of the base's restart:\n{s}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let (s, at) = again;
+    eprintln!("SIGKILL of the base → a new drive handling new ticks after {at:?}\n{s}");
+    assert!(
+        at < Duration::from_secs(2),
+        "the set drove again only {at:?} after the base was killed"
+    );
+    assert!(
+        s.lines()
+            .skip(2)
+            .filter(|l| !l.starts_with("localiser:"))
+            .all(|l| l.contains("running")),
+        "{s}"
+    );
+    stop(&instance, set);
+}
+
+#[test]
+fn a_base_killed_by_chaos_in_lockstep_restarts_the_set_and_the_run_succeeds() {
+    let out = pico_tests::run_scenario(
+        "hospital-2019-open.toml",
+        &["--cabinets", "0", "--chaos", "kill-base:at=10s"],
+    );
+    let r = &out.report;
+    assert_eq!(r["outcome"], "success", "{}", out.stdout);
+    assert_eq!(r["bumps"], 0);
+    assert!(r["max_standstill_s"].as_f64().unwrap() < 30.0);
+    assert_eq!(r["restarts"]["sim"], 1, "{r}");
+    let alerts = r["alerts"].to_string();
+    assert!(alerts.contains("restarting the whole set"), "{alerts}");
+    assert!(r["chaos"].to_string().contains("killed the base"), "{r}");
+}
+
+#[test]
+fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
+    let instance = fresh_instance("twice");
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = scenario("hospital-2019-open.toml");
+    let start = |k: usize| {
+        let report = dir.path().join(format!("r{k}.json")).display().to_string();
+        std::process::Command::new(pico_tests::bin("pico"))
+            .args(["run", &scenario, "--cabinets", "0", "--instance", &instance])
+            .args(["--report", &report])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (start(0), start(1));
+    let outs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+    let text = |o: &std::process::Output| {
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    };
+    let ran: Vec<usize> = (0..2)
+        .filter(|&k| outs[k].status.code() == Some(0))
+        .collect();
+    assert_eq!(
+        ran.len(),
+        1,
+        "exactly one runs:\n{}\n---\n{}",
+        text(&outs[0]),
+        text(&outs[1])
+    );
+    let refused = 1 - ran[0];
+    assert!(
+        text(&outs[refused]).contains("in use by another set")
+            || text(&outs[refused]).contains("already has a running supervisor"),
+        "{}",
+        text(&outs[refused])
+    );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join(format!("r{}.json", ran[0]))).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["outcome"], "success");
+    assert!(report["sim_time_s"].as_f64().unwrap() < 60.0, "{report}");
+    assert_eq!(report["bumps"], 0);
+}
