@@ -31,7 +31,7 @@ use serde::Deserialize;
 
 /// Detection's parameters (`config/detection.toml`); every default is documented
 /// in `config/README.md`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct DetectionConfig {
     /// Breakpoint test: the angle λ of the adaptive breakpoint detector, degrees.
@@ -66,6 +66,30 @@ pub struct DetectionConfig {
     pub gap_max_m: f32,
     /// Seed of the RANSAC random source (combined with the tick).
     pub seed: u64,
+}
+
+impl pico_harness::config::Bounded for DetectionConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("breakpoint-lambda-deg", 0.1, 89.0),
+            range("breakpoint-noise-m", 0.0, 0.5),
+            range("max-missing-beams", 0.0, 100.0),
+            range("split-distance-m", 0.001, 1.0),
+            range("min-points", 2.0, 1000.0),
+            range("ransac-iterations", 1.0, 10000.0),
+            range("ransac-threshold-m", 0.001, 0.5),
+            range("ransac-good-enough", 0.0, 1.0),
+            range("merge-angle-deg", 0.0, 45.0),
+            range("merge-distance-m", 0.0, 1.0),
+            range("min-length-m", 0.0, 10.0),
+            range("corner-min-angle-deg", 0.0, 180.0),
+            range("corner-max-offset-m", 0.0, 2.0),
+            range("gap-min-m", 0.0, 10.0),
+            range("gap-max-m", 0.0, 20.0),
+            range("seed", 0.0, 9.2e+18),
+        ]
+    }
 }
 
 impl Default for DetectionConfig {
@@ -554,5 +578,14 @@ mod tests {
             d.detect(&scan_of(&zero), &mut f);
             prop_assert!(f.segments().len() <= MAX_SEGMENTS);
         }
+    }
+}
+
+#[cfg(test)]
+mod range_tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::DetectionConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
     }
 }

@@ -26,7 +26,7 @@ use scurve::SCurve;
 use serde::Deserialize;
 
 /// Drive's parameters (`config/drive.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct DriveConfig {
     /// Top translational speed (never above PICO's 0.5 m/s).
@@ -71,6 +71,34 @@ pub struct DriveConfig {
     pub recovery_s: f64,
     /// Recovery: the turn needs this clearance around the footprint, m.
     pub recovery_clearance_m: f32,
+}
+
+impl pico_harness::config::Bounded for DriveConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("max-speed-mps", 0.01, 0.5),
+            range("max-turn-radps", 0.01, 1.2),
+            range("max-accel-mps2", 0.01, 10.0),
+            range("max-alpha-radps2", 0.01, 30.0),
+            range("max-jerk-mps3", 0.01, 100.0),
+            range("max-jerk-radps3", 0.01, 300.0),
+            range("turn-first-rad", 0.0, 3.15),
+            range("heading-gain", 0.0, 20.0),
+            range("goal-tolerance-m", 0.001, 1.0),
+            range("field-region-m", 0.0, 2.0),
+            range("field-gain", 0.0, 10.0),
+            range("field-max-mps", 0.0, 0.5),
+            range("stop-margin-m", 0.0, 0.5),
+            range("min-speed-x-mps", 0.0, 0.5),
+            range("min-speed-y-mps", 0.0, 0.5),
+            range("min-turn-radps", 0.0, 1.2),
+            range("back-off-mps", 0.0, 0.5),
+            range("recovery-turn-radps", 0.0, 1.2),
+            range("recovery-s", 0.0, 30.0),
+            range("recovery-clearance-m", 0.0, 2.0),
+        ]
+    }
 }
 
 impl Default for DriveConfig {
@@ -483,5 +511,14 @@ mod tests {
         t.avoid = 0;
         let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
         assert!(!n.stopped && c.vy_mps > 0.0);
+    }
+}
+
+#[cfg(test)]
+mod range_tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::DriveConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
     }
 }

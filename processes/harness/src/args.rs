@@ -31,6 +31,11 @@ pub struct NodeArgs {
     /// PID of the supervising parent; the process stops when that parent dies.
     #[arg(long, env = "PICO_SUPERVISOR_PID")]
     pub supervisor_pid: Option<u32>,
+    /// Check the configuration and every input file, then exit (0 when all
+    /// are valid, 2 when one is not) without joining the instance; `pico
+    /// run` and `pico up` check every worker so before starting any.
+    #[arg(long, env = "PICO_CHECK")]
+    pub check: bool,
 }
 
 impl NodeArgs {
@@ -42,6 +47,7 @@ impl NodeArgs {
             clock: ClockMode::Lockstep,
             heartbeat_ms: 100,
             supervisor_pid: None,
+            check: false,
         }
     }
 

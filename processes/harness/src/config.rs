@@ -40,14 +40,168 @@ pub enum ConfigError {
     },
 }
 
-/// Reads and parses `path` as `T`.
-pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+/// The allowed range of one numeric key: its dotted name (`hospital.cruise-mps`),
+/// the lowest and the highest value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Range {
+    /// The dotted key.
+    pub key: String,
+    /// The lowest value allowed.
+    pub lo: f64,
+    /// The highest value allowed.
+    pub hi: f64,
+}
+
+/// `key` may be `lo` to `hi`.
+pub fn range(key: &str, lo: f64, hi: f64) -> Range {
+    Range {
+        key: key.to_owned(),
+        lo,
+        hi,
+    }
+}
+
+/// `ranges` with `section.` put before every key (a nested table).
+pub fn within(section: &str, ranges: Vec<Range>) -> Vec<Range> {
+    ranges
+        .into_iter()
+        .map(|r| Range {
+            key: format!("{section}.{}", r.key),
+            ..r
+        })
+        .collect()
+}
+
+/// A configuration whose every number has a declared range, so that a value
+/// that parses but cannot be meant (`max-speed-mps = -1`, `1e308`) is refused
+/// with its key. `config/README.md` gives the same ranges.
+pub trait Bounded {
+    /// Every numeric key with its range.
+    fn ranges() -> Vec<Range>;
+}
+
+impl Bounded for () {
+    fn ranges() -> Vec<Range> {
+        Vec::new()
+    }
+}
+
+/// Reads and parses `path` as `T`, every number checked against its range.
+pub fn load<T: DeserializeOwned + Bounded>(path: &Path) -> Result<T, ConfigError> {
     let text =
         read_capped(path, pico_world::MAX_INPUT_BYTES).map_err(|source| ConfigError::Read {
             path: path.to_owned(),
             source,
         })?;
-    parse(path, &text)
+    parse_bounded(path, &text)
+}
+
+/// Parses `text` as `T` and checks every number given against `T`'s ranges.
+pub fn parse_bounded<T: DeserializeOwned + Bounded>(
+    path: &Path,
+    text: &str,
+) -> Result<T, ConfigError> {
+    let value = parse(path, text)?;
+    let table: toml::Table = parse(path, text)?;
+    check_table(path, &table, "", "", &T::ranges())?;
+    Ok(value)
+}
+
+/// Checks every number of `table` (keys shown as `shown…`, looked up as
+/// `lookup…`: the items of an array share their array's ranges).
+fn check_table(
+    path: &Path,
+    table: &toml::Table,
+    shown: &str,
+    lookup: &str,
+    ranges: &[Range],
+) -> Result<(), ConfigError> {
+    for (k, v) in table {
+        check_value(
+            path,
+            v,
+            &format!("{shown}{k}"),
+            &format!("{lookup}{k}"),
+            ranges,
+        )?;
+    }
+    Ok(())
+}
+
+fn check_value(
+    path: &Path,
+    v: &toml::Value,
+    shown: &str,
+    lookup: &str,
+    ranges: &[Range],
+) -> Result<(), ConfigError> {
+    let number = match v {
+        toml::Value::Table(t) => {
+            return check_table(path, t, &format!("{shown}."), &format!("{lookup}."), ranges);
+        }
+        toml::Value::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                check_value(path, item, &format!("{shown}[{i}]"), lookup, ranges)?;
+            }
+            return Ok(());
+        }
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::Float(f) => *f,
+        _ => return Ok(()),
+    };
+    match ranges.iter().find(|r| r.key == lookup) {
+        Some(r) if !(number.is_finite() && (r.lo..=r.hi).contains(&number)) => {
+            Err(ConfigError::Invalid {
+                path: path.to_owned(),
+                key: shown.to_owned(),
+                message: format!("is {number}: expected {} to {}", r.lo, r.hi),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// For tests of a configuration type: every number of its defaults has a
+/// declared range that holds the default, and every declared range names a
+/// number of the configuration. Returns what is wrong, one line each.
+pub fn range_gaps<T: serde::Serialize + Default + Bounded>() -> Vec<String> {
+    let ranges = T::ranges();
+    let mut numbers = Vec::new();
+    match toml::Table::try_from(T::default()) {
+        Ok(t) => numbers_of(&t, "", &mut numbers),
+        Err(e) => return vec![format!("the defaults do not serialise: {e}")],
+    }
+    let mut gaps = Vec::new();
+    for (key, v) in &numbers {
+        match ranges.iter().find(|r| &r.key == key) {
+            None => gaps.push(format!("`{key}` has no range")),
+            Some(r) if !(r.lo..=r.hi).contains(v) => {
+                gaps.push(format!(
+                    "`{key}` default {v} lies outside {} to {}",
+                    r.lo, r.hi
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+    for r in &ranges {
+        if !numbers.iter().any(|(k, _)| k == &r.key) {
+            gaps.push(format!("the range of `{}` names no number", r.key));
+        }
+    }
+    gaps
+}
+
+fn numbers_of(table: &toml::Table, prefix: &str, out: &mut Vec<(String, f64)>) {
+    for (k, v) in table {
+        let key = format!("{prefix}{k}");
+        match v {
+            toml::Value::Table(t) => numbers_of(t, &format!("{key}."), out),
+            toml::Value::Integer(i) => out.push((key, *i as f64)),
+            toml::Value::Float(f) => out.push((key, *f)),
+            _ => {}
+        }
+    }
 }
 
 /// Reads the regular file `path` (never a FIFO or device), at most `limit` bytes.
@@ -64,7 +218,7 @@ pub fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, ConfigEr
 }
 
 /// Loads `path` when given, else returns `T::default()`.
-pub fn load_or_default<T: DeserializeOwned + Default>(
+pub fn load_or_default<T: DeserializeOwned + Default + Bounded>(
     path: Option<&Path>,
 ) -> Result<T, ConfigError> {
     path.map_or_else(|| Ok(T::default()), load)
@@ -74,12 +228,38 @@ pub fn load_or_default<T: DeserializeOwned + Default>(
 mod tests {
     use super::*;
 
-    #[derive(Debug, Default, serde::Deserialize, PartialEq)]
+    #[derive(Debug, Default, serde::Deserialize, serde::Serialize, PartialEq)]
     #[serde(rename_all = "kebab-case", deny_unknown_fields)]
     struct Demo {
         /// A rate.
         #[serde(default)]
         rate_hz: f64,
+    }
+
+    impl Bounded for Demo {
+        fn ranges() -> Vec<Range> {
+            vec![range("rate-hz", 0.0, 100.0)]
+        }
+    }
+
+    #[test]
+    fn numbers_outside_their_range_are_refused_with_the_key() {
+        for bad in ["-1", "1e308", "101", "nan", "inf"] {
+            let e = parse_bounded::<Demo>(Path::new("d.toml"), &format!("rate-hz = {bad}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("d.toml") && e.contains("`rate-hz`") && e.contains("0 to 100"),
+                "{e}"
+            );
+        }
+        assert_eq!(
+            parse_bounded::<Demo>(Path::new("d"), "rate-hz = 30")
+                .unwrap()
+                .rate_hz,
+            30.0
+        );
+        assert!(range_gaps::<Demo>().is_empty());
     }
 
     #[test]

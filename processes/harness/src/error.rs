@@ -52,6 +52,10 @@ pub enum HarnessError {
     /// Waiting for inputs failed.
     #[error("cannot wait for inputs: {0}")]
     Wait(String),
+    /// `--check`: the inputs were loaded and are valid; the process joins
+    /// nothing and exits 0.
+    #[error("the configuration and inputs are valid (--check)")]
+    Checked,
     /// Installing the signal handlers failed.
     #[error("cannot install signal handlers: {0}")]
     Signals(#[source] std::io::Error),

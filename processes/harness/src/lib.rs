@@ -76,7 +76,7 @@ pub fn process_main<C, E>(
     run: impl FnOnce(C) -> Result<(), E>,
 ) -> std::process::ExitCode
 where
-    C: serde::de::DeserializeOwned + Default,
+    C: serde::de::DeserializeOwned + Default + config::Bounded,
     E: Into<ProcessError>,
 {
     logging::init();
@@ -88,7 +88,9 @@ where
         }
     };
     match run(cfg).map_err(Into::into) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(()) | Err(ProcessError::Harness(HarnessError::Checked)) => {
+            std::process::ExitCode::SUCCESS
+        }
         Err(e @ ProcessError::BadInput(_)) => {
             tracing::error!("{e}");
             std::process::ExitCode::from(2)

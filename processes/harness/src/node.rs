@@ -61,6 +61,9 @@ impl Node {
     /// Joins the instance of `args` as `role` (a `topics::roles` constant),
     /// cleaning up what dead nodes of the instance left behind.
     pub fn new(args: &NodeArgs, role: u32) -> Result<Self, HarnessError> {
+        if args.check {
+            return Err(HarnessError::Checked);
+        }
         let instance = Instance::new(&args.instance)?;
         instance.prepare()?;
         let name = args.worker_name.clone().unwrap_or_else(default_name);

@@ -1,6 +1,7 @@
 //! `pico-localiser`: publishes PICO's pose (see the crate docs).
 use clap::Parser;
 use pico_harness::ProcessError;
+use pico_harness::config::{Bounded, Range, within};
 use pico_localiser::MapLocaliser;
 use pico_localiser::corners::{CornersConfig, CornersLocaliser};
 use pico_localiser::particles::{ParticlesConfig, ParticlesLocaliser};
@@ -63,13 +64,30 @@ enum Variant {
 }
 
 /// `config/localiser.toml`.
-#[derive(Debug, Default, serde::Deserialize)]
+#[derive(Debug, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 struct LocaliserConfig {
     #[serde(default)]
     corners: CornersConfig,
     #[serde(default)]
     particles: ParticlesConfig,
+}
+
+impl Bounded for LocaliserConfig {
+    fn ranges() -> Vec<Range> {
+        let mut r = within("corners", CornersConfig::ranges());
+        r.extend(within("particles", ParticlesConfig::ranges()));
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::LocaliserConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
+    }
 }
 
 fn main() -> ExitCode {

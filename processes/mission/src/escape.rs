@@ -17,7 +17,7 @@ use serde::Deserialize;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// Which strategy the escape chart starts with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Strategy {
     /// Find the exit from the doorway gaps and drive out; wall-follow if none.
@@ -27,7 +27,7 @@ pub enum Strategy {
 }
 
 /// The escape chart's parameters (`[escape]` in `config/mission.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct EscapeConfig {
     /// Which strategy to start with.
@@ -48,6 +48,22 @@ pub struct EscapeConfig {
     pub front_stop_m: f32,
     /// Wall follower: the right side farther than this is an opening, m.
     pub opening_m: f32,
+}
+
+impl pico_harness::config::Bounded for EscapeConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("scan-turn-radps", 0.0, 1.2),
+            range("exit-sightings", 1.0, 1000.0),
+            range("approach-m", 0.0, 5.0),
+            range("through-speed-mps", 0.01, 0.5),
+            range("follow-distance-m", 0.05, 5.0),
+            range("follow-speed-mps", 0.01, 0.5),
+            range("front-stop-m", 0.05, 5.0),
+            range("opening-m", 0.1, 10.0),
+        ]
+    }
 }
 
 impl Default for EscapeConfig {

@@ -1,6 +1,7 @@
 //! `pico-mission`: the state charts (see the crate docs).
 use clap::Parser;
 use pico_harness::ProcessError;
+use pico_harness::config::{Bounded, Range, within};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -54,13 +55,33 @@ enum ChartArg {
 }
 
 /// `config/mission.toml`.
-#[derive(Debug, Default, serde::Deserialize)]
+#[derive(Debug, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 struct MissionConfig {
     #[serde(default)]
     escape: pico_mission::escape::EscapeConfig,
     #[serde(default)]
     hospital: pico_mission::hospital::HospitalConfig,
+}
+
+impl Bounded for MissionConfig {
+    fn ranges() -> Vec<Range> {
+        let mut r = within("escape", pico_mission::escape::EscapeConfig::ranges());
+        r.extend(within(
+            "hospital",
+            pico_mission::hospital::HospitalConfig::ranges(),
+        ));
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::MissionConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
+    }
 }
 
 fn main() -> ExitCode {

@@ -18,13 +18,23 @@ use pico_world::wrap_angle;
 use serde::Deserialize;
 
 /// Perception's parameters (`config/perception.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct PerceptionConfig {
     /// Readings at or below this are dust or no-return readings, m.
     pub min_range_m: f32,
     /// Readings beyond this are not trusted, m (the LRF's nominal 10 m).
     pub max_range_m: f32,
+}
+
+impl pico_harness::config::Bounded for PerceptionConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("min-range-m", 0.0, 10.0),
+            range("max-range-m", 0.01, 100.0),
+        ]
+    }
 }
 
 impl Default for PerceptionConfig {
@@ -184,5 +194,14 @@ mod tests {
                 prop_assert!(b.range_m > 0.1 && b.range_m <= 10.0);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod range_tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::PerceptionConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
     }
 }

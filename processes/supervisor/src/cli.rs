@@ -61,6 +61,10 @@ pub enum Cmd {
         /// record` started before the base); replay it with `pico tap replay`.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
+        /// Check every input (scenario, map, point map, set, each worker's
+        /// configuration) and exit: 0 when all are valid, 2 when not.
+        #[arg(long)]
+        check: bool,
     },
     /// Many runs of a scenario with different seeds, in parallel instances;
     /// one JSON line per run, a summary table at the end.
@@ -69,9 +73,11 @@ pub enum Cmd {
         scenario: PathBuf,
         /// How many runs.
         #[arg(long, default_value_t = 100)]
+        #[arg(value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         runs: u64,
         /// Runs at a time (default: the number of cores).
         #[arg(long)]
+        #[arg(value_parser = parse_jobs)]
         jobs: Option<usize>,
         /// The first seed (runs use seed, seed + 1, …).
         #[arg(long, default_value_t = 1)]
@@ -219,6 +225,7 @@ pub enum TapCmd {
         file: PathBuf,
         /// Real time at this multiple of the robot's recorded pace (default: lockstep).
         #[arg(long)]
+        #[arg(value_parser = parse_speed)]
         speed: Option<f64>,
         /// The process set (default `replay`).
         #[arg(long)]
@@ -255,6 +262,7 @@ pub enum TapCmd {
         await_service: String,
         /// Real time at this multiple of the recorded pace.
         #[arg(long)]
+        #[arg(value_parser = parse_speed)]
         speed: Option<f64>,
         /// Where to write the comparison.
         #[arg(long)]
@@ -269,10 +277,35 @@ fn parse_swap_at(s: &str) -> Result<(u64, String), String> {
     let tick = tick
         .parse()
         .map_err(|e| format!("`{tick}`: {e}; expected a tick number"))?;
-    if variant.is_empty() {
-        return Err(format!("`{s}`: the variant is missing"));
+    if !pico_ipc_types::LOCALISER_VARIANTS.contains(&variant) {
+        return Err(format!(
+            "`{s}`: unknown variant `{variant}`: expected one of {}",
+            pico_ipc_types::LOCALISER_VARIANTS.join(", ")
+        ));
     }
     Ok((tick, variant.to_owned()))
+}
+
+/// A replay's pace: 0.01 to 1000 times the recorded one.
+fn parse_speed(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|e| format!("`{s}`: {e}; expected a number"))?;
+    if v.is_finite() && (0.01..=1000.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{s}`: expected 0.01 to 1000 times the recorded pace"
+        ))
+    }
+}
+
+/// Runs at a time: 1 to 256.
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=256).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}`: expected 1 to 256 runs at a time")),
+    }
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), String> {

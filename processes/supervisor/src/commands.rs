@@ -26,9 +26,17 @@ fn config_dir(cli: &Option<PathBuf>) -> PathBuf {
     bin_dir().join("../../config")
 }
 
+/// What a command-line tool says when it fails: `error: …`, once and
+/// plainly, on stderr (the set's own logs keep the log format).
+#[allow(clippy::print_stderr)]
+fn error(e: &dyn std::fmt::Display) {
+    // `{:#}`: an anyhow error with its causes, on one line.
+    eprintln!("error: {e:#}");
+}
+
 fn fail(e: &anyhow::Error) -> ExitCode {
     let bad = e.downcast_ref::<run::BadInput>().is_some();
-    tracing::error!("{e:#}");
+    error(e);
     ExitCode::from(if bad { 2 } else { 1 })
 }
 
@@ -50,6 +58,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             swap_at,
             chaos,
             record,
+            check,
         } => {
             let req = run::RunRequest {
                 scenario,
@@ -68,6 +77,15 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 config_dir: config,
                 bin_dir: bin_dir(),
             };
+            if check {
+                return match run::check(&req) {
+                    Ok(()) => {
+                        println!("every input of {} is valid", req.scenario.display());
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => fail(&e),
+                };
+            }
             match run::run(&req) {
                 Ok(r) => ExitCode::from(r.exit),
                 Err(e) => fail(&e),
@@ -119,9 +137,9 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 .map_or("campaign".into(), |s| s.to_string_lossy().into_owned());
             let mut run_args = Vec::new();
             for (flag, v) in [
-                ("--chaos", chaos),
-                ("--localiser", localiser),
-                ("--set", set),
+                ("--chaos", chaos.clone()),
+                ("--localiser", localiser.clone()),
+                ("--set", set.clone()),
             ] {
                 if let Some(v) = v {
                     run_args.extend([flag.to_owned(), v]);
@@ -141,13 +159,40 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 pico: bin_dir().join("pico"),
                 config_dir: std::path::absolute(&config).unwrap_or(config),
             };
-            if let Err(e) = pico_world::Scenario::load(&req.scenario, None) {
-                return fail(&run::BadInput::from(e).into());
+            // Every input, checked once before any run starts.
+            let first = run::RunRequest {
+                scenario: req.scenario.clone(),
+                set,
+                cabinets: None,
+                seed: Some(seed),
+                realtime: false,
+                report: None,
+                picture: None,
+                trace: None,
+                instance: None,
+                localiser,
+                swap_at: None,
+                chaos,
+                record: None,
+                config_dir: req.config_dir.clone(),
+                bin_dir: bin_dir(),
+            };
+            if let Err(e) = run::check(&first) {
+                return fail(&e);
             }
             match campaign::run(&req) {
                 Ok(lines) => {
                     print!("{}", campaign::summary(&name, &lines));
                     println!("results: {}", req.out.display());
+                    let errors = lines.iter().filter(|l| l.outcome == "error").count();
+                    if errors > 0 {
+                        error(&format!(
+                            "{errors} of {} runs failed to run (outcome `error`); see their logs beside {}",
+                            lines.len(),
+                            req.out.display()
+                        ));
+                        return ExitCode::FAILURE;
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(&e.into()),
@@ -174,7 +219,7 @@ fn control(instance: Option<&str>, kind: ControlKind, name: &str) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            tracing::error!("{e}");
+            error(&e);
             ExitCode::FAILURE
         }
     }
@@ -188,7 +233,7 @@ fn plan(
     map: Option<PathBuf>,
 ) -> ExitCode {
     let bad = |msg: String| {
-        tracing::error!("{msg}");
+        error(&msg);
         ExitCode::from(2)
     };
     let mut blocked = Vec::new();
@@ -216,10 +261,14 @@ fn plan(
         Err(e) => return bad(e.to_string()),
     };
     let n = pm.points.len();
-    if from >= n || to >= n {
+    if let Some(p) = [from, to]
+        .into_iter()
+        .chain(blocked.iter().flat_map(|&(a, b)| [a, b]))
+        .find(|&p| p >= n)
+    {
         return bad(format!(
-            "point {} does not exist: the point map has points 0..{n}",
-            from.max(to)
+            "point {p} does not exist: the point map {} has points 0..{n}",
+            pointmap.display()
         ));
     }
     match pico_planner::plan(&pm, from, to, &blocked) {
@@ -343,7 +392,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         }
     };
     result.unwrap_or_else(|e| {
-        tracing::error!("{e}");
+        error(&e);
         ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
     })
 }

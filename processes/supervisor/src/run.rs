@@ -80,8 +80,44 @@ pub(crate) fn abs(p: &Path) -> PathBuf {
     std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
 }
 
+/// A run checked and ready to start.
+struct Prepared {
+    banner: String,
+    launch: Launch,
+    sim_report: PathBuf,
+    report_path: PathBuf,
+    picture_path: PathBuf,
+}
+
+/// Checks everything a run would read — the scenario, its map and point
+/// map, the set, every worker's configuration and input files (each worker
+/// started with `--check`) — and starts nothing (`pico run --check`).
+pub fn check(req: &RunRequest) -> Result<(), anyhow::Error> {
+    prepare(req).map(|_| ())
+}
+
 /// Runs one challenge under the supervisor and returns its outcome.
 pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
+    let Prepared {
+        banner,
+        launch,
+        sim_report,
+        report_path,
+        picture_path,
+    } = prepare(req)?;
+    println!("{banner}");
+    // Only now that everything checked out: the output folders.
+    for p in [&report_path, &picture_path] {
+        if let Some(dir) = p.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
+        }
+    }
+    let outcome = supervise(&launch)?;
+    finish(outcome, &sim_report, report_path, picture_path)
+}
+
+fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
     let scenario = Scenario::load(&req.scenario, req.seed).map_err(BadInput::from)?;
     let n_cabinets = scenario.map.cabinets.len();
     if let Some(&c) = req
@@ -119,12 +155,6 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         .picture
         .clone()
         .unwrap_or_else(|| report_path.with_file_name("run.svg")));
-    for p in [&report_path, &picture_path] {
-        if let Some(dir) = p.parent() {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
-        }
-    }
     let sim_report = report_path.with_extension("sim.json");
     let mut base_args = vec![
         "--scenario".to_owned(),
@@ -193,7 +223,7 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         .map(|spec| crate::chaos::Chaos::parse(spec, scenario.seed))
         .transpose()
         .map_err(BadInput::Other)?;
-    println!(
+    let banner = format!(
         "pico run: {} ({:?}), seed {}, set `{}`, instance `{}`{}",
         scenario.name,
         scenario.challenge,
@@ -227,8 +257,14 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
         },
         watch_standstill: true,
     };
-    let outcome = supervise(&launch)?;
-    finish(outcome, &sim_report, report_path, picture_path)
+    crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
+    Ok(Prepared {
+        banner,
+        launch,
+        sim_report,
+        report_path,
+        picture_path,
+    })
 }
 
 fn finish(
@@ -368,5 +404,6 @@ pub fn up(
         about,
         watch_standstill: true,
     };
+    crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(supervise(&launch)?)
 }

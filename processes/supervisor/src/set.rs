@@ -119,6 +119,23 @@ impl Default for Supervision {
     }
 }
 
+impl config::Bounded for RawSet {
+    fn ranges() -> Vec<config::Range> {
+        use config::range;
+        vec![
+            range("supervision.heartbeat-timeout-ms", 50.0, 60_000.0),
+            range("supervision.ready-timeout-ms", 100.0, 600_000.0),
+            range("supervision.intensity", 0.0, 1000.0),
+            range("supervision.intensity-period-s", 0.1, 3600.0),
+            range("supervision.backoff-initial-ms", 1.0, 60_000.0),
+            range("supervision.backoff-max-ms", 1.0, 600_000.0),
+            range("supervision.standstill-warn-s", 0.1, 29.9),
+            range("supervision.standstill-escalate-s", 0.1, 29.9),
+            range("worker.heartbeat-timeout-ms", 50.0, 60_000.0),
+        ]
+    }
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 struct RawSet {

@@ -156,6 +156,7 @@ fn supervise_locked(
         clock: launch.clock,
         heartbeat_ms: 200,
         supervisor_pid: None,
+        check: false,
     };
     // Before the node: a tap that finds the supervisor finds the note too.
     launch.about.write(instance);
@@ -200,11 +201,7 @@ fn supervise_locked(
         .workers
         .iter()
         .map(|spec| Worker {
-            path: if spec.binary.contains('/') {
-                PathBuf::from(&spec.binary)
-            } else {
-                launch.bin_dir.join(&spec.binary)
-            },
+            path: worker_path(launch, spec),
             spec: spec.clone(),
             child: None,
             phase: Phase::Waiting(now0),
@@ -220,33 +217,8 @@ fn supervise_locked(
             ),
         })
         .collect();
-    let my_pid = std::process::id().to_string();
     let command = |spec: &WorkerSpec, path: &PathBuf, args: &[String]| {
-        let mut cmd = Command::new(path);
-        cmd.args(args)
-            .env("PICO_INSTANCE", &launch.instance)
-            .env("PICO_WORKER", &spec.name)
-            .env(
-                "PICO_CLOCK",
-                match launch.clock {
-                    ClockMode::Lockstep => "lockstep",
-                    ClockMode::Realtime => "realtime",
-                },
-            )
-            .env("PICO_SUPERVISOR_PID", &my_pid)
-            .stdin(Stdio::null())
-            // Its own process group: a Ctrl-C in the terminal reaches only the
-            // supervisor, which then stops the workers in order.
-            .process_group(0);
-        if spec.base {
-            cmd.args(&launch.base_args);
-        }
-        if let Some(filter) = &launch.worker_log
-            && std::env::var_os("PICO_LOG").is_none()
-        {
-            cmd.env("PICO_LOG", filter);
-        }
-        cmd
+        worker_command(launch, spec, path, args)
     };
     let spawn = |w: &mut Worker, now: Instant| -> Result<(), String> {
         let args = w.seed_args.take().unwrap_or_else(|| w.spec.args.clone());
@@ -662,6 +634,99 @@ fn supervise_locked(
         swaps: swap_log,
         chaos: chaos_log,
     })
+}
+
+/// The command that starts worker `spec` (binary `path`, arguments `args`)
+/// of `launch`: its instance, name and clock in the environment, its own
+/// process group, the base's scenario arguments.
+fn worker_command(launch: &Launch, spec: &WorkerSpec, path: &PathBuf, args: &[String]) -> Command {
+    let mut cmd = Command::new(path);
+    cmd.args(args)
+        .env("PICO_INSTANCE", &launch.instance)
+        .env("PICO_WORKER", &spec.name)
+        .env(
+            "PICO_CLOCK",
+            match launch.clock {
+                ClockMode::Lockstep => "lockstep",
+                ClockMode::Realtime => "realtime",
+            },
+        )
+        .env("PICO_SUPERVISOR_PID", std::process::id().to_string())
+        .stdin(Stdio::null())
+        // Its own process group: a Ctrl-C in the terminal reaches only the
+        // supervisor, which then stops the workers in order.
+        .process_group(0);
+    if spec.base {
+        cmd.args(&launch.base_args);
+    }
+    if let Some(filter) = &launch.worker_log
+        && std::env::var_os("PICO_LOG").is_none()
+    {
+        cmd.env("PICO_LOG", filter);
+    }
+    cmd
+}
+
+/// The binary a worker spec starts.
+fn worker_path(launch: &Launch, spec: &WorkerSpec) -> PathBuf {
+    if spec.binary.contains('/') {
+        PathBuf::from(&spec.binary)
+    } else {
+        launch.bin_dir.join(&spec.binary)
+    }
+}
+
+/// Checks, before anything starts, that every worker accepts its
+/// configuration and input files: each is started with `--check` (all at
+/// once), loads what it would load and exits. A worker that refuses (status
+/// 2) is named with what it said. Observers and `pico`'s own subcommands
+/// (the recorder, a replay's player) check their inputs themselves.
+pub fn preflight(launch: &Launch) -> Result<(), String> {
+    let mut checks = Vec::new();
+    for spec in launch
+        .set
+        .workers
+        .iter()
+        .filter(|w| !w.observer && w.binary != "pico")
+    {
+        let path = worker_path(launch, spec);
+        let mut cmd = worker_command(launch, spec, &path, &spec.args);
+        cmd.env("PICO_CHECK", "true")
+            .env("PICO_LOG", "error")
+            .env("NO_COLOR", "1")
+            .env_remove("PICO_SUPERVISOR_PID")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        let child = cmd
+            .spawn()
+            .map_err(|e| format!("cannot start `{}` ({}): {e}", spec.name, path.display()))?;
+        checks.push((spec, child));
+    }
+    let mut refused = Vec::new();
+    for (spec, child) in checks {
+        let out = child
+            .wait_with_output()
+            .map_err(|e| format!("cannot check `{}`: {e}", spec.name))?;
+        if out.status.success() {
+            continue;
+        }
+        let said = String::from_utf8_lossy(&out.stderr);
+        let said = said
+            .lines()
+            .filter_map(|l| l.split_once("ERROR").map(|(_, m)| m.trim().to_owned()))
+            .next_back()
+            .unwrap_or_else(|| said.trim().to_owned());
+        let how = match out.status.code() {
+            Some(2) => "refused its input".to_owned(),
+            _ => describe(out.status).1,
+        };
+        refused.push(format!("worker `{}` {how}: {said}", spec.name));
+    }
+    if refused.is_empty() {
+        Ok(())
+    } else {
+        Err(refused.join("\n"))
+    }
 }
 
 /// The worker whose restarts get `--visited` with the cabinets announced.

@@ -80,6 +80,9 @@ impl Cabinet {
     }
 }
 
+/// The farthest a map point may lie from the origin on either axis, m.
+pub const MAX_COORD_M: f64 = 1000.0;
+
 /// A validated map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Map {
@@ -116,10 +119,13 @@ impl Map {
         let mut points = Vec::with_capacity(raw.points.len());
         for (i, p) in raw.points.iter().enumerate() {
             let v = Vec2::new(p.x, p.y);
-            if !v.is_finite() {
+            if !(v.is_finite() && v.x.abs() <= MAX_COORD_M && v.y.abs() <= MAX_COORD_M) {
                 return Err(bad(
                     format!("points[{i}]"),
-                    "expected finite x and y".into(),
+                    format!(
+                        "({}, {}): expected x and y from -{MAX_COORD_M} to {MAX_COORD_M} m",
+                        p.x, p.y
+                    ),
                 ));
             }
             points.push(v);

@@ -63,6 +63,23 @@ impl NoiseModel {
         sideways_yaw_drag: 0.0,
     };
 
+    /// The allowed range of every value, by name (documented in
+    /// `config/README.md`): wide enough for any real robot, narrow enough
+    /// that the simulator's arithmetic stays meaningful.
+    pub const RANGES: [(&'static str, f64, f64); 11] = [
+        ("range_noise_m", 0.0, 0.5),
+        ("dust_rate", 0.0, 1.0),
+        ("dust_max_m", 0.01, 10.0),
+        ("max_return_m", 0.1, 100.0),
+        ("wheel_scale_std", 0.0, 0.2),
+        ("odom_xy_noise", 0.0, 0.5),
+        ("odom_yaw_noise", 0.0, 0.5),
+        ("stiction_x_mps", 0.0, 0.5),
+        ("stiction_y_mps", 0.0, 0.5),
+        ("stiction_wz_radps", 0.0, 1.0),
+        ("sideways_yaw_drag", 0.0, 1.0),
+    ];
+
     /// Every value as (name, value), for validation.
     pub fn values(&self) -> [(&'static str, f64); 11] {
         [

@@ -12,6 +12,9 @@ use crate::{CABINET_REGION_DEPTH_M, Map, WorldError};
 use serde::Deserialize;
 use std::path::Path;
 
+/// The most points a point map may have (its weight matrix is n × n).
+pub const MAX_POINTS: usize = 2000;
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPoint {
@@ -110,6 +113,21 @@ impl PointMap {
             cabinet[p.id] = p.cabinet;
         }
         let points: Vec<Vec2> = points.into_iter().flatten().collect();
+        if n == 0 {
+            return Err(bad("points".into(), "expected at least one point".into()));
+        }
+        if n > MAX_POINTS {
+            return Err(bad(
+                "points".into(),
+                format!("{n} points: expected at most {MAX_POINTS}"),
+            ));
+        }
+        if n > 1 && raw.paths.is_empty() {
+            return Err(bad(
+                "paths".into(),
+                format!("no paths between the {n} points: expected at least one"),
+            ));
+        }
         let mut weights = vec![vec![0.0; n]; n];
         for (k, &(a, b, w)) in raw.paths.iter().enumerate() {
             let field = format!("paths[{k}]");
@@ -131,13 +149,10 @@ impl PointMap {
                     format!("weight {w}: expected a positive number"),
                 ));
             }
-            if weights[a][b] != 0.0 && weights[a][b] != w {
+            if weights[a][b] != 0.0 {
                 return Err(bad(
                     field,
-                    format!(
-                        "path {a}-{b} given twice with different weights ({} and {w}): the matrix must be symmetric",
-                        weights[a][b]
-                    ),
+                    format!("path {a}-{b} is given twice: expected each path once"),
                 ));
             }
             weights[a][b] = w;
@@ -307,9 +322,13 @@ mod tests {
         };
         let e = file("[[0, 1, 1.0], [1, 0, 2.0]]").unwrap_err().to_string();
         assert!(
-            e.contains("p.json") && e.contains("`paths[1]`") && e.contains("symmetric"),
+            e.contains("p.json") && e.contains("`paths[1]`") && e.contains("given twice"),
             "{e}"
         );
+        let e = file("[[0, 1, 1.0], [0, 1, 1.0]]").unwrap_err().to_string();
+        assert!(e.contains("`paths[1]`") && e.contains("given twice"), "{e}");
+        let e = file("[]").unwrap_err().to_string();
+        assert!(e.contains("`paths`") && e.contains("no paths"), "{e}");
         let e = file("[[0, 1, -1.0]]").unwrap_err().to_string();
         assert!(e.contains("positive"), "{e}");
         let e = file("[[0, 0, 1.0]]").unwrap_err().to_string();

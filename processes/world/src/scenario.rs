@@ -200,6 +200,77 @@ fn points(path: &Path, field: &str, raw: &[[f64; 2]], min: usize) -> Result<Vec<
         .collect()
 }
 
+/// `v` when it lies in `lo..=hi` (a finite number), else an error naming
+/// `field` and the range.
+pub(crate) fn in_range(
+    path: &Path,
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<f64, WorldError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(WorldError::invalid(
+            path,
+            field,
+            format!("expected {lo} to {hi}{unit}, found {v}"),
+        ))
+    }
+}
+
+/// The longest scenario name (it names the output folder).
+const MAX_NAME_LEN: usize = 64;
+
+/// A name that is safe in a folder name and on a terminal: letters, digits,
+/// `-`, `_` and `.`, not starting with `.`.
+fn check_name(path: &Path, name: &str) -> Result<(), WorldError> {
+    let ok = !name.is_empty()
+        && name.chars().count() <= MAX_NAME_LEN
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(WorldError::invalid(
+            path,
+            "name",
+            format!(
+                "{}: expected 1 to {MAX_NAME_LEN} letters, digits, `-`, `_` or `.` (it names the output folder)",
+                name.escape_debug()
+            ),
+        ))
+    }
+}
+
+/// Refuses a polygon whose edges cross each other.
+fn simple_polygon(path: &Path, field: &str, polygon: &[Vec2]) -> Result<(), WorldError> {
+    let n = polygon.len();
+    let edge = |i: usize| Segment::new(polygon[i], polygon[(i + 1) % n]);
+    for i in 0..n {
+        for j in i + 1..n {
+            // Neighbouring edges share a vertex; only the others may not meet.
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            if edge(i).intersects(&edge(j)) {
+                return Err(WorldError::invalid(
+                    path,
+                    field,
+                    format!(
+                        "edges {i} and {j} cross: expected a polygon that does not cross itself"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn finite(path: &Path, field: &str, v: f64, what: &str, ok: bool) -> Result<f64, WorldError> {
     if v.is_finite() && ok {
         Ok(v)
@@ -224,6 +295,7 @@ impl Scenario {
     pub fn parse(path: &Path, text: &str, seed: Option<u64>) -> Result<Self, WorldError> {
         let raw: RawScenario = toml::from_str(text)
             .map_err(|e| WorldError::invalid(path, "", e.to_string().trim_end().to_owned()))?;
+        check_name(path, &raw.name)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let seed = seed.unwrap_or(raw.seed);
         let noise = noise(path, raw.noise)?;
@@ -253,13 +325,7 @@ impl Scenario {
         };
 
         let time_limit_s = match raw.time_limit_s {
-            Some(t) => finite(
-                path,
-                "time_limit_s",
-                t,
-                "a positive number of seconds",
-                t > 0.0,
-            )?,
+            Some(t) => in_range(path, "time_limit_s", t, 1.0, 86_400.0, " s")?,
             None => match raw.challenge {
                 Challenge::Escape => 300.0,
                 Challenge::Hospital => 900.0,
@@ -340,6 +406,7 @@ impl Scenario {
                 _,
             ) => {
                 let polygon = points(path, "start.area", &area, 3)?;
+                simple_polygon(path, "start.area", &polygon)?;
                 map.check_inside("start.area", &polygon)
                     .map_err(|m| WorldError::invalid(path, "start.area", m))?;
                 Start::Area {
@@ -410,36 +477,29 @@ impl Scenario {
         for (i, o) in raw.obstacles.iter().enumerate() {
             let field = format!("obstacles[{i}]");
             let polygon = points(path, &format!("{field}.polygon"), &o.polygon, 3)?;
+            simple_polygon(path, &format!("{field}.polygon"), &polygon)?;
             map.check_inside(&field, &polygon)
                 .map_err(|m| WorldError::invalid(path, &field, m))?;
-            let jitter_m = finite(
-                path,
-                &format!("{field}.jitter"),
-                o.jitter,
-                "a jitter ≥ 0 m",
-                o.jitter >= 0.0,
-            )?;
+            let jitter_m = in_range(path, &format!("{field}.jitter"), o.jitter, 0.0, 1.0, " m")?;
             obstacles.push(Obstacle { polygon, jitter_m });
         }
 
         let mut people = Vec::new();
         for (i, p) in raw.people.iter().enumerate() {
             let field = format!("people[{i}]");
-            let radius_m = finite(
-                path,
-                &format!("{field}.radius"),
-                p.radius,
-                "a radius > 0 m",
-                p.radius > 0.0,
-            )?;
-            let speed_mps = finite(
-                path,
-                &format!("{field}.speed"),
-                p.speed,
-                "a speed ≥ 0 m/s",
-                p.speed >= 0.0,
-            )?;
-            let path_pts = points(path, &format!("{field}.path"), &p.path, 1)?;
+            let radius_m = in_range(path, &format!("{field}.radius"), p.radius, 0.05, 1.0, " m")?;
+            let speed_mps = in_range(path, &format!("{field}.speed"), p.speed, 0.0, 3.0, " m/s")?;
+            let path_pts = points(path, &format!("{field}.path"), &p.path, 2)?;
+            let length: f64 = path_pts.windows(2).map(|w| w[0].dist(w[1])).sum();
+            if length < 0.1 {
+                return Err(WorldError::invalid(
+                    path,
+                    &format!("{field}.path"),
+                    format!(
+                        "the path is {length:.2} m long: expected at least 0.1 m (a person who stands still is an obstacle)"
+                    ),
+                ));
+            }
             people.push(Person {
                 radius_m,
                 speed_mps,
@@ -450,6 +510,14 @@ impl Scenario {
         let finish = match (raw.finish, &generated) {
             (Some(f), _) => {
                 let s = points(path, "finish.segment", &f.segment, 2)?;
+                in_range(
+                    path,
+                    "finish.segment",
+                    s[0].dist(s[1]),
+                    0.1,
+                    100.0,
+                    " m long",
+                )?;
                 Some(Segment::new(s[0], s[1]))
             }
             (None, Some(room)) => Some(room.finish),
@@ -520,14 +588,8 @@ fn noise(path: &Path, table: Option<toml::Table>) -> Result<NoiseModel, WorldErr
     let model: NoiseModel = merged.try_into().map_err(|e: toml::de::Error| {
         WorldError::invalid(path, "noise", e.to_string().trim_end().to_owned())
     })?;
-    for (name, v) in model.values() {
-        if !v.is_finite() || v < 0.0 {
-            return Err(WorldError::invalid(
-                path,
-                &format!("noise.{name}"),
-                format!("expected a finite value ≥ 0, found {v}"),
-            ));
-        }
+    for ((name, v), (_, lo, hi)) in model.values().into_iter().zip(NoiseModel::RANGES) {
+        in_range(path, &format!("noise.{name}"), v, lo, hi, "")?;
     }
     Ok(model)
 }

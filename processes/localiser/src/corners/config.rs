@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 /// Parameters of the `corners` variant (`[corners]` in `config/localiser.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct CornersConfig {
     /// Half-width of the heading sweep around the predicted heading.
@@ -45,6 +45,30 @@ pub struct CornersConfig {
     /// walls alone where too few corners are seen; `false` is the seed's
     /// method alone (for comparison).
     pub use_walls: bool,
+}
+
+impl pico_harness::config::Bounded for CornersConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("sweep-rad", 0.0, 3.15),
+            range("step-rad", 0.0001, 1.0),
+            range("gate-m", 0.01, 5.0),
+            range("wide-gate-m", 0.01, 10.0),
+            range("inlier-m", 0.001, 1.0),
+            range("min-inliers", 1.0, 1000.0),
+            range("min-inliers-wide", 1.0, 1000.0),
+            range("max-range-m", 0.1, 100.0),
+            range("max-jump-m", 0.0, 10.0),
+            range("max-turn-rad", 0.0, 3.15),
+            range("gain", 0.0, 1.0),
+            range("widen-after", 0.0, 100000.0),
+            range("lost-after", 0.0, 100000.0),
+            range("lost-motion-m", 0.0, 100.0),
+            range("lost-turn-rad", 0.0, 100.0),
+            range("fixes-to-track", 1.0, 1000.0),
+        ]
+    }
 }
 
 impl Default for CornersConfig {

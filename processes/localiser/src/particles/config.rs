@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 /// Parameters of the `particles` variant (`[particles]` in `config/localiser.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct ParticlesConfig {
     /// Particles while tracking.
@@ -45,6 +45,33 @@ pub struct ParticlesConfig {
     pub lost_m: f64,
     /// Scans in a row the cloud must be converged before it is tracked.
     pub converged_scans: u32,
+}
+
+impl pico_harness::config::Bounded for ParticlesConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("particles", 10.0, 100000.0),
+            range("init-particles", 10.0, 1000000.0),
+            range("beam-step", 1.0, 1000.0),
+            range("hit-sigma-m", 0.001, 1.0),
+            range("z-rand", 0.0, 1.0),
+            range("max-dist-m", 0.01, 10.0),
+            range("noise-xy-per-m", 0.0, 1.0),
+            range("noise-yaw-per-rad", 0.0, 1.0),
+            range("noise-yaw-per-m", 0.0, 1.0),
+            range("jitter-m", 0.0, 1.0),
+            range("jitter-rad", 0.0, 1.0),
+            range("resample-below", 0.0, 1.0),
+            range("alpha-slow", 0.0, 1.0),
+            range("alpha-fast", 0.0, 1.0),
+            range("collapse-ratio", 0.0, 1.0),
+            range("converged-m", 0.001, 10.0),
+            range("converged-rad", 0.001, 3.15),
+            range("lost-m", 0.001, 10.0),
+            range("converged-scans", 1.0, 10000.0),
+        ]
+    }
 }
 
 impl Default for ParticlesConfig {

@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 /// The hospital chart's parameters (`[hospital]` in `config/mission.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct HospitalConfig {
     /// Standing still this long while the localiser initialises, PICO turns.
@@ -39,6 +39,30 @@ pub struct HospitalConfig {
     /// Standing still this long (outside announcing), PICO turns to the most
     /// open direction and moves a little, then plans again, s.
     pub unstick_after_s: f64,
+}
+
+impl pico_harness::config::Bounded for HospitalConfig {
+    fn ranges() -> Vec<pico_harness::config::Range> {
+        use pico_harness::config::range;
+        vec![
+            range("localise-wait-s", 0.0, 60.0),
+            range("localise-turn-radps", 0.0, 1.2),
+            range("waypoint-tolerance-m", 0.01, 2.0),
+            range("rotate-first-rad", 0.0, 3.15),
+            range("cruise-mps", 0.01, 0.5),
+            range("stand-off-m", 0.0, 2.0),
+            range("pre-stand-m", 0.0, 5.0),
+            range("approach-mps", 0.01, 0.5),
+            range("face-tolerance-rad", 0.001, 1.0),
+            range("announce-s", 0.0, 20.0),
+            range("back-off-m", 0.0, 2.0),
+            range("blocked-look-m", 0.0, 5.0),
+            range("blocked-half-width-m", 0.0, 2.0),
+            range("blocked-wait-s", 0.0, 25.0),
+            range("no-progress-s", 0.1, 25.0),
+            range("unstick-after-s", 0.1, 25.0),
+        ]
+    }
 }
 
 impl Default for HospitalConfig {

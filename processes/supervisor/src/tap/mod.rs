@@ -310,6 +310,7 @@ impl TapError {
 pub(crate) fn tap_node(instance: &Instance, role: u32) -> Result<Node, HarnessError> {
     let supervised = std::env::var("PICO_WORKER").ok();
     let args = NodeArgs {
+        check: false,
         instance: instance.name().to_owned(),
         heartbeat_ms: if supervised.is_some() { 100 } else { 0 },
         worker_name: Some(supervised.unwrap_or_else(|| "pico-tap".into())),
