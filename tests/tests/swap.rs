@@ -31,14 +31,36 @@ fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
 
 #[test]
 fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
-    // No such variant: the new localiser exits at once.
-    let run = run_scenario("hospital-2019-final.toml", &["--swap-at", "1500=crashing"]);
+    // The hospital set, but a replacement localiser (the only one started
+    // with --live-seed) exits at once.
+    let dir = tempfile::tempdir().unwrap();
+    let set = std::fs::read_to_string(workspace().join("config/sets/hospital.toml")).unwrap();
+    let localiser = pico_tests::bin("pico-localiser").display().to_string();
+    let wrapper = format!(
+        "binary = \"/bin/sh\"\nargs = [\"-c\", \"case \\\"$*\\\" in *--live-seed*) exit 1;; esac; exec {localiser} \\\"$@\\\"\", \"localiser\", \"--variant\""
+    );
+    let set = set.replace(
+        "binary = \"pico-localiser\"\nargs = [\"--variant\"",
+        &wrapper,
+    );
+    assert!(set.contains("/bin/sh"), "{set}");
+    let set_path = dir.path().join("hospital-crashing-swap.toml");
+    std::fs::write(&set_path, set).unwrap();
+    let run = run_scenario(
+        "hospital-2019-final.toml",
+        &[
+            "--set",
+            set_path.to_str().unwrap(),
+            "--swap-at",
+            "1500=particles",
+        ],
+    );
     let r = &run.report;
     assert_eq!(r["outcome"], "success", "{r:#}\n{}", run.stdout);
     assert_eq!(r["bumps"], 0);
     assert_eq!(r["swaps"], serde_json::json!([]));
     assert!(
-        run.stdout.contains("swap corners → crashing rolled back")
+        run.stdout.contains("swap corners → particles rolled back")
             && run.stdout.contains("corners kept"),
         "{}",
         run.stdout

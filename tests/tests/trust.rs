@@ -142,3 +142,154 @@ fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
     assert!(report["sim_time_s"].as_f64().unwrap() < 60.0, "{report}");
     assert_eq!(report["bumps"], 0);
 }
+
+/// A set file in `dir` with one worker, a shell script that passes the
+/// `--check` pre-flight and then does `then`.
+fn script_set(dir: &std::path::Path, name: &str, then: &str) -> String {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"{name}\"\n[[worker]]\nname = \"w\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"test \\\"$PICO_CHECK\\\" = true && exit 0; {then}\"]\n"
+        ),
+    )
+    .unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn a_worker_that_refuses_its_input_at_run_time_is_never_restarted() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = script_set(dir.path(), "refuses", "exit 2");
+    let instance = fresh_instance("refuse");
+    let (code, out, err) = pico_tests::pico(&["up", &set, "--instance", &instance]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(
+        out.contains("StartFailed") && out.contains("status 2"),
+        "{out}{err}"
+    );
+    assert!(!err.contains("; restarting"), "restarted: {err}");
+}
+
+#[test]
+fn a_worker_that_crashes_while_the_set_starts_waits_out_its_backoff() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = script_set(dir.path(), "crashes", "exit 1");
+    let instance = fresh_instance("backoff");
+    let t0 = Instant::now();
+    let (code, out, err) = pico_tests::pico(&["up", &set, "--instance", &instance]);
+    let took = t0.elapsed();
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(out.contains("restarting does not help"), "{out}{err}");
+    // Five restarts allowed, 20 + 40 + 80 + 160 + 320 ms apart: the backoff
+    // is waited, not only logged (a lower bound, which load cannot break).
+    assert!(took >= Duration::from_millis(620), "stopped after {took:?}");
+}
+
+#[test]
+fn a_worker_stopped_by_sigterm_on_its_own_leaves_nothing_behind() {
+    let instance = fresh_instance("alone");
+    let mut probe = pico_tests::Proc::start("pico-probe", &instance, &["listen"]);
+    let inst = pico_harness::Instance::new(&instance).unwrap();
+    let t0 = Instant::now();
+    while inst.shm_entries().is_empty() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the probe never joined"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    probe.signal(libc::SIGTERM);
+    let status = probe
+        .wait(Duration::from_secs(10))
+        .expect("the probe stops");
+    assert!(status.success(), "{status:?}");
+    assert!(inst.shm_entries().is_empty(), "{:?}", inst.shm_entries());
+    assert!(!inst.root_dir().exists(), "{}", inst.root_dir().display());
+}
+
+/// A 64 KiB tmpfs, filled, for the full-disk tests; `None` (with a message)
+/// where this test cannot mount one (not root).
+struct FullDisk {
+    dir: tempfile::TempDir,
+}
+
+impl FullDisk {
+    fn new() -> Option<Self> {
+        let dir = tempfile::tempdir().unwrap();
+        let mounted = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
+            .arg(dir.path())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !mounted {
+            eprintln!("skipped: cannot mount a tmpfs here (needs root)");
+            return None;
+        }
+        // Fill it to the last byte.
+        let _ = std::fs::write(dir.path().join("fill"), vec![0u8; 1 << 20]);
+        Some(Self { dir })
+    }
+}
+
+impl Drop for FullDisk {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount")
+            .arg(self.dir.path())
+            .status();
+    }
+}
+
+#[test]
+fn a_report_on_a_full_disk_fails_once_naming_the_path() {
+    let Some(disk) = FullDisk::new() else { return };
+    let report = disk.dir.path().join("r.json");
+    let instance = fresh_instance("full");
+    let (code, out, err) = pico_tests::pico(&[
+        "run",
+        &scenario("hospital-2019-open.toml"),
+        "--cabinets",
+        "0",
+        "--instance",
+        &instance,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(
+        err.contains(report.to_str().unwrap()) || err.contains("r.sim.json"),
+        "{err}"
+    );
+    assert!(err.contains("No space left on device"), "{err}");
+    // Once: the simulator is not restarted to run the whole scenario again.
+    assert!(!err.contains("; restarting"), "restarted: {out}{err}");
+}
+
+#[test]
+fn a_recording_cut_by_a_full_disk_is_reported_incomplete() {
+    let Some(disk) = FullDisk::new() else { return };
+    let recording = disk.dir.path().join("run.picorec");
+    let report = tempfile::tempdir().unwrap();
+    let report = report.path().join("r.json");
+    let instance = fresh_instance("fullrec");
+    let (code, out, err) = pico_tests::pico(&[
+        "run",
+        &scenario("hospital-2019-open.toml"),
+        "--cabinets",
+        "0",
+        "--instance",
+        &instance,
+        "--report",
+        report.to_str().unwrap(),
+        "--record",
+        recording.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "the exit status says so: {out}{err}");
+    assert!(out.contains("recording: INCOMPLETE"), "{out}{err}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(
+        r["recording"].as_str().unwrap().starts_with("incomplete"),
+        "{r}"
+    );
+}

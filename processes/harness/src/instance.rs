@@ -115,17 +115,25 @@ impl Instance {
     }
 
     /// The directory below which this user's instances live:
-    /// `$XDG_RUNTIME_DIR/pico` where that variable names an absolute
-    /// directory of at most [`MAX_BASE_LEN`] bytes, else `/tmp/pico-<uid>`.
+    /// `$XDG_RUNTIME_DIR/pico` where that variable names a directory of the
+    /// user's own that only they can reach, else `pico-<uid>` in the
+    /// temporary directory (`$TMPDIR`, normally `/tmp`); either at most
+    /// [`MAX_BASE_LEN`] bytes long, else `/tmp/pico-<uid>`.
     pub fn base_dir() -> PathBuf {
+        let fits = |p: &PathBuf| p.is_absolute() && p.as_os_str().len() <= MAX_BASE_LEN;
         if let Some(xdg) = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from)
-            && xdg.is_absolute()
-            && xdg.as_os_str().len() + "/pico".len() <= MAX_BASE_LEN
+            && fits(&xdg.join("pico"))
             && private::is_private_dir(&xdg)
         {
             return xdg.join("pico");
         }
-        PathBuf::from(format!("/tmp/pico-{}", private::euid()))
+        let own = format!("pico-{}", private::euid());
+        let tmp = std::env::temp_dir().join(&own);
+        if fits(&tmp) {
+            tmp
+        } else {
+            PathBuf::from("/tmp").join(own)
+        }
     }
 
     /// The longest instance name that works under this user's base directory.

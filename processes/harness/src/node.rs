@@ -41,7 +41,8 @@ pub enum StopReason {
 
 /// A process's node in its instance.
 pub struct Node {
-    node: iceoryx2::node::Node<ipc::Service>,
+    /// Dropped by hand, first, in `Drop` (see there).
+    node: std::mem::ManuallyDrop<iceoryx2::node::Node<ipc::Service>>,
     instance: Instance,
     name: String,
     clock: ClockMode,
@@ -103,7 +104,7 @@ impl Node {
             )?)
         };
         Ok(Self {
-            node,
+            node: std::mem::ManuallyDrop::new(node),
             instance,
             name,
             clock: args.clock,
@@ -309,4 +310,34 @@ fn default_name() -> String {
                 .map(|n| n.to_string_lossy().into_owned())
         })
         .unwrap_or_else(|| "pico".to_owned())
+}
+
+impl Drop for Node {
+    /// Leaves the instance; the last node of an instance to leave (a worker
+    /// run on its own, stopped by a signal) also removes what the instance
+    /// left in `/dev/shm` and its directory, so that nothing stays behind.
+    fn drop(&mut self) {
+        self.heartbeat = None;
+        self.listeners.clear();
+        self.outputs.clear();
+        // SAFETY: `node` is not used after this; it is dropped exactly once,
+        // here, before the check below, which must not count this node.
+        unsafe { std::mem::ManuallyDrop::drop(&mut self.node) };
+        let mut alive = 0usize;
+        let listed = iceoryx2::node::Node::<ipc::Service>::list(self.instance.config(), |state| {
+            if let NodeState::Alive(_) = state {
+                alive += 1;
+            }
+            CallbackProgression::Continue
+        });
+        if listed.is_ok()
+            && alive == 0
+            && let Err(e) = self.instance.remove_leftovers()
+        {
+            tracing::debug!(
+                instance = self.instance.name(),
+                "cannot remove the instance's files: {e}"
+            );
+        }
+    }
 }

@@ -9,6 +9,14 @@ fn main() -> ExitCode {
     pico_harness::logging::init();
     match pico_probe::run(cli.into()) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e)
+            if matches!(
+                e.downcast_ref::<pico_harness::HarnessError>(),
+                Some(pico_harness::HarnessError::Checked)
+            ) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             tracing::error!("{e:#}");
             ExitCode::FAILURE

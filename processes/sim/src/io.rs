@@ -56,9 +56,14 @@ pub enum SimRunError {
 }
 
 impl SimRunError {
-    /// Whether the error is the user's input (exit status 2).
+    /// Whether the error is final (exit status 2, never restarted): the
+    /// user's input, or an output file that cannot be written (a restart
+    /// would only run the whole scenario again to fail the same way).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, SimRunError::World(_) | SimRunError::Sim(_))
+        matches!(
+            self,
+            SimRunError::World(_) | SimRunError::Sim(_) | SimRunError::Output { .. }
+        )
     }
 }
 

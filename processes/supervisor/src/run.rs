@@ -294,7 +294,11 @@ fn finish(
             report["reason"] = "the run was stopped before it ended".into();
         }
     }
-    std::fs::write(&report_path, serde_json::to_string_pretty(&report)? + "\n")?;
+    if !outcome.observers_failed.is_empty() {
+        report["recording"] = format!("incomplete: {}", outcome.observers_failed.join("; ")).into();
+    }
+    std::fs::write(&report_path, serde_json::to_string_pretty(&report)? + "\n")
+        .map_err(|e| anyhow::anyhow!("cannot write the report {}: {e}", report_path.display()))?;
     let outcome_word = report["outcome"].as_str().unwrap_or("aborted").to_owned();
     println!(
         "outcome: {outcome_word} — {} (sim {:.1} s, {} bumps, longest standstill {:.1} s)",
@@ -305,8 +309,16 @@ fn finish(
     );
     println!("report: {}", report_path.display());
     println!("picture: {}", picture_path.display());
+    for failed in &outcome.observers_failed {
+        println!("recording: INCOMPLETE — {failed}");
+    }
+    let complete = outcome.observers_failed.is_empty();
     Ok(RunResult {
-        exit: if outcome_word == "success" { 0 } else { 1 },
+        exit: if outcome_word == "success" && complete {
+            0
+        } else {
+            1
+        },
         report,
         report_path,
         picture_path,

@@ -84,6 +84,9 @@ pub struct Outcome {
     pub swaps: Vec<String>,
     /// Faults injected, as log lines.
     pub chaos: Vec<String>,
+    /// Observers (a recorder) that ended abnormally: what they hold is
+    /// incomplete.
+    pub observers_failed: Vec<String>,
 }
 
 /// Why supervision could not run at all.
@@ -246,6 +249,7 @@ fn supervise_locked(
     // the whole run's time).
     let mut sim_offset_s = 0.0;
     let mut alert_log: Vec<String> = Vec::new();
+    let mut observers_failed: Vec<String> = Vec::new();
     let mut cause: Option<StopCause> = None;
     let mut base_tick = 0u64;
     let ready_timeout = Duration::from_millis(sup.ready_timeout_ms);
@@ -309,6 +313,10 @@ fn supervise_locked(
                 cause = Some(StopCause::BaseFinished);
                 return Ok(Flow::Stop);
             }
+            if exit == Exit::BadInput && w.spec.base {
+                cause = Some(StopCause::BaseFailed(format!("the base `{}` {how}", w.spec.name)));
+                return Ok(Flow::Stop);
+            }
             if exit == Exit::BadInput && !w.spec.observer {
                 let msg = format!("`{}` {how}; the set cannot run without it", w.spec.name);
                 tracing::error!("{msg}");
@@ -317,6 +325,9 @@ fn supervise_locked(
             }
             if !policy::restarts(w.spec.restart, exit) {
                 tracing::warn!(worker = %w.spec.name, "{how}; not restarted ({:?})", w.spec.restart);
+                if w.spec.observer && exit != Exit::Normal {
+                    observers_failed.push(format!("`{}` {how}", w.spec.name));
+                }
                 if w.spec.base {
                     cause = Some(StopCause::BaseFailed(format!("the base `{}` {how}", w.spec.name)));
                     return Ok(Flow::Stop);
@@ -633,6 +644,7 @@ fn supervise_locked(
         alerts: alert_log,
         swaps: swap_log,
         chaos: chaos_log,
+        observers_failed,
     })
 }
 

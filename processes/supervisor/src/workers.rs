@@ -51,7 +51,7 @@ pub(crate) fn describe(status: ExitStatus) -> (Exit, String) {
         (Some(0), _) => (Exit::Normal, "exited with status 0".into()),
         (Some(2), _) => (
             Exit::BadInput,
-            "exited with status 2 (bad input: restarting cannot help)".into(),
+            "exited with status 2 (it refused its input or cannot write its output: restarting cannot help)".into(),
         ),
         (Some(c), _) => (Exit::Abnormal, format!("exited with status {c}")),
         (None, Some(s)) => (Exit::Abnormal, format!("was killed by signal {s}")),
