@@ -2,6 +2,8 @@
 //! processes in fresh instances, read their output with a watchdog.
 // Test support: a failed expectation here is a failed test, so panicking is right.
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
+// The set helpers bound their waits by wall time.
+#![allow(clippy::disallowed_methods)]
 
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;

@@ -2,6 +2,7 @@
 //! restarted base, two sets on one instance, bad and impossible inputs,
 //! another local user, a full disk. Real processes throughout.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+#![allow(clippy::print_stderr)] // a skipped test and a measured figure say so
 #![allow(clippy::disallowed_methods)] // tests bound waits by wall time
 
 use pico_tests::{fresh_instance, status, stop, up, worker_pid, workspace};

@@ -3,6 +3,7 @@
 //! links and shared memory, and asks for the set. Needs root; skipped with a
 //! message otherwise.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
+#![allow(clippy::print_stderr)] // a skipped test and a measured figure say so
 
 use pico_tests::{bin, fresh_instance, status, stop, up, workspace};
 use std::os::unix::fs::{MetadataExt, PermissionsExt};

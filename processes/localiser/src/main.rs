@@ -81,14 +81,6 @@ impl Bounded for LocaliserConfig {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn every_number_has_a_range() {
-        let gaps = pico_harness::config::range_gaps::<super::LocaliserConfig>();
-        assert!(gaps.is_empty(), "{gaps:#?}");
-    }
-}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -137,4 +129,13 @@ fn main() -> ExitCode {
         pico_localiser::io::run_map(&cli.node, cli.generation, cli.live_seed, loc.as_mut())?;
         Ok::<_, ProcessError>(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::LocaliserConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
+    }
 }

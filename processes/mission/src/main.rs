@@ -75,14 +75,6 @@ impl Bounded for MissionConfig {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn every_number_has_a_range() {
-        let gaps = pico_harness::config::range_gaps::<super::MissionConfig>();
-        assert!(gaps.is_empty(), "{gaps:#?}");
-    }
-}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -123,4 +115,13 @@ fn hospital(cli: &Cli, cfg: pico_mission::hospital::HospitalConfig) -> Result<()
     };
     pico_mission::io::run_hospital(&cli.node, mission, &setup)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_number_has_a_range() {
+        let gaps = pico_harness::config::range_gaps::<super::MissionConfig>();
+        assert!(gaps.is_empty(), "{gaps:#?}");
+    }
 }
