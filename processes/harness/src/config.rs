@@ -162,16 +162,17 @@ fn check_value(
 }
 
 /// For tests of a configuration type: every number of its defaults has a
-/// declared range that holds the default, and every declared range names a
-/// number of the configuration. Returns what is wrong, one line each.
+/// declared range that holds the default, every declared range names a
+/// number of the configuration, and `config/README.md` lists every range as
+/// ``| `key` | lo to hi |``. Returns what is wrong, one line each.
 pub fn range_gaps<T: serde::Serialize + Default + Bounded>() -> Vec<String> {
     let ranges = T::ranges();
+    let mut gaps = undocumented(&ranges);
     let mut numbers = Vec::new();
     match toml::Table::try_from(T::default()) {
         Ok(t) => numbers_of(&t, "", &mut numbers),
         Err(e) => return vec![format!("the defaults do not serialise: {e}")],
     }
-    let mut gaps = Vec::new();
     for (key, v) in &numbers {
         match ranges.iter().find(|r| &r.key == key) {
             None => gaps.push(format!("`{key}` has no range")),
@@ -190,6 +191,18 @@ pub fn range_gaps<T: serde::Serialize + Default + Bounded>() -> Vec<String> {
         }
     }
     gaps
+}
+
+/// The ranges `config/README.md` does not list as ``| `key` | lo to hi |``.
+pub fn undocumented(ranges: &[Range]) -> Vec<String> {
+    let readme = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/README.md");
+    let text = std::fs::read_to_string(&readme).unwrap_or_default();
+    ranges
+        .iter()
+        .map(|r| format!("| `{}` | {} to {} |", r.key, r.lo, r.hi))
+        .filter(|line| !text.contains(line.as_str()))
+        .map(|line| format!("{} does not list {line}", readme.display()))
+        .collect()
 }
 
 fn numbers_of(table: &toml::Table, prefix: &str, out: &mut Vec<(String, f64)>) {
@@ -259,7 +272,10 @@ mod tests {
                 .rate_hz,
             30.0
         );
-        assert!(range_gaps::<Demo>().is_empty());
+        // Covered, but (being a test type) not in config/README.md.
+        let gaps = range_gaps::<Demo>();
+        assert_eq!(gaps.len(), 1, "{gaps:?}");
+        assert!(gaps[0].contains("| `rate-hz` | 0 to 100 |"), "{gaps:?}");
     }
 
     #[test]

@@ -407,6 +407,13 @@ mod tests {
     }
 
     #[test]
+    fn every_supervision_number_has_a_documented_range() {
+        use pico_harness::config::Bounded;
+        let gaps = pico_harness::config::undocumented(&RawSet::ranges());
+        assert!(gaps.is_empty(), "{gaps:#?}");
+    }
+
+    #[test]
     fn the_project_sets_load() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sets");
         for entry in std::fs::read_dir(dir).unwrap() {

@@ -103,3 +103,24 @@ impl Default for NoiseModel {
         Self::REAL_PICO
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_range_holds_both_profiles_and_is_documented() {
+        let readme = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/README.md"),
+        )
+        .unwrap_or_default();
+        for profile in [NoiseModel::REAL_PICO, NoiseModel::CLEAN] {
+            for ((name, v), (key, lo, hi)) in profile.values().into_iter().zip(NoiseModel::RANGES) {
+                assert_eq!(name, key);
+                assert!((lo..=hi).contains(&v), "{name} = {v}");
+                let line = format!("| `[noise]` `{name}` | {lo} to {hi} |");
+                assert!(readme.contains(&line), "config/README.md lacks {line}");
+            }
+        }
+    }
+}
