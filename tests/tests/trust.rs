@@ -294,3 +294,30 @@ fn a_recording_cut_by_a_full_disk_is_reported_incomplete() {
         "{r}"
     );
 }
+
+#[test]
+fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
+    // Every run's supervisor is killed by its own base: no run leaves a report.
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("dies.toml");
+    std::fs::write(
+        &set,
+        "name = \"dies\"\n[[worker]]\nname = \"sim\"\nbinary = \"/bin/sh\"\nbase = true\nargs = [\"-c\", \"test \\\"$PICO_CHECK\\\" = true && exit 0; kill -9 $PPID\"]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("c.jsonl");
+    let (code, stdout, err) = pico_tests::pico(&[
+        "campaign",
+        &scenario("hospital-2019-open.toml"),
+        "--runs",
+        "2",
+        "--jobs",
+        "1",
+        "--set",
+        set.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stdout}{err}");
+    assert!(err.contains("2 of 2 runs failed to run"), "{stdout}{err}");
+}

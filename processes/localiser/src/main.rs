@@ -81,7 +81,6 @@ impl Bounded for LocaliserConfig {
     }
 }
 
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     pico_harness::process_main(cli.config.as_deref(), |cfg: LocaliserConfig| {

@@ -75,7 +75,6 @@ impl Bounded for MissionConfig {
     }
 }
 
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     pico_harness::process_main(cli.config.as_deref(), |mut cfg: MissionConfig| {
