@@ -217,7 +217,7 @@ pub fn field(line: &str, key: &str) -> Option<u64> {
 /// What `pico run` left: the report, stdout and the output folder.
 pub struct RunOutput {
     /// The run report.
-    pub report: serde_json::Value,
+    pub report: pico_world::report::Report,
     /// What `pico run` printed.
     pub stdout: String,
     /// The folder of the report (and the mission's snapshots).
@@ -248,10 +248,14 @@ pub fn run_scenario(scenario: &str, extra: &[&str]) -> RunOutput {
     let (code, out, err) = pico(&args);
     let text = std::fs::read_to_string(&report)
         .unwrap_or_else(|_| panic!("no report from {scenario} {extra:?}: {out}{err}"));
-    let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
+    let report: pico_world::report::Report = serde_json::from_str(&text).expect("a run report");
     assert_eq!(
         code,
-        Some(if report["outcome"] == "success" { 0 } else { 1 }),
+        Some(if report.outcome == pico_world::report::Outcome::Success {
+            0
+        } else {
+            1
+        }),
         "exit status follows the outcome: {out}{err}"
     );
     RunOutput {

@@ -72,8 +72,39 @@ fn a_campaign_of_4_runs_writes_4_lines_and_a_summary() {
         stdout.contains("campaign escape-random: 4 runs"),
         "{stdout}"
     );
-    assert!(stdout.contains("| success | 4/4 = 100.0 %"), "{stdout}");
-    assert!(stdout.contains("95 % interval"), "{stdout}");
+    assert!(stdout.contains("4/4 = 100.0 %"), "{stdout}");
+    assert!(stdout.contains("95 % Wilson interval"), "{stdout}");
+}
+
+#[test]
+fn a_run_that_bumped_is_not_counted_as_a_success() {
+    // Seed 1 finished earlier with the mission's outcome "success" but a
+    // bump; the campaign resumes with seed 2 and judges both.
+    let path = out("bumped");
+    let bumped = serde_json::json!({
+        "seed": 1, "outcome": "success", "reason": "PICO escaped", "bumps": 1,
+        "max_standstill_s": 1.0, "sim_time_s": 20.0, "wall_time_s": 0.5,
+        "localisation_rms_m": null, "localisation_max_m": null,
+        "restarts": 0, "swaps": 0, "chaos": 0, "picture": null
+    });
+    std::fs::write(&path, format!("{bumped}\n")).unwrap();
+    let stdout = campaign(&path, &["--runs", "2", "--resume"]);
+    let l = lines(&path);
+    assert_eq!(
+        by_seed(&l).iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![1, 2]
+    );
+    let fresh = l.iter().find(|r| r["seed"] == 2).unwrap();
+    assert_eq!(fresh["outcome"], "success", "{fresh}");
+    assert_eq!(fresh["bumps"], 0, "{fresh}");
+    assert!(
+        stdout.contains("| success (done, no bump, never still > 30 s) | 1/2 = 50.0 %"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("seed 1: success"),
+        "the bumped run is listed: {stdout}"
+    );
 }
 
 #[test]

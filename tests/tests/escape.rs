@@ -3,17 +3,18 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
 use pico_tests::{fresh_instance, pico, run_scenario, workspace};
+use pico_world::report::{Outcome, Report};
 
 /// Runs `pico run` on a scenario and returns the report.
-fn run(scenario: &str, extra: &[&str]) -> serde_json::Value {
+fn run(scenario: &str, extra: &[&str]) -> Report {
     run_scenario(scenario, extra).report
 }
 
-fn assert_escaped(r: &serde_json::Value, what: &str) {
-    assert_eq!(r["outcome"], "success", "{what}: {r:#}");
-    assert_eq!(r["bumps"], 0, "{what}: {r:#}");
-    assert!(r["max_standstill_s"].as_f64().unwrap() < 30.0, "{what}");
-    assert_eq!(r["late_ticks"], 0, "{what}: lockstep answered every tick");
+fn assert_escaped(r: &Report, what: &str) {
+    assert_eq!(r.outcome, Outcome::Success, "{what}: {r:#?}");
+    assert_eq!(r.bumps, 0, "{what}: {r:#?}");
+    assert!(r.max_standstill_s < 30.0, "{what}");
+    assert_eq!(r.late_ticks, 0, "{what}: lockstep answered every tick");
 }
 
 #[test]
@@ -40,8 +41,7 @@ fn pico_escapes_the_2019_room_and_says_what_it_does() {
     assert!(out.contains("state ToDoor → Through"), "{out}");
     assert!(out.contains("referee: finish line crossed"), "{out}");
     assert!(out.contains("outcome: success"), "{out}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: Report = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_escaped(&r, "escape-2019");
 }
 

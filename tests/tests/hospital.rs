@@ -4,19 +4,16 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
 use pico_tests::{RunOutput, run_scenario};
+use pico_world::report::Outcome;
 
 fn assert_success(run: &RunOutput, what: &str) {
     let r = &run.report;
-    let say = || format!("{what}: {r:#}\n{}", run.stdout);
-    assert_eq!(r["outcome"], "success", "{}", say());
-    assert_eq!(r["bumps"], 0, "{}", say());
-    assert!(r["max_standstill_s"].as_f64().unwrap() < 30.0, "{}", say());
-    assert_eq!(r["late_ticks"], 0, "{}", say());
-    assert!(
-        r["localisation_rms_m"].as_f64().unwrap() < 0.05,
-        "{}",
-        say()
-    );
+    let say = || format!("{what}: {r:#?}\n{}", run.stdout);
+    assert_eq!(r.outcome, Outcome::Success, "{}", say());
+    assert_eq!(r.bumps, 0, "{}", say());
+    assert!(r.max_standstill_s < 30.0, "{}", say());
+    assert_eq!(r.late_ticks, 0, "{}", say());
+    assert!(r.localisation_rms_m.unwrap() < 0.05, "{}", say());
 }
 
 fn open(seed: u32) {
@@ -26,10 +23,7 @@ fn open(seed: u32) {
         &["--seed", &s, "--cabinets", "0", "1", "2", "3"],
     );
     assert_success(&run, &format!("hospital-2019-open seed {seed}"));
-    assert_eq!(
-        run.report["cabinets_visited"],
-        serde_json::json!([0, 1, 2, 3])
-    );
+    assert_eq!(run.report.cabinets_visited, vec![0, 1, 2, 3]);
     // Every arrival was announced, and a snapshot saved.
     for c in 0..4 {
         assert!(
@@ -51,7 +45,7 @@ fn final_2019(seed: u32) {
         &["--seed", &s, "--cabinets", "0", "1", "3"],
     );
     assert_success(&run, &format!("hospital-2019-final seed {seed}"));
-    assert_eq!(run.report["cabinets_visited"], serde_json::json!([0, 1, 3]));
+    assert_eq!(run.report.cabinets_visited, vec![0, 1, 3]);
     // The closed door on path 14-15 is found, reported and driven around
     // through the hallway.
     let out = &run.stdout;
@@ -62,8 +56,8 @@ fn final_2019(seed: u32) {
         .unwrap_or_else(|| panic!("no route to cabinet 1 through the hallway: {out}"));
     assert!(!detour.contains("14-15"), "{detour}");
     // The report has it too: the path reported blocked, then the way round.
-    let log = run.report["mission_log"].as_array().unwrap();
-    let text = |e: &serde_json::Value| e["text"].as_str().unwrap_or_default().to_owned();
+    let log = &run.report.mission_log;
+    let text = |e: &pico_world::report::Heard| e.text.clone();
     let blocked = log
         .iter()
         .position(|e| text(e) == "path 14-15 is blocked")
@@ -135,11 +129,13 @@ fn an_unknown_cabinet_is_refused_before_anything_starts() {
 
 #[test]
 fn a_lockstep_hospital_run_is_repeatable() {
-    let strip = |mut r: serde_json::Value| {
+    // Compared key by key, less the wall-clock figures.
+    let strip = |r: pico_world::report::Report| {
+        let mut v = serde_json::to_value(r).unwrap();
         for k in ["wall_time_s", "command_latency_us"] {
-            r.as_object_mut().unwrap().remove(k);
+            v.as_object_mut().unwrap().remove(k);
         }
-        r
+        v
     };
     let a = strip(run_scenario("hospital-2019-final.toml", &["--seed", "7"]).report);
     let b = strip(

@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
 use pico_tests::{Proc, bin, fresh_instance, workspace};
+use pico_world::report::{Outcome, Report};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -19,12 +20,7 @@ fn map(name: &str) -> String {
 
 /// Runs the sim in `instance` against a scripted driver until the referee ends
 /// the run; returns the report JSON and the trace.
-fn run_sim(
-    instance: &str,
-    scenario: &Path,
-    drive: &[&str],
-    tag: &str,
-) -> (serde_json::Value, String) {
+fn run_sim(instance: &str, scenario: &Path, drive: &[&str], tag: &str) -> (Report, String) {
     let report = scratch(&format!("{tag}.json"));
     let trace = scratch(&format!("{tag}.trace"));
     let mut args = vec!["drive"];
@@ -44,8 +40,7 @@ fn run_sim(
     );
     let status = sim.wait(WATCHDOG).expect("the referee ends the run");
     assert!(status.success(), "pico-sim exit status {status:?}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+    let report: Report = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
     (report, std::fs::read_to_string(trace).unwrap())
 }
 
@@ -63,15 +58,12 @@ fn driving_into_a_wall_in_lockstep_is_one_bump_at_the_wall() {
     .unwrap();
     let instance = fresh_instance("wall");
     let (report, trace) = run_sim(&instance, &scenario, &["--vx", "0.3"], "wall");
-    assert_eq!(report["outcome"], "timeout");
-    assert_eq!(report["ticks"], 360);
-    assert_eq!(
-        report["late_ticks"], 0,
-        "every tick was answered in lockstep"
-    );
-    assert_eq!(report["bumps"], 1, "{report:#}");
-    let bump = &report["bump_list"][0];
-    let (x, y) = (bump["x_m"].as_f64().unwrap(), bump["y_m"].as_f64().unwrap());
+    assert_eq!(report.outcome, Outcome::Timeout);
+    assert_eq!(report.ticks, 360);
+    assert_eq!(report.late_ticks, 0, "every tick was answered in lockstep");
+    assert_eq!(report.bumps, 1, "{report:#?}");
+    let bump = &report.bump_list[0];
+    let (x, y) = (bump.x_m, bump.y_m);
     // The front edge (0.175 m ahead of the centre) meets the wall at y = 4.
     assert!((x - 2.5).abs() < 1e-6, "{x}");
     assert!((y - (4.0 - 0.175)).abs() < 0.015, "{y}");
@@ -110,14 +102,14 @@ fn the_same_seed_gives_the_same_report_and_trace_across_processes() {
         })
         .collect();
     // Wall-clock figures differ from run to run; everything else may not.
-    let strip = |mut r: serde_json::Value| {
-        r["wall_time_s"] = serde_json::Value::Null;
-        r["command_latency_us"] = serde_json::Value::Null;
+    let strip = |mut r: Report| {
+        r.wall_time_s = 0.0;
+        r.command_latency_us = None;
         r
     };
     assert_eq!(strip(runs[0].0.clone()), strip(runs[1].0.clone()));
     assert_eq!(runs[0].1, runs[1].1, "identical traces");
-    assert_eq!(runs[0].0["ticks"], 450);
+    assert_eq!(runs[0].0.ticks, 450);
 }
 
 #[test]

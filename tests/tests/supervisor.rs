@@ -3,6 +3,7 @@
 #![allow(clippy::disallowed_methods)] // tests measure wall time to report and bound it
 
 use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up, worker_pid, workspace};
+use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
 
 const WATCHDOG: Duration = Duration::from_secs(20);
@@ -138,17 +139,12 @@ fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
         report.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(1), "a timeout is not a success: {out}{err}");
-    let r: serde_json::Value =
+    let r: pico_world::report::Report =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert_eq!(r["outcome"], "timeout", "{r:#}");
-    let max = r["max_standstill_s"].as_f64().unwrap();
+    assert_eq!(r.outcome, Outcome::Timeout, "{r:#?}");
+    let max = r.max_standstill_s;
     assert!(max < 30.0, "longest standstill {max} s");
-    let alerts: Vec<&str> = r["alerts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a.as_str().unwrap())
-        .collect();
+    let alerts = &r.alerts;
     assert!(alerts.iter().any(|a| a.contains("recover")), "{alerts:?}");
     assert!(
         alerts.iter().any(|a| a.contains("escalating")),

@@ -5,6 +5,7 @@
 #![allow(clippy::disallowed_methods)] // tests bound their waits by wall time
 
 use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
+use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
 
 #[test]
@@ -12,21 +13,21 @@ fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
     // Tick 1500 (50 s) is on the way from cabinet 0 to cabinet 1.
     let run = run_scenario("hospital-2019-final.toml", &["--swap-at", "1500=particles"]);
     let r = &run.report;
-    assert_eq!(r["outcome"], "success", "{r:#}\n{}", run.stdout);
-    assert_eq!(r["bumps"], 0);
-    let swaps = r["swaps"].as_array().unwrap();
+    assert_eq!(r.outcome, Outcome::Success, "{r:#?}\n{}", run.stdout);
+    assert_eq!(r.bumps, 0);
+    let swaps = &r.swaps;
     assert_eq!(swaps.len(), 1, "{swaps:?}");
-    assert_eq!(swaps[0]["from"], "corners");
-    assert_eq!(swaps[0]["to"], "particles");
-    assert!(swaps[0]["gap_ticks"].as_u64().unwrap() <= 1, "{swaps:?}");
-    assert!(swaps[0]["tick"].as_u64().unwrap() >= 1500);
+    assert_eq!(swaps[0].from, "corners");
+    assert_eq!(swaps[0].to, "particles");
+    assert!(swaps[0].gap_ticks <= 1, "{swaps:?}");
+    assert!(swaps[0].tick >= 1500);
     assert!(
         run.stdout
             .contains("swapped the localiser corners → particles (generation 2)"),
         "{}",
         run.stdout
     );
-    assert!(r["localisation_rms_m"].as_f64().unwrap() < 0.05, "{r:#}");
+    assert!(r.localisation_rms_m.unwrap() < 0.05, "{r:#?}");
 }
 
 #[test]
@@ -56,9 +57,9 @@ fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
         ],
     );
     let r = &run.report;
-    assert_eq!(r["outcome"], "success", "{r:#}\n{}", run.stdout);
-    assert_eq!(r["bumps"], 0);
-    assert_eq!(r["swaps"], serde_json::json!([]));
+    assert_eq!(r.outcome, Outcome::Success, "{r:#?}\n{}", run.stdout);
+    assert_eq!(r.bumps, 0);
+    assert_eq!(r.swaps, vec![]);
     assert!(
         run.stdout.contains("swap corners → particles rolled back")
             && run.stdout.contains("corners kept"),

@@ -7,6 +7,7 @@
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
 use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
+use pico_world::report::{Outcome, Report};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -30,10 +31,11 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// The report without its wall-clock figures.
-fn strip(mut r: Value) -> Value {
-    r["wall_time_s"] = Value::Null;
-    r["command_latency_us"] = Value::Null;
+/// The run report at `p` without its wall-clock figures.
+fn report_less_wall_time(p: &Path) -> Report {
+    let mut r: Report = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    r.wall_time_s = 0.0;
+    r.command_latency_us = None;
     r
 }
 
@@ -129,8 +131,11 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
         .unwrap();
     assert!(scans > 10, "the attached recorder recorded scans: {info}");
 
-    let (ra, rb) = (strip(read_json(&plain)), strip(read_json(&tapped)));
-    assert_eq!(ra["outcome"], "success");
+    let (ra, rb) = (
+        report_less_wall_time(&plain),
+        report_less_wall_time(&tapped),
+    );
+    assert_eq!(ra.outcome, Outcome::Success);
     assert_eq!(
         ra, rb,
         "the tapped run's report equals the plain run's, less wall time"
@@ -190,8 +195,8 @@ fn a_recorded_run_replays_to_the_same_features_and_poses() {
         "hospital-2019-final.toml",
         &["--seed", "2", "--cabinets", "0", "--record", s(&recording)],
     );
-    assert_eq!(run.report["outcome"], "success", "{}", run.stdout);
-    let ticks = run.report["ticks"].as_u64().unwrap();
+    assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
+    let ticks = run.report.ticks;
 
     // Replayed in lockstep through the same processes: the same outputs.
     let report = dir.join("same.json");
@@ -314,7 +319,7 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
         "escape-2019.toml",
         &["--set", "escape-wall-follower", "--record", s(&recording)],
     );
-    assert_eq!(run.report["outcome"], "success", "{}", run.stdout);
+    assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     let bytes = std::fs::read(&recording).unwrap();
     let (code, whole, err) = pico(&["tap", "info", s(&recording)]);
     assert_eq!(code, Some(0), "{err}");

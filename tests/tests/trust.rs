@@ -6,6 +6,7 @@
 #![allow(clippy::disallowed_methods)] // tests bound waits by wall time
 
 use pico_tests::{fresh_instance, status, stop, up, worker_pid, workspace};
+use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
 
 fn scenario(name: &str) -> String {
@@ -85,13 +86,16 @@ fn a_base_killed_by_chaos_in_lockstep_restarts_the_set_and_the_run_succeeds() {
         &["--cabinets", "0", "--chaos", "kill-base:at=10s"],
     );
     let r = &out.report;
-    assert_eq!(r["outcome"], "success", "{}", out.stdout);
-    assert_eq!(r["bumps"], 0);
-    assert!(r["max_standstill_s"].as_f64().unwrap() < 30.0);
-    assert_eq!(r["restarts"]["sim"], 1, "{r}");
-    let alerts = r["alerts"].to_string();
+    assert_eq!(r.outcome, Outcome::Success, "{}", out.stdout);
+    assert_eq!(r.bumps, 0);
+    assert!(r.max_standstill_s < 30.0);
+    assert_eq!(r.restarts["sim"], 1, "{r:?}");
+    let alerts = format!("{:?}", r.alerts);
     assert!(alerts.contains("restarting the whole set"), "{alerts}");
-    assert!(r["chaos"].to_string().contains("killed the base"), "{r}");
+    assert!(
+        format!("{:?}", r.chaos).contains("killed the base"),
+        "{r:?}"
+    );
 }
 
 #[test]
@@ -135,13 +139,13 @@ fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
         "{}",
         text(&outs[refused])
     );
-    let report: serde_json::Value = serde_json::from_str(
+    let report: pico_world::report::Report = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join(format!("r{}.json", ran[0]))).unwrap(),
     )
     .unwrap();
-    assert_eq!(report["outcome"], "success");
-    assert!(report["sim_time_s"].as_f64().unwrap() < 60.0, "{report}");
-    assert_eq!(report["bumps"], 0);
+    assert_eq!(report.outcome, Outcome::Success);
+    assert!(report.sim_time_s < 60.0, "{report:?}");
+    assert_eq!(report.bumps, 0);
 }
 
 /// A set file in `dir` with one worker, a shell script that passes the
@@ -287,11 +291,11 @@ fn a_recording_cut_by_a_full_disk_is_reported_incomplete() {
     ]);
     assert_eq!(code, Some(1), "the exit status says so: {out}{err}");
     assert!(out.contains("recording: INCOMPLETE"), "{out}{err}");
-    let r: serde_json::Value =
+    let r: pico_world::report::Report =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert!(
-        r["recording"].as_str().unwrap().starts_with("incomplete"),
-        "{r}"
+        r.recording.as_deref().unwrap().starts_with("incomplete"),
+        "{r:?}"
     );
 }
 

@@ -288,7 +288,7 @@ impl Sim {
 
     /// The run report.
     pub fn report(&self, wall_time_s: f64) -> Report {
-        Report::new(
+        report::build(
             &self.scenario,
             &self.referee,
             self.tick,

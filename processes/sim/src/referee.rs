@@ -5,8 +5,8 @@ use pico_ipc_types::{
     LiveGeneration, LocaliserStatus, MissionEvent, MissionState, Pose, localiser_name,
 };
 use pico_world::geometry::Segment;
+pub use pico_world::report::{Bump, Claim, Heard, Outcome};
 use pico_world::{CABINET_REGION_DEPTH_M, Challenge, Map, Pose2, Vec2, wrap_angle};
-use serde::Serialize;
 
 /// Longest standstill allowed, s (the 2019 rule).
 pub const MAX_STANDSTILL_S: f64 = 30.0;
@@ -15,76 +15,6 @@ const STILL_SPEED_MPS: f64 = 0.005;
 const STILL_TURN_RADPS: f64 = 0.01;
 /// A visit needs PICO to face the cabinet within this angle.
 pub const FACING_TOLERANCE_RAD: f64 = 0.3;
-
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Outcome {
-    /// The challenge was completed.
-    Success,
-    /// The challenge was failed (a rule broken, the mission gave up).
-    Failed,
-    /// The time limit passed.
-    Timeout,
-    /// The run was stopped from outside before it ended.
-    Aborted,
-}
-
-impl Outcome {
-    /// The report's word for it.
-    pub fn word(self) -> &'static str {
-        match self {
-            Outcome::Success => "success",
-            Outcome::Failed => "failed",
-            Outcome::Timeout => "timeout",
-            Outcome::Aborted => "aborted",
-        }
-    }
-}
-
-/// A bump: where and when the footprint touched something.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Bump {
-    /// Tick of the contact.
-    pub tick: u64,
-    /// Sim time of the contact.
-    pub t_s: f64,
-    /// Where PICO was.
-    pub x_m: f64,
-    /// Where PICO was.
-    pub y_m: f64,
-}
-
-/// A cabinet arrival PICO announced, and whether the referee accepted it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Claim {
-    /// The cabinet announced.
-    pub cabinet: u32,
-    /// Tick of the announcement.
-    pub tick: u64,
-    /// Whether PICO was in the cabinet's front region, facing it.
-    pub accepted: bool,
-    /// Why not, when not.
-    pub reason: String,
-}
-
-/// One thing the mission said: a state change (`from` → `to`: `text`) or an
-/// announcement (`event` and `text`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Heard {
-    /// Tick it was heard at.
-    pub tick: u64,
-    /// "transition", "say", "arrived", "finished" or "gave-up".
-    pub event: &'static str,
-    /// The state left (transitions).
-    #[serde(skip_serializing_if = "String::is_empty")]
-    pub from: String,
-    /// The state entered (transitions).
-    #[serde(skip_serializing_if = "String::is_empty")]
-    pub to: String,
-    /// The reason, or what was said.
-    pub text: String,
-}
 
 /// The pose stream the consumers follow: generation changes and gaps.
 #[derive(Debug, Clone, Default)]
@@ -121,10 +51,10 @@ impl PoseWatch {
         true
     }
 
-    fn swaps(&self) -> Vec<crate::report::Swap> {
+    fn swaps(&self) -> Vec<pico_world::report::Swap> {
         self.changes
             .iter()
-            .map(|&(tick, from, to)| crate::report::Swap {
+            .map(|&(tick, from, to)| pico_world::report::Swap {
                 tick,
                 from: localiser_name(from).to_owned(),
                 to: localiser_name(to).to_owned(),
@@ -349,7 +279,8 @@ impl Referee {
                 Ok(MissionEvent::Finished) => "finished",
                 Ok(MissionEvent::GaveUp) => "gave-up",
                 Err(_) => "unknown",
-            },
+            }
+            .to_owned(),
             from: msg.from.as_str().to_owned(),
             to: msg.to.as_str().to_owned(),
             text: msg.text.as_str().to_owned(),
@@ -422,7 +353,7 @@ impl Referee {
 
     /// The swaps seen, each with the longest gap in the followed pose stream
     /// within 2 s of it.
-    pub fn swaps(&self) -> Vec<crate::report::Swap> {
+    pub fn swaps(&self) -> Vec<pico_world::report::Swap> {
         self.poses.swaps()
     }
 

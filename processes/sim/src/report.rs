@@ -1,6 +1,6 @@
 //! What a run leaves behind: the report JSON, the SVG picture and the trace.
 
-use crate::referee::{Bump, Claim, Heard, Referee};
+use crate::referee::{Outcome, Referee};
 use crate::world::SimWorld;
 use pico_world::geometry::Vec2;
 use pico_world::{Pose2, Scenario, footprint};
@@ -8,151 +8,57 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-/// A hot swap of the localiser, as the pose stream shows it.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-pub struct Swap {
-    /// Tick of the swap.
-    pub tick: u64,
-    /// Variant replaced.
-    pub from: String,
-    /// Variant started.
-    pub to: String,
-    /// Longest gap in the pose stream around the swap, ticks.
-    pub gap_ticks: u64,
-}
+pub use pico_world::report::{Latency, Report, Swap};
 
-/// Scan → command times: from the sim publishing a tick's scan to the base
-/// command answering it arriving (wall clock, microseconds).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Latency {
-    /// Ticks measured.
-    pub n: usize,
-    /// Median.
-    pub median: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Largest.
-    pub max: f64,
-}
-
-impl Latency {
-    /// The figures of `samples` (sorted in place), or `None` without any.
-    pub fn of(samples: &mut [f64]) -> Option<Self> {
-        if samples.is_empty() {
-            return None;
-        }
-        samples.sort_by(f64::total_cmp);
-        let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
-        Some(Self {
-            n: samples.len(),
-            median: at(0.5),
-            p99: at(0.99),
-            max: at(1.0),
-        })
-    }
-}
-
-/// The run report (keys as in DESIGN.md; other tools read it).
-#[derive(Debug, Clone, Serialize)]
-pub struct Report {
-    /// Scenario name.
-    pub scenario: String,
-    /// Seed of the run.
-    pub seed: u64,
-    /// "success" | "failed" | "timeout" | "aborted".
-    pub outcome: String,
-    /// Why.
-    pub reason: String,
-    /// Sim time at the end.
-    pub sim_time_s: f64,
-    /// Wall-clock duration of the run.
-    pub wall_time_s: f64,
-    /// Ticks simulated.
-    pub ticks: u64,
-    /// Ticks whose command did not arrive in time.
-    pub late_ticks: u64,
-    /// Number of contacts.
-    pub bumps: usize,
-    /// Where and when the contacts happened.
-    pub bump_list: Vec<Bump>,
-    /// Longest standstill.
-    pub max_standstill_s: f64,
-    /// Cabinets to visit.
-    pub cabinets_ordered: Vec<u32>,
-    /// Cabinets visited (accepted), in order.
-    pub cabinets_visited: Vec<u32>,
-    /// Every arrival PICO announced, with the referee's verdict.
-    pub cabinet_claims: Vec<Claim>,
-    /// Whether the finish line was crossed.
-    pub escaped: bool,
-    /// RMS position error of the published pose against the truth (null without a localiser).
-    pub localisation_rms_m: Option<f64>,
-    /// Largest position error.
-    pub localisation_max_m: Option<f64>,
-    /// Restarts per process (filled in by the supervisor).
-    pub restarts: BTreeMap<String, u32>,
-    /// Localiser generation changes the pose consumers followed, with the
-    /// longest gap in the followed pose stream around each.
-    pub swaps: Vec<Swap>,
-    /// Everything the mission said (state changes with their reasons, what
-    /// PICO said), with the tick.
-    pub mission_log: Vec<Heard>,
-    /// Scan → command latency of the run (null when no command answered a tick).
-    pub command_latency_us: Option<Latency>,
-    /// Where PICO started.
-    pub start: [f64; 3],
-    /// Where PICO ended.
-    pub end: [f64; 3],
-}
-
-impl Report {
-    /// The report of a run judged by `referee`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        scenario: &Scenario,
-        referee: &Referee,
-        ticks: u64,
-        dt: f64,
-        late_ticks: u64,
-        wall_time_s: f64,
-        start: Pose2,
-        end: Pose2,
-    ) -> Self {
-        let (outcome, reason) = referee
-            .outcome()
-            .map(|(o, r)| (o.word().to_owned(), r.clone()))
-            .unwrap_or_else(|| {
-                (
-                    "aborted".into(),
-                    "the run was stopped before it ended".into(),
-                )
-            });
-        let loc = referee.localisation();
-        Self {
-            scenario: scenario.name.clone(),
-            seed: scenario.seed,
-            outcome,
-            reason,
-            sim_time_s: ticks as f64 * dt,
-            wall_time_s,
-            ticks,
-            late_ticks,
-            bumps: referee.bumps.len(),
-            bump_list: referee.bumps.clone(),
-            max_standstill_s: referee.max_standstill_s,
-            cabinets_ordered: referee.ordered().to_vec(),
-            cabinets_visited: referee.visited.clone(),
-            cabinet_claims: referee.claims.clone(),
-            escaped: referee.escaped,
-            localisation_rms_m: loc.map(|l| l.0),
-            localisation_max_m: loc.map(|l| l.1),
-            restarts: BTreeMap::new(),
-            swaps: referee.swaps(),
-            mission_log: referee.heard.clone(),
-            command_latency_us: None,
-            start: [start.p.x, start.p.y, start.yaw],
-            end: [end.p.x, end.p.y, end.yaw],
-        }
+/// The report of a run judged by `referee`.
+#[allow(clippy::too_many_arguments)]
+pub fn build(
+    scenario: &Scenario,
+    referee: &Referee,
+    ticks: u64,
+    dt: f64,
+    late_ticks: u64,
+    wall_time_s: f64,
+    start: Pose2,
+    end: Pose2,
+) -> Report {
+    let (outcome, reason) = referee
+        .outcome()
+        .map(|(o, r)| (*o, r.clone()))
+        .unwrap_or_else(|| {
+            (
+                Outcome::Aborted,
+                "the run was stopped before it ended".into(),
+            )
+        });
+    let loc = referee.localisation();
+    Report {
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        outcome,
+        reason,
+        sim_time_s: ticks as f64 * dt,
+        wall_time_s,
+        ticks,
+        late_ticks,
+        bumps: referee.bumps.len(),
+        bump_list: referee.bumps.clone(),
+        max_standstill_s: referee.max_standstill_s,
+        cabinets_ordered: referee.ordered().to_vec(),
+        cabinets_visited: referee.visited.clone(),
+        cabinet_claims: referee.claims.clone(),
+        escaped: referee.escaped,
+        localisation_rms_m: loc.map(|l| l.0),
+        localisation_max_m: loc.map(|l| l.1),
+        restarts: BTreeMap::new(),
+        swaps: referee.swaps(),
+        mission_log: referee.heard.clone(),
+        command_latency_us: None,
+        start: [start.p.x, start.p.y, start.yaw],
+        end: [end.p.x, end.p.y, end.yaw],
+        alerts: Vec::new(),
+        chaos: Vec::new(),
+        recording: None,
     }
 }
 

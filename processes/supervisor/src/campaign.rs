@@ -4,6 +4,7 @@
 //! file as it finishes, so an interrupted campaign keeps what it did and
 //! `--resume` finishes it; the picture of every failed run is kept.
 
+use pico_world::report::{Report, met_the_mission};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::io::{BufRead, Write};
@@ -69,25 +70,28 @@ pub struct RunLine {
 }
 
 impl RunLine {
-    fn from_report(seed: u64, r: &serde_json::Value, picture: Option<String>) -> Self {
-        let f = |k: &str| r[k].as_f64().unwrap_or(0.0);
+    fn from_report(seed: u64, r: &Report, picture: Option<String>) -> Self {
         Self {
             seed,
-            outcome: r["outcome"].as_str().unwrap_or("error").to_owned(),
-            reason: r["reason"].as_str().unwrap_or_default().to_owned(),
-            bumps: r["bumps"].as_u64().unwrap_or(0),
-            max_standstill_s: f("max_standstill_s"),
-            sim_time_s: f("sim_time_s"),
-            wall_time_s: f("wall_time_s"),
-            localisation_rms_m: r["localisation_rms_m"].as_f64(),
-            localisation_max_m: r["localisation_max_m"].as_f64(),
-            restarts: r["restarts"]
-                .as_object()
-                .map_or(0, |m| m.values().filter_map(|v| v.as_u64()).sum()),
-            swaps: r["swaps"].as_array().map_or(0, |a| a.len() as u64),
-            chaos: r["chaos"].as_array().map_or(0, |a| a.len() as u64),
+            outcome: r.outcome.word().to_owned(),
+            reason: r.reason.clone(),
+            bumps: r.bumps as u64,
+            max_standstill_s: r.max_standstill_s,
+            sim_time_s: r.sim_time_s,
+            wall_time_s: r.wall_time_s,
+            localisation_rms_m: r.localisation_rms_m,
+            localisation_max_m: r.localisation_max_m,
+            restarts: r.restarts.values().map(|&n| u64::from(n)).sum(),
+            swaps: r.swaps.len() as u64,
+            chaos: r.chaos.len() as u64,
             picture,
         }
+    }
+
+    /// Whether the run met the mission: success, no bump, never still for
+    /// more than 30 s (what the campaign's headline counts).
+    pub fn met_the_mission(&self) -> bool {
+        met_the_mission(self.outcome == "success", self.bumps, self.max_standstill_s)
     }
 
     fn error(seed: u64, why: String) -> Self {
@@ -196,15 +200,15 @@ fn run_one(req: &CampaignRequest, dir: &Path, seed: u64) -> RunLine {
     if let Err(e) = status {
         return RunLine::error(seed, format!("cannot start {}: {e}", req.pico.display()));
     }
-    let parsed = std::fs::read_to_string(&report)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    let Some(r) = parsed else {
-        return RunLine::error(seed, format!("no report; see {}", log.display()));
+    let text = match std::fs::read_to_string(&report) {
+        Ok(t) => t,
+        Err(_) => return RunLine::error(seed, format!("no report; see {}", log.display())),
     };
-    let ok = r["outcome"] == "success"
-        && r["bumps"].as_u64() == Some(0)
-        && r["max_standstill_s"].as_f64().is_some_and(|s| s <= 30.0);
+    let r: Report = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(e) => return RunLine::error(seed, format!("{}: not a report: {e}", report.display())),
+    };
+    let ok = r.met_the_mission();
     let kept = if ok {
         let _ = std::fs::remove_file(&picture);
         None
@@ -324,7 +328,7 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
 pub fn summary(name: &str, lines: &[RunLine]) -> String {
     use std::fmt::Write as _;
     let n = lines.len();
-    let ok: Vec<&RunLine> = lines.iter().filter(|l| l.outcome == "success").collect();
+    let ok: Vec<&RunLine> = lines.iter().filter(|l| l.met_the_mission()).collect();
     let (lo, hi) = wilson(ok.len(), n);
     let stalls = lines.iter().filter(|l| l.max_standstill_s > 30.0).count();
     let mut times: Vec<f64> = ok.iter().map(|l| l.sim_time_s).collect();
@@ -341,7 +345,7 @@ pub fn summary(name: &str, lines: &[RunLine]) -> String {
     let _ = writeln!(s, "|---|---|");
     let _ = writeln!(
         s,
-        "| success | {}/{n} = {:.1} % (95 % interval {:.1}–{:.1} %) |",
+        "| success (done, no bump, never still > 30 s) | {}/{n} = {:.1} % (95 % Wilson interval {:.1}–{:.1} %) |",
         ok.len(),
         100.0 * ok.len() as f64 / n.max(1) as f64,
         100.0 * lo,
@@ -374,10 +378,7 @@ pub fn summary(name: &str, lines: &[RunLine]) -> String {
         lines.iter().map(|l| l.swaps).sum::<u64>(),
         lines.iter().map(|l| l.chaos).sum::<u64>()
     );
-    for l in lines
-        .iter()
-        .filter(|l| l.outcome != "success" || l.bumps > 0)
-    {
+    for l in lines.iter().filter(|l| !l.met_the_mission()) {
         let _ = writeln!(
             s,
             "seed {}: {} ({}), bumps {}{}",
@@ -411,13 +412,43 @@ mod tests {
     }
 
     #[test]
-    fn the_wilson_interval_brackets_the_rate() {
+    fn the_interval_is_wilson_s_not_agresti_coull_s() {
+        // Wilson: 95/100 → 88.82–97.85 %; Agresti–Coull would give 88.5–98.1 %.
         let (lo, hi) = wilson(95, 100);
         assert!(
-            lo > 0.88 && lo < 0.95 && hi > 0.95 && hi < 0.99,
+            (lo - 0.888_248).abs() < 1e-5 && (hi - 0.978_457).abs() < 1e-5,
+            "{lo} {hi}"
+        );
+        // 100/100: Wilson's lower bound is 96.30 % (Agresti–Coull: 95.55 %).
+        let (lo, hi) = wilson(100, 100);
+        assert!(
+            (lo - 0.963_005).abs() < 1e-5 && (hi - 1.0).abs() < 1e-9,
             "{lo} {hi}"
         );
         assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn a_run_with_a_bump_or_a_long_standstill_is_not_a_success() {
+        let line = |seed, bumps, still| RunLine {
+            seed,
+            outcome: "success".into(),
+            bumps,
+            max_standstill_s: still,
+            ..RunLine::default()
+        };
+        let lines = [
+            line(1, 0, 2.0),
+            line(2, 1, 2.0),
+            line(3, 0, 31.0),
+            line(4, 0, 30.0),
+        ];
+        let s = summary("t", &lines);
+        assert!(s.contains("| 2/4 = 50.0 %"), "{s}");
+        assert!(
+            s.contains("seed 2:") && s.contains("seed 3:") && !s.contains("seed 1:"),
+            "{s}"
+        );
     }
 
     #[test]

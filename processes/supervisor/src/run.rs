@@ -4,6 +4,7 @@
 use crate::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
 use crate::supervise::{Launch, Outcome, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
+use pico_world::report::{Outcome as ReportOutcome, Report};
 use pico_world::{Challenge, Scenario};
 use std::path::{Path, PathBuf};
 
@@ -66,7 +67,7 @@ pub enum BadInput {
 #[derive(Debug)]
 pub struct RunResult {
     /// The final report.
-    pub report: serde_json::Value,
+    pub report: Report,
     /// Where it was written.
     pub report_path: PathBuf,
     /// Where the picture was written.
@@ -83,6 +84,8 @@ pub(crate) fn abs(p: &Path) -> PathBuf {
 /// A run checked and ready to start.
 struct Prepared {
     banner: String,
+    scenario: String,
+    seed: u64,
     launch: Launch,
     sim_report: PathBuf,
     report_path: PathBuf,
@@ -98,23 +101,17 @@ pub fn check(req: &RunRequest) -> Result<(), anyhow::Error> {
 
 /// Runs one challenge under the supervisor and returns its outcome.
 pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
-    let Prepared {
-        banner,
-        launch,
-        sim_report,
-        report_path,
-        picture_path,
-    } = prepare(req)?;
-    println!("{banner}");
+    let prepared = prepare(req)?;
+    println!("{}", prepared.banner);
     // Only now that everything checked out: the output folders.
-    for p in [&report_path, &picture_path] {
+    for p in [&prepared.report_path, &prepared.picture_path] {
         if let Some(dir) = p.parent() {
             std::fs::create_dir_all(dir)
                 .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
         }
     }
-    let outcome = supervise(&launch)?;
-    finish(outcome, &sim_report, report_path, picture_path)
+    let outcome = supervise(&prepared.launch)?;
+    finish(outcome, prepared)
 }
 
 fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
@@ -260,6 +257,8 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(Prepared {
         banner,
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
         launch,
         sim_report,
         report_path,
@@ -267,45 +266,50 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
     })
 }
 
-fn finish(
-    outcome: Outcome,
-    sim_report: &Path,
-    report_path: PathBuf,
-    picture_path: PathBuf,
-) -> Result<RunResult, anyhow::Error> {
-    let mut report: serde_json::Value = match std::fs::read_to_string(sim_report) {
-        Ok(text) => serde_json::from_str(&text)?,
-        Err(_) => {
-            serde_json::json!({"outcome": "aborted", "reason": "the simulator wrote no report"})
-        }
+fn finish(outcome: Outcome, prepared: Prepared) -> Result<RunResult, anyhow::Error> {
+    let Prepared {
+        sim_report,
+        report_path,
+        picture_path,
+        scenario,
+        seed,
+        ..
+    } = prepared;
+    let mut report: Report = match std::fs::read_to_string(&sim_report) {
+        Ok(text) => serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!(
+                "the simulator's report {} is not a report: {e}",
+                sim_report.display()
+            )
+        })?,
+        Err(_) => Report::aborted(&scenario, seed, "the simulator wrote no report"),
     };
-    let _ = std::fs::remove_file(sim_report);
-    report["restarts"] = serde_json::to_value(&outcome.restarts)?;
-    report["alerts"] = serde_json::to_value(&outcome.alerts)?;
-    report["chaos"] = serde_json::to_value(&outcome.chaos)?;
-    match &outcome.cause {
+    let _ = std::fs::remove_file(&sim_report);
+    report.restarts = outcome.restarts;
+    report.alerts = outcome.alerts;
+    report.chaos = outcome.chaos;
+    match outcome.cause {
         StopCause::BaseFinished => {}
         StopCause::Intensity(why) | StopCause::StartFailed(why) | StopCause::BaseFailed(why) => {
-            report["outcome"] = "aborted".into();
-            report["reason"] = why.clone().into();
+            report.outcome = ReportOutcome::Aborted;
+            report.reason = why;
         }
         StopCause::StopRequested | StopCause::Signal => {
-            report["outcome"] = "aborted".into();
-            report["reason"] = "the run was stopped before it ended".into();
+            report.outcome = ReportOutcome::Aborted;
+            report.reason = "the run was stopped before it ended".into();
         }
     }
     if !outcome.observers_failed.is_empty() {
-        report["recording"] = format!("incomplete: {}", outcome.observers_failed.join("; ")).into();
+        report.recording = Some(format!(
+            "incomplete: {}",
+            outcome.observers_failed.join("; ")
+        ));
     }
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write the report {}: {e}", report_path.display()))?;
-    let outcome_word = report["outcome"].as_str().unwrap_or("aborted").to_owned();
     println!(
-        "outcome: {outcome_word} — {} (sim {:.1} s, {} bumps, longest standstill {:.1} s)",
-        report["reason"].as_str().unwrap_or(""),
-        report["sim_time_s"].as_f64().unwrap_or(0.0),
-        report["bumps"].as_u64().unwrap_or(0),
-        report["max_standstill_s"].as_f64().unwrap_or(0.0),
+        "outcome: {} — {} (sim {:.1} s, {} bumps, longest standstill {:.1} s)",
+        report.outcome, report.reason, report.sim_time_s, report.bumps, report.max_standstill_s,
     );
     println!("report: {}", report_path.display());
     println!("picture: {}", picture_path.display());
@@ -314,7 +318,7 @@ fn finish(
     }
     let complete = outcome.observers_failed.is_empty();
     Ok(RunResult {
-        exit: if outcome_word == "success" && complete {
+        exit: if report.outcome == ReportOutcome::Success && complete {
             0
         } else {
             1

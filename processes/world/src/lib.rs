@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod map;
 pub mod noise;
 pub mod pointmap;
+pub mod report;
 pub mod scenario;
 pub mod svg;
 
