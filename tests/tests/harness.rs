@@ -42,7 +42,7 @@ fn instances_with_the_same_service_names_stay_isolated() {
         &b,
         &["talk", "--rate-hz", "200", "--first-tick", "1"],
     );
-    std::thread::sleep(Duration::from_millis(300));
+    joined(&b);
     let _own = Proc::start(
         "pico-probe",
         &a,
@@ -103,8 +103,8 @@ fn sigterm_stops_a_process_blocked_on_its_inputs_with_status_zero() {
     for signal in [libc::SIGTERM, libc::SIGINT] {
         let instance = fresh_instance("term");
         let mut listener = Proc::start("pico-probe", &instance, &["listen"]);
-        // Give it time to block in its wait.
-        std::thread::sleep(Duration::from_millis(500));
+        // Once it has joined the instance, it waits for inputs.
+        joined(&instance);
         let sent = Instant::now();
         listener.signal(signal);
         let status = listener
@@ -112,5 +112,18 @@ fn sigterm_stops_a_process_blocked_on_its_inputs_with_status_zero() {
             .expect("the process stops on the signal");
         eprintln!("signal {signal}: exited after {:?}", sent.elapsed());
         assert!(status.success(), "exit status {status:?}");
+    }
+}
+
+/// Waits (bounded by the watchdog) until a process has joined `instance`:
+/// its node and ports are in shared memory.
+fn joined(instance: &str) {
+    let Ok(inst) = pico_harness::Instance::new(instance) else {
+        panic!("a test instance name is valid: {instance}");
+    };
+    let t0 = Instant::now();
+    while inst.shm_entries().len() < 3 {
+        assert!(t0.elapsed() < WATCHDOG, "nothing joined {instance}");
+        std::thread::sleep(Duration::from_millis(5));
     }
 }

@@ -283,7 +283,9 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
             });
         }
     });
-    let _ = writeln!(std::io::stderr());
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let _ = writeln!(std::io::stderr());
+    }
     if let Some(e) = write_err.into_inner().ok().flatten() {
         return Err(e);
     }
@@ -296,18 +298,24 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
     Ok(all)
 }
 
+/// The progress of the campaign on stderr: a bar redrawn in place on a
+/// terminal; into a file or a pipe, one plain line per run (no `\r`).
 fn progress(done: usize, total: usize, lines: &[RunLine]) {
-    let ok = lines.iter().filter(|l| l.outcome == "success").count();
-    let width = 30;
-    let filled = (done * width).checked_div(total).unwrap_or(width);
+    let ok = lines.iter().filter(|l| l.met_the_mission()).count();
     let mut err = std::io::stderr();
-    let _ = write!(
-        err,
-        "\r[{}{}] {done}/{total} runs, {ok} succeeded, {} not",
-        "#".repeat(filled),
-        " ".repeat(width - filled),
-        done - ok
-    );
+    let counts = format!("{done}/{total} runs, {ok} succeeded, {} not", done - ok);
+    if std::io::IsTerminal::is_terminal(&err) {
+        let width = 30;
+        let filled = (done * width).checked_div(total).unwrap_or(width);
+        let _ = write!(
+            err,
+            "\r[{}{}] {counts}",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+        );
+    } else if done > 0 {
+        let _ = writeln!(err, "{counts}");
+    }
     let _ = err.flush();
 }
 

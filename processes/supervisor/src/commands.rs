@@ -30,13 +30,26 @@ fn config_dir(cli: &Option<PathBuf>) -> PathBuf {
 /// plainly, on stderr (the set's own logs keep the log format).
 #[allow(clippy::print_stderr)]
 fn error(e: &dyn std::fmt::Display) {
-    // `{:#}`: an anyhow error with its causes, on one line.
-    eprintln!("error: {e:#}");
+    eprintln!("error: {e}");
+}
+
+/// An error with its causes on one line, each cause only once: most of
+/// pico's errors already say their cause, which anyhow's chain would repeat.
+fn with_causes(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
 }
 
 fn fail(e: &anyhow::Error) -> ExitCode {
     let bad = e.downcast_ref::<run::BadInput>().is_some();
-    error(e);
+    error(&with_causes(e));
     ExitCode::from(if bad { 2 } else { 1 })
 }
 
@@ -271,7 +284,7 @@ fn plan(
             pointmap.display()
         ));
     }
-    match pico_planner::plan(&pm, from, to, &blocked) {
+    match pico_world::plan::plan(&pm, from, to, &blocked) {
         Some(p) => {
             let route: Vec<String> = p.points.iter().map(usize::to_string).collect();
             println!("{}", route.join("-"));
@@ -395,4 +408,23 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         error(&e);
         ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_is_said_once() {
+        let io = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let said = io.to_string();
+        let e = anyhow::Error::from(pico_harness::config::ConfigError::Read {
+            path: "x.toml".into(),
+            source: io,
+        });
+        let text = with_causes(&e);
+        assert_eq!(text.matches(&said).count(), 1, "{text}");
+        let e = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(with_causes(&e), "outer: inner");
+    }
 }

@@ -10,6 +10,7 @@ pub mod files;
 pub mod geometry;
 pub mod map;
 pub mod noise;
+pub mod plan;
 pub mod pointmap;
 pub mod report;
 pub mod scenario;

@@ -448,3 +448,6 @@ impl EscapeMission {
         DriveTarget::velocity(cfg.follow_speed_mps, vy, wz)
     }
 }
+
+#[cfg(test)]
+mod tests;
