@@ -325,3 +325,50 @@ fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
     assert_eq!(code, Some(1), "{stdout}{err}");
     assert!(err.contains("2 of 2 runs failed to run"), "{stdout}{err}");
 }
+
+#[test]
+fn the_supervisor_s_escalation_acts_at_the_same_tick_in_every_lockstep_run() {
+    // A mission that keeps PICO still: the supervisor warns, escalates, and
+    // drive's recovery motion follows at a tick fixed by the alert's stamp.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("still.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"still\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\ntime_limit_s = 60\n[start]\nyaw = \"random\"\n",
+            workspace().join("maps/hospital-2019.json").display()
+        ),
+    )
+    .unwrap();
+    let run = |k: usize| {
+        let report = dir.path().join(format!("r{k}.json"));
+        let instance = fresh_instance("escalate");
+        let (code, out, err) = pico_tests::pico(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--set",
+            "still",
+            "--instance",
+            &instance,
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(1), "a timeout: {out}{err}");
+        let mut r: pico_world::report::Report =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        r.wall_time_s = 0.0;
+        r.command_latency_us = None;
+        r
+    };
+    let (a, b) = (run(0), run(1));
+    assert!(
+        a.alerts.iter().any(|l| l.contains("escalating")),
+        "{:?}",
+        a.alerts
+    );
+    assert!(a.max_standstill_s < 30.0, "{}", a.max_standstill_s);
+    assert_eq!(
+        a, b,
+        "the same run twice, recovery motions at the same ticks"
+    );
+}

@@ -2,9 +2,12 @@
 //! command of tick k out.
 
 use crate::{Drive, DriveConfig};
-use pico_harness::lockstep::TickGate;
+use pico_harness::lockstep::{StampedInbox, TickGate};
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
 use pico_ipc_types::{AlertKind, Header, topics};
+
+/// Ticks after its stamp at which a supervisor's alert acts (0.5 s).
+pub const ALERT_DELAY_TICKS: u64 = 15;
 
 /// Runs drive until stopped.
 pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
@@ -18,11 +21,12 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut drive = Drive::new(cfg.clone());
+    // The supervisor's escalations act at a tick fixed by their stamp.
+    let mut escalations = StampedInbox::new(ALERT_DELAY_TICKS);
     node.run(|_wake| {
         while let Some(a) = alerts.receive()? {
             if a.kind() == Ok(AlertKind::StandstillEscalated) {
-                tracing::warn!("recovery motion requested by the supervisor");
-                drive.request_recovery();
+                escalations.push(a.header.tick, gate.last(), ());
             }
         }
         targets.refresh()?;
@@ -35,6 +39,10 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
         let Some(tick) = gate.ready(clock, Some(target.header.tick), &[Some(scan.header.tick), pose.map(|p| p.header.tick)]) else {
             return Ok(Flow::Wait);
         };
+        if !escalations.due(tick).is_empty() {
+            tracing::warn!(tick, late = escalations.late(), "recovery motion requested by the supervisor");
+            drive.request_recovery();
+        }
         let t_s = scan.header.stamp_s();
         let (mut cmd, notes) = drive.step(target, pose.as_ref(), scan.beams(), t_s, 1.0 / 30.0);
         if notes.refused {

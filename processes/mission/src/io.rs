@@ -2,9 +2,13 @@
 //! drive target of tick k and every announcement out.
 
 use crate::escape::{EscapeConfig, EscapeMission};
-use pico_harness::lockstep::TickGate;
+use pico_harness::lockstep::{StampedInbox, TickGate};
 use pico_harness::{Flow, HarnessError, Node, NodeArgs, Publisher};
-use pico_ipc_types::{Header, MissionState, topics};
+use pico_ipc_types::{AlertKind, Header, MissionState, topics};
+
+/// Ticks after its stamp at which a supervisor's alert acts (0.5 s; the
+/// same as drive's, `pico_drive::io::ALERT_DELAY_TICKS`).
+pub const ALERT_DELAY_TICKS: u64 = 15;
 
 /// Runs the escape chart until stopped.
 pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessError> {
@@ -118,6 +122,8 @@ pub fn run_hospital(
     let mut live = pico_ipc_types::LiveGeneration::new();
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut routes = node.subscribe(&topics::ROUTE)?;
+    let mut alerts = node.subscribe(&topics::ALERT)?;
+    let mut standstills = StampedInbox::new(ALERT_DELAY_TICKS);
     let mut goals = node.publisher(&topics::GOAL)?;
     let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
     let mut states = node.publisher(&topics::MISSION_STATE)?;
@@ -136,6 +142,11 @@ pub fn run_hospital(
             recent.push_back(r);
             if recent.len() > 4 {
                 recent.pop_front();
+            }
+        }
+        while let Some(a) = alerts.receive()? {
+            if a.kind() == Ok(AlertKind::Standstill) {
+                standstills.push(a.header.tick, gate.last(), a.standstill_s);
             }
         }
         let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {
@@ -165,6 +176,9 @@ pub fn run_hospital(
             mission
                 .chart
                 .say("I am PICO. I will visit the cabinets in order.");
+        }
+        for still_s in standstills.due(tick) {
+            mission.alerted(p, s, still_s, t_s);
         }
         let out = mission.step(p, s, route.as_ref(), t_s);
         let header = Header::at(tick, s.header.stamp_ns);

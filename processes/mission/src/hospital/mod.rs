@@ -608,6 +608,21 @@ impl HospitalMission {
         DriveTarget::with_mode(DriveMode::Halt)
     }
 
+    /// The supervisor's no-stall watch says PICO has stood still for
+    /// `still_s`: unless the chart stands on purpose (announcing, done,
+    /// given up), it gets out as when it stands still too long itself — from
+    /// Unstick too, towards the most open direction seen now.
+    pub fn alerted(&mut self, pose: &Pose, scan: &ConditionedScan, still_s: f32, now: f64) {
+        if matches!(
+            self.chart.state(),
+            State::Announce | State::Done | State::GaveUp
+        ) {
+            return;
+        }
+        let why = format!("the supervisor says PICO has stood still for {still_s:.1} s");
+        self.begin_unstick(pose, scan, &why, now);
+    }
+
     /// Enters Unstick: faces the most open direction the LRF sees
     /// ([`most_open_bearing`]), then moves a little.
     fn begin_unstick(&mut self, pose: &Pose, scan: &ConditionedScan, why: &str, now: f64) {

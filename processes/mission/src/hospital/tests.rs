@@ -137,3 +137,25 @@ fn unknown_cabinets_are_refused() {
         HospitalError::NoCabinets
     );
 }
+
+#[test]
+fn the_supervisor_s_standstill_alert_gets_pico_out_unless_it_stands_on_purpose() {
+    let (mut m, p, _) = at_the_door();
+    m.alerted(&p, &scan(Some(0.5)), 15.2, 1.0);
+    assert_eq!(m.chart.state(), State::Unstick);
+    let said: Vec<String> = m
+        .chart
+        .said
+        .iter()
+        .map(|s| s.text.as_str().to_owned())
+        .collect();
+    assert!(
+        said.iter()
+            .any(|t| t.contains("the supervisor says PICO has stood still for 15.2 s")),
+        "{said:?}"
+    );
+    // Announcing stands still on purpose: the alert changes nothing.
+    m.chart.go(State::Announce, "test", 2.0);
+    m.alerted(&p, &scan(None), 15.0, 2.5);
+    assert_eq!(m.chart.state(), State::Announce);
+}
