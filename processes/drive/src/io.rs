@@ -2,12 +2,10 @@
 //! command of tick k out.
 
 use crate::{Drive, DriveConfig};
-use pico_harness::lockstep::{StampedInbox, TickGate};
+use pico_harness::lockstep::TickGate;
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
-use pico_ipc_types::{AlertKind, Header, topics};
-
-/// Ticks after its stamp at which a supervisor's alert acts (0.5 s).
-pub const ALERT_DELAY_TICKS: u64 = 15;
+use pico_ipc_types::{Header, Odometry, topics};
+use pico_world::standstill::{Stall, StandstillWatch};
 
 /// Runs drive until stopped.
 pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
@@ -16,18 +14,19 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let mut poses = node.subscribe(&topics::POSE)?;
     let mut live = pico_ipc_types::LiveGeneration::new();
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
-    let mut alerts = node.subscribe(&topics::ALERT)?;
+    let mut odometry = node.subscribe(&topics::ODOMETRY)?;
     let mut commands = node.publisher(&topics::BASE_COMMAND)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
     let mut drive = Drive::new(cfg.clone());
-    // The supervisor's escalations act at a tick fixed by their stamp.
-    let mut escalations = StampedInbox::new(ALERT_DELAY_TICKS);
+    // The no-stall rule, judged as the supervisor judges it, on the base's
+    // odometry of the ticks before the one handled: in lockstep those have
+    // all arrived, so the recovery motion starts at the same tick every run.
+    let mut watch = StandstillWatch::new(args.standstill_warn_s, args.standstill_escalate_s);
+    let mut unwatched: std::collections::VecDeque<Odometry> = Default::default();
     node.run(|_wake| {
-        while let Some(a) = alerts.receive()? {
-            if a.kind() == Ok(AlertKind::StandstillEscalated) {
-                escalations.push(a.header.tick, gate.last(), ());
-            }
+        while let Some(o) = odometry.receive()? {
+            unwatched.push_back(o);
         }
         targets.refresh()?;
         poses.refresh_with(|p| live.follow(p))?;
@@ -39,9 +38,12 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
         let Some(tick) = gate.ready(clock, Some(target.header.tick), &[Some(scan.header.tick), pose.map(|p| p.header.tick)]) else {
             return Ok(Flow::Wait);
         };
-        if !escalations.due(tick).is_empty() {
-            tracing::warn!(tick, late = escalations.late(), "recovery motion requested by the supervisor");
-            drive.request_recovery();
+        while let Some(o) = unwatched.front().filter(|o| o.header.tick < tick).copied() {
+            unwatched.pop_front();
+            if let Some(Stall::Escalate(s)) = watch.observe(o.x_m, o.y_m, o.yaw_rad, o.header.stamp_s()) {
+                tracing::warn!(tick, "PICO has stood still for {s:.1} s: recovery motion");
+                drive.request_recovery();
+            }
         }
         let t_s = scan.header.stamp_s();
         let (mut cmd, notes) = drive.step(target, pose.as_ref(), scan.beams(), t_s, 1.0 / 30.0);

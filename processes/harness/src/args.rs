@@ -36,6 +36,14 @@ pub struct NodeArgs {
     /// run` and `pico up` check every worker so before starting any.
     #[arg(long, env = "PICO_CHECK")]
     pub check: bool,
+    /// The set's no-stall thresholds (`supervision.standstill-warn-s` and
+    /// `-escalate-s`), handed to every worker by the supervisor: drive
+    /// judges standing still by the same rule.
+    #[arg(long, env = "PICO_STANDSTILL_WARN_S", default_value_t = 15.0)]
+    pub standstill_warn_s: f64,
+    /// See `standstill_warn_s`.
+    #[arg(long, env = "PICO_STANDSTILL_ESCALATE_S", default_value_t = 20.0)]
+    pub standstill_escalate_s: f64,
 }
 
 impl NodeArgs {
@@ -48,6 +56,8 @@ impl NodeArgs {
             heartbeat_ms: 100,
             supervisor_pid: None,
             check: false,
+            standstill_warn_s: 15.0,
+            standstill_escalate_s: 20.0,
         }
     }
 

@@ -6,8 +6,11 @@ use pico_harness::lockstep::{StampedInbox, TickGate};
 use pico_harness::{Flow, HarnessError, Node, NodeArgs, Publisher};
 use pico_ipc_types::{AlertKind, Header, MissionState, topics};
 
-/// Ticks after its stamp at which a supervisor's alert acts (0.5 s; the
-/// same as drive's, `pico_drive::io::ALERT_DELAY_TICKS`).
+/// Ticks after its stamp at which a supervisor's "recover" warning acts
+/// (0.5 s). The chart's own no-stall guard (`unstick-after-s`, 12 s) acts
+/// first and deterministically; the warning (15 s) is the backstop for when
+/// that guard did not get PICO moving, and in lockstep acts at a fixed tick
+/// whenever the supervisor is less than this far behind the ring.
 pub const ALERT_DELAY_TICKS: u64 = 15;
 
 /// Runs the escape chart until stopped.

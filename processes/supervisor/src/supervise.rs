@@ -160,12 +160,17 @@ fn supervise_locked(
         heartbeat_ms: 200,
         supervisor_pid: None,
         check: false,
+        standstill_warn_s: launch.set.supervision.standstill_warn_s,
+        standstill_escalate_s: launch.set.supervision.standstill_escalate_s,
     };
     // Before the node: a tap that finds the supervisor finds the note too.
     launch.about.write(instance);
     let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
     let mut beats = node.subscribe(&topics::HEARTBEAT)?;
-    let mut odometry = node.subscribe(&topics::ODOMETRY)?;
+    // A tap's deep queue: the no-stall watch sees every odometry sample of a
+    // fast lockstep run even when the supervisor lags (its alerts are then
+    // the same in every run, as drive's judgement is).
+    let mut odometry = node.subscribe_with_buffer(&topics::ODOMETRY, topics::TAP_BUFFER)?;
     let mut poses = node.subscribe(&topics::POSE)?;
     let mut view = PoseView::default();
     let mut swapping: Option<Swapping<Pending>> = None;
@@ -664,6 +669,14 @@ fn worker_command(launch: &Launch, spec: &WorkerSpec, path: &PathBuf, args: &[St
             },
         )
         .env("PICO_SUPERVISOR_PID", std::process::id().to_string())
+        .env(
+            "PICO_STANDSTILL_WARN_S",
+            launch.set.supervision.standstill_warn_s.to_string(),
+        )
+        .env(
+            "PICO_STANDSTILL_ESCALATE_S",
+            launch.set.supervision.standstill_escalate_s.to_string(),
+        )
         .stdin(Stdio::null())
         // Its own process group: a Ctrl-C in the terminal reaches only the
         // supervisor, which then stops the workers in order.

@@ -14,6 +14,7 @@ pub mod plan;
 pub mod pointmap;
 pub mod report;
 pub mod scenario;
+pub mod standstill;
 pub mod svg;
 
 pub use files::{MAX_INPUT_BYTES, read_text};

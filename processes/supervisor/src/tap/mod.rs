@@ -311,6 +311,8 @@ pub(crate) fn tap_node(instance: &Instance, role: u32) -> Result<Node, HarnessEr
     let supervised = std::env::var("PICO_WORKER").ok();
     let args = NodeArgs {
         check: false,
+        standstill_warn_s: 15.0,
+        standstill_escalate_s: 20.0,
         instance: instance.name().to_owned(),
         heartbeat_ms: if supervised.is_some() { 100 } else { 0 },
         worker_name: Some(supervised.unwrap_or_else(|| "pico-tap".into())),
