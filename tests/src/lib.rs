@@ -331,3 +331,39 @@ pub fn stop(instance: &str, mut up: Proc) {
         .expect("pico up exits after pico stop");
     assert!(status.success(), "{status:?}");
 }
+
+/// The path of `config/scenarios/<name>`, as a string.
+pub fn scenario_path(name: &str) -> String {
+    workspace()
+        .join("config/scenarios")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// Writes a hospital scenario with nothing to do but wait `time_limit_s`
+/// (for sets whose mission keeps PICO still) into `dir`; returns its path.
+pub fn still_scenario(dir: &std::path::Path, time_limit_s: u32) -> PathBuf {
+    let scenario = dir.join("still.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"still\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\ntime_limit_s = {time_limit_s}\n[start]\nyaw = \"random\"\n",
+            workspace().join("maps/hospital-2019.json").display()
+        ),
+    )
+    .expect("a scenario file");
+    scenario
+}
+
+/// A finished process's status and everything it printed, stdout first.
+pub fn status_and_text(out: &std::process::Output) -> (Option<i32>, String) {
+    (
+        out.status.code(),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+    )
+}

@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // tests measure wall time to report and bound it
 
-use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up, worker_pid, workspace};
+use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up, worker_pid};
 use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
 
@@ -115,32 +115,31 @@ fn pico_stop_exits_cleanly_and_leaves_no_shared_memory() {
 
 #[test]
 fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
-    let dir = std::env::temp_dir().join(format!("pico-sv-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let scenario = dir.join("still.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "name = \"still\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\ntime_limit_s = 90\n[start]\nyaw = \"random\"\n",
-            workspace().join("maps/hospital-2019.json").display()
-        ),
-    )
-    .unwrap();
-    let report = dir.join("still-report.json");
-    let instance = fresh_instance("sv-still");
-    let (code, out, err) = pico(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "--set",
-        "still",
-        "--instance",
-        &instance,
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(1), "a timeout is not a success: {out}{err}");
-    let r: pico_world::report::Report =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    // A mission that keeps PICO still: the supervisor warns and escalates,
+    // drive's recovery motion gets PICO moving, the same way in every run.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = pico_tests::still_scenario(dir.path(), 90);
+    let run = |k: usize| {
+        let report = dir.path().join(format!("still-{k}.json"));
+        let instance = fresh_instance("sv-still");
+        let (code, out, err) = pico(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--set",
+            "still",
+            "--instance",
+            &instance,
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(1), "a timeout is not a success: {out}{err}");
+        let mut r: pico_world::report::Report =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        r.wall_time_s = 0.0;
+        r.command_latency_us = None;
+        r
+    };
+    let r = run(0);
     assert_eq!(r.outcome, Outcome::Timeout, "{r:#?}");
     let max = r.max_standstill_s;
     assert!(max < 30.0, "longest standstill {max} s");
@@ -150,6 +149,8 @@ fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
         alerts.iter().any(|a| a.contains("escalating")),
         "{alerts:?}"
     );
+    // Lockstep: the recovery motions, and the alerts, at the same ticks.
+    assert_eq!(r, run(1), "the same run twice");
 }
 
 #[test]

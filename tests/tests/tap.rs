@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
-use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
+use pico_tests::{Proc, fresh_instance, pico, run_scenario, scenario_path, workspace};
 use pico_world::report::{Outcome, Report};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -17,14 +17,6 @@ fn temp_dir(tag: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn scenario(name: &str) -> String {
-    workspace()
-        .join("config/scenarios")
-        .join(name)
-        .display()
-        .to_string()
 }
 
 fn s(p: &Path) -> &str {
@@ -46,7 +38,7 @@ fn read_json(p: &Path) -> Value {
 #[test]
 fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
     let dir = temp_dir("attach");
-    let final_2019 = scenario("hospital-2019-final.toml");
+    let final_2019 = scenario_path("hospital-2019-final.toml");
     let run = |instance: &str, report: &Path| {
         Proc::start_raw(
             "pico",
@@ -391,7 +383,7 @@ fn a_recording_never_overwrites_a_file() {
     std::fs::write(&existing, b"precious").unwrap();
     let (code, _, err) = pico(&[
         "run",
-        &scenario("escape-2019.toml"),
+        &scenario_path("escape-2019.toml"),
         "--record",
         s(&existing),
     ]);

@@ -5,17 +5,9 @@
 #![allow(clippy::print_stderr)] // a skipped test and a measured figure say so
 #![allow(clippy::disallowed_methods)] // tests bound waits by wall time
 
-use pico_tests::{fresh_instance, status, stop, up, worker_pid, workspace};
+use pico_tests::{fresh_instance, scenario_path, status, stop, up, worker_pid};
 use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
-
-fn scenario(name: &str) -> String {
-    workspace()
-        .join("config/scenarios")
-        .join(name)
-        .display()
-        .to_string()
-}
 
 /// The `last tick` column of `worker` in a status table.
 fn last_tick(status: &str, worker: &str) -> Option<u64> {
@@ -102,7 +94,7 @@ fn a_base_killed_by_chaos_in_lockstep_restarts_the_set_and_the_run_succeeds() {
 fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
     let instance = fresh_instance("twice");
     let dir = tempfile::tempdir().unwrap();
-    let scenario = scenario("hospital-2019-open.toml");
+    let scenario = scenario_path("hospital-2019-open.toml");
     let start = |k: usize| {
         let report = dir.path().join(format!("r{k}.json")).display().to_string();
         std::process::Command::new(pico_tests::bin("pico"))
@@ -245,21 +237,21 @@ impl Drop for FullDisk {
     }
 }
 
+/// `pico run` of the open hospital, cabinet 0, in a fresh instance.
+fn run_open(tag: &str, report: &std::path::Path, extra: &[&str]) -> (Option<i32>, String, String) {
+    let instance = fresh_instance(tag);
+    let scenario = scenario_path("hospital-2019-open.toml");
+    let mut args = vec!["run", &scenario, "--cabinets", "0", "--instance", &instance];
+    args.extend(["--report", report.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    pico_tests::pico(&args)
+}
+
 #[test]
 fn a_report_on_a_full_disk_fails_once_naming_the_path() {
     let Some(disk) = FullDisk::new() else { return };
     let report = disk.dir.path().join("r.json");
-    let instance = fresh_instance("full");
-    let (code, out, err) = pico_tests::pico(&[
-        "run",
-        &scenario("hospital-2019-open.toml"),
-        "--cabinets",
-        "0",
-        "--instance",
-        &instance,
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let (code, out, err) = run_open("full", &report, &[]);
     assert_eq!(code, Some(1), "{out}{err}");
     assert!(
         err.contains(report.to_str().unwrap()) || err.contains("r.sim.json"),
@@ -276,19 +268,11 @@ fn a_recording_cut_by_a_full_disk_is_reported_incomplete() {
     let recording = disk.dir.path().join("run.picorec");
     let report = tempfile::tempdir().unwrap();
     let report = report.path().join("r.json");
-    let instance = fresh_instance("fullrec");
-    let (code, out, err) = pico_tests::pico(&[
-        "run",
-        &scenario("hospital-2019-open.toml"),
-        "--cabinets",
-        "0",
-        "--instance",
-        &instance,
-        "--report",
-        report.to_str().unwrap(),
-        "--record",
-        recording.to_str().unwrap(),
-    ]);
+    let (code, out, err) = run_open(
+        "fullrec",
+        &report,
+        &["--record", recording.to_str().unwrap()],
+    );
     assert_eq!(code, Some(1), "the exit status says so: {out}{err}");
     assert!(out.contains("recording: INCOMPLETE"), "{out}{err}");
     let r: pico_world::report::Report =
@@ -312,7 +296,7 @@ fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
     let out = dir.path().join("c.jsonl");
     let (code, stdout, err) = pico_tests::pico(&[
         "campaign",
-        &scenario("hospital-2019-open.toml"),
+        &scenario_path("hospital-2019-open.toml"),
         "--runs",
         "2",
         "--jobs",
@@ -324,51 +308,4 @@ fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
     ]);
     assert_eq!(code, Some(1), "{stdout}{err}");
     assert!(err.contains("2 of 2 runs failed to run"), "{stdout}{err}");
-}
-
-#[test]
-fn the_supervisor_s_escalation_acts_at_the_same_tick_in_every_lockstep_run() {
-    // A mission that keeps PICO still: the supervisor warns, escalates, and
-    // drive's recovery motion follows at a tick fixed by the alert's stamp.
-    let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("still.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "name = \"still\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\ntime_limit_s = 60\n[start]\nyaw = \"random\"\n",
-            workspace().join("maps/hospital-2019.json").display()
-        ),
-    )
-    .unwrap();
-    let run = |k: usize| {
-        let report = dir.path().join(format!("r{k}.json"));
-        let instance = fresh_instance("escalate");
-        let (code, out, err) = pico_tests::pico(&[
-            "run",
-            scenario.to_str().unwrap(),
-            "--set",
-            "still",
-            "--instance",
-            &instance,
-            "--report",
-            report.to_str().unwrap(),
-        ]);
-        assert_eq!(code, Some(1), "a timeout: {out}{err}");
-        let mut r: pico_world::report::Report =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-        r.wall_time_s = 0.0;
-        r.command_latency_us = None;
-        r
-    };
-    let (a, b) = (run(0), run(1));
-    assert!(
-        a.alerts.iter().any(|l| l.contains("escalating")),
-        "{:?}",
-        a.alerts
-    );
-    assert!(a.max_standstill_s < 30.0, "{}", a.max_standstill_s);
-    assert_eq!(
-        a, b,
-        "the same run twice, recovery motions at the same ticks"
-    );
 }

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::print_stderr)] // a skipped test and a measured figure say so
 
-use pico_tests::{bin, fresh_instance, status, stop, up, workspace};
+use pico_tests::{bin, fresh_instance, status, status_and_text, stop, up, workspace};
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::Path;
 use std::process::Command;
@@ -50,14 +50,7 @@ impl OtherUser {
             .envs(env.iter().copied())
             .output()
             .unwrap();
-        (
-            out.status.code(),
-            format!(
-                "{}{}",
-                String::from_utf8_lossy(&out.stdout),
-                String::from_utf8_lossy(&out.stderr)
-            ),
-        )
+        status_and_text(&out)
     }
 }
 
@@ -77,14 +70,7 @@ fn pico_with_tmp(tmp: &Path, args: &[&str]) -> (Option<i32>, String) {
         .env_remove("XDG_RUNTIME_DIR")
         .output()
         .unwrap();
-    (
-        out.status.code(),
-        format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        ),
-    )
+    status_and_text(&out)
 }
 
 #[test]

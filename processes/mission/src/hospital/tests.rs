@@ -31,6 +31,15 @@ fn scan(ahead_m: Option<f32>) -> Box<ConditionedScan> {
     s
 }
 
+/// Everything the chart said, in order.
+fn said(m: &HospitalMission) -> Vec<String> {
+    m.chart
+        .said
+        .iter()
+        .map(|s| s.text.as_str().to_owned())
+        .collect()
+}
+
 fn route(m: &HospitalMission, ids: &[(u32, f32, f32)]) -> Route {
     let mut r = Route::new(Header::default());
     r.request = m.goal.request;
@@ -75,12 +84,7 @@ fn a_blocked_way_is_waited_on_then_reported_and_the_route_asked_again() {
     assert_eq!(m.blocked(), &[[14, 15]]);
     assert!(m.goal.request > before);
     assert_eq!(m.goal.blocked(), &[[14, 15]]);
-    let said: Vec<String> = m
-        .chart
-        .said
-        .iter()
-        .map(|s| s.text.as_str().to_owned())
-        .collect();
+    let said = said(&m);
     assert!(
         said.iter().any(|s| s == "path 14-15 is blocked"),
         "{said:?}"
@@ -143,12 +147,7 @@ fn the_supervisor_s_standstill_alert_gets_pico_out_unless_it_stands_on_purpose()
     let (mut m, p, _) = at_the_door();
     m.alerted(&p, &scan(Some(0.5)), 15.2, 1.0);
     assert_eq!(m.chart.state(), State::Unstick);
-    let said: Vec<String> = m
-        .chart
-        .said
-        .iter()
-        .map(|s| s.text.as_str().to_owned())
-        .collect();
+    let said = said(&m);
     assert!(
         said.iter()
             .any(|t| t.contains("the supervisor says PICO has stood still for 15.2 s")),
