@@ -8,7 +8,9 @@
 //! heartbeat older than its deadline means the worker hangs: it is killed and
 //! restarted. The no-stall rule is watched in sim time from the base's
 //! odometry: an alert at the warning threshold, then escalation (restart a
-//! worker whose outputs went stale; drive performs a recovery motion).
+//! worker whose outputs went stale; drive, by the same rule on the same
+//! odometry, performs a recovery motion). One [`supervise`] call runs one
+//! set; the supervisor's concerns are methods of one type, one each.
 //! `pico status`, `pico stop` and `pico restart` reach the running supervisor
 //! over an iceoryx2 request-response service of its instance.
 
@@ -21,6 +23,7 @@ pub mod print;
 pub mod run;
 pub mod set;
 pub mod supervise;
+mod supervisor;
 pub mod swap;
 pub mod tap;
 mod workers;
