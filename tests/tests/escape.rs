@@ -65,3 +65,15 @@ fn the_wall_follower_alone_escapes_too() {
     let r = run("escape-2019.toml", &["--set", "escape-wall-follower"]);
     assert_escaped(&r, "escape-2019, wall follower only");
 }
+
+#[test]
+fn pico_escapes_3_by_3_m_rooms_with_the_doorway_near_a_corner() {
+    // Seed 15: a 0.66 m doorway 0.37 m from a corner (PICO used to stick on
+    // its jamb for ever); seed 19: a 0.85 m doorway whose approach fails,
+    // so the wall follower must take it (it used to circle the room).
+    for seed in [15, 19] {
+        let s = seed.to_string();
+        let r = run("escape-small.toml", &["--seed", &s]);
+        assert_escaped(&r, &format!("escape-small seed {seed}"));
+    }
+}

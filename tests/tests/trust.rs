@@ -309,3 +309,42 @@ fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
     assert_eq!(code, Some(1), "{stdout}{err}");
     assert!(err.contains("2 of 2 runs failed to run"), "{stdout}{err}");
 }
+
+#[test]
+fn a_run_on_a_shorter_instance_name_leaves_the_longer_one_running() {
+    // `q` must not clean up `q_x`: once a prefix match removed all of a
+    // running set's shared memory.
+    let short = fresh_instance("pfx");
+    let long = format!("{}_x", short.name());
+    let set = up("spin", &long);
+    let inst = pico_harness::Instance::new(&long).unwrap();
+    let before = inst.shm_entries();
+    let report = tempfile::tempdir().unwrap();
+    let report = report.path().join("r.json");
+    let scenario = scenario_path("hospital-2019-open.toml");
+    let (code, out, err) = pico_tests::pico(&[
+        "run",
+        &scenario,
+        "--cabinets",
+        "0",
+        "--instance",
+        &short,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    let after = inst.shm_entries();
+    // Every service and the node-counting segment stay (connections of
+    // short-lived clients such as `pico status` come and go by themselves).
+    let lasting = |e: &&String| !e.ends_with(".connection");
+    assert!(
+        before.iter().filter(lasting).all(|e| after.contains(e)),
+        "{before:?} → {after:?}"
+    );
+    assert!(
+        status(&long).contains("running"),
+        "the longer instance's set still runs"
+    );
+    stop(&long, set);
+    let _ = inst.remove_leftovers();
+}

@@ -137,7 +137,16 @@ pub struct EscapeMission {
     passage: Option<((f64, f64), (f64, f64))>,
     /// Openings on the right are ignored until PICO is this far from `mark`.
     blind_m: f64,
+    /// Times PICO went back from a doorway it could not get through.
+    through_retries: u32,
 }
+
+/// PICO that has not crossed the doorway this long after facing it is
+/// stuck on a jamb (an approach off the doorway's axis): it backs off and
+/// approaches again, at most [`THROUGH_RETRIES`] times, then follows walls.
+const THROUGH_TIMEOUT_S: f64 = 15.0;
+/// See [`THROUGH_TIMEOUT_S`].
+const THROUGH_RETRIES: u32 = 2;
 
 fn to_world(pose: &Pose, x: f32, y: f32) -> (f64, f64) {
     let (s, c) = pose.yaw_rad.sin_cos();
@@ -168,6 +177,7 @@ impl EscapeMission {
             open_ticks: 0,
             passage: None,
             blind_m: 0.0,
+            through_retries: 0,
         }
     }
 
@@ -297,6 +307,23 @@ impl EscapeMission {
                 // Until PICO is through, re-measure the doorway's middle from the
                 // gaps seen now (its direction stays fixed).
                 let past = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1 > 0.0;
+                if !past && self.chart.in_state_s(t_s) > THROUGH_TIMEOUT_S {
+                    self.passage = None;
+                    if self.through_retries < THROUGH_RETRIES {
+                        self.through_retries += 1;
+                        self.chart.go(
+                            State::ToDoor,
+                            "stuck in the doorway: approaching it again",
+                            t_s,
+                        );
+                    } else {
+                        self.chart
+                            .go(State::FindWall, "the doorway could not be passed", t_s);
+                    }
+                    return Output {
+                        target: DriveTarget::with_mode(DriveMode::Idle),
+                    };
+                }
                 let m = if past {
                     m
                 } else {
@@ -431,8 +458,12 @@ impl EscapeMission {
             // The wall recedes (an opening begins): hold the course.
             return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
         }
-        // Parallel to the wall: the line through the right wall ahead and behind.
+        // Parallel to the wall: the line through the right wall ahead and
+        // behind — unless the point ahead lies beyond the wall (an opening
+        // begins there): then hold the course, or PICO would turn into the
+        // opening's far post before the beam to the right sees it.
         let wz = match (point_towards(scan, -1.2), point_towards(scan, -1.9)) {
+            (Some(p1), _) if -p1.1 > cfg.follow_distance_m + 0.3 => 0.0,
             (Some(p1), Some(p2)) => {
                 let angle = (p1.1 - p2.1).atan2(p1.0 - p2.0);
                 (1.5 * angle).clamp(-0.6, 0.6)

@@ -169,3 +169,65 @@ fn the_wall_follower_keeps_the_wall_on_the_right_and_turns_into_an_opening() {
         out.target
     );
 }
+
+#[test]
+fn the_wall_follower_holds_its_course_when_an_opening_begins_ahead() {
+    let cfg = EscapeConfig {
+        strategy: Strategy::WallFollower,
+        ..EscapeConfig::default()
+    };
+    let mut m = EscapeMission::new(cfg);
+    m.chart.go(State::Follow, "test", 0.0);
+    // The wall on the right at 0.45 m, but ahead-right (beyond -1.3 rad)
+    // the beams reach far into an opening.
+    let opening_ahead = scan(|a| {
+        if a < -1.3 {
+            (0.45 / (-a).sin()).min(3.0)
+        } else if a < -0.9 {
+            4.0
+        } else {
+            3.0
+        }
+    });
+    let out = m.step(&pose(0.0, 0.0, 0.0), &nothing(), &opening_ahead, 0.1);
+    assert_eq!(m.chart.state(), State::Follow);
+    assert_eq!(
+        out.target.wz_radps, 0.0,
+        "no turn into the opening: {:?}",
+        out.target
+    );
+    assert!(out.target.vx_mps > 0.0);
+}
+
+#[test]
+fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
+    let mut m = EscapeMission::new(EscapeConfig::default());
+    let open = scan(|_| 2.0);
+    let p = pose(0.0, 0.0, 0.0);
+    for k in 0..m.cfg.exit_sightings {
+        m.step(&p, &gap(2.0, -0.4, 2.0, 0.4), &open, k as f64 * 0.1);
+    }
+    let mut t = 1.0;
+    for attempt in 0..=THROUGH_RETRIES {
+        // At the approach point: facing the doorway, then never through it.
+        let ax = 2.0 - m.cfg.approach_m;
+        m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
+        assert_eq!(
+            m.chart.state(),
+            State::Through,
+            "attempt {attempt}: {}",
+            said(&m)
+        );
+        t += THROUGH_TIMEOUT_S + 0.5;
+        m.step(&pose(ax + 0.1, 0.0, 0.0), &nothing(), &open, t);
+        t += 0.1;
+    }
+    assert_eq!(m.chart.state(), State::FindWall, "{}", said(&m));
+    let said = said(&m);
+    assert_eq!(
+        said.matches("stuck in the doorway").count(),
+        THROUGH_RETRIES as usize,
+        "{said}"
+    );
+    assert!(said.contains("the doorway could not be passed"), "{said}");
+}
