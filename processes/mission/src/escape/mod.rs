@@ -135,16 +135,18 @@ pub struct EscapeMission {
     open_ticks: u32,
     /// The doorway's middle and outward normal, fixed once PICO stands in front of it.
     passage: Option<((f64, f64), (f64, f64))>,
-    /// Openings on the right are ignored until PICO is this far from `mark`.
-    blind_m: f64,
     /// Times PICO went back from a doorway it could not get through.
     through_retries: u32,
+    /// The farthest PICO got along the passage, and when (Through).
+    through_progress: Option<(f64, f64)>,
 }
 
-/// PICO that has not crossed the doorway this long after facing it is
-/// stuck on a jamb (an approach off the doorway's axis): it backs off and
+/// PICO that has got no farther along the passage for this long is stuck
+/// (on a jamb, after an approach off the doorway's axis): it backs off and
 /// approaches again, at most [`THROUGH_RETRIES`] times, then follows walls.
-const THROUGH_TIMEOUT_S: f64 = 15.0;
+const THROUGH_TIMEOUT_S: f64 = 10.0;
+/// Getting this much farther along the passage is progress.
+const THROUGH_PROGRESS_M: f64 = 0.1;
 /// See [`THROUGH_TIMEOUT_S`].
 const THROUGH_RETRIES: u32 = 2;
 
@@ -176,8 +178,8 @@ impl EscapeMission {
             mark: (0.0, 0.0),
             open_ticks: 0,
             passage: None,
-            blind_m: 0.0,
             through_retries: 0,
+            through_progress: None,
         }
     }
 
@@ -306,10 +308,20 @@ impl EscapeMission {
                 };
                 // Until PICO is through, re-measure the doorway's middle from the
                 // gaps seen now (its direction stays fixed).
-                let past = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1 > 0.0;
-                if !past && self.chart.in_state_s(t_s) > THROUGH_TIMEOUT_S {
+                let along = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1;
+                let past = along > 0.0;
+                let (best, since) = match self.through_progress {
+                    Some((best, _)) if along > best + THROUGH_PROGRESS_M => (along, t_s),
+                    Some(p) => p,
+                    None => (along, t_s),
+                };
+                self.through_progress = Some((best, since));
+                if t_s - since > THROUGH_TIMEOUT_S {
                     self.passage = None;
-                    if self.through_retries < THROUGH_RETRIES {
+                    self.through_progress = None;
+                    // A doorway seen from afar is approached again; an opening
+                    // the wall follower found is followed on.
+                    if self.exit.is_some() && self.through_retries < THROUGH_RETRIES {
                         self.through_retries += 1;
                         self.chart.go(
                             State::ToDoor,
@@ -381,15 +393,14 @@ impl EscapeMission {
             State::IntoGap => {
                 if wrap_angle(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
                     self.open_ticks = 0;
-                    // The room behind still looks open on the right until PICO
-                    // is in the corridor: openings count again 0.8 m on.
-                    self.mark = (pose.x_m, pose.y_m);
-                    self.blind_m = 0.8;
-                    self.chart.go(
-                        State::Follow,
-                        "facing into the opening: following its right wall",
-                        t_s,
-                    );
+                    // Facing into the opening: pass it as a doorway, its plane
+                    // where the wall ran (the follow distance ahead), centred
+                    // between its posts once the gap between them is seen.
+                    let n = (self.goal_yaw.cos(), self.goal_yaw.sin());
+                    let d = f64::from(cfg.follow_distance_m);
+                    self.passage = Some(((pose.x_m + n.0 * d, pose.y_m + n.1 * d), n));
+                    self.chart
+                        .go(State::Through, "facing into the opening: through it", t_s);
                 }
                 DriveTarget::face(self.goal_yaw)
             }
@@ -438,10 +449,6 @@ impl EscapeMission {
             self.chart
                 .go(State::Corner, "something ahead: turning left", t_s);
             return DriveTarget::face(self.goal_yaw);
-        }
-        let blind = dist((pose.x_m, pose.y_m), self.mark) < self.blind_m;
-        if right > cfg.opening_m && blind {
-            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
         }
         if right > cfg.opening_m {
             self.open_ticks += 1;

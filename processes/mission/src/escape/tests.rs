@@ -209,7 +209,7 @@ fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
     }
     let mut t = 1.0;
     for attempt in 0..=THROUGH_RETRIES {
-        // At the approach point: facing the doorway, then never through it.
+        // At the approach point: facing the doorway, then no farther.
         let ax = 2.0 - m.cfg.approach_m;
         m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
         assert_eq!(
@@ -218,8 +218,10 @@ fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
             "attempt {attempt}: {}",
             said(&m)
         );
+        t += 0.1;
+        m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
         t += THROUGH_TIMEOUT_S + 0.5;
-        m.step(&pose(ax + 0.1, 0.0, 0.0), &nothing(), &open, t);
+        m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
         t += 0.1;
     }
     assert_eq!(m.chart.state(), State::FindWall, "{}", said(&m));
@@ -230,4 +232,31 @@ fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
         "{said}"
     );
     assert!(said.contains("the doorway could not be passed"), "{said}");
+}
+
+#[test]
+fn progress_through_the_doorway_keeps_pico_going() {
+    let mut m = EscapeMission::new(EscapeConfig::default());
+    let open = scan(|_| 2.0);
+    for k in 0..m.cfg.exit_sightings {
+        m.step(
+            &pose(0.0, 0.0, 0.0),
+            &gap(2.0, -0.4, 2.0, 0.4),
+            &open,
+            k as f64 * 0.1,
+        );
+    }
+    let ax = 2.0 - m.cfg.approach_m;
+    m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, 1.0);
+    assert_eq!(m.chart.state(), State::Through);
+    // 0.2 m farther every 5 s: slow, but never stuck.
+    for k in 1..10 {
+        m.step(
+            &pose(ax + 0.2 * k as f64, 0.0, 0.0),
+            &nothing(),
+            &open,
+            1.0 + 5.0 * k as f64,
+        );
+        assert_eq!(m.chart.state(), State::Through, "step {k}: {}", said(&m));
+    }
 }
