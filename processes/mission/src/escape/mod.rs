@@ -144,7 +144,7 @@ pub struct EscapeMission {
 /// PICO that has got no farther along the passage for this long is stuck
 /// (on a jamb, after an approach off the doorway's axis): it backs off and
 /// approaches again, at most [`THROUGH_RETRIES`] times, then follows walls.
-const THROUGH_TIMEOUT_S: f64 = 10.0;
+const THROUGH_TIMEOUT_S: f64 = 20.0;
 /// Getting this much farther along the passage is progress.
 const THROUGH_PROGRESS_M: f64 = 0.1;
 /// See [`THROUGH_TIMEOUT_S`].
@@ -293,6 +293,8 @@ impl EscapeMission {
                     self.goal_yaw = n.1.atan2(n.0);
                     DriveTarget::face(self.goal_yaw)
                 } else if self.chart.in_state_s(t_s) > 40.0 {
+                    // Not approached again: the wall follower takes it.
+                    self.exit = None;
                     self.chart
                         .go(State::FindWall, "the doorway could not be reached", t_s);
                     DriveTarget::with_mode(DriveMode::Idle)
