@@ -103,6 +103,9 @@ pub enum State {
     PastPost,
     /// Wall follower: turning right into an opening.
     IntoGap,
+    /// Backing straight out of a passage PICO got stuck in, before trying
+    /// again (`resume`).
+    BackOut,
 }
 
 /// A doorway candidate in the odometry frame, averaged over its sightings.
@@ -139,7 +142,14 @@ pub struct EscapeMission {
     through_retries: u32,
     /// The farthest PICO got along the passage, and when (Through).
     through_progress: Option<(f64, f64)>,
+    /// Where BackOut goes on.
+    resume: State,
 }
+
+/// How long, and how fast, PICO backs out of a passage it got stuck in.
+const BACK_OUT_S: f64 = 2.0;
+/// See [`BACK_OUT_S`].
+const BACK_OUT_MPS: f32 = 0.1;
 
 /// PICO that has got no farther along the passage for this long is stuck
 /// (on a jamb, after an approach off the doorway's axis): it backs off and
@@ -180,6 +190,7 @@ impl EscapeMission {
             passage: None,
             through_retries: 0,
             through_progress: None,
+            resume: State::FindWall,
         }
     }
 
@@ -323,16 +334,23 @@ impl EscapeMission {
                     self.through_progress = None;
                     // A doorway seen from afar is approached again; an opening
                     // the wall follower found is followed on.
+                    // Straight back first: from a jamb, turning or driving
+                    // sideways would only press on it.
                     if self.exit.is_some() && self.through_retries < THROUGH_RETRIES {
                         self.through_retries += 1;
+                        self.resume = State::ToDoor;
                         self.chart.go(
-                            State::ToDoor,
-                            "stuck in the doorway: approaching it again",
+                            State::BackOut,
+                            "stuck in the doorway: backing out to approach it again",
                             t_s,
                         );
                     } else {
-                        self.chart
-                            .go(State::FindWall, "the doorway could not be passed", t_s);
+                        self.resume = State::FindWall;
+                        self.chart.go(
+                            State::BackOut,
+                            "the doorway could not be passed: backing out",
+                            t_s,
+                        );
                     }
                     return Output {
                         target: DriveTarget::with_mode(DriveMode::Idle),
@@ -390,6 +408,15 @@ impl EscapeMission {
                     DriveTarget::face(self.goal_yaw)
                 } else {
                     DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0)
+                }
+            }
+            State::BackOut => {
+                if self.chart.in_state_s(t_s) > BACK_OUT_S {
+                    let next = self.resume;
+                    self.chart.go(next, "backed out", t_s);
+                    DriveTarget::with_mode(DriveMode::Idle)
+                } else {
+                    DriveTarget::velocity(-BACK_OUT_MPS, 0.0, 0.0)
                 }
             }
             State::IntoGap => {

@@ -222,6 +222,17 @@ fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
         m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
         t += THROUGH_TIMEOUT_S + 0.5;
         m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
+        // Straight back, then on.
+        assert_eq!(m.chart.state(), State::BackOut, "{}", said(&m));
+        t += 0.1;
+        let out = m.step(&pose(ax, 0.0, 0.0), &nothing(), &open, t);
+        assert!(
+            out.target.vx_mps < 0.0 && out.target.wz_radps == 0.0,
+            "{:?}",
+            out.target
+        );
+        t += BACK_OUT_S + 0.1;
+        m.step(&pose(ax - 0.2, 0.0, 0.0), &nothing(), &open, t);
         t += 0.1;
     }
     assert_eq!(m.chart.state(), State::FindWall, "{}", said(&m));
@@ -231,7 +242,10 @@ fn stuck_in_the_doorway_pico_approaches_again_then_follows_walls() {
         THROUGH_RETRIES as usize,
         "{said}"
     );
-    assert!(said.contains("the doorway could not be passed"), "{said}");
+    assert!(
+        said.contains("the doorway could not be passed: backing out"),
+        "{said}"
+    );
 }
 
 #[test]
