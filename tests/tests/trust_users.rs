@@ -60,12 +60,14 @@ impl Drop for OtherUser {
     }
 }
 
-/// `pico run … --check`-free quick run with `TMPDIR` set, as root.
+/// `pico` run as root with `TMPDIR` set (so its instances live there), in
+/// a scratch folder of its own (a run's default output goes below it).
 fn pico_with_tmp(tmp: &Path, args: &[&str]) -> (Option<i32>, String) {
     let out = Command::new(bin("pico"))
         .arg("--config-dir")
         .arg(workspace().join("config"))
         .args(args)
+        .current_dir(tmp)
         .env("TMPDIR", tmp)
         .env_remove("XDG_RUNTIME_DIR")
         .output()
