@@ -105,7 +105,7 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
         tmp.path(),
         &["run", scenario, "--cabinets", "0", "--instance", "p5"],
     );
-    assert_ne!(code, Some(0), "{out}");
+    assert_eq!(code, Some(2), "{out}");
     assert!(out.contains("symbolic link"), "{out}");
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
     assert_eq!(
@@ -122,7 +122,7 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
         tmp.path(),
         &["run", scenario, "--cabinets", "0", "--instance", "p5"],
     );
-    assert_ne!(code, Some(0), "{out}");
+    assert_eq!(code, Some(2), "refused as bad input: {out}");
     assert!(
         out.contains(&format!("belongs to uid {}", other.uid)),
         "{out}"
@@ -153,7 +153,7 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
         &["run", scenario, "--cabinets", "0", "--instance", &instance],
     );
     let _ = std::fs::remove_file(&planted);
-    assert_ne!(code, Some(0), "{out}");
+    assert_eq!(code, Some(2), "refused as bad input: {out}");
     assert!(
         out.contains(&format!("belongs to uid {}", other.uid)),
         "{out}"

@@ -142,7 +142,10 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("run-{}", std::process::id()));
-    Instance::new(&instance_name).map_err(BadInput::from)?;
+    // The instance's directories must be the user's own (exit 2 if not).
+    Instance::new(&instance_name)
+        .and_then(|i| i.prepare().map(|()| i))
+        .map_err(BadInput::from)?;
     let out_dir = PathBuf::from("out").join(format!("{}-seed{}", scenario.name, scenario.seed));
     let report_path = abs(&req
         .report
@@ -378,7 +381,9 @@ pub fn up(
 ) -> Result<Outcome, anyhow::Error> {
     let set_path = ProcessSet::find(set_name, config_dir);
     let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
-    Instance::new(instance).map_err(BadInput::from)?;
+    Instance::new(instance)
+        .and_then(|i| i.prepare().map(|()| i))
+        .map_err(BadInput::from)?;
     let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
     let mut vars = ArgVars::default();
