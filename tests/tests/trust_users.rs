@@ -171,11 +171,11 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
     );
     for e in &entries {
         let path = format!("/dev/shm/{e}");
-        assert_eq!(
-            std::fs::metadata(&path).unwrap().mode() & 0o077,
-            0,
-            "{path}"
-        );
+        // A short-lived client's connection may be gone by now.
+        let Ok(meta) = std::fs::metadata(&path) else {
+            continue;
+        };
+        assert_eq!(meta.mode() & 0o077, 0, "{path}");
         let (code, _) = other.run(
             "dd",
             &[
@@ -183,7 +183,9 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
                 &format!("of={path}"),
                 "bs=16",
                 "count=1",
-                "conv=notrunc",
+                // nocreat: a short-lived segment (a `pico status` client's
+                // connection) that vanished meanwhile is not recreated.
+                "conv=notrunc,nocreat",
             ],
             &[],
         );
