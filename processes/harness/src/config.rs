@@ -88,11 +88,12 @@ impl Bounded for () {
 
 /// Reads and parses `path` as `T`, every number checked against its range.
 pub fn load<T: DeserializeOwned + Bounded>(path: &Path) -> Result<T, ConfigError> {
-    let text =
-        read_capped(path, pico_world::MAX_INPUT_BYTES).map_err(|source| ConfigError::Read {
+    let text = pico_world::read_text(path, pico_world::MAX_INPUT_BYTES).map_err(|source| {
+        ConfigError::Read {
             path: path.to_owned(),
             source,
-        })?;
+        }
+    })?;
     parse_bounded(path, &text)
 }
 
@@ -215,11 +216,6 @@ fn numbers_of(table: &toml::Table, prefix: &str, out: &mut Vec<(String, f64)>) {
             _ => {}
         }
     }
-}
-
-/// Reads the regular file `path` (never a FIFO or device), at most `limit` bytes.
-pub fn read_capped(path: &Path, limit: u64) -> std::io::Result<String> {
-    pico_world::read_text(path, limit)
 }
 
 /// Parses `text` (read from `path`, used in messages) as `T`.

@@ -149,7 +149,14 @@ pub fn run_hospital(
         }
         while let Some(a) = alerts.receive()? {
             if a.kind() == Ok(AlertKind::Standstill) {
+                let late = standstills.late();
                 standstills.push(a.header.tick, gate.last(), a.standstill_s);
+                if standstills.late() > late {
+                    tracing::warn!(
+                        tick = a.header.tick,
+                        "a standstill alert came after the tick it was due at: it acts now"
+                    );
+                }
             }
         }
         let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {

@@ -176,19 +176,12 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             let first = run::RunRequest {
                 scenario: req.scenario.clone(),
                 set,
-                cabinets: None,
                 seed: Some(seed),
-                realtime: false,
-                report: None,
-                picture: None,
-                trace: None,
-                instance: None,
                 localiser,
-                swap_at: None,
                 chaos,
-                record: None,
                 config_dir: req.config_dir.clone(),
                 bin_dir: bin_dir(),
+                ..run::RunRequest::default()
             };
             if let Err(e) = run::check(&first) {
                 return fail(&e);

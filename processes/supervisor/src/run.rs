@@ -9,7 +9,7 @@ use pico_world::{Challenge, Scenario};
 use std::path::{Path, PathBuf};
 
 /// What `pico run` was asked.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct RunRequest {
     /// The scenario file.
     pub scenario: PathBuf,

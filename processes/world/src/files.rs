@@ -16,7 +16,7 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
     // waiting; regular files ignore it.
     let file = std::fs::OpenOptions::new()
         .read(true)
-        .custom_flags(libc_o_nonblock())
+        .custom_flags(libc::O_NONBLOCK)
         .open(path)?;
     let meta = file.metadata()?;
     if !meta.is_file() {
@@ -41,11 +41,6 @@ fn too_long(limit: u64) -> std::io::Error {
         std::io::ErrorKind::InvalidData,
         format!("longer than {limit} bytes, the most an input file may be"),
     )
-}
-
-/// `O_NONBLOCK` on Linux (the world crate takes no libc for one constant).
-const fn libc_o_nonblock() -> i32 {
-    0o4000
 }
 
 #[cfg(test)]
