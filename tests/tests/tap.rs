@@ -303,6 +303,22 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The middle byte of the payload of the record that holds byte `near` of a
+/// recording, walking the records as the format lays them out (a 16-byte head
+/// with the payload length at bytes 4..8, the payload, a 4-byte CRC).
+fn payload_byte_near(bytes: &[u8], near: usize) -> usize {
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    let mut offset = 16 + word(12) + 4;
+    loop {
+        let len = word(offset + 4);
+        let end = offset + 16 + len + 4;
+        if end > near {
+            return offset + 16 + len / 2;
+        }
+        offset = end;
+    }
+}
+
 #[test]
 fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let dir = temp_dir("damage");
@@ -317,9 +333,11 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     assert_eq!(code, Some(0), "{err}");
     assert!(!whole.contains("notice"), "{whole}");
 
-    // Cut in the middle: read up to the last whole record, with a notice.
+    // Cut inside a record in the middle: read up to the last whole record,
+    // with a notice.
     let cut = dir.join("cut.picorec");
-    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let inside = payload_byte_near(&bytes, bytes.len() / 2);
+    std::fs::write(&cut, &bytes[..inside]).unwrap();
     let (code, out, err) = pico(&["tap", "info", s(&cut)]);
     assert_eq!(code, Some(0), "{err}");
     assert!(
@@ -331,9 +349,11 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let (code, out, err) = replay(&cut, &dir.join("cut.json"), "replay-cut", &[]);
     assert_eq!(code, Some(0), "{out}{err}");
 
-    // One flipped byte in the middle: an error naming the record and its
-    // offset, at or just before the damage; replay refuses before starting.
-    let at = bytes.len() / 2;
+    // One flipped byte in the payload of the record in the middle: an error
+    // naming the record and its offset, at or just before the damage; replay
+    // refuses before starting. (A byte of a record's head fails earlier
+    // checks: the unit tests of the format cover those.)
+    let at = payload_byte_near(&bytes, bytes.len() / 2);
     let mut damaged = bytes.clone();
     damaged[at] ^= 0x10;
     let bad = dir.join("bad.picorec");
