@@ -1,58 +1,9 @@
 //! Lines in the robot frame: recursive splitting, RANSAC and least squares.
 
 use rand::Rng;
-use std::ops::{Add, Mul, Sub};
-
-/// A point in the robot frame (f32, as the samples carry it).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct P2 {
-    /// x, m.
-    pub x: f32,
-    /// y, m.
-    pub y: f32,
-}
-
-impl P2 {
-    /// The point (x, y).
-    pub const fn new(x: f32, y: f32) -> Self {
-        Self { x, y }
-    }
-    /// Distance to `o`.
-    pub fn dist(self, o: Self) -> f32 {
-        (self.x - o.x).hypot(self.y - o.y)
-    }
-    /// Length.
-    pub fn norm(self) -> f32 {
-        self.x.hypot(self.y)
-    }
-    /// z of the cross product.
-    pub fn cross(self, o: Self) -> f32 {
-        self.x * o.y - self.y * o.x
-    }
-    /// Dot product.
-    pub fn dot(self, o: Self) -> f32 {
-        self.x * o.x + self.y * o.y
-    }
-}
-
-impl Add for P2 {
-    type Output = Self;
-    fn add(self, o: Self) -> Self {
-        Self::new(self.x + o.x, self.y + o.y)
-    }
-}
-impl Sub for P2 {
-    type Output = Self;
-    fn sub(self, o: Self) -> Self {
-        Self::new(self.x - o.x, self.y - o.y)
-    }
-}
-impl Mul<f32> for P2 {
-    type Output = Self;
-    fn mul(self, k: f32) -> Self {
-        Self::new(self.x * k, self.y * k)
-    }
-}
+/// A point in the robot frame: nalgebra's `Vector2<f32>` (f32, as the
+/// samples carry it).
+pub type P2 = nalgebra::Vector2<f32>;
 
 /// A line `n · p = c` with unit normal `n`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,22 +20,22 @@ impl Line {
         let d = b - a;
         let len = d.norm().max(1e-9);
         let n = P2::new(-d.y / len, d.x / len);
-        Self { n, c: n.dot(a) }
+        Self { n, c: n.dot(&a) }
     }
 
     /// Perpendicular distance of `p`.
     pub fn distance(&self, p: P2) -> f32 {
-        (self.n.dot(p) - self.c).abs()
+        (self.n.dot(&p) - self.c).abs()
     }
 
     /// The foot of the perpendicular from `p`.
     pub fn project(&self, p: P2) -> P2 {
-        p - self.n * (self.n.dot(p) - self.c)
+        p - self.n * (self.n.dot(&p) - self.c)
     }
 
     /// The angle between the two lines, in [0, π/2].
     pub fn angle_to(&self, o: &Line) -> f32 {
-        self.n.dot(o.n).abs().min(1.0).acos()
+        self.n.dot(&o.n).abs().min(1.0).acos()
     }
 
     /// Where the two lines meet (none when parallel).
@@ -106,7 +57,7 @@ impl Line {
             return None;
         }
         let d = p * (1.0 / len);
-        let denom = self.n.dot(d);
+        let denom = self.n.dot(&d);
         if denom.abs() < 1e-6 {
             return None;
         }
@@ -139,7 +90,7 @@ impl Line {
         let nrm = P2::new(-theta.sin(), theta.cos());
         let line = Line {
             n: nrm,
-            c: nrm.dot(P2::new(mx, my)),
+            c: nrm.dot(&P2::new(mx, my)),
         };
         (line.n.x.is_finite() && line.n.y.is_finite() && line.c.is_finite()).then_some(line)
     }
@@ -212,7 +163,7 @@ pub fn ransac(
         }
         let i = rng.gen_range(0..pts.len());
         let j = rng.gen_range(0..pts.len());
-        if i == j || pts[i].dist(pts[j]) < 1e-4 {
+        if i == j || pts[i].metric_distance(&pts[j]) < 1e-4 {
             continue;
         }
         let l = Line::through(pts[i], pts[j]);
@@ -255,7 +206,7 @@ mod tests {
         let a = Line::through(P2::new(0.0, 1.0), P2::new(1.0, 1.0));
         let b = Line::through(P2::new(2.0, 0.0), P2::new(2.0, 3.0));
         let c = a.intersect(&b).unwrap();
-        assert!(c.dist(P2::new(2.0, 1.0)) < 1e-5);
+        assert!(c.metric_distance(&P2::new(2.0, 1.0)) < 1e-5);
         assert!((a.angle_to(&b) - std::f32::consts::FRAC_PI_2).abs() < 1e-4);
         assert!(a.angle_to(&a) < 1e-3);
         let fit = Line::fit(&[P2::new(0.0, 0.0), P2::new(1.0, 1.0), P2::new(2.0, 2.0)]).unwrap();

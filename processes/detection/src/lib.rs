@@ -232,8 +232,8 @@ impl Detector {
             let Some(c) = pa.line.intersect(&pb.line) else {
                 continue;
             };
-            if c.dist(pa.end) > cfg.corner_max_offset_m
-                || c.dist(pb.start) > cfg.corner_max_offset_m
+            if c.metric_distance(&pa.end) > cfg.corner_max_offset_m
+                || c.metric_distance(&pb.start) > cfg.corner_max_offset_m
             {
                 continue;
             }
@@ -241,7 +241,7 @@ impl Detector {
             parts[i].start = c;
             let d1 = pa.end - pa.start;
             let d2 = pb.end - pb.start;
-            let kind = if d1.cross(d2) > 0.0 {
+            let kind = if d1.perp(&d2) > 0.0 {
                 CornerKind::Concave
             } else {
                 CornerKind::Convex
@@ -259,7 +259,7 @@ impl Detector {
         let mut emitted = 0usize;
         let mut corner_i = 0usize;
         for (i, p) in parts.iter().enumerate() {
-            let len = p.start.dist(p.end);
+            let len = p.start.metric_distance(&p.end);
             if len < cfg.min_length_m || emitted >= MAX_SEGMENTS {
                 continue;
             }
@@ -304,7 +304,8 @@ impl Detector {
             let dphi = missing as f32 * inc;
             let r = self.ranges[i - 1].min(self.ranges[i]);
             let dmax = r * dphi.sin() / (lambda - dphi).max(1e-3).sin() + cfg.breakpoint_noise_m;
-            if missing > cfg.max_missing_beams + 1 || self.points[i].dist(self.points[i - 1]) > dmax
+            if missing > cfg.max_missing_beams + 1
+                || self.points[i].metric_distance(&self.points[i - 1]) > dmax
             {
                 out.push((start, i - 1));
                 start = i;
@@ -417,7 +418,7 @@ impl Detector {
             for w in owned.windows(2) {
                 let d1 = w[0].end - w[0].start;
                 let d2 = w[1].end - w[1].start;
-                if w[0].end == w[1].start && d1.cross(d2) < 0.0 {
+                if w[0].end == w[1].start && d1.perp(&d2) < 0.0 {
                     edges.push(Edge {
                         p: w[0].end,
                         index: self.index[w[0].last],
@@ -442,7 +443,7 @@ impl Detector {
                 if b.index.saturating_sub(a.index) > 500 {
                     break;
                 }
-                let w = a.p.dist(b.p);
+                let w = a.p.metric_distance(&b.p);
                 if !a.open_after
                     || !(cfg.gap_min_m..=cfg.gap_max_m).contains(&w)
                     || b.index <= a.index + 1

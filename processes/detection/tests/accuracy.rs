@@ -111,21 +111,21 @@ fn judge(
         .collect();
     let on = |tr: &Truth, d: &(Vec2, Vec2)| {
         let line = solids[tr.seg];
-        let dir = (tr.b - tr.a) * (1.0 / tr.a.dist(tr.b).max(1e-9));
+        let dir = (tr.b - tr.a) * (1.0 / tr.a.metric_distance(&tr.b).max(1e-9));
         let near = |p: Vec2| {
             let e = line.b - line.a;
             let n = Vec2::new(-e.y, e.x) * (1.0 / e.norm());
-            (p - line.a).dot(n).abs() < 0.05
+            (p - line.a).dot(&n).abs() < 0.05
         };
         if !(near(d.0) && near(d.1)) {
             return 0.0;
         }
-        let (s0, s1) = ((d.0 - tr.a).dot(dir), (d.1 - tr.a).dot(dir));
+        let (s0, s1) = ((d.0 - tr.a).dot(&dir), (d.1 - tr.a).dot(&dir));
         let (lo, hi) = (s0.min(s1), s0.max(s1));
-        (hi.min(tr.a.dist(tr.b)) - lo.max(0.0)).max(0.0)
+        (hi.min(tr.a.metric_distance(&tr.b)) - lo.max(0.0)).max(0.0)
     };
     for (tr, _, _) in &stretches {
-        let len = tr.a.dist(tr.b);
+        let len = tr.a.metric_distance(&tr.b);
         if len < 0.3 {
             continue;
         }
@@ -138,14 +138,14 @@ fn judge(
                 let e = matched
                     .iter()
                     .flat_map(|d| [d.0, d.1])
-                    .map(|p| p.dist(end))
+                    .map(|p| p.metric_distance(&end))
                     .fold(f64::INFINITY, f64::min);
                 t.endpoint_errors.push(e);
             }
         }
     }
     for d in &detected {
-        if d.0.dist(d.1) < 0.3 {
+        if d.0.metric_distance(&d.1) < 0.3 {
             continue;
         }
         t.detected += 1;
@@ -156,22 +156,25 @@ fn judge(
     // Corners: consecutive stretches on two segments that share an end point.
     for w in stretches.windows(2) {
         let ((ta, _, ja), (tb, ib, _)) = (&w[0], &w[1]);
-        if *ib != ja + 1 || ta.a.dist(ta.b) < 0.2 || tb.a.dist(tb.b) < 0.2 {
+        if *ib != ja + 1 || ta.a.metric_distance(&ta.b) < 0.2 || tb.a.metric_distance(&tb.b) < 0.2 {
             continue;
         }
         let (sa, sb) = (solids[ta.seg], solids[tb.seg]);
         let shared = [sa.a, sa.b]
             .into_iter()
-            .find(|p| p.dist(sb.a) < 1e-9 || p.dist(sb.b) < 1e-9);
+            .find(|p| p.metric_distance(&sb.a) < 1e-9 || p.metric_distance(&sb.b) < 1e-9);
         let Some(c) = shared else { continue };
-        if c.dist(ta.b) > 0.05 {
+        if c.metric_distance(&ta.b) > 0.05 {
             continue;
         }
         t.corners += 1;
         let e = f
             .corners()
             .iter()
-            .map(|k| pose.to_world(Vec2::new(k.x_m as f64, k.y_m as f64)).dist(c))
+            .map(|k| {
+                pose.to_world(Vec2::new(k.x_m as f64, k.y_m as f64))
+                    .metric_distance(&c)
+            })
             .fold(f64::INFINITY, f64::min);
         if e < 0.03 {
             t.corners_found += 1;
@@ -197,7 +200,8 @@ fn judge(
                     pose.to_world(Vec2::new(g.x0_m as f64, g.y0_m as f64)),
                     pose.to_world(Vec2::new(g.x1_m as f64, g.y1_m as f64)),
                 );
-                (a.dist(e1) < 0.1 && b.dist(e2) < 0.1) || (a.dist(e2) < 0.1 && b.dist(e1) < 0.1)
+                (a.metric_distance(&e1) < 0.1 && b.metric_distance(&e2) < 0.1)
+                    || (a.metric_distance(&e2) < 0.1 && b.metric_distance(&e1) < 0.1)
             });
             if found {
                 t.doors_found += 1;

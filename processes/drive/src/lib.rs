@@ -21,7 +21,7 @@ pub mod io;
 pub mod scurve;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
-use pico_world::wrap_angle;
+use pico_world::{Pose2, Vec2, wrap_angle};
 use scurve::SCurve;
 use serde::Deserialize;
 
@@ -130,10 +130,8 @@ impl Default for DriveConfig {
 
 /// Where the goal lies in PICO's frame: the seed's target-based driving.
 pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
-    // Difference vector in the map frame, then the inverse of PICO's rotation.
-    let (dx, dy) = (gx - pose.x_m, gy - pose.y_m);
-    let (s, c) = pose.yaw_rad.sin_cos();
-    (c * dx + s * dy, -s * dx + c * dy)
+    let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(Vec2::new(gx, gy));
+    (local.x, local.y)
 }
 
 /// What drive did this tick, for logs and tests.

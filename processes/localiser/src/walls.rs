@@ -31,7 +31,7 @@ pub fn map_walls(map: &Map) -> Vec<Segment> {
 /// The closed chains the walls form (the building's outline, inner blocks);
 /// chains that do not close are left out.
 pub fn wall_loops(walls: &[Segment]) -> Vec<Vec<Vec2>> {
-    let same = |a: Vec2, b: Vec2| a.dist(b) < 1e-6;
+    let same = |a: Vec2, b: Vec2| a.metric_distance(&b) < 1e-6;
     let mut used = vec![false; walls.len()];
     let mut loops = Vec::new();
     for start in 0..walls.len() {
@@ -133,7 +133,7 @@ fn match_wall(
     let mut best: Option<(f64, Segment)> = None;
     for (w, side) in walls {
         // Only a face PICO stands in front of can be seen.
-        if side.is_some_and(|n| n.dot(pose.p - w.a) < 0.0) {
+        if side.is_some_and(|n| n.dot(&(pose.p - w.a)) < 0.0) {
             continue;
         }
         let wd = w.b - w.a;
@@ -148,11 +148,11 @@ fn match_wall(
         }
         let u = wd * (1.0 / len);
         let n = Vec2::new(-u.y, u.x);
-        let (da, db) = (n.dot(a - w.a).abs(), n.dot(b - w.a).abs());
+        let (da, db) = (n.dot(&(a - w.a)).abs(), n.dot(&(b - w.a)).abs());
         if da > DIST_GATE_M || db > DIST_GATE_M {
             continue;
         }
-        let (ta, tb) = (u.dot(a - w.a), u.dot(b - w.a));
+        let (ta, tb) = (u.dot(&(a - w.a)), u.dot(&(b - w.a)));
         let (lo, hi) = (ta.min(tb), ta.max(tb));
         if hi < -OVERLAP_SLACK_M || lo > len + OVERLAP_SLACK_M {
             continue;
@@ -171,7 +171,7 @@ pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2
     let long: Vec<(Vec2, Vec2)> = seen
         .iter()
         .copied()
-        .filter(|(p, q)| p.dist(*q) >= MIN_WALL_M)
+        .filter(|(p, q)| p.metric_distance(q) >= MIN_WALL_M)
         .collect();
     let mut at = pose;
     let mut matched = 0;
@@ -192,8 +192,8 @@ pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2
                 let x = at.to_world(local);
                 let r = at.p - x;
                 // d(x)/d(yaw) = perp(x - t).
-                let j = [n.x, n.y, n.dot(Vec2::new(r.y, -r.x))];
-                let e = -n.dot(x - w.a);
+                let j = [n.x, n.y, n.dot(&Vec2::new(r.y, -r.x))];
+                let e = -n.dot(&(x - w.a));
                 for i in 0..3 {
                     g[i] += j[i] * e;
                     for k in 0..3 {
@@ -282,7 +282,7 @@ mod tests {
         let f = fit(&room(), &seen_from(truth), guess);
         assert_eq!((f.long, f.matched), (4, 4));
         assert!(f.constrained);
-        assert!(f.pose.p.dist(truth.p) < 1e-6, "{:?}", f.pose);
+        assert!(f.pose.p.metric_distance(&truth.p) < 1e-6, "{:?}", f.pose);
         assert!(wrap_angle(f.pose.yaw - truth.yaw).abs() < 1e-6);
     }
 

@@ -142,7 +142,7 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
         match status {
             LocaliserStatus::Tracking => {
                 f.converged_at.get_or_insert(tick);
-                let e = est.p.dist(truth.p);
+                let e = est.p.metric_distance(&truth.p);
                 f.tracked += 1;
                 f.sq_xy += e * e;
                 f.sq_yaw += wrap_angle(est.yaw - truth.yaw).powi(2);
@@ -156,7 +156,7 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
             Twist::default()
         } else {
             let goal = pm.points[points[next]];
-            if truth.p.dist(goal) < 0.15 {
+            if truth.p.metric_distance(&goal) < 0.15 {
                 next += 1;
                 if next == points.len() {
                     break;
@@ -244,7 +244,10 @@ fn start_up(make: Make, what: &str) {
         }
         let truth = robot.sim.pose();
         let (est, _, _) = loc.estimate();
-        let (e, ey) = (est.p.dist(truth.p), wrap_angle(est.yaw - truth.yaw).abs());
+        let (e, ey) = (
+            est.p.metric_distance(&truth.p),
+            wrap_angle(est.yaw - truth.yaw).abs(),
+        );
         eprintln!(
             "{what} start seed {seed}: truth yaw {:.2}, converged after {converged:?} scans, error {e:.3} m / {ey:.3} rad",
             truth.yaw

@@ -14,7 +14,7 @@
 pub mod io;
 
 use pico_ipc_types::{Beam, ConditionedOdometry, ConditionedScan, Odometry, RawScan};
-use pico_world::wrap_angle;
+use pico_world::Pose2;
 use serde::Deserialize;
 
 /// Perception's parameters (`config/perception.toml`).
@@ -103,12 +103,10 @@ impl OdometryConditioner {
                 (0.0, 0.0, 0.0)
             }
             Some((lx, ly, lyaw)) => {
-                let dyaw = wrap_angle(yaw - lyaw);
-                self.unwrapped += dyaw;
                 // The motion in the previous robot frame.
-                let (s, c) = lyaw.sin_cos();
-                let (wx, wy) = (x - lx, y - ly);
-                (c * wx + s * wy, -s * wx + c * wy, dyaw)
+                let step = Pose2::new(lx, ly, lyaw).delta_to(&Pose2::new(x, y, yaw));
+                self.unwrapped += step.yaw;
+                (step.p.x, step.p.y, step.yaw)
             }
         };
         self.last = Some((x, y, yaw));

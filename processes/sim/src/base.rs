@@ -1,6 +1,7 @@
 //! PICO's holonomic base: velocity limits, acceleration limits, static friction,
 //! sideways drag, the command watchdog and wheel odometry with drift.
 
+use pico_world::geometry::rotate;
 use pico_world::{NoiseModel, Pose2, Vec2, wrap_angle};
 use rand::Rng;
 
@@ -121,7 +122,7 @@ impl Base {
     /// in the robot frame, to first order in the rotation).
     pub fn integrate(pose: Pose2, v: Twist, dt: f64) -> Pose2 {
         let mid_yaw = pose.yaw + 0.5 * v.wz * dt;
-        let d = Vec2::new(v.vx * dt, v.vy * dt).rotated(mid_yaw);
+        let d = rotate(Vec2::new(v.vx * dt, v.vy * dt), mid_yaw);
         Pose2 {
             p: pose.p + d,
             yaw: wrap_angle(pose.yaw + v.wz * dt),
@@ -270,12 +271,12 @@ mod tests {
             (truth, base.odometry)
         };
         let (truth, odo) = drive(NoiseModel::CLEAN, 1);
-        assert!(truth.p.dist(odo.p) < 1e-9 && (truth.yaw - odo.yaw).abs() < 1e-9);
+        assert!(truth.p.metric_distance(&odo.p) < 1e-9 && (truth.yaw - odo.yaw).abs() < 1e-9);
         // Over many seeds: relative position error exceeds relative heading error.
         let (mut pos_err, mut yaw_err) = (0.0, 0.0);
         for seed in 0..40 {
             let (t, o) = drive(NoiseModel::REAL_PICO, seed);
-            pos_err += t.p.dist(o.p) / 4.0; // 10 s at 0.41 m/s ≈ 4 m
+            pos_err += t.p.metric_distance(&o.p) / 4.0; // 10 s at 0.41 m/s ≈ 4 m
             yaw_err += wrap_angle(t.yaw - o.yaw).abs() / 3.0; // 3 rad turned
         }
         assert!(pos_err > 0.0 && yaw_err > 0.0);

@@ -247,8 +247,8 @@ impl Referee {
         let along = front.b - front.a;
         let len = along.norm();
         let rel = pose.p - front.a;
-        let t = rel.dot(along) / len;
-        let depth = rel.dot(out);
+        let t = rel.dot(&along) / len;
+        let depth = rel.dot(&out);
         if !(0.0..=len).contains(&t) || !(0.0..=CABINET_REGION_DEPTH_M).contains(&depth) {
             return Err(format!(
                 "PICO at ({:.2}, {:.2}) is outside the region in front of cabinet {c}",
@@ -359,7 +359,7 @@ impl Referee {
 
     /// Compares a localiser's estimate with the truth of the same tick.
     pub fn on_estimate(&mut self, truth: Pose2, estimate: Vec2) {
-        let e = truth.p.dist(estimate);
+        let e = truth.p.metric_distance(&estimate);
         if e > 0.1 {
             tracing::debug!(
                 truth = ?truth,

@@ -27,7 +27,7 @@ impl Walker {
         let mut s = s.rem_euclid(self.loop_len);
         for i in 0..n {
             let (a, b) = (self.path[i], self.path[(i + 1) % n]);
-            let len = a.dist(b);
+            let len = a.metric_distance(&b);
             if s <= len && len > 0.0 {
                 return a + (b - a) * (s / len);
             }
@@ -91,7 +91,9 @@ impl SimWorld {
                 let loop_len = if n < 2 {
                     0.0
                 } else {
-                    (0..n).map(|i| p.path[i].dist(p.path[(i + 1) % n])).sum()
+                    (0..n)
+                        .map(|i| p.path[i].metric_distance(&p.path[(i + 1) % n]))
+                        .sum()
                 };
                 let s = if loop_len > 0.0 {
                     rng.gen_range(0.0..loop_len)

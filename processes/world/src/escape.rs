@@ -3,7 +3,7 @@
 //! the corridor. [`generate`] builds one from a seed.
 
 use crate::Map;
-use crate::geometry::{Segment, Vec2};
+use crate::geometry::{Segment, Vec2, rotate};
 use rand::{Rng, SeedableRng};
 use serde::Deserialize;
 
@@ -109,7 +109,7 @@ pub fn generate(spec: &RoomSpec, seed: u64) -> Room {
     ];
     let centre = Vec2::new(span_w / 2.0, span_h / 2.0);
     let turn = side as f64 * std::f64::consts::FRAC_PI_2;
-    let place = |p: Vec2| (p - centre).rotated(turn) + Vec2::new(w / 2.0, h / 2.0);
+    let place = |p: Vec2| rotate(p - centre, turn) + Vec2::new(w / 2.0, h / 2.0);
     let points: Vec<Vec2> = raw.iter().map(|&p| place(p)).collect();
     let walls = vec![
         Segment::new(points[0], points[1]),

@@ -1,68 +1,29 @@
 //! Plane geometry in metres: points, segments, rays, circles, polygons.
 
-use std::ops::{Add, Mul, Sub};
+use nalgebra::{Isometry2, Point2, UnitComplex, Vector2};
+use std::ops::Mul;
 
-/// A point or vector in the plane.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Vec2 {
-    /// x in metres.
-    pub x: f64,
-    /// y in metres.
-    pub y: f64,
-}
+/// A point or vector in the plane, in metres: nalgebra's `Vector2<f64>`.
+///
+/// Positions are kept as vectors from the frame's origin rather than as
+/// `Point2`, so that a position and a step add without conversions; a pose
+/// ([`Pose2`]) moves them as points.
+pub type Vec2 = Vector2<f64>;
 
-impl Vec2 {
-    /// The point (x, y).
-    pub const fn new(x: f64, y: f64) -> Self {
-        Self { x, y }
-    }
-    /// Dot product.
-    pub fn dot(self, o: Self) -> f64 {
-        self.x * o.x + self.y * o.y
-    }
-    /// z component of the cross product.
-    pub fn cross(self, o: Self) -> f64 {
-        self.x * o.y - self.y * o.x
-    }
-    /// Length.
-    pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
-    }
-    /// Rotated counter-clockwise by `a` radians.
-    pub fn rotated(self, a: f64) -> Self {
-        let (s, c) = a.sin_cos();
-        Self::new(c * self.x - s * self.y, s * self.x + c * self.y)
-    }
-    /// Distance to `o`.
-    pub fn dist(self, o: Self) -> f64 {
-        (self - o).norm()
-    }
-    /// Whether both coordinates are finite.
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite()
-    }
+/// Whether both coordinates of `v` are finite.
+pub fn finite_vec(v: Vec2) -> bool {
+    v.x.is_finite() && v.y.is_finite()
 }
 
-impl Add for Vec2 {
-    type Output = Self;
-    fn add(self, o: Self) -> Self {
-        Self::new(self.x + o.x, self.y + o.y)
-    }
-}
-impl Sub for Vec2 {
-    type Output = Self;
-    fn sub(self, o: Self) -> Self {
-        Self::new(self.x - o.x, self.y - o.y)
-    }
-}
-impl Mul<f64> for Vec2 {
-    type Output = Self;
-    fn mul(self, k: f64) -> Self {
-        Self::new(self.x * k, self.y * k)
-    }
+/// `v` rotated counter-clockwise by `a` radians.
+pub fn rotate(v: Vec2, a: f64) -> Vec2 {
+    UnitComplex::new(a) * v
 }
 
 /// A pose in the plane: position and heading.
+///
+/// The heading is kept as an angle (what the samples and the logs carry);
+/// composition and inversion go through nalgebra's [`Isometry2`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pose2 {
     /// Position.
@@ -79,13 +40,44 @@ impl Pose2 {
             yaw,
         }
     }
+    /// The pose as a rigid transform from its frame to the parent frame.
+    pub fn isometry(&self) -> Isometry2<f64> {
+        Isometry2::new(self.p, self.yaw)
+    }
+    /// The pose a rigid transform puts its frame at (heading in (-π, π]).
+    pub fn from_isometry(m: &Isometry2<f64>) -> Self {
+        Self {
+            p: m.translation.vector,
+            yaw: m.rotation.angle(),
+        }
+    }
+    /// The parent frame's pose seen from this pose's frame.
+    pub fn inverse(&self) -> Self {
+        Self::from_isometry(&self.isometry().inverse())
+    }
+    /// The motion from this pose to `later`, in this pose's frame: the delta
+    /// with `self * delta == later` (an odometry step).
+    pub fn delta_to(&self, later: &Pose2) -> Self {
+        Self::from_isometry(&(self.isometry().inverse() * later.isometry()))
+    }
     /// A point given in this pose's frame, expressed in the parent frame.
     pub fn to_world(&self, local: Vec2) -> Vec2 {
-        self.p + local.rotated(self.yaw)
+        self.isometry().transform_point(&Point2::from(local)).coords
     }
     /// A parent-frame point expressed in this pose's frame.
     pub fn to_local(&self, world: Vec2) -> Vec2 {
-        (world - self.p).rotated(-self.yaw)
+        self.isometry()
+            .inverse_transform_point(&Point2::from(world))
+            .coords
+    }
+}
+
+/// Composition: `a * b` is the pose `b`, given in `a`'s frame, in `a`'s
+/// parent frame.
+impl Mul for Pose2 {
+    type Output = Pose2;
+    fn mul(self, b: Pose2) -> Pose2 {
+        Pose2::from_isometry(&(self.isometry() * b.isometry()))
     }
 }
 
@@ -115,21 +107,21 @@ impl Segment {
     }
     /// Length.
     pub fn length(&self) -> f64 {
-        self.a.dist(self.b)
+        self.a.metric_distance(&self.b)
     }
     /// The closest point of the segment to `p`.
     pub fn closest(&self, p: Vec2) -> Vec2 {
         let d = self.b - self.a;
-        let len2 = d.dot(d);
+        let len2 = d.dot(&d);
         if len2 <= f64::EPSILON {
             return self.a;
         }
-        let t = ((p - self.a).dot(d) / len2).clamp(0.0, 1.0);
+        let t = ((p - self.a).dot(&d) / len2).clamp(0.0, 1.0);
         self.a + d * t
     }
     /// Distance from `p` to the segment.
     pub fn distance(&self, p: Vec2) -> f64 {
-        self.closest(p).dist(p)
+        self.closest(p).metric_distance(&p)
     }
     /// Whether the two segments touch or cross.
     pub fn intersects(&self, o: &Segment) -> bool {
@@ -151,19 +143,19 @@ impl Segment {
     /// segment, if the ray hits it at t ≥ 0.
     pub fn ray_hit(&self, origin: Vec2, dir: Vec2) -> Option<f64> {
         let e = self.b - self.a;
-        let denom = dir.cross(e);
+        let denom = dir.perp(&e);
         if denom.abs() < 1e-12 {
             return None;
         }
         let w = self.a - origin;
-        let t = w.cross(e) / denom;
-        let u = w.cross(dir) / denom;
+        let t = w.perp(&e) / denom;
+        let u = w.perp(&dir) / denom;
         (t >= 0.0 && (-1e-9..=1.0 + 1e-9).contains(&u)).then_some(t)
     }
 }
 
 fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
-    (b - a).cross(c - a)
+    (b - a).perp(&(c - a))
 }
 
 fn on_segment(s: &Segment, p: Vec2) -> bool {
@@ -176,8 +168,8 @@ fn on_segment(s: &Segment, p: Vec2) -> bool {
 /// Distance along the ray `origin + t·dir` (`dir` a unit vector) to a circle.
 pub fn ray_circle(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f64> {
     let m = origin - centre;
-    let b = m.dot(dir);
-    let c = m.dot(m) - radius * radius;
+    let b = m.dot(&dir);
+    let c = m.dot(&m) - radius * radius;
     if c > 0.0 && b > 0.0 {
         return None;
     }
@@ -260,6 +252,7 @@ impl Rect {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
     #[test]
     fn ray_hits_a_wall_at_the_analytic_distance() {
@@ -274,6 +267,34 @@ mod tests {
         assert!(
             wall.ray_hit(Vec2::default(), Vec2::new(-1.0, 0.0))
                 .is_none()
+        );
+    }
+
+    fn close(a: Pose2, b: Pose2) -> bool {
+        a.p.metric_distance(&b.p) < 1e-12 && wrap_angle(a.yaw - b.yaw).abs() < 1e-12
+    }
+
+    #[test]
+    fn poses_compose_invert_and_give_the_step_between_them() {
+        // One metre ahead of a robot at (1, 2) facing +y is (1, 3).
+        let robot = Pose2::new(1.0, 2.0, FRAC_PI_2);
+        let ahead = robot * Pose2::new(1.0, 0.0, FRAC_PI_2);
+        assert!(close(ahead, Pose2::new(1.0, 3.0, PI)));
+        assert!(close(robot * robot.inverse(), Pose2::default()));
+        // The odometry step from one pose to the next, applied to the first,
+        // gives the second, whatever the frame: headings wrap across ±π.
+        let (a, b) = (Pose2::new(0.3, -1.0, 3.1), Pose2::new(0.5, -0.8, -3.1));
+        let step = a.delta_to(&b);
+        assert!(close(a * step, b));
+        assert!((step.yaw - (TAU - 6.2)).abs() < 1e-12);
+        // Points go to and from the frame.
+        let q = Vec2::new(-0.4, 2.5);
+        assert!(robot.to_local(robot.to_world(q)).metric_distance(&q) < 1e-12);
+        assert!(
+            robot
+                .to_world(Vec2::new(0.0, 1.0))
+                .metric_distance(&Vec2::new(0.0, 2.0))
+                < 1e-12
         );
     }
 

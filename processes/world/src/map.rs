@@ -5,7 +5,7 @@
 //! `start_area`) is the one the 2019 course used; see `config/README.md`.
 
 use crate::WorldError;
-use crate::geometry::{Segment, Vec2, point_in_polygon};
+use crate::geometry::{Segment, Vec2, finite_vec, point_in_polygon};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -59,7 +59,7 @@ impl Cabinet {
         let d = f.b - f.a;
         let n = Vec2::new(-d.y, d.x) * (1.0 / d.norm());
         let mid = (f.a + f.b) * 0.5;
-        if (mid - self.centre()).dot(n) >= 0.0 {
+        if (mid - self.centre()).dot(&n) >= 0.0 {
             n
         } else {
             n * -1.0
@@ -119,7 +119,7 @@ impl Map {
         let mut points = Vec::with_capacity(raw.points.len());
         for (i, p) in raw.points.iter().enumerate() {
             let v = Vec2::new(p.x, p.y);
-            if !(v.is_finite() && v.x.abs() <= MAX_COORD_M && v.y.abs() <= MAX_COORD_M) {
+            if !(finite_vec(v) && v.x.abs() <= MAX_COORD_M && v.y.abs() <= MAX_COORD_M) {
                 return Err(bad(
                     format!("points[{i}]"),
                     format!(

@@ -96,7 +96,7 @@ pub fn plan(
     let mut w = pm.weights.clone();
     for &(a, b) in &pm.backup {
         if w[a][b] == 0.0 {
-            let d = pm.points[a].dist(pm.points[b]);
+            let d = pm.points[a].metric_distance(&pm.points[b]);
             w[a][b] = d;
             w[b][a] = d;
         }

@@ -198,8 +198,11 @@ impl PointMap {
 
     /// The point nearest to `p`.
     pub fn nearest(&self, p: Vec2) -> Option<usize> {
-        (0..self.points.len())
-            .min_by(|&a, &b| self.points[a].dist(p).total_cmp(&self.points[b].dist(p)))
+        (0..self.points.len()).min_by(|&a, &b| {
+            self.points[a]
+                .metric_distance(&p)
+                .total_cmp(&self.points[b].metric_distance(&p))
+        })
     }
 
     fn connected(&self, a: usize, b: usize) -> bool {

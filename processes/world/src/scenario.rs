@@ -4,7 +4,7 @@
 //! Paths inside a scenario are relative to the scenario file. Every key is
 //! documented in `config/README.md`.
 
-use crate::geometry::{Segment, Vec2};
+use crate::geometry::{Segment, Vec2, finite_vec};
 use crate::{Map, NoiseModel, WorldError, escape};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -187,7 +187,7 @@ fn points(path: &Path, field: &str, raw: &[[f64; 2]], min: usize) -> Result<Vec<
         .enumerate()
         .map(|(i, [x, y])| {
             let v = Vec2::new(*x, *y);
-            if v.is_finite() {
+            if finite_vec(v) {
                 Ok(v)
             } else {
                 Err(WorldError::invalid(
@@ -490,7 +490,10 @@ impl Scenario {
             let radius_m = in_range(path, &format!("{field}.radius"), p.radius, 0.05, 1.0, " m")?;
             let speed_mps = in_range(path, &format!("{field}.speed"), p.speed, 0.0, 3.0, " m/s")?;
             let path_pts = points(path, &format!("{field}.path"), &p.path, 2)?;
-            let length: f64 = path_pts.windows(2).map(|w| w[0].dist(w[1])).sum();
+            let length: f64 = path_pts
+                .windows(2)
+                .map(|w| w[0].metric_distance(&w[1]))
+                .sum();
             if length < 0.1 {
                 return Err(WorldError::invalid(
                     path,
@@ -513,7 +516,7 @@ impl Scenario {
                 in_range(
                     path,
                     "finish.segment",
-                    s[0].dist(s[1]),
+                    s[0].metric_distance(&s[1]),
                     0.1,
                     100.0,
                     " m long",

@@ -21,7 +21,7 @@
 
 use crate::walls::{self, WallFit};
 use pico_ipc_types::LocaliserStatus;
-use pico_world::geometry::Segment;
+use pico_world::geometry::{Segment, rotate};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 mod config;
@@ -36,7 +36,7 @@ pub fn map_corners(map: &Map) -> Vec<Vec2> {
         .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()));
     for s in segments {
         for p in [s.a, s.b] {
-            if out.iter().all(|q| q.dist(p) > 0.01) {
+            if out.iter().all(|q| q.metric_distance(&p) > 0.01) {
                 out.push(p);
             }
         }
@@ -180,14 +180,10 @@ impl CornersLocaliser {
     /// (`odometry` is the odometry pose in its own frame).
     pub fn odometry(&mut self, odometry: Pose2) {
         if let Some(prev) = self.last_odometry {
-            let d = prev.to_local(odometry.p);
-            let dyaw = wrap_angle(odometry.yaw - prev.yaw);
-            self.pose = Pose2 {
-                p: self.pose.to_world(d),
-                yaw: wrap_angle(self.pose.yaw + dyaw),
-            };
-            self.driven_m += d.norm();
-            self.turned_rad += dyaw.abs();
+            let step = prev.delta_to(&odometry);
+            self.pose = self.pose * step;
+            self.driven_m += step.p.norm();
+            self.turned_rad += step.yaw.abs();
         }
         self.last_odometry = Some(odometry);
     }
@@ -252,7 +248,7 @@ impl CornersLocaliser {
             let wf = walls::fit(&self.walls, seen_walls, f.pose);
             let agrees = walls_agree(&wf, if wide { 0.6 } else { 0.5 });
             let refined = if wf.matched >= 1
-                && wf.pose.p.dist(f.pose.p) < 0.1
+                && wf.pose.p.metric_distance(&f.pose.p) < 0.1
                 && wrap_angle(wf.pose.yaw - f.pose.yaw).abs() < 0.05
             {
                 Fix { pose: wf.pose, ..f }
@@ -266,14 +262,14 @@ impl CornersLocaliser {
         let lost = self.status == LocaliserStatus::Lost;
         let bounds = if lost { 2.0 } else { 1.0 };
         let near = |f: &Fix| {
-            f.pose.p.dist(self.pose.p) <= bounds * self.cfg.max_jump_m
+            f.pose.p.metric_distance(&self.pose.p) <= bounds * self.cfg.max_jump_m
                 && wrap_angle(f.pose.yaw - self.pose.yaw).abs() <= bounds * self.cfg.max_turn_rad
         };
         let update = match checked {
             None if !wide => {
                 // No corner fix: the walls alone, from the prediction.
                 let wf = walls::fit(&self.walls, seen_walls, self.pose);
-                let near_walls = wf.pose.p.dist(self.pose.p) <= self.cfg.max_jump_m
+                let near_walls = wf.pose.p.metric_distance(&self.pose.p) <= self.cfg.max_jump_m
                     && wrap_angle(wf.pose.yaw - self.pose.yaw).abs() <= self.cfg.max_turn_rad;
                 if wf.matched >= 2 && walls_agree(&wf, 0.5) && near_walls {
                     Update::Walls {
@@ -325,7 +321,7 @@ impl CornersLocaliser {
             Update::Corrected(f) if wide => {
                 // A wide fix must repeat before it is trusted.
                 let consistent = self.fixes == 0
-                    || (f.pose.p.dist(self.pose.p) < 0.1
+                    || (f.pose.p.metric_distance(&self.pose.p) < 0.1
                         && wrap_angle(f.pose.yaw - self.pose.yaw).abs() < 0.1);
                 self.fixes = if consistent { self.fixes + 1 } else { 1 };
                 self.pose = f.pose;
@@ -427,7 +423,7 @@ impl CornersLocaliser {
             let mut nearest = None;
             let mut best = gate * gate;
             for &m in &self.corners {
-                let d = (m - w).dot(m - w);
+                let d = (m - w).dot(&(m - w));
                 if d < best {
                     best = d;
                     nearest = Some(m);
@@ -454,14 +450,14 @@ impl CornersLocaliser {
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         let inliers = pairs
             .iter()
-            .filter(|e| (**e - med).dot(**e - med) < cap)
+            .filter(|e| (**e - med).dot(&(**e - med)) < cap)
             .count();
         if inliers < self.cfg.min_inliers {
             return f64::INFINITY;
         }
         let sum: f64 = pairs
             .iter()
-            .map(|e| (*e - med).dot(*e - med).min(cap))
+            .map(|e| (*e - med).dot(&(*e - med)).min(cap))
             .sum();
         (sum + (seen.len() - m.len()) as f64 * cap) / seen.len() as f64
     }
@@ -477,7 +473,7 @@ impl CornersLocaliser {
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         // Back to the robot frame of `pose` for the fit.
         m.into_iter()
-            .filter(|&(w, c)| ((c - w) - med).dot((c - w) - med) < cap)
+            .filter(|&(w, c)| ((c - w) - med).dot(&((c - w) - med)) < cap)
             .map(|(w, c)| (pose.to_local(w), c))
             .collect()
     }
@@ -519,8 +515,8 @@ fn fit(pairs: &[(Vec2, Vec2)], fallback: Pose2) -> Pose2 {
     let (mut sxx, mut sxy) = (0.0, 0.0);
     for &(l, m) in pairs {
         let (a, b) = (l - lc, m - mc);
-        sxx += a.dot(b);
-        sxy += a.cross(b);
+        sxx += a.dot(&b);
+        sxy += a.perp(&b);
     }
     if sxx.hypot(sxy) < 1e-9 {
         return fallback;
@@ -528,14 +524,14 @@ fn fit(pairs: &[(Vec2, Vec2)], fallback: Pose2) -> Pose2 {
     let yaw = sxy.atan2(sxx);
     // Keep the sweep's answer if the fit wanders off it (few, near-collinear corners).
     if wrap_angle(yaw - fallback.yaw).abs() > 0.05 {
-        let p = mc - lc.rotated(fallback.yaw);
+        let p = mc - rotate(lc, fallback.yaw);
         return Pose2 {
             p,
             yaw: fallback.yaw,
         };
     }
     Pose2 {
-        p: mc - lc.rotated(yaw),
+        p: mc - rotate(lc, yaw),
         yaw,
     }
 }

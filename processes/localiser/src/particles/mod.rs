@@ -15,6 +15,7 @@
 //! - **Global initialisation** over the start area with the heading unknown,
 //!   with many particles that are thinned once the cloud has converged.
 
+use nalgebra::Point2;
 use pico_ipc_types::LocaliserStatus;
 use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
@@ -278,25 +279,19 @@ impl ParticlesLocaliser {
         let Some(prev) = self.last_odometry.replace(odometry) else {
             return;
         };
-        let d = prev.to_local(odometry.p);
-        let dyaw = wrap_angle(odometry.yaw - prev.yaw);
-        let dist = d.norm();
+        let step = prev.delta_to(&odometry);
+        let dist = step.p.norm();
         let c = &self.cfg;
         let s_xy = c.noise_xy_per_m * dist + c.jitter_m;
-        let s_yaw = c.noise_yaw_per_rad * dyaw.abs() + c.noise_yaw_per_m * dist + c.jitter_rad;
-        self.estimate = Pose2 {
-            p: self.estimate.to_world(d),
-            yaw: wrap_angle(self.estimate.yaw + dyaw),
-        };
+        let s_yaw = c.noise_yaw_per_rad * step.yaw.abs() + c.noise_yaw_per_m * dist + c.jitter_rad;
+        self.estimate = self.estimate * step;
         for p in &mut self.particles {
-            let step = Vec2::new(
-                d.x + s_xy * gaussian(&mut self.rng),
-                d.y + s_xy * gaussian(&mut self.rng),
+            let noisy = Pose2::new(
+                step.p.x + s_xy * gaussian(&mut self.rng),
+                step.p.y + s_xy * gaussian(&mut self.rng),
+                step.yaw + s_yaw * gaussian(&mut self.rng),
             );
-            p.pose = Pose2 {
-                p: p.pose.to_world(step),
-                yaw: wrap_angle(p.pose.yaw + dyaw + s_yaw * gaussian(&mut self.rng)),
-            };
+            p.pose = p.pose * noisy;
         }
     }
 
@@ -326,20 +321,14 @@ impl ParticlesLocaliser {
         let floor = c.z_rand;
         let mut log_w = Vec::with_capacity(self.particles.len());
         for p in &self.particles {
-            let (s, co) = p.pose.yaw.sin_cos();
+            let frame = p.pose.isometry();
             let mut sum = 0.0;
             for (b, before) in &used {
-                let w = Vec2::new(
-                    p.pose.p.x + co * b.x - s * b.y,
-                    p.pose.p.y + s * b.x + co * b.y,
-                );
+                let w = frame.transform_point(&Point2::from(*b)).coords;
                 // A beam cannot have passed through solid matter on its way:
                 // a pose that puts the point just before its end inside a
                 // wall (matching the far face of a thick wall) is unlikely.
-                let pre = Vec2::new(
-                    p.pose.p.x + co * before.x - s * before.y,
-                    p.pose.p.y + s * before.x + co * before.y,
-                );
+                let pre = frame.transform_point(&Point2::from(*before)).coords;
                 if self.field.solid(pre) {
                     sum += (0.1 * floor).ln();
                     continue;
@@ -372,7 +361,7 @@ impl ParticlesLocaliser {
         }
         let prior = self.estimate;
         self.estimate_pose();
-        let steady = self.estimate.p.dist(prior.p) < 0.01
+        let steady = self.estimate.p.metric_distance(&prior.p) < 0.01
             && wrap_angle(self.estimate.yaw - prior.yaw).abs() < 0.01;
         self.update_status(steady);
         let n_eff = 1.0
@@ -439,11 +428,10 @@ impl ParticlesLocaliser {
             } else if self.status != LocaliserStatus::Tracking {
                 // Roughening while converging, so the cloud can still move
                 // onto the true pose between the initial samples.
-                p.pose.p = p.pose.p
-                    + Vec2::new(
-                        0.01 * gaussian(&mut self.rng),
-                        0.01 * gaussian(&mut self.rng),
-                    );
+                p.pose.p += Vec2::new(
+                    0.01 * gaussian(&mut self.rng),
+                    0.01 * gaussian(&mut self.rng),
+                );
                 p.pose.yaw = wrap_angle(p.pose.yaw + 0.01 * gaussian(&mut self.rng));
             }
             out.push(p);
@@ -481,7 +469,7 @@ impl ParticlesLocaliser {
         };
         let (mut w, mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for p in self.particles.iter().filter(|p| {
-            p.pose.p.dist(best.p) < 0.5 && wrap_angle(p.pose.yaw - best.yaw).abs() < 0.5
+            p.pose.p.metric_distance(&best.p) < 0.5 && wrap_angle(p.pose.yaw - best.yaw).abs() < 0.5
         }) {
             w += p.weight;
             x += p.weight * p.pose.p.x;
@@ -497,7 +485,7 @@ impl ParticlesLocaliser {
         let total: f64 = self.particles.iter().map(|p| p.weight).sum();
         let (mut vxy, mut vyaw) = (0.0, 0.0);
         for p in &self.particles {
-            vxy += p.weight * p.pose.p.dist(self.estimate.p).powi(2);
+            vxy += p.weight * p.pose.p.metric_distance(&self.estimate.p).powi(2);
             vyaw += p.weight * wrap_angle(p.pose.yaw - self.estimate.yaw).powi(2);
         }
         self.spread = ((vxy / total).sqrt(), (vyaw / total).sqrt());

@@ -12,7 +12,7 @@
 use crate::chart::Chart;
 use crate::scan::{point_towards, range_towards};
 use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, Features, Pose};
-use pico_world::wrap_angle;
+use pico_world::{Pose2, Vec2, wrap_angle};
 use serde::Deserialize;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
@@ -161,9 +161,9 @@ const THROUGH_PROGRESS_M: f64 = 0.1;
 const THROUGH_RETRIES: u32 = 2;
 
 fn to_world(pose: &Pose, x: f32, y: f32) -> (f64, f64) {
-    let (s, c) = pose.yaw_rad.sin_cos();
-    let (x, y) = (x as f64, y as f64);
-    (pose.x_m + c * x - s * y, pose.y_m + s * x + c * y)
+    let world =
+        Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_world(Vec2::new(x as f64, y as f64));
+    (world.x, world.y)
 }
 
 fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {

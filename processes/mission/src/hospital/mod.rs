@@ -16,7 +16,7 @@ use pico_ipc_types::{
     ConditionedScan, DriveMode, DriveTarget, LocaliserStatus, MAX_BLOCKED, MissionEvent,
     MissionGoal, MissionState, Pose, Route, RouteStatus,
 };
-use pico_world::{Map, PointMap, Vec2, wrap_angle};
+use pico_world::{Map, PointMap, Pose2, Vec2, wrap_angle};
 
 mod config;
 pub use config::HospitalConfig;
@@ -246,7 +246,7 @@ impl HospitalMission {
         // The no-stall guard: standing (nearly) still for `unstick-after-s`
         // outside the states that stand on purpose, PICO gets itself out.
         let (mark, mark_yaw, since) = self.still;
-        if here.dist(mark) > 0.1 || wrap_angle(pose.yaw_rad - mark_yaw).abs() > 0.3 {
+        if here.metric_distance(&mark) > 0.1 || wrap_angle(pose.yaw_rad - mark_yaw).abs() > 0.3 {
             self.still = (here, pose.yaw_rad, now);
         } else if now - since > self.cfg.unstick_after_s
             && !matches!(
@@ -287,7 +287,7 @@ impl HospitalMission {
             State::Approach => {
                 // To the point in front of the cabinet, on its axis.
                 let stand = self.stands[self.visiting];
-                let dist = here.dist(stand.pre);
+                let dist = here.metric_distance(&stand.pre);
                 let stuck = self.stuck(dist, now);
                 if dist < 0.06 || (stuck && dist < 0.2) {
                     let c = self.cabinets[self.visiting];
@@ -315,7 +315,7 @@ impl HospitalMission {
             State::Dock => {
                 // Straight in, facing the cabinet, without the field.
                 let stand = self.stands[self.visiting];
-                let dist = here.dist(stand.point);
+                let dist = here.metric_distance(&stand.point);
                 let off = wrap_angle(stand.facing - pose.yaw_rad).abs();
                 let stuck = self.stuck(dist, now);
                 let there = dist < 0.07 || (stuck && self.in_region(here));
@@ -355,7 +355,7 @@ impl HospitalMission {
                 DriveTarget::with_mode(DriveMode::Idle)
             }
             State::BackOff => {
-                if here.dist(self.back_from) >= self.cfg.back_off_m
+                if here.metric_distance(&self.back_from) >= self.cfg.back_off_m
                     || self.chart.in_state_s(now) > 4.0
                 {
                     self.after_back_off(now)
@@ -422,7 +422,7 @@ impl HospitalMission {
 
     fn in_region(&self, here: Vec2) -> bool {
         let s = self.stands[self.visiting];
-        here.dist(s.point) < 0.1
+        here.metric_distance(&s.point) < 0.1
     }
 
     /// Whether the distance to the goal has not improved by 5 cm for
@@ -452,7 +452,7 @@ impl HospitalMission {
                 // Already at the first point (or backed off from the cabinet
                 // it serves): on to the second.
                 if let Some(&(id, p)) = self.route.first()
-                    && (here.dist(p) < 2.0 * self.cfg.waypoint_tolerance_m
+                    && (here.metric_distance(&p) < 2.0 * self.cfg.waypoint_tolerance_m
                         || (self.at_point == Some(id) && self.cabinet_points.contains(&id)))
                     && self.route.len() > 1
                 {
@@ -517,7 +517,7 @@ impl HospitalMission {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
         };
-        let dist = here.dist(wp);
+        let dist = here.metric_distance(&wp);
         if dist < self.cfg.waypoint_tolerance_m {
             self.at_point = Some(id);
             self.next += 1;
@@ -633,17 +633,18 @@ impl HospitalMission {
     }
 
     fn nearest_point(&self, p: Vec2) -> Option<usize> {
-        (0..self.points.len())
-            .min_by(|&a, &b| self.points[a].dist(p).total_cmp(&self.points[b].dist(p)))
+        (0..self.points.len()).min_by(|&a, &b| {
+            self.points[a]
+                .metric_distance(&p)
+                .total_cmp(&self.points[b].metric_distance(&p))
+        })
     }
 
     fn blocked_ahead(&self, pose: &Pose, scan: &ConditionedScan, wp: Vec2) -> Option<(f32, f32)> {
-        let (s, c) = pose.yaw_rad.sin_cos();
-        let (dx, dy) = (wp.x - pose.x_m, wp.y - pose.y_m);
-        let local = ((c * dx + s * dy) as f32, (-s * dx + c * dy) as f32);
+        let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(wp);
         obstructed(
             scan,
-            local,
+            (local.x as f32, local.y as f32),
             0.1,
             self.cfg.blocked_look_m,
             self.cfg.blocked_half_width_m,
