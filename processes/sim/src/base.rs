@@ -4,6 +4,7 @@
 use pico_world::geometry::rotate;
 use pico_world::{NoiseModel, Pose2, Vec2, wrap_angle};
 use rand::Rng;
+use rand_distr::StandardNormal;
 
 /// Largest translational speed, m/s.
 pub const MAX_SPEED_MPS: f64 = 0.5;
@@ -61,11 +62,9 @@ fn approach(current: f64, target: f64, max_step: f64) -> f64 {
     current + (target - current).clamp(-max_step, max_step)
 }
 
+/// A draw from the standard normal distribution.
 fn gaussian(rng: &mut impl Rng) -> f64 {
-    // Box–Muller; `1 - u` keeps the logarithm's argument in (0, 1].
-    let u: f64 = rng.r#gen();
-    let v: f64 = rng.r#gen();
-    (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    rng.sample(StandardNormal)
 }
 
 /// The base's state: true velocity and odometry.

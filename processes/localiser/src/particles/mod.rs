@@ -20,6 +20,7 @@ use pico_ipc_types::LocaliserStatus;
 use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
 use rand_pcg::Pcg64;
 
 mod config;
@@ -129,11 +130,9 @@ pub struct ParticlesLocaliser {
     converged_for: u32,
 }
 
+/// A draw from the standard normal distribution.
 fn gaussian(rng: &mut impl Rng) -> f64 {
-    // Box–Muller.
-    let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
-    let u2: f64 = rng.gen_range(0.0..1.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    rng.sample(StandardNormal)
 }
 
 impl ParticlesLocaliser {

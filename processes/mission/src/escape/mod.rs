@@ -141,7 +141,10 @@ pub struct EscapeMission {
     /// Times PICO went back from a doorway it could not get through.
     through_retries: u32,
     /// The farthest PICO got along the passage, and when (Through).
-    through_progress: Option<(f64, f64)>,
+    through_progress: Option<Progress>,
+    /// The nearest PICO got to the point in front of the doorway, as its
+    /// negated distance, and when (ToDoor).
+    approach_progress: Option<Progress>,
     /// Where BackOut goes on.
     resume: State,
 }
@@ -155,10 +158,39 @@ const BACK_OUT_MPS: f32 = 0.1;
 /// (on a jamb, after an approach off the doorway's axis): it backs off and
 /// approaches again, at most [`THROUGH_RETRIES`] times, then follows walls.
 const THROUGH_TIMEOUT_S: f64 = 20.0;
-/// Getting this much farther along the passage is progress.
-const THROUGH_PROGRESS_M: f64 = 0.1;
 /// See [`THROUGH_TIMEOUT_S`].
 const THROUGH_RETRIES: u32 = 2;
+/// PICO that has got no nearer to the point in front of the doorway (by
+/// [`PROGRESS_M`]) for this long is held (a footprint stop on a wall, a
+/// doorway seen where none is): it backs out and follows walls. Well under
+/// the 30-second rule, since a held PICO may not be able to turn either.
+const APPROACH_TIMEOUT_S: f64 = 8.0;
+/// Getting this much farther (along the passage, or to the doorway) is progress.
+const PROGRESS_M: f64 = 0.1;
+
+/// The best a quantity got, and when it last got better by [`PROGRESS_M`].
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    best: f64,
+    since_s: f64,
+}
+
+impl Progress {
+    fn start(value: f64, t_s: f64) -> Self {
+        Self {
+            best: value,
+            since_s: t_s,
+        }
+    }
+
+    /// Takes the value at `t_s`; how long it has not got better.
+    fn stalled_s(&mut self, value: f64, t_s: f64) -> f64 {
+        if value > self.best + PROGRESS_M {
+            *self = Self::start(value, t_s);
+        }
+        t_s - self.since_s
+    }
+}
 
 fn to_world(pose: &Pose, x: f32, y: f32) -> (f64, f64) {
     let world =
@@ -190,6 +222,7 @@ impl EscapeMission {
             passage: None,
             through_retries: 0,
             through_progress: None,
+            approach_progress: None,
             resume: State::FindWall,
         }
     }
@@ -297,17 +330,26 @@ impl EscapeMission {
                     };
                 };
                 let a = (m.0 - n.0 * cfg.approach_m, m.1 - n.1 * cfg.approach_m);
+                let stalled = self
+                    .approach_progress
+                    .get_or_insert(Progress::start(-dist(here, a), t_s))
+                    .stalled_s(-dist(here, a), t_s);
                 if dist(here, a) < 0.1 {
                     self.chart
                         .go(State::Through, "in front of the doorway", t_s);
                     self.passage = Some((m, n));
                     self.goal_yaw = n.1.atan2(n.0);
                     DriveTarget::face(self.goal_yaw)
-                } else if self.chart.in_state_s(t_s) > 40.0 {
-                    // Not approached again: the wall follower takes it.
+                } else if stalled > APPROACH_TIMEOUT_S || self.chart.in_state_s(t_s) > 40.0 {
+                    // Not approached again: the wall follower takes it, once
+                    // PICO has backed off whatever held it.
                     self.exit = None;
-                    self.chart
-                        .go(State::FindWall, "the doorway could not be reached", t_s);
+                    self.resume = State::FindWall;
+                    self.chart.go(
+                        State::BackOut,
+                        "the doorway could not be reached: backing out",
+                        t_s,
+                    );
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {
                     DriveTarget::go_to(a.0, a.1, 0.5)
@@ -323,13 +365,11 @@ impl EscapeMission {
                 // gaps seen now (its direction stays fixed).
                 let along = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1;
                 let past = along > 0.0;
-                let (best, since) = match self.through_progress {
-                    Some((best, _)) if along > best + THROUGH_PROGRESS_M => (along, t_s),
-                    Some(p) => p,
-                    None => (along, t_s),
-                };
-                self.through_progress = Some((best, since));
-                if t_s - since > THROUGH_TIMEOUT_S {
+                let stalled = self
+                    .through_progress
+                    .get_or_insert(Progress::start(along, t_s))
+                    .stalled_s(along, t_s);
+                if stalled > THROUGH_TIMEOUT_S {
                     self.passage = None;
                     self.through_progress = None;
                     // A doorway seen from afar is approached again; an opening
@@ -413,6 +453,7 @@ impl EscapeMission {
             State::BackOut => {
                 if self.chart.in_state_s(t_s) > BACK_OUT_S {
                     let next = self.resume;
+                    self.approach_progress = None;
                     self.chart.go(next, "backed out", t_s);
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {

@@ -103,7 +103,7 @@ fn a_full_turn_without_a_doorway_falls_back_to_the_wall_follower() {
 }
 
 #[test]
-fn a_doorway_that_cannot_be_reached_in_40_s_gives_way_to_the_wall_follower() {
+fn a_pico_held_on_the_way_to_the_doorway_backs_out_and_follows_walls_well_within_30_s() {
     let mut m = EscapeMission::new(EscapeConfig::default());
     let open = scan(|_| 2.0);
     let p = pose(0.0, 0.0, 0.0);
@@ -111,11 +111,30 @@ fn a_doorway_that_cannot_be_reached_in_40_s_gives_way_to_the_wall_follower() {
         m.step(&p, &gap(2.0, -0.4, 2.0, 0.4), &open, k as f64 * 0.1);
     }
     assert_eq!(m.chart.state(), State::ToDoor);
-    m.step(&p, &nothing(), &open, 30.0);
+    // Getting nearer is progress: it goes on past the stall limit…
+    let mut t = 0.5;
+    for k in 0..12 {
+        let nearer = pose(0.12 * k as f64, 0.0, 0.0);
+        m.step(&nearer, &nothing(), &open, t);
+        t += 1.0;
+    }
+    assert_eq!(m.chart.state(), State::ToDoor, "{}", said(&m));
+    // …standing where it is (a footprint stop on a jamb) is not.
+    let held = pose(0.12 * 11.0, 0.0, 0.0);
+    let since = t;
+    while t < since + APPROACH_TIMEOUT_S - 0.5 {
+        m.step(&held, &nothing(), &open, t);
+        t += 0.5;
+    }
     assert_eq!(m.chart.state(), State::ToDoor);
-    m.step(&p, &nothing(), &open, 41.0);
-    assert_eq!(m.chart.state(), State::FindWall, "{}", said(&m));
+    m.step(&held, &nothing(), &open, since + APPROACH_TIMEOUT_S + 0.5);
+    assert_eq!(m.chart.state(), State::BackOut, "{}", said(&m));
     assert!(said(&m).contains("the doorway could not be reached"));
+    let t = since + APPROACH_TIMEOUT_S + 1.0;
+    let out = m.step(&held, &nothing(), &open, t);
+    assert!(out.target.vx_mps < 0.0, "straight back: {:?}", out.target);
+    m.step(&held, &nothing(), &open, t + BACK_OUT_S + 0.5);
+    assert_eq!(m.chart.state(), State::FindWall, "{}", said(&m));
 }
 
 #[test]
