@@ -367,3 +367,44 @@ pub fn status_and_text(out: &std::process::Output) -> (Option<i32>, String) {
         ),
     )
 }
+
+/// The run report at `p` without its wall-clock figures.
+pub fn report_less_wall_time(p: &std::path::Path) -> pico_world::report::Report {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut r: pico_world::report::Report = serde_json::from_str(&text).expect("a run report");
+    r.wall_time_s = 0.0;
+    r.command_latency_us = None;
+    r
+}
+
+/// The Python of the test tools' own environment, with the `mcap` reader and
+/// the `websockets` client: `scripts/test-deps` installs them once (from
+/// PyPI) under the target directory.
+pub fn test_python() -> PathBuf {
+    let target = bin_dir().parent().map(PathBuf::from).unwrap_or_default();
+    let out = Command::new(workspace().join("scripts/test-deps"))
+        .arg(&target)
+        .output()
+        .expect("scripts/test-deps runs");
+    assert!(
+        out.status.success(),
+        "scripts/test-deps failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    PathBuf::from(String::from_utf8_lossy(&out.stdout).trim())
+}
+
+/// Runs `tests/py/SCRIPT ARGS…` with [`test_python`]; its JSON output.
+pub fn python_json(script: &str, args: &[&str]) -> serde_json::Value {
+    let out = Command::new(test_python())
+        .arg(workspace().join("tests/py").join(script))
+        .args(args)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{script} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON from the script")
+}

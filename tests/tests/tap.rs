@@ -6,8 +6,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
-use pico_tests::{Proc, fresh_instance, pico, run_scenario, scenario_path, workspace};
-use pico_world::report::{Outcome, Report};
+use pico_tests::{
+    Proc, fresh_instance, pico, report_less_wall_time, run_scenario, scenario_path, workspace,
+};
+use pico_world::report::Outcome;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -21,14 +23,6 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-/// The run report at `p` without its wall-clock figures.
-fn report_less_wall_time(p: &Path) -> Report {
-    let mut r: Report = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
-    r.wall_time_s = 0.0;
-    r.command_latency_us = None;
-    r
 }
 
 fn read_json(p: &Path) -> Value {

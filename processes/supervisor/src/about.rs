@@ -1,4 +1,4 @@
-//! What a running set is about (its set, scenario and map), written by its
+//! What a running set is about (its set, scenario, seed and map), written by its
 //! supervisor beside the instance's iceoryx2 files, so that a tap attached
 //! later can draw the map (`pico tap view`) or note the scenario in a
 //! recording without being told.
@@ -19,6 +19,9 @@ pub struct About {
     pub scenario: Option<PathBuf>,
     /// The map of that scenario.
     pub map: Option<PathBuf>,
+    /// The scenario's seed, if it runs one.
+    #[serde(default)]
+    pub seed: Option<u64>,
 }
 
 impl About {

@@ -217,6 +217,26 @@ pub enum TapCmd {
         /// The recording.
         file: PathBuf,
     },
+    /// Write a recording as MCAP, with Foxglove's schemas (scans, poses,
+    /// transforms, the map, features, route and mission log), for Foxglove,
+    /// Lichtblick or any MCAP reader. The recording is checked first.
+    Export {
+        /// The recording (`.picorec`).
+        file: PathBuf,
+        /// The MCAP file to write (an existing file is never overwritten).
+        #[arg(long, value_name = "OUT.mcap")]
+        mcap: PathBuf,
+    },
+    /// Serve a running set live to Foxglove or Lichtblick over the Foxglove
+    /// WebSocket protocol (ws://BIND:PORT), until Ctrl-C or the set's end.
+    Foxglove {
+        /// The port (0: any free one; the one taken is printed).
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+        /// The address to serve on; another than 127.0.0.1 lets other machines see the robot.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: String,
+    },
     /// Replay a recording through perception, detection and the localiser in
     /// a fresh instance and compare their outputs with the recorded ones
     /// (exit 0 when equal, 1 when not).

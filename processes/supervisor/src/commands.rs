@@ -324,6 +324,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 services,
                 seconds,
                 scenario,
+                seed: None,
             };
             tap::record::record(instance, &req).map(|s| {
                 println!(
@@ -340,6 +341,23 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         }
         TapCmd::View { map } => {
             tap::view::view(instance, map.as_deref()).map(|()| ExitCode::SUCCESS)
+        }
+        TapCmd::Export { file, mcap } => tap::mcap::export(&file, &mcap).map(|e| {
+            if let Some(at) = e.truncated_at {
+                println!("notice: {} ends inside a record at byte {at}; exported the whole records before it", file.display());
+            }
+            println!(
+                "exported {} samples as {} messages ({:.1} MB) into {}",
+                e.samples,
+                e.messages.values().sum::<u64>(),
+                e.bytes as f64 / 1e6,
+                mcap.display()
+            );
+            ExitCode::SUCCESS
+        }),
+        TapCmd::Foxglove { port, bind } => {
+            tap::live::serve(instance, &tap::live::LiveRequest { bind, port })
+                .map(|()| ExitCode::SUCCESS)
         }
         TapCmd::Info { file } => tap::replay::info(&file).map(|info| {
             print!("{info}");

@@ -254,6 +254,7 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
             set: set_name.clone(),
             scenario: Some(abs(&req.scenario)),
             map: scenario.map_path.as_deref().map(abs),
+            seed: Some(scenario.seed),
         },
         watch_standstill: true,
     };
@@ -387,11 +388,12 @@ pub fn up(
     let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
     let mut vars = ArgVars::default();
-    let mut map = None;
+    let (mut map, mut seed) = (None, None);
     if let Some(s) = &scenario {
         let loaded = Scenario::load(s, None).map_err(BadInput::from)?;
         vars = scenario_vars(&loaded);
         map = loaded.map_path.as_deref().map(abs);
+        seed = Some(loaded.seed);
         vars.set(
             "out-dir",
             vec![abs(Path::new("out")).join(instance).display().to_string()],
@@ -411,6 +413,7 @@ pub fn up(
         set: set.name.clone(),
         scenario: scenario.as_deref().map(abs),
         map,
+        seed,
     };
     let launch = Launch {
         set,

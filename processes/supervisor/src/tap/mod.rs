@@ -6,10 +6,14 @@
 //! [`TAP_BUFFER`](pico_ipc_types::topics::TAP_BUFFER) samples, so that a
 //! recorder keeps up with a lockstep run.
 
+pub mod channels;
+pub mod live;
+pub mod mcap;
 pub mod play;
 pub mod record;
 pub mod recording;
 pub mod replay;
+pub mod seen;
 mod show;
 pub mod view;
 

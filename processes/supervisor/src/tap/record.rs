@@ -1,9 +1,10 @@
 //! `pico tap record FILE [SERVICE…]`: every sample of the chosen services,
-//! with its arrival time, into one recording (see [`super::recording`]).
+//! with its arrival time, into one recording (see [`super::recording`]), or
+//! into MCAP (see [`super::mcap`]) when the file's name ends in `.mcap`.
 
 use super::recording::{RecordingHeader, Writer, native_endian};
 use super::{SetWatch, TapError, attach, select};
-use pico_harness::Flow;
+use pico_harness::{Flow, Instance};
 use std::collections::HashMap;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -24,6 +25,8 @@ pub struct RecordRequest {
     /// The scenario the instance runs, noted in the header for replay
     /// (default: the one its supervisor noted).
     pub scenario: Option<PathBuf>,
+    /// The scenario's seed (default: the one its supervisor noted).
+    pub seed: Option<u64>,
 }
 
 /// What a recording got.
@@ -57,62 +60,62 @@ impl Gaps {
     }
 }
 
-/// Records until stopped (Ctrl-C, SIGTERM, `seconds`, or the set ending).
+/// Where the samples a tap follows go.
+pub(crate) trait Out {
+    /// Takes one sample of service `index` (`service` by name) that arrived
+    /// `arrival_ns` after the tap started.
+    fn take(
+        &mut self,
+        index: usize,
+        service: &str,
+        arrival_ns: u64,
+        bytes: &[u8],
+    ) -> Result<(), TapError>;
+    /// Makes what was taken durable (called every [`FLUSH_EVERY`] and at the end).
+    fn flush(&mut self) -> Result<(), TapError>;
+}
+
+/// How following a set ended.
+pub(crate) struct Followed {
+    /// Samples missed per service of `chosen` (gaps in a publisher's `seq`).
+    pub lost: Vec<(String, u64)>,
+}
+
+/// Attaches to `instance` and hands every sample of `chosen` to `out` until
+/// Ctrl-C, SIGTERM, `seconds` (wall time) or the set's end.
 #[allow(clippy::disallowed_methods)] // arrival times and flushing are wall-clock
-pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSummary, TapError> {
-    let instance = crate::client::pick_instance(instance)?;
-    let chosen = select(&req.services)?;
-    let file = create(&req.file)?;
-    let header = RecordingHeader {
-        endian: native_endian().into(),
-        instance: instance.name().to_owned(),
-        started_unix_s: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs()),
-        scenario: req
-            .scenario
-            .as_deref()
-            .map(crate::run::abs)
-            .or_else(|| crate::about::About::read(&instance)?.scenario)
-            .map(|p| p.display().to_string()),
-        services: chosen.iter().map(|s| s.entry()).collect(),
-    };
-    // A write that fails (a full disk) is a runtime error, not bad input.
-    let io_err = |e: std::io::Error| {
-        TapError::Io(std::io::Error::new(
-            e.kind(),
-            format!("cannot write {}: {e}", req.file.display()),
-        ))
-    };
-    let mut writer =
-        Writer::new(BufWriter::with_capacity(1 << 20, file), &header).map_err(io_err)?;
-    let (mut node, mut taps) = attach(&instance, &req.services)?;
+pub(crate) fn follow(
+    instance: &Instance,
+    chosen: &[String],
+    seconds: Option<f64>,
+    out: &mut dyn Out,
+) -> Result<Followed, TapError> {
+    let services = select(chosen)?;
+    let (mut node, mut taps) = attach(instance, chosen)?;
     let start = Instant::now();
     let mut flushed = start;
-    let mut watch = SetWatch::new(&instance, start);
+    let mut watch = SetWatch::new(instance, start);
     let mut gaps = Gaps::default();
     let mut set_gone = false;
-    let mut drain = |writer: &mut Writer<BufWriter<std::fs::File>>, now: Instant| {
+    let names: Vec<&'static str> = services.iter().map(|s| s.name()).collect();
+    let mut drain = |out: &mut dyn Out, now: Instant| {
         let arrival = now.saturating_duration_since(start).as_nanos() as u64;
         for (i, t) in taps.iter_mut().enumerate() {
             t.drain(&mut |s| {
                 let h = s.head();
                 gaps.saw(i, h.pid, h.seq);
-                writer.record(i as u16, arrival, s.bytes()).map_err(io_err)
+                out.take(i, names[i], arrival, s.bytes())
             })?;
         }
         Ok::<_, TapError>(())
     };
     node.run(|wake| -> Result<Flow, TapError> {
-        drain(&mut writer, wake.now)?;
+        drain(out, wake.now)?;
         if wake.now.saturating_duration_since(flushed) >= FLUSH_EVERY {
-            writer.flush().map_err(io_err)?;
+            out.flush()?;
             flushed = wake.now;
         }
-        if req
-            .seconds
-            .is_some_and(|s| wake.now.saturating_duration_since(start).as_secs_f64() >= s)
-        {
+        if seconds.is_some_and(|s| wake.now.saturating_duration_since(start).as_secs_f64() >= s) {
             return Ok(Flow::Stop);
         }
         if watch.gone(wake.now) {
@@ -122,28 +125,116 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
         Ok(Flow::WaitAtMost(FLUSH_EVERY))
     })?;
     // Whatever arrived while stopping.
-    drain(&mut writer, Instant::now())?;
-    writer.flush().map_err(io_err)?;
+    drain(out, Instant::now())?;
+    out.flush()?;
     if set_gone {
-        tracing::info!(
-            instance = instance.name(),
-            "the set stopped; recording ends"
-        );
+        tracing::info!(instance = instance.name(), "the set stopped; the tap ends");
     }
-    Ok(RecordSummary {
-        records: writer.records(),
-        bytes: writer.bytes(),
-        lost: chosen
+    Ok(Followed {
+        lost: names
             .iter()
             .zip(gaps.lost.iter().chain(std::iter::repeat(&0)))
             .filter(|(_, n)| **n > 0)
-            .map(|(s, n)| (s.name().to_owned(), *n))
+            .map(|(s, n)| (s.to_string(), *n))
             .collect(),
     })
 }
 
+/// A write that fails (a full disk) is a runtime error, not bad input.
+fn io_err(file: &Path) -> impl Fn(std::io::Error) -> TapError + '_ {
+    move |e| {
+        TapError::Io(std::io::Error::new(
+            e.kind(),
+            format!("cannot write {}: {e}", file.display()),
+        ))
+    }
+}
+
+struct Picorec<'a> {
+    writer: Writer<BufWriter<std::fs::File>>,
+    file: &'a Path,
+}
+
+impl Out for Picorec<'_> {
+    fn take(
+        &mut self,
+        index: usize,
+        _: &str,
+        arrival_ns: u64,
+        bytes: &[u8],
+    ) -> Result<(), TapError> {
+        self.writer
+            .record(index as u16, arrival_ns, bytes)
+            .map_err(io_err(self.file))
+    }
+    fn flush(&mut self) -> Result<(), TapError> {
+        self.writer.flush().map_err(io_err(self.file))
+    }
+}
+
+/// Whether `path` names an MCAP file (by its extension).
+pub fn is_mcap(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
+/// Records until stopped (Ctrl-C, SIGTERM, `seconds`, or the set ending):
+/// a `.picorec` recording, or MCAP when the file's name ends in `.mcap`.
+#[allow(clippy::disallowed_methods)] // the header notes the wall-clock start
+pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSummary, TapError> {
+    let instance = crate::client::pick_instance(instance)?;
+    let chosen = select(&req.services)?;
+    let about = crate::about::About::read(&instance);
+    let scenario = req
+        .scenario
+        .as_deref()
+        .map(crate::run::abs)
+        .or_else(|| about.as_ref()?.scenario.clone());
+    let seed = req.seed.or_else(|| about.as_ref()?.seed);
+    let file = create(&req.file)?;
+    if is_mcap(&req.file) {
+        let meta = super::mcap::Meta {
+            instance: instance.name().to_owned(),
+            scenario: scenario.as_ref().map(|p| p.display().to_string()),
+            seed,
+            set: about.map(|a| a.set),
+        };
+        let mut out = super::mcap::McapOut::new(file, &req.file, meta)?;
+        let followed = follow(&instance, &req.services, req.seconds, &mut out)?;
+        let records = out.samples();
+        out.close()?;
+        return Ok(RecordSummary {
+            records,
+            bytes: std::fs::metadata(&req.file).map_or(0, |m| m.len()),
+            lost: followed.lost,
+        });
+    }
+    let header = RecordingHeader {
+        endian: native_endian().into(),
+        instance: instance.name().to_owned(),
+        started_unix_s: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        scenario: scenario.map(|p| p.display().to_string()),
+        seed,
+        services: chosen.iter().map(|s| s.entry()).collect(),
+    };
+    let writer =
+        Writer::new(BufWriter::with_capacity(1 << 20, file), &header).map_err(io_err(&req.file))?;
+    let mut out = Picorec {
+        writer,
+        file: &req.file,
+    };
+    let followed = follow(&instance, &req.services, req.seconds, &mut out)?;
+    Ok(RecordSummary {
+        records: out.writer.records(),
+        bytes: out.writer.bytes(),
+        lost: followed.lost,
+    })
+}
+
 /// Creates `path` for writing; an existing file is never overwritten.
-fn create(path: &Path) -> Result<std::fs::File, TapError> {
+pub(crate) fn create(path: &Path) -> Result<std::fs::File, TapError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| TapError::BadInput(format!("cannot create {}: {e}", dir.display())))?;

@@ -62,6 +62,9 @@ pub struct RecordingHeader {
     /// --record` tells it); replay takes the map from it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scenario: Option<String>,
+    /// That scenario's seed, when known (a generated world depends on it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
     /// The recorded services; a record names one by its index here.
     pub services: Vec<ServiceEntry>,
 }
@@ -417,6 +420,7 @@ mod tests {
             instance: "t".into(),
             started_unix_s: 1,
             scenario: None,
+            seed: None,
             services: vec![
                 ServiceEntry {
                     name: "a".into(),

@@ -30,6 +30,8 @@ pub struct Info {
     pub instance: String,
     /// The scenario noted in the header.
     pub scenario: Option<String>,
+    /// Its seed, when noted.
+    pub seed: Option<u64>,
     /// The localiser variant of the first tracking pose.
     pub localiser: Option<&'static str>,
     /// Where the file was cut short, if it was.
@@ -49,6 +51,7 @@ pub fn info(path: &Path) -> Result<Info, TapError> {
     let mut out = Info {
         instance: reader.header().instance.clone(),
         scenario: reader.header().scenario.clone(),
+        seed: reader.header().seed,
         ..Default::default()
     };
     let (mut first, mut last) = (None::<u64>, 0u64);
@@ -259,6 +262,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         set: set.name.clone(),
         scenario: info.scenario.as_ref().map(PathBuf::from),
         map,
+        seed: info.seed,
     };
     let launch = Launch {
         set,

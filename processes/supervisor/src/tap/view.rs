@@ -6,6 +6,7 @@
 //! Keys: `+`/`-` zoom, arrows pan, `f` follows PICO again, `space` pauses
 //! the picture (the tap keeps draining), `q`, `Esc` or `Ctrl-C` quit.
 
+use super::seen::{Seen, mission_line, seen};
 use super::{TapError, Tapped, tap_node};
 use pico_harness::Flow;
 use pico_ipc_types::*;
@@ -51,47 +52,26 @@ const LOG_LINES: usize = 6;
 impl ViewState {
     /// Takes in one sample of `service`.
     pub fn take(&mut self, service: &str, bytes: &[u8]) {
-        use zerocopy::FromBytes;
-        fn read<T: FromBytes + Validate>(bytes: &[u8]) -> Option<T> {
-            T::read_from_bytes(bytes)
-                .ok()
-                .filter(|s| s.validate().is_ok())
-        }
         let header = super::header_of(bytes);
         if let Some(h) = header.filter(|h| h.tick >= self.tick && service != topics::HEARTBEAT.name)
         {
             self.tick = h.tick;
             self.t_s = h.stamp_s();
         }
-        match service {
-            s if s == topics::TRUTH.name => self.truth = read(bytes),
-            s if s == topics::POSE.name => {
-                if let Some(p) = read::<Pose>(bytes)
-                    && self.pose.is_none_or(|old| p.generation >= old.generation)
-                {
-                    self.pose = Some(p);
+        match seen(service, bytes) {
+            Some(Seen::Truth(t)) => self.truth = Some(t),
+            Some(Seen::Pose(p)) if self.pose.is_none_or(|old| p.generation >= old.generation) => {
+                self.pose = Some(p);
+            }
+            Some(Seen::Conditioned(c)) => self.scan = Some(c),
+            Some(Seen::Features(f)) => self.features = Some(f),
+            Some(Seen::Route(r)) => self.route = Some(*r),
+            Some(Seen::Target(t)) => self.target = Some(t),
+            Some(Seen::Mission(m)) => {
+                if m.event() == Ok(MissionEvent::Transition) {
+                    self.state = m.to.as_str().to_owned();
                 }
-            }
-            s if s == topics::PERCEPTION_SCAN.name => {
-                self.scan = read::<ConditionedScan>(bytes).map(Box::new)
-            }
-            s if s == topics::FEATURES.name => {
-                self.features = read::<Features>(bytes).map(Box::new)
-            }
-            s if s == topics::ROUTE.name => self.route = read(bytes),
-            s if s == topics::DRIVE_TARGET.name => self.target = read(bytes),
-            s if s == topics::MISSION_STATE.name => {
-                let Some(m) = read::<MissionState>(bytes) else {
-                    return;
-                };
-                let line = match m.event() {
-                    Ok(MissionEvent::Transition) => {
-                        self.state = m.to.as_str().to_owned();
-                        format!("{} → {}: {}", m.from, m.to, m.text)
-                    }
-                    _ => format!("said: {}", m.text),
-                };
-                self.log.push_back(line);
+                self.log.push_back(mission_line(&m));
                 while self.log.len() > LOG_LINES {
                     self.log.pop_front();
                 }
