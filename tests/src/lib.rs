@@ -408,3 +408,25 @@ pub fn python_json(script: &str, args: &[&str]) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).expect("JSON from the script")
 }
+
+/// Starts `pico run config/scenarios/SCENARIO --seed SEED` in lockstep in
+/// `instance`, writing its report to `report`.
+pub fn start_run(scenario: &str, seed: u64, instance: &str, report: &std::path::Path) -> Proc {
+    let (config, path, seed) = (config(), scenario_path(scenario), seed.to_string());
+    let report = report.to_str().expect("a UTF-8 path");
+    Proc::start_raw(
+        "pico",
+        &[
+            "--config-dir",
+            &config,
+            "run",
+            &path,
+            "--seed",
+            &seed,
+            "--instance",
+            instance,
+            "--report",
+            report,
+        ],
+    )
+}

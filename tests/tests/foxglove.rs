@@ -8,8 +8,8 @@
 use pico_ipc_types::{Pose, RawScan, topics};
 use pico_supervisor::tap::recording::Reader;
 use pico_tests::{
-    Proc, fresh_instance, pico, python_json, report_less_wall_time, run_scenario, scenario_path,
-    stop, up, workspace,
+    Proc, fresh_instance, pico, python_json, report_less_wall_time, run_scenario, start_run, stop,
+    up, workspace,
 };
 use pico_world::report::Outcome;
 use serde_json::Value;
@@ -348,25 +348,8 @@ fn a_live_viewer_gets_the_scan_and_the_pose_at_the_robots_rate() {
 #[test]
 fn a_viewer_that_comes_and_goes_mid_run_leaves_a_lockstep_report_unchanged() {
     let dir = temp_dir("unchanged");
-    let final_2019 = scenario_path("hospital-2019-final.toml");
-    let config = workspace().join("config");
-    let run = |instance: &str, report: &Path| {
-        Proc::start_raw(
-            "pico",
-            &[
-                "--config-dir",
-                s(&config),
-                "run",
-                &final_2019,
-                "--seed",
-                "4",
-                "--instance",
-                instance,
-                "--report",
-                s(report),
-            ],
-        )
-    };
+    let run =
+        |instance: &str, report: &Path| start_run("hospital-2019-final.toml", 4, instance, report);
     let (plain, watched) = (dir.join("plain.json"), dir.join("watched.json"));
     let a = fresh_instance("fox-a");
     assert!(

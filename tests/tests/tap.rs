@@ -7,7 +7,8 @@
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
 use pico_tests::{
-    Proc, fresh_instance, pico, report_less_wall_time, run_scenario, scenario_path, workspace,
+    Proc, fresh_instance, pico, report_less_wall_time, run_scenario, scenario_path, start_run,
+    workspace,
 };
 use pico_world::report::Outcome;
 use serde_json::Value;
@@ -32,24 +33,8 @@ fn read_json(p: &Path) -> Value {
 #[test]
 fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
     let dir = temp_dir("attach");
-    let final_2019 = scenario_path("hospital-2019-final.toml");
-    let run = |instance: &str, report: &Path| {
-        Proc::start_raw(
-            "pico",
-            &[
-                "--config-dir",
-                s(&workspace().join("config")),
-                "run",
-                &final_2019,
-                "--seed",
-                "3",
-                "--instance",
-                instance,
-                "--report",
-                s(report),
-            ],
-        )
-    };
+    let run =
+        |instance: &str, report: &Path| start_run("hospital-2019-final.toml", 3, instance, report);
     let (plain, tapped) = (dir.join("plain.json"), dir.join("tapped.json"));
     let a = fresh_instance("tap-a");
     assert!(

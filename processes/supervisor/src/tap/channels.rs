@@ -289,18 +289,29 @@ fn transform(parent: &str, child: &str, at: Option<Timestamp>, p: Pose2) -> Fram
     }
 }
 
-fn raw_scan(s: &RawScan) -> LaserScan {
-    let n = (s.count as usize).min(SCAN_BEAMS);
-    let span = s.angle_increment_rad as f64 * n.saturating_sub(1) as f64;
+/// A scan in the robot frame: `ranges` at `angle_min + k · increment`.
+fn laser(stamp_ns: u64, angle_min: f32, increment: f32, ranges: Vec<f64>) -> LaserScan {
+    let span = increment as f64 * ranges.len().saturating_sub(1) as f64;
     LaserScan {
-        timestamp: Some(stamp(s.header.stamp_ns)),
+        timestamp: Some(stamp(stamp_ns)),
         frame_id: ROBOT_FRAME.into(),
         pose: Some(foxpose(Pose2::default())),
-        start_angle: s.angle_min_rad as f64,
-        end_angle: s.angle_min_rad as f64 + span,
-        ranges: s.ranges_m[..n].iter().map(|&r| r as f64).collect(),
+        start_angle: angle_min as f64,
+        end_angle: angle_min as f64 + span,
+        ranges,
         intensities: Vec::new(),
     }
+}
+
+fn raw_scan(s: &RawScan) -> LaserScan {
+    let n = (s.count as usize).min(SCAN_BEAMS);
+    let ranges = s.ranges_m[..n].iter().map(|&r| r as f64).collect();
+    laser(
+        s.header.stamp_ns,
+        s.angle_min_rad,
+        s.angle_increment_rad,
+        ranges,
+    )
 }
 
 /// The conditioned scan on the raw scan's beams, NaN where a beam was
@@ -314,16 +325,12 @@ fn conditioned_scan(c: &ConditionedScan) -> LaserScan {
             *r = b.range_m as f64;
         }
     }
-    let span = c.angle_increment_rad as f64 * n.saturating_sub(1) as f64;
-    LaserScan {
-        timestamp: Some(stamp(c.header.stamp_ns)),
-        frame_id: ROBOT_FRAME.into(),
-        pose: Some(foxpose(Pose2::default())),
-        start_angle: c.angle_min_rad as f64,
-        end_angle: c.angle_min_rad as f64 + span,
+    laser(
+        c.header.stamp_ns,
+        c.angle_min_rad,
+        c.angle_increment_rad,
         ranges,
-        intensities: Vec::new(),
-    }
+    )
 }
 
 const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Color {
