@@ -39,7 +39,8 @@ async def follow(url, topics, count, seconds, subprotocol):
         while time.monotonic() < deadline:
             try:
                 frame = await asyncio.wait_for(ws.recv(), timeout=deadline - time.monotonic())
-            except asyncio.TimeoutError:
+            except (asyncio.TimeoutError, websockets.exceptions.ConnectionClosed):
+                # Time is up, or the server went (the set ended).
                 break
             if isinstance(frame, str):
                 msg = json.loads(frame)
