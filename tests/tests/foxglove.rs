@@ -322,11 +322,17 @@ fn a_live_viewer_gets_the_scan_and_the_pose_at_the_robots_rate() {
     );
     for topic in ["/sensors/scan", "/world/pose"] {
         let t = &got["topics"][topic];
-        assert!(t["count"].as_u64().unwrap() >= 60, "{topic}: {t}");
+        let n = t["count"].as_u64().unwrap();
+        assert!(n >= 60, "{topic}: {t}");
+        // As they arrive: the laser's 30 Hz (bounds wide for a loaded machine)…
         let rate = t["rate_hz"].as_f64().unwrap();
+        assert!((20.0..45.0).contains(&rate), "{topic} at {rate} Hz: {t}");
+        // …and by their robot time, one per tick: none lost on the way.
+        let span = t["last_log_time"].as_u64().unwrap() - t["first_log_time"].as_u64().unwrap();
+        let per_tick = span as f64 / (n - 1) as f64;
         assert!(
-            (24.0..36.0).contains(&rate),
-            "{topic} at {rate} Hz, the laser's 30: {t}"
+            (per_tick - 1e9 / 30.0).abs() < 3e6,
+            "{topic}: {per_tick} ns apart: {t}"
         );
     }
     // The older subprotocol is refused at the handshake.
