@@ -98,6 +98,8 @@ fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
     let start = |k: usize| {
         let report = dir.path().join(format!("r{k}.json")).display().to_string();
         std::process::Command::new(pico_tests::bin("pico"))
+            .arg("--config-dir")
+            .arg(pico_tests::workspace().join("config"))
             .args(["run", &scenario, "--cabinets", "0", "--instance", &instance])
             .args(["--report", &report])
             .stdout(std::process::Stdio::piped())
