@@ -112,6 +112,32 @@ fn final_seed_5() {
 }
 
 #[test]
+fn a_box_on_the_hallway_path_is_driven_round_while_a_person_walks_past() {
+    // The layout PICO used to fail in: a 0.5 m box on the hallway's path
+    // with 0.65 m free beside it, the door 14-15 closed (the hallway is the
+    // only way to cabinet 1) and a person walking the hallway.
+    for seed in [1, 2] {
+        let s = seed.to_string();
+        let run = run_scenario("hospital-hallway-box.toml", &["--seed", &s]);
+        let what = format!("hospital-hallway-box seed {seed}");
+        assert_success(&run, &what);
+        let said = |text: &str| run.report.mission_log.iter().any(|h| h.text.contains(text));
+        assert!(
+            said("going round what blocks the way to point 18"),
+            "{what}: {}",
+            run.stdout
+        );
+        // The hallway was never reported blocked; the closed door was.
+        assert!(
+            !said("path 19-18 is blocked") && !said("path 18-19 is blocked"),
+            "{what}: {}",
+            run.stdout
+        );
+        assert!(said("path 14-15 is blocked"), "{what}: {}", run.stdout);
+    }
+}
+
+#[test]
 fn an_unknown_cabinet_is_refused_before_anything_starts() {
     let (code, out, err) = pico_tests::pico(&[
         "run",

@@ -5,8 +5,10 @@
 //! **Approach** the point on its axis in front of it, **FaceCabinet**,
 //! **Dock** straight into the front region, **Announce** ("I arrived at
 //! cabinet N", with a snapshot) and **BackOff**. A way found blocked (a
-//! closed door, an obstacle on a path) is **Wait**ed on briefly, then reported
-//! blocked and the route recomputed; a lost pose stops PICO to **Relocalise**
+//! closed door, an obstacle on a path) is **Wait**ed on briefly (a person
+//! walks on); then, when the laser and the map show a passage beside it, PICO
+//! drives round it ([`detour`]) and rejoins the leg, and only otherwise is the
+//! way reported blocked and the route recomputed; a lost pose stops PICO to **Relocalise**
 //! (turning in place) before it plans again. **Done** when every cabinet is
 //! visited.
 
@@ -16,9 +18,10 @@ use pico_ipc_types::{
     ConditionedScan, DriveMode, DriveTarget, LocaliserStatus, MAX_BLOCKED, MissionEvent,
     MissionGoal, MissionState, Pose, Route, RouteStatus,
 };
-use pico_world::{Map, PointMap, Pose2, Vec2, wrap_angle};
+use pico_world::{Map, PointMap, Pose2, Segment, Vec2, wrap_angle};
 
 mod config;
+pub mod detour;
 pub use config::HospitalConfig;
 
 /// The states of the hospital chart.
@@ -108,6 +111,13 @@ pub struct HospitalMission {
     /// The heading Unstick turns to.
     unstick_yaw: f64,
     unreachable: u32,
+    /// The map's walls and cabinets, which a detour must clear.
+    walls: Vec<Segment>,
+    /// The points of a detour under way, next first (Drive goes through
+    /// them before the leg's point).
+    detour: Vec<Vec2>,
+    /// The legs a detour was tried on: blocked again, they are reported.
+    detoured: Vec<[u32; 2]>,
 }
 
 /// Why the chart cannot start.
@@ -171,6 +181,14 @@ impl HospitalMission {
             still: (Vec2::default(), 0.0, 0.0),
             unstick_yaw: 0.0,
             unreachable: 0,
+            walls: map
+                .walls
+                .iter()
+                .copied()
+                .chain(map.cabinets.iter().flat_map(|c| c.sides))
+                .collect(),
+            detour: Vec::new(),
+            detoured: Vec::new(),
         })
     }
 
@@ -205,6 +223,7 @@ impl HospitalMission {
     }
 
     fn plan(&mut self, why: &str, now: f64) {
+        self.detour.clear();
         self.request_route(self.at_point);
         self.chart.go(State::Plan, why, now);
     }
@@ -480,6 +499,7 @@ impl HospitalMission {
                 } else {
                     // Everything is blocked: a door may have opened, a person moved on.
                     self.blocked.clear();
+                    self.detoured.clear();
                     self.request_route(self.at_point);
                     self.chart
                         .say("every way is blocked; trying them all again");
@@ -517,6 +537,33 @@ impl HospitalMission {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
         };
+        while self
+            .detour
+            .first()
+            .is_some_and(|d| here.metric_distance(d) < self.cfg.waypoint_tolerance_m)
+        {
+            self.detour.remove(0);
+            self.start_leg(now);
+        }
+        if let Some(&d) = self.detour.first() {
+            if self.blocked_ahead(pose, scan, d).is_some() {
+                self.detour.clear();
+                return self.wait(
+                    State::Drive,
+                    &format!("the way round to point {id} is blocked too"),
+                    now,
+                );
+            } else if self.stuck(here.metric_distance(&d), now) {
+                self.detour.clear();
+                return self.wait(
+                    State::Drive,
+                    &format!("no progress on the way round to point {id}"),
+                    now,
+                );
+            } else {
+                return go_to(d, self.cfg.cruise_mps, true);
+            }
+        }
         let dist = here.metric_distance(&wp);
         if dist < self.cfg.waypoint_tolerance_m {
             self.at_point = Some(id);
@@ -580,6 +627,29 @@ impl HospitalMission {
                 .or_else(|| self.nearest_point(here))
                 .unwrap_or(id);
             let pair = [from as u32, id as u32];
+            if self.resume == State::Drive
+                && !self.detoured.contains(&pair)
+                && let Some(target) = self.plan_detour(pose, scan, goal)
+            {
+                self.detoured.push(pair);
+                self.detour = target.to_vec();
+                self.start_leg(now);
+                let side = if Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad)
+                    .to_local(target[0])
+                    .y
+                    > 0.0
+                {
+                    "left"
+                } else {
+                    "right"
+                };
+                self.chart.go(
+                    State::Drive,
+                    &format!("going round what blocks the way to point {id}, on its {side}"),
+                    now,
+                );
+                return go_to(target[0], self.cfg.cruise_mps, true);
+            }
             if from == id || self.blocked.contains(&pair) {
                 // Blocked right where the route starts, or again: replanning
                 // would give the same leg.
@@ -638,6 +708,27 @@ impl HospitalMission {
                 .metric_distance(&p)
                 .total_cmp(&self.points[b].metric_distance(&p))
         })
+    }
+
+    /// A way round what blocks the straight way to `goal` ([`detour::plan`]):
+    /// clear of every point the laser sees and every wall and cabinet by the
+    /// blocked-way half width plus 5 cm.
+    fn plan_detour(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> Option<[Vec2; 2]> {
+        let (along, _) = self.blocked_ahead(pose, scan, goal)?;
+        let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
+        let seen: Vec<Vec2> = scan
+            .beams()
+            .iter()
+            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
+            .collect();
+        detour::plan(
+            frame.p,
+            goal,
+            f64::from(along),
+            &seen,
+            &self.walls,
+            f64::from(self.cfg.blocked_half_width_m) + 0.05,
+        )
     }
 
     fn blocked_ahead(&self, pose: &Pose, scan: &ConditionedScan, wp: Vec2) -> Option<(f32, f32)> {
