@@ -116,7 +116,8 @@ pub struct HospitalMission {
     /// The points of a detour under way, next first (Drive goes through
     /// them before the leg's point).
     detour: Vec<Vec2>,
-    /// The legs a detour was tried on: blocked again, they are reported.
+    /// The legs a detour was tried on and not yet driven to their end:
+    /// blocked again, they are reported.
     detoured: Vec<[u32; 2]>,
 }
 
@@ -566,6 +567,10 @@ impl HospitalMission {
         }
         let dist = here.metric_distance(&wp);
         if dist < self.cfg.waypoint_tolerance_m {
+            // A leg driven to its end may be gone round again another time.
+            if let Some(from) = self.at_point {
+                self.detoured.retain(|p| *p != [from as u32, id as u32]);
+            }
             self.at_point = Some(id);
             self.next += 1;
             self.next_leg(pose, &format!("reached point {id}"), now);
