@@ -134,6 +134,11 @@ fn a_box_on_the_hallway_path_is_driven_round_while_a_person_walks_past() {
             run.stdout
         );
         assert!(said("path 14-15 is blocked"), "{what}: {}", run.stdout);
+        assert!(
+            said("the door on path 14-15 is closed"),
+            "{what}: {}",
+            run.stdout
+        );
     }
 }
 

@@ -69,6 +69,20 @@ pub fn plan(
     best.map(|(_, pts)| pts)
 }
 
+/// Whether the points `seen` lie along most (70 %) of `door`: every 5 cm of
+/// it, a point within 8 cm — a closed door, not a person or a box in the
+/// doorway.
+pub fn spans(door: &Segment, seen: &[Vec2]) -> bool {
+    let n = (door.length() / STEP_M).ceil().max(1.0) as usize;
+    let covered = (0..=n)
+        .filter(|&k| {
+            let p = door.a + (door.b - door.a) * (k as f64 / n as f64);
+            seen.iter().any(|s| s.metric_distance(&p) < 0.08)
+        })
+        .count();
+    covered as f64 >= 0.7 * (n + 1) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,6 +121,20 @@ mod tests {
         .expect("a way round");
         assert!(beside.y < -0.3 && past.y < -0.3, "{beside:?} {past:?}");
         assert!(past.x > 1.7 + 0.25, "past the box: {past:?}");
+    }
+
+    #[test]
+    fn a_door_is_closed_when_the_laser_sees_most_of_it_not_a_person_in_it() {
+        let door = Segment::new(Vec2::new(0.8, 2.1), Vec2::new(1.7, 2.1));
+        let panel: Vec<Vec2> = (0..=30)
+            .map(|k| Vec2::new(0.8 + k as f64 * 0.03, 2.12))
+            .collect();
+        assert!(spans(&door, &panel));
+        // A person (0.4 m) standing in the doorway covers under half of it.
+        let person: Vec<Vec2> = (0..=13)
+            .map(|k| Vec2::new(1.05 + k as f64 * 0.03, 2.1))
+            .collect();
+        assert!(!spans(&door, &person));
     }
 
     #[test]

@@ -116,6 +116,11 @@ pub struct HospitalMission {
     /// The points of a detour under way, next first (Drive goes through
     /// them before the leg's point).
     detour: Vec<Vec2>,
+    /// The map's doors.
+    doors: Vec<Segment>,
+    /// The paths a door was seen closed across: they stay blocked when the
+    /// other blocked ways are tried again.
+    closed: Vec<[u32; 2]>,
     /// The legs a detour was tried on and not yet driven to their end:
     /// blocked again, they are reported.
     detoured: Vec<[u32; 2]>,
@@ -190,6 +195,8 @@ impl HospitalMission {
                 .collect(),
             detour: Vec::new(),
             detoured: Vec::new(),
+            doors: map.doors.clone(),
+            closed: Vec::new(),
         })
     }
 
@@ -498,8 +505,11 @@ impl HospitalMission {
                         .said
                         .push(MissionState::announce(MissionEvent::GaveUp, 0, &why));
                 } else {
-                    // Everything is blocked: a door may have opened, a person moved on.
-                    self.blocked.clear();
+                    // Everything is blocked: a person may have moved on, an
+                    // obstacle be passable from another side. Doors seen
+                    // closed stay closed.
+                    let closed = &self.closed;
+                    self.blocked.retain(|p| closed.contains(p));
                     self.detoured.clear();
                     self.request_route(self.at_point);
                     self.chart
@@ -669,6 +679,11 @@ impl HospitalMission {
             if self.blocked.len() < MAX_BLOCKED {
                 self.blocked.push(pair);
             }
+            if self.door_closed_ahead(pose, scan, goal) && !self.closed.contains(&pair) {
+                self.closed.push(pair);
+                self.chart
+                    .say(&format!("the door on path {from}-{id} is closed"));
+            }
             self.at_point = Some(from);
             self.plan(&format!("path {from}-{id} is blocked"), now);
         }
@@ -734,6 +749,26 @@ impl HospitalMission {
             &self.walls,
             f64::from(self.cfg.blocked_half_width_m) + 0.05,
         )
+    }
+
+    /// Whether what blocks the way to `goal` is one of the map's doors,
+    /// closed: the obstruction within 0.3 m of a door, and the laser seeing
+    /// something on most of that door's width ([`detour::spans`]).
+    fn door_closed_ahead(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> bool {
+        let Some((along, _)) = self.blocked_ahead(pose, scan, goal) else {
+            return false;
+        };
+        let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
+        let ahead = frame.to_local(goal);
+        let at = frame.to_world(ahead.normalize() * f64::from(along));
+        let seen: Vec<Vec2> = scan
+            .beams()
+            .iter()
+            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
+            .collect();
+        self.doors
+            .iter()
+            .any(|d| d.distance(at) < 0.3 && detour::spans(d, &seen))
     }
 
     fn blocked_ahead(&self, pose: &Pose, scan: &ConditionedScan, wp: Vec2) -> Option<(f32, f32)> {

@@ -158,3 +158,65 @@ fn the_supervisor_s_standstill_alert_gets_pico_out_unless_it_stands_on_purpose()
     m.alerted(&p, &scan(None), 15.0, 2.5);
     assert_eq!(m.chart.state(), State::Announce);
 }
+
+/// The chart reports the way blocked after waiting on `blocked` at the door.
+fn reported(m: &mut HospitalMission, p: &Pose, r: &Route, blocked: &ConditionedScan) -> f64 {
+    let mut t = 0.2;
+    m.step(p, blocked, Some(r), t);
+    while m.chart.state() == State::Wait && t < 10.0 {
+        t += 1.0 / 30.0;
+        m.step(p, blocked, Some(r), t);
+    }
+    assert_eq!(m.chart.state(), State::Plan, "{:?}", said(m));
+    t
+}
+
+fn unreachable(m: &HospitalMission) -> Route {
+    let mut r = route(m, &[]);
+    r.status_raw = RouteStatus::Unreachable.raw();
+    r
+}
+
+#[test]
+fn a_door_seen_closed_stays_blocked_when_every_way_is_tried_again() {
+    let (mut m, p, r) = at_the_door();
+    // The map's closed door (y = 2.1) across the way, 0.58 m ahead.
+    let t = reported(&mut m, &p, &r, &scan(Some(0.58)));
+    assert!(
+        said(&m)
+            .iter()
+            .any(|s| s == "the door on path 14-15 is closed"),
+        "{:?}",
+        said(&m)
+    );
+    // Every way blocked: the door is not forgotten.
+    let before = m.goal.request;
+    m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
+    assert_eq!(m.blocked(), &[[14, 15]]);
+    assert!(m.goal.request > before, "the route is asked again");
+    assert_eq!(m.goal.blocked(), &[[14, 15]]);
+}
+
+#[test]
+fn something_that_is_not_a_door_is_tried_again_when_every_way_is() {
+    let (mut m, p, r) = at_the_door();
+    // A narrow thing 0.4 m ahead, before the door: not the door's line.
+    let mut thing = scan(None);
+    for k in -5..=5 {
+        let y = k as f32 * 0.03;
+        thing.push(Beam {
+            x_m: 0.4,
+            y_m: y,
+            range_m: 0.4f32.hypot(y),
+            index: (500 + k) as u32,
+        });
+    }
+    let t = reported(&mut m, &p, &r, &thing);
+    assert!(
+        !said(&m).iter().any(|s| s.contains("is closed")),
+        "{:?}",
+        said(&m)
+    );
+    m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
+    assert!(m.blocked().is_empty(), "{:?}", m.blocked());
+}
