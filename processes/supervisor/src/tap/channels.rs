@@ -512,3 +512,45 @@ fn route(r: &Route, at: Option<Timestamp>) -> SceneUpdate {
         entities: vec![e],
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_channels_made_are_the_ones_listed_with_their_schemas() {
+        let ctx = Context::new();
+        let _channels = Channels::new(&ctx, None);
+        for (topic, schema, _) in CHANNELS {
+            let ch = ctx
+                .get_channel_by_topic(topic)
+                .unwrap_or_else(|| panic!("no channel {topic}"));
+            assert_eq!(
+                ch.schema().map(|s| s.name.as_str()),
+                Some(*schema),
+                "{topic}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_conditioned_scan_lies_on_the_raw_beams_with_nan_where_one_was_filtered() {
+        let mut c = ConditionedScan::new(Header::default());
+        c.angle_min_rad = -1.0;
+        c.angle_increment_rad = 0.5;
+        for (index, r) in [(0u32, 1.0f32), (2, 2.0), (4, 3.0)] {
+            c.push(Beam {
+                x_m: r,
+                y_m: 0.0,
+                range_m: r,
+                index,
+            });
+        }
+        c.filtered = 2;
+        let l = conditioned_scan(&c);
+        assert_eq!(l.ranges.len(), 5);
+        assert_eq!((l.ranges[0], l.ranges[2], l.ranges[4]), (1.0, 2.0, 3.0));
+        assert!(l.ranges[1].is_nan() && l.ranges[3].is_nan());
+        assert_eq!((l.start_angle, l.end_angle), (-1.0, 1.0));
+    }
+}
