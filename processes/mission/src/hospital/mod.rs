@@ -126,6 +126,16 @@ pub struct HospitalMission {
     detoured: Vec<[u32; 2]>,
 }
 
+/// What blocks a leg, as a detour and the closed-door check see it.
+struct Obstruction {
+    /// PICO's pose.
+    frame: Pose2,
+    /// How far ahead on the straight way, m.
+    along: f64,
+    /// Every point the laser sees, in the map frame.
+    seen: Vec<Vec2>,
+}
+
 /// Why the chart cannot start.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum HospitalError {
@@ -642,17 +652,17 @@ impl HospitalMission {
                 .or_else(|| self.nearest_point(here))
                 .unwrap_or(id);
             let pair = [from as u32, id as u32];
+            let seen = self.obstruction(pose, scan, goal);
             if self.resume == State::Drive
                 && !self.detoured.contains(&pair)
-                && let Some(target) = self.plan_detour(pose, scan, goal)
+                && let Some(target) = seen.as_ref().and_then(|o| self.plan_detour(o, goal))
             {
                 self.detoured.push(pair);
                 self.detour = target.to_vec();
                 self.start_leg(now);
-                let side = if Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad)
-                    .to_local(target[0])
-                    .y
-                    > 0.0
+                let side = if seen
+                    .as_ref()
+                    .is_some_and(|o| o.frame.to_local(target[0]).y > 0.0)
                 {
                     "left"
                 } else {
@@ -679,7 +689,9 @@ impl HospitalMission {
             if self.blocked.len() < MAX_BLOCKED {
                 self.blocked.push(pair);
             }
-            if self.door_closed_ahead(pose, scan, goal) && !self.closed.contains(&pair) {
+            if seen.as_ref().is_some_and(|o| self.door_closed(o, goal))
+                && !self.closed.contains(&pair)
+            {
                 self.closed.push(pair);
                 self.chart
                     .say(&format!("the door on path {from}-{id} is closed"));
@@ -730,45 +742,47 @@ impl HospitalMission {
         })
     }
 
-    /// A way round what blocks the straight way to `goal` ([`detour::plan`]):
-    /// clear of every point the laser sees and every wall and cabinet by the
-    /// blocked-way half width plus 5 cm.
-    fn plan_detour(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> Option<[Vec2; 2]> {
+    /// What blocks the straight way to `goal`, if anything: PICO's frame,
+    /// how far ahead, and every point the laser sees, in the map frame.
+    fn obstruction(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> Option<Obstruction> {
         let (along, _) = self.blocked_ahead(pose, scan, goal)?;
         let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
-        let seen: Vec<Vec2> = scan
+        let seen = scan
             .beams()
             .iter()
             .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
             .collect();
+        Some(Obstruction {
+            frame,
+            along: f64::from(along),
+            seen,
+        })
+    }
+
+    /// A way round an obstruction on the way to `goal` ([`detour::plan`]):
+    /// clear of every point the laser sees and every wall and cabinet by the
+    /// blocked-way half width plus 5 cm.
+    fn plan_detour(&self, o: &Obstruction, goal: Vec2) -> Option<[Vec2; 2]> {
         detour::plan(
-            frame.p,
+            o.frame.p,
             goal,
-            f64::from(along),
-            &seen,
+            o.along,
+            &o.seen,
             &self.walls,
             f64::from(self.cfg.blocked_half_width_m) + 0.05,
         )
     }
 
-    /// Whether what blocks the way to `goal` is one of the map's doors,
-    /// closed: the obstruction within 0.3 m of a door, and the laser seeing
-    /// something on most of that door's width ([`detour::spans`]).
-    fn door_closed_ahead(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> bool {
-        let Some((along, _)) = self.blocked_ahead(pose, scan, goal) else {
-            return false;
-        };
-        let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
-        let ahead = frame.to_local(goal);
-        let at = frame.to_world(ahead.normalize() * f64::from(along));
-        let seen: Vec<Vec2> = scan
-            .beams()
-            .iter()
-            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
-            .collect();
+    /// Whether an obstruction on the way to `goal` is one of the map's
+    /// doors, closed: within 0.3 m of a door, and the laser seeing something
+    /// on most of that door's width ([`detour::spans`]).
+    fn door_closed(&self, o: &Obstruction, goal: Vec2) -> bool {
+        let at = o
+            .frame
+            .to_world(o.frame.to_local(goal).normalize() * o.along);
         self.doors
             .iter()
-            .any(|d| d.distance(at) < 0.3 && detour::spans(d, &seen))
+            .any(|d| d.distance(at) < 0.3 && detour::spans(d, &o.seen))
     }
 
     fn blocked_ahead(&self, pose: &Pose, scan: &ConditionedScan, wp: Vec2) -> Option<(f32, f32)> {

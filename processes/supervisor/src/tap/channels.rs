@@ -88,7 +88,7 @@ pub struct Channels {
     world: Option<SceneUpdate>,
     map_sent_ns: Option<u64>,
     generation: u32,
-    counts: BTreeMap<&'static str, u64>,
+    counts: BTreeMap<String, u64>,
 }
 
 fn channel<T: Encode>(ctx: &Arc<Context>, topic: &str) -> Channel<T> {
@@ -123,19 +123,19 @@ impl Channels {
     }
 
     /// Messages logged so far, per channel topic.
-    pub fn counts(&self) -> &BTreeMap<&'static str, u64> {
+    pub fn counts(&self) -> &BTreeMap<String, u64> {
         &self.counts
     }
 
-    fn log<T: Encode>(
-        counts: &mut BTreeMap<&'static str, u64>,
-        topic: &'static str,
-        c: &Channel<T>,
-        m: &T,
-        ns: u64,
-    ) {
+    /// Logs `m` on `c` at robot time `ns`, counted under the channel's topic.
+    fn log<T: Encode>(counts: &mut BTreeMap<String, u64>, c: &Channel<T>, m: &T, ns: u64) {
         c.log_with_time(m, ns);
-        *counts.entry(topic).or_default() += 1;
+        match counts.get_mut(c.topic()) {
+            Some(n) => *n += 1,
+            None => {
+                counts.insert(c.topic().to_owned(), 1);
+            }
+        }
     }
 
     /// Logs what one sample of `service` shows, at its robot time.
@@ -148,32 +148,20 @@ impl Channels {
         self.map_if_due(ns);
         let n = &mut self.counts;
         match seen {
-            Seen::Scan(s) => Self::log(n, "/sensors/scan", &self.scan, &raw_scan(&s), ns),
-            Seen::Conditioned(c) => Self::log(
-                n,
-                "/perception/scan",
-                &self.conditioned,
-                &conditioned_scan(&c),
-                ns,
-            ),
+            Seen::Scan(s) => Self::log(n, &self.scan, &raw_scan(&s), ns),
+            Seen::Conditioned(c) => Self::log(n, &self.conditioned, &conditioned_scan(&c), ns),
             Seen::Odometry(o) => {
                 let m = pose_in(ODOM_FRAME, at, Pose2::new(o.x_m, o.y_m, o.yaw_rad));
-                Self::log(n, "/sensors/odometry", &self.odometry, &m, ns)
+                Self::log(n, &self.odometry, &m, ns)
             }
             Seen::Truth(t) => {
                 let m = pose_in(MAP_FRAME, at, Pose2::new(t.x_m, t.y_m, t.yaw_rad));
-                Self::log(n, "/sim/truth", &self.truth, &m, ns);
-                Self::log(n, "/sim/people", &self.people, &people(&t, at), ns);
+                Self::log(n, &self.truth, &m, ns);
+                Self::log(n, &self.people, &people(&t, at), ns);
             }
             Seen::Pose(p) => {
                 let est = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
-                Self::log(
-                    n,
-                    "/world/pose",
-                    &self.pose,
-                    &pose_in(MAP_FRAME, at, est),
-                    ns,
-                );
+                Self::log(n, &self.pose, &pose_in(MAP_FRAME, at, est), ns);
                 // Only the newest localiser generation places the robot.
                 if p.generation < self.generation {
                     return;
@@ -186,23 +174,17 @@ impl Channels {
                         transform(MAP_FRAME, ODOM_FRAME, at, est * odom.inverse()),
                     ],
                 };
-                Self::log(n, "/tf", &self.tf, &tf, ns)
+                Self::log(n, &self.tf, &tf, ns)
             }
-            Seen::Features(f) => Self::log(
-                n,
-                "/detection/features",
-                &self.features,
-                &features(&f, at),
-                ns,
-            ),
-            Seen::Route(r) => Self::log(n, "/world/route", &self.route, &route(&r, at), ns),
+            Seen::Features(f) => Self::log(n, &self.features, &features(&f, at), ns),
+            Seen::Route(r) => Self::log(n, &self.route, &route(&r, at), ns),
             Seen::Target(t) => {
                 let m = pose_in(MAP_FRAME, at, Pose2::new(t.x_m, t.y_m, t.yaw_rad));
-                Self::log(n, "/drive/target", &self.target, &m, ns)
+                Self::log(n, &self.target, &m, ns)
             }
             Seen::Mission(m) => {
                 let line = text_log(at, log::Level::Info, "mission", &mission_line(&m));
-                Self::log(n, "/mission/log", &self.mission, &line, ns)
+                Self::log(n, &self.mission, &line, ns)
             }
             Seen::Referee(r) => {
                 let level = match r.kind() {
@@ -210,11 +192,11 @@ impl Channels {
                     _ => log::Level::Info,
                 };
                 let line = text_log(at, level, "referee", r.text.as_str());
-                Self::log(n, "/sim/referee", &self.referee, &line, ns)
+                Self::log(n, &self.referee, &line, ns)
             }
             Seen::Alert(a) => {
                 let line = text_log(at, log::Level::Warning, "supervisor", a.text.as_str());
-                Self::log(n, "/supervisor/alert", &self.alert, &line, ns)
+                Self::log(n, &self.alert, &line, ns)
             }
         }
     }
@@ -234,7 +216,7 @@ impl Channels {
         for e in &mut m.entities {
             e.timestamp = Some(stamp(ns));
         }
-        Self::log(&mut self.counts, "/map", &self.map, &m, ns);
+        Self::log(&mut self.counts, &self.map, &m, ns);
     }
 }
 

@@ -90,7 +90,7 @@ impl McapOut {
     }
 
     /// Messages written so far, per channel topic.
-    pub fn counts(&self) -> &BTreeMap<&'static str, u64> {
+    pub fn counts(&self) -> &BTreeMap<String, u64> {
         self.channels.counts()
     }
 
@@ -131,7 +131,7 @@ pub struct Exported {
     /// Samples read from the recording.
     pub samples: u64,
     /// Messages written, per channel topic.
-    pub messages: BTreeMap<&'static str, u64>,
+    pub messages: BTreeMap<String, u64>,
     /// The MCAP file's size.
     pub bytes: u64,
     /// Where the recording was cut short, if it was.
