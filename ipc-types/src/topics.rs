@@ -106,6 +106,13 @@ pub const HEARTBEAT: Topic<Heartbeat> = Topic::new("health/heartbeat")
     .publishers(64)
     .buffer(8)
     .quiet();
+/// How far a run's recorder has got (`header.tick`: the newest tick it
+/// wrote). A lockstep simulator started with `--await-recorder` stays within
+/// [`RECORDER_LAG_TICKS`] of it, so that the recorder loses nothing.
+pub const RECORDER_PROGRESS: Topic<Heartbeat> = Topic::new("tap/progress");
+/// How many ticks a lockstep simulator may run ahead of its recorder: well
+/// inside the recorder's [`TAP_BUFFER`] queues.
+pub const RECORDER_LAG_TICKS: u64 = 64;
 /// Supervisor alerts.
 pub const ALERT: Topic<SupervisorAlert> = Topic::new("supervisor/alert").buffer(16);
 

@@ -259,6 +259,9 @@ fn a_run_recorded_straight_into_mcap_holds_every_tick() {
         &["--seed", "2", "--record", s(&mcap)],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
+    // The lockstep simulator waits for the recorder: nothing is lost, however
+    // loaded the machine.
+    assert_eq!(run.report.recording, None, "{}", run.stdout);
     let summary = python_json("mcap_summary.py", &[s(&mcap)]);
     assert_eq!(
         count(&summary, "/sensors/scan"),

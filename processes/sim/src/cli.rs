@@ -36,6 +36,11 @@ pub struct Cli {
     /// Lockstep: wait this long for the first command while the set starts.
     #[arg(long, default_value_t = 60_000)]
     startup_timeout_ms: u64,
+    /// Lockstep: never run more than a few ticks ahead of the run's recorder
+    /// (`pico tap record --hold-lockstep`), so that it loses nothing; a
+    /// recorder silent for the late timeout is no longer waited for.
+    #[arg(long)]
+    await_recorder: bool,
 }
 
 impl Cli {
@@ -50,6 +55,7 @@ impl Cli {
             trace: self.trace.clone(),
             late_timeout: Duration::from_millis(self.late_timeout_ms),
             startup_timeout: Duration::from_millis(self.startup_timeout_ms),
+            await_recorder: self.await_recorder,
         }
     }
 }

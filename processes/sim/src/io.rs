@@ -30,6 +30,47 @@ pub struct SimOptions {
     pub late_timeout: Duration,
     /// Lockstep: how long to wait for the very first command (the set starting up).
     pub startup_timeout: Duration,
+    /// Lockstep: stay within [`topics::RECORDER_LAG_TICKS`] of the run's
+    /// recorder.
+    pub await_recorder: bool,
+}
+
+/// The run's recorder, as a lockstep simulator waits for it.
+struct Recorder {
+    progress: pico_harness::Subscriber<pico_ipc_types::Heartbeat>,
+    /// The newest tick it has written.
+    tick: Option<u64>,
+    /// Since when the simulator has been waiting for it without hearing
+    /// it get further.
+    since: Option<Instant>,
+}
+
+enum Hold {
+    /// Go on.
+    No,
+    /// Wait for the recorder.
+    Wait,
+    /// It has been silent too long: stop waiting for it.
+    GiveUp,
+}
+
+impl Recorder {
+    /// Whether tick `tick` may go out now.
+    fn holds(&mut self, tick: u64, now: Instant, limit: Duration) -> Hold {
+        if self
+            .tick
+            .is_some_and(|t| t + topics::RECORDER_LAG_TICKS >= tick)
+        {
+            self.since = None;
+            return Hold::No;
+        }
+        let since = *self.since.get_or_insert(now);
+        if now.saturating_duration_since(since) >= limit {
+            Hold::GiveUp
+        } else {
+            Hold::Wait
+        }
+    }
 }
 
 /// Why the simulator stopped with an error.
@@ -151,6 +192,15 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
     let mut commands = node.subscribe(&topics::BASE_COMMAND)?;
     let mut states = node.subscribe(&topics::MISSION_STATE)?;
     let mut poses = node.subscribe(&topics::POSE)?;
+    let mut recorder = if opts.await_recorder {
+        Some(Recorder {
+            progress: node.subscribe(&topics::RECORDER_PROGRESS)?,
+            tick: None,
+            since: None,
+        })
+    } else {
+        None
+    };
     let trace = match &opts.trace {
         Some(path) => {
             let f = std::fs::File::create(path).map_err(|source| SimRunError::Output {
@@ -228,6 +278,14 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
         while let Some(p) = poses.receive()? {
             sim.pose_heard(&p);
         }
+        if let Some(r) = recorder.as_mut() {
+            while let Some(p) = r.progress.receive()? {
+                if Some(p.header.tick) > r.tick {
+                    r.tick = Some(p.header.tick);
+                    r.since = None;
+                }
+            }
+        }
         if sim.ended() {
             return Ok(Flow::Stop);
         }
@@ -240,6 +298,20 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
                     opts.startup_timeout
                 };
                 let waited = now.saturating_duration_since(published);
+                if answered && let Some(r) = recorder.as_mut() {
+                    match r.holds(sim.tick(), now, limit) {
+                        Hold::No => {}
+                        Hold::Wait => return Ok(Flow::WaitAtMost(Duration::from_millis(50))),
+                        Hold::GiveUp => {
+                            tracing::warn!(
+                                tick = sim.tick(),
+                                recorded = ?r.tick,
+                                "the recorder fell behind and stays silent; no longer waiting for it"
+                            );
+                            recorder = None;
+                        }
+                    }
+                }
                 if answered {
                     true
                 } else if waited >= limit {

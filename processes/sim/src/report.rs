@@ -59,6 +59,7 @@ pub fn build(
         alerts: Vec::new(),
         chaos: Vec::new(),
         recording: None,
+        drawn: scenario.drawn.clone(),
     }
 }
 

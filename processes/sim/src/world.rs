@@ -15,6 +15,10 @@ pub struct Walker {
     pub path: Vec<Vec2>,
     loop_len: f64,
     s: f64,
+    /// +1 walking the loop forwards, -1 backwards (after turning back).
+    dir: f64,
+    /// How long PICO has kept the walker from walking on, s.
+    held_s: f64,
 }
 
 impl Walker {
@@ -56,6 +60,8 @@ pub struct SimWorld {
 
 /// How far a walker keeps from PICO's footprint before it stops and waits.
 const WALKER_CLEARANCE_M: f64 = 0.1;
+/// How long a walker waits for PICO to make way before turning back, s.
+const WALKER_PATIENCE_S: f64 = 3.0;
 
 impl SimWorld {
     /// Builds the world of `scenario`, drawing obstacle jitter and walkers'
@@ -106,6 +112,8 @@ impl SimWorld {
                     path: p.path.clone(),
                     loop_len,
                     s,
+                    dir: 1.0,
+                    held_s: 0.0,
                 }
             })
             .collect();
@@ -134,15 +142,24 @@ impl SimWorld {
     }
 
     /// Moves the walkers on by `dt`; one who would come closer than the
-    /// clearance to PICO stops and waits instead of walking through the robot.
+    /// clearance to PICO stops and waits instead of walking through the
+    /// robot, and turns back when PICO has not made way within
+    /// [`WALKER_PATIENCE_S`] (as a person in a doorway would).
     pub fn step_walkers(&mut self, dt: f64, robot: &Rect) {
         for w in &mut self.walkers {
             if w.loop_len <= 0.0 || w.speed_mps <= 0.0 {
                 continue;
             }
-            let next = w.s + w.speed_mps * dt;
-            if !robot.touches_circle(w.at(next), w.radius_m + WALKER_CLEARANCE_M) {
+            let next = w.s + w.dir * w.speed_mps * dt;
+            if robot.touches_circle(w.at(next), w.radius_m + WALKER_CLEARANCE_M) {
+                w.held_s += dt;
+                if w.held_s > WALKER_PATIENCE_S {
+                    w.dir = -w.dir;
+                    w.held_s = 0.0;
+                }
+            } else {
                 w.s = next.rem_euclid(w.loop_len);
+                w.held_s = 0.0;
             }
         }
     }
@@ -195,5 +212,52 @@ impl SimWorld {
                 None
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pico_world::Pose2;
+
+    fn walker(from: Vec2, to: Vec2) -> Walker {
+        Walker {
+            radius_m: 0.2,
+            speed_mps: 0.5,
+            path: vec![from, to],
+            loop_len: 2.0 * from.metric_distance(&to),
+            s: 0.0,
+            dir: 1.0,
+            held_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_walker_held_up_by_pico_waits_then_turns_back() {
+        let mut world = SimWorld {
+            solids: Vec::new(),
+            obstacles: Vec::new(),
+            walkers: vec![walker(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0))],
+        };
+        // PICO stands across the walker's path, 1.5 m ahead.
+        let robot = footprint(Pose2::new(1.5, 0.0, 0.0));
+        let dt = 1.0 / 30.0;
+        for _ in 0..60 {
+            world.step_walkers(dt, &robot);
+        }
+        let held = world.walkers[0].position();
+        assert!(
+            held.x > 0.9 && held.x < 1.2,
+            "stopped before PICO: {held:?}"
+        );
+        for _ in 0..60 {
+            world.step_walkers(dt, &robot);
+        }
+        assert!(!world.touches(&robot));
+        for _ in 0..60 {
+            world.step_walkers(dt, &robot);
+        }
+        let back = world.walkers[0].position();
+        assert!(back.x < held.x - 0.3, "turned back: {back:?}");
     }
 }

@@ -210,6 +210,11 @@ pub enum TapCmd {
         /// The scenario the set runs, noted in the recording for replay.
         #[arg(long)]
         scenario: Option<PathBuf>,
+        /// Tell a lockstep simulator started with `--await-recorder` how far
+        /// the recording has got, so that it never runs ahead of it (what
+        /// `pico run --record` does).
+        #[arg(long)]
+        hold_lockstep: bool,
     },
     /// The services, sample counts, ticks and duration of a recording, every
     /// record checked.

@@ -318,6 +318,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
             services,
             seconds,
             scenario,
+            hold_lockstep,
         } => {
             let req = tap::record::RecordRequest {
                 file,
@@ -325,6 +326,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 seconds,
                 scenario,
                 seed: None,
+                hold_lockstep,
             };
             tap::record::record(instance, &req).map(|s| {
                 println!(
@@ -336,7 +338,12 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 for (service, n) in &s.lost {
                     println!("lost {n} samples of {service} (the recorder fell behind)");
                 }
-                ExitCode::SUCCESS
+                // A recording with gaps is not what was asked for.
+                if s.lost.is_empty() {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(1)
+                }
             })
         }
         TapCmd::View { map } => {

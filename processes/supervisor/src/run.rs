@@ -216,6 +216,8 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         }
         set.workers
             .insert(0, recorder(file, &req.scenario, &instance_name));
+        // In lockstep the simulator then never runs ahead of the recorder.
+        base_args.push("--await-recorder".into());
     }
     let chaos = req
         .chaos
@@ -347,6 +349,7 @@ fn recorder(file: &Path, scenario: &Path, instance: &str) -> crate::set::WorkerS
             abs(scenario).display().to_string(),
             "--instance".into(),
             instance.to_owned(),
+            "--hold-lockstep".into(),
         ],
         restart: crate::set::Restart::Temporary,
         base: false,

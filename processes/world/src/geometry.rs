@@ -139,6 +139,16 @@ impl Segment {
             || (d3 == 0.0 && on_segment(self, o.a))
             || (d4 == 0.0 && on_segment(self, o.b))
     }
+    /// The shortest distance between the two segments (0 when they touch).
+    pub fn distance_to(&self, o: &Segment) -> f64 {
+        if self.intersects(o) {
+            return 0.0;
+        }
+        self.distance(o.a)
+            .min(self.distance(o.b))
+            .min(o.distance(self.a))
+            .min(o.distance(self.b))
+    }
     /// Distance along the ray `origin + t·dir` (`dir` a unit vector) to this
     /// segment, if the ray hits it at t ≥ 0.
     pub fn ray_hit(&self, origin: Vec2, dir: Vec2) -> Option<f64> {
@@ -194,6 +204,23 @@ pub fn point_in_polygon(p: Vec2, polygon: &[Vec2]) -> bool {
         }
     }
     inside
+}
+
+/// The edges of a closed polygon.
+pub fn polygon_edges(polygon: &[Vec2]) -> impl Iterator<Item = Segment> + '_ {
+    let n = polygon.len();
+    (0..n).map(move |i| Segment::new(polygon[i], polygon[(i + 1) % n]))
+}
+
+/// The shortest distance from a closed polygon (its edges and inside) to a
+/// segment: 0 when the segment touches it or lies inside.
+pub fn polygon_distance(polygon: &[Vec2], s: &Segment) -> f64 {
+    if point_in_polygon(s.a, polygon) {
+        return 0.0;
+    }
+    polygon_edges(polygon)
+        .map(|e| e.distance_to(s))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// An oriented rectangle: a pose and half extents along its own x and y.

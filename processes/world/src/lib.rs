@@ -1,5 +1,5 @@
 //! The world model of pico: geometry, EMC map files, scenarios and their
-//! validation, and the escape-room generator.
+//! validation, and the generators of escape rooms and hospitals.
 //!
 //! Every loader validates once and reports the first problem with the file, the
 //! field and what was expected ([`WorldError`]); binaries map it to exit
@@ -8,6 +8,7 @@
 pub mod escape;
 pub mod files;
 pub mod geometry;
+pub mod hospital;
 pub mod map;
 pub mod noise;
 pub mod plan;

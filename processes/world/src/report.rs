@@ -190,6 +190,9 @@ pub struct Report {
     /// Set when the run's recording is incomplete, with why (`pico run --record`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
+    /// What a generated hospital's `[generate]` drew for the seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drawn: Option<crate::hospital::Drawn>,
 }
 
 /// The mission's definition of success: the challenge done, never a bump,
@@ -239,6 +242,7 @@ impl Report {
             alerts: Vec::new(),
             chaos: Vec::new(),
             recording: None,
+            drawn: None,
         }
     }
 }

@@ -5,7 +5,8 @@
 //! documented in `config/README.md`.
 
 use crate::geometry::{Segment, Vec2, finite_vec};
-use crate::{Map, NoiseModel, WorldError, escape};
+use crate::hospital::{Drawn, HospitalSpec};
+use crate::{Map, NoiseModel, PointMap, WorldError, escape};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -70,7 +71,7 @@ struct RawScenario {
     name: String,
     challenge: Challenge,
     map: Option<String>,
-    generate: Option<escape::RoomSpec>,
+    generate: Option<toml::Value>,
     pointmap: Option<String>,
     #[serde(default)]
     cabinets: Vec<u32>,
@@ -173,6 +174,9 @@ pub struct Scenario {
     pub finish: Option<Segment>,
     /// Noise.
     pub noise: NoiseModel,
+    /// What `[generate]` drew for a hospital (its cabinets, closed doors,
+    /// obstacles and people are the ones above).
+    pub drawn: Option<Drawn>,
 }
 
 fn points(path: &Path, field: &str, raw: &[[f64; 2]], min: usize) -> Result<Vec<Vec2>, WorldError> {
@@ -300,22 +304,41 @@ impl Scenario {
         let seed = seed.unwrap_or(raw.seed);
         let noise = noise(path, raw.noise)?;
 
-        let (map, generated) = match (&raw.map, &raw.generate) {
-            (Some(m), None) => (Map::load(&dir.join(m))?, None),
-            (None, Some(spec)) => {
+        let bad_generate =
+            |e: toml::de::Error| WorldError::invalid(path, "generate", e.to_string().trim_end());
+        let mut hospital_spec = None;
+        let (map, generated) = match (&raw.map, raw.generate.clone(), raw.challenge) {
+            (Some(m), None, _) => (Map::load(&dir.join(m))?, None),
+            (None, Some(g), Challenge::Escape) => {
+                let spec: escape::RoomSpec = g.try_into().map_err(bad_generate)?;
                 spec.validate()
                     .map_err(|m| WorldError::invalid(path, "generate", m))?;
-                let room = escape::generate(spec, seed);
+                let room = escape::generate(&spec, seed);
                 (room.map.clone(), Some(room))
             }
-            (Some(_), Some(_)) => {
+            (Some(m), Some(g), Challenge::Hospital) => {
+                let map = Map::load(&dir.join(m))?;
+                let spec: HospitalSpec = g.try_into().map_err(bad_generate)?;
+                spec.validate(&map)
+                    .map_err(|m| WorldError::invalid(path, "generate", m))?;
+                hospital_spec = Some(spec);
+                (map, None)
+            }
+            (None, Some(_), Challenge::Hospital) => {
+                return Err(WorldError::invalid(
+                    path,
+                    "map",
+                    "missing: a generated hospital is drawn on a map: give `map` and `pointmap`",
+                ));
+            }
+            (Some(_), Some(_), Challenge::Escape) => {
                 return Err(WorldError::invalid(
                     path,
                     "map",
                     "give either `map` or `[generate]`, not both",
                 ));
             }
-            (None, None) => {
+            (None, None, _) => {
                 return Err(WorldError::invalid(
                     path,
                     "map",
@@ -344,7 +367,10 @@ impl Scenario {
                 ));
             }
         }
-        if raw.challenge == Challenge::Hospital && raw.cabinets.is_empty() {
+        if raw.challenge == Challenge::Hospital
+            && raw.cabinets.is_empty()
+            && hospital_spec.is_none()
+        {
             return Err(WorldError::invalid(
                 path,
                 "cabinets",
@@ -534,14 +560,62 @@ impl Scenario {
             ));
         }
 
+        let pointmap = raw.pointmap.map(|p| dir.join(p));
+        let mut cabinets = raw.cabinets;
+        let mut drawn = None;
+        if let Some(spec) = hospital_spec {
+            let given = [
+                ("cabinets", !cabinets.is_empty()),
+                ("doors", !raw.doors.is_empty()),
+                ("obstacles", !obstacles.is_empty()),
+                ("people", !people.is_empty()),
+            ];
+            if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(WorldError::invalid(
+                    path,
+                    key,
+                    "`[generate]` draws it for each seed: leave it out",
+                ));
+            }
+            let Some(pm_path) = &pointmap else {
+                return Err(WorldError::invalid(
+                    path,
+                    "pointmap",
+                    "missing: a generated hospital places people and checks obstacles on the point map",
+                ));
+            };
+            let pm = PointMap::load(pm_path, Some(&map))?;
+            let area = match &start {
+                Start::Area { polygon, .. } => polygon.clone(),
+                Start::At { p, .. } => [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .iter()
+                    .map(|&(x, y)| p + Vec2::new(x, y) * 0.25)
+                    .collect(),
+            };
+            let d = crate::hospital::generate(&spec, &map, &pm, &area, seed)
+                .map_err(|m| WorldError::invalid(path, "generate", format!("seed {seed}: {m}")))?;
+            cabinets.clone_from(&d.cabinets);
+            closed_doors.clone_from(&d.closed_doors);
+            obstacles = d
+                .obstacles
+                .iter()
+                .map(|o| Obstacle {
+                    polygon: o.polygon.iter().map(|&[x, y]| Vec2::new(x, y)).collect(),
+                    jitter_m: 0.0,
+                })
+                .collect();
+            people = d.persons();
+            drawn = Some(d);
+        }
+
         Ok(Self {
             path: path.to_owned(),
             name: raw.name,
             challenge: raw.challenge,
             map,
             map_path: raw.map.as_ref().map(|m| dir.join(m)),
-            pointmap: raw.pointmap.map(|p| dir.join(p)),
-            cabinets: raw.cabinets,
+            pointmap,
+            cabinets,
             time_limit_s,
             seed,
             start,
@@ -550,6 +624,7 @@ impl Scenario {
             people,
             finish,
             noise,
+            drawn,
         })
     }
 }

@@ -69,7 +69,7 @@ pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> 
     let mut live = Live {
         channels: Channels::new(&ctx, world.as_ref()),
     };
-    let followed = follow(&instance, &[], None, &mut live);
+    let followed = follow(&instance, &[], None, &mut live, false);
     server.stop().wait_blocking();
     followed.map(|_| ())
 }

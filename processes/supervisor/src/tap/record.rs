@@ -5,6 +5,7 @@
 use super::recording::{RecordingHeader, Writer, native_endian};
 use super::{SetWatch, TapError, attach, select};
 use pico_harness::{Flow, Instance};
+use pico_ipc_types::topics;
 use std::collections::HashMap;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -27,6 +28,9 @@ pub struct RecordRequest {
     pub scenario: Option<PathBuf>,
     /// The scenario's seed (default: the one its supervisor noted).
     pub seed: Option<u64>,
+    /// Publish how far the recording has got, for a lockstep simulator that
+    /// waits for it (`pico run --record`).
+    pub hold_lockstep: bool,
 }
 
 /// What a recording got.
@@ -82,35 +86,56 @@ pub(crate) struct Followed {
 }
 
 /// Attaches to `instance` and hands every sample of `chosen` to `out` until
-/// Ctrl-C, SIGTERM, `seconds` (wall time) or the set's end.
+/// Ctrl-C, SIGTERM, `seconds` (wall time) or the set's end. With `hold`, it
+/// publishes the newest tick taken on [`topics::RECORDER_PROGRESS`] after
+/// every wake-up that took one.
 #[allow(clippy::disallowed_methods)] // arrival times and flushing are wall-clock
 pub(crate) fn follow(
     instance: &Instance,
     chosen: &[String],
     seconds: Option<f64>,
     out: &mut dyn Out,
+    hold: bool,
 ) -> Result<Followed, TapError> {
     let services = select(chosen)?;
     let (mut node, mut taps) = attach(instance, chosen)?;
+    let mut progress = if hold {
+        Some(node.publisher(&topics::RECORDER_PROGRESS)?)
+    } else {
+        None
+    };
+    let mut newest: Option<u64> = None;
+    let mut told: Option<u64> = None;
     let start = Instant::now();
     let mut flushed = start;
     let mut watch = SetWatch::new(instance, start);
     let mut gaps = Gaps::default();
     let mut set_gone = false;
     let names: Vec<&'static str> = services.iter().map(|s| s.name()).collect();
+    // Takes what has arrived; the newest tick taken.
     let mut drain = |out: &mut dyn Out, now: Instant| {
         let arrival = now.saturating_duration_since(start).as_nanos() as u64;
+        let mut newest = None;
         for (i, t) in taps.iter_mut().enumerate() {
             t.drain(&mut |s| {
                 let h = s.head();
                 gaps.saw(i, h.pid, h.seq);
+                newest = newest.max(Some(h.tick));
                 out.take(i, names[i], arrival, s.bytes())
             })?;
         }
-        Ok::<_, TapError>(())
+        Ok::<_, TapError>(newest)
     };
     node.run(|wake| -> Result<Flow, TapError> {
-        drain(out, wake.now)?;
+        newest = newest.max(drain(out, wake.now)?);
+        if let Some(p) = progress.as_mut()
+            && newest > told
+        {
+            let mut beat = pico_ipc_types::Heartbeat::default();
+            beat.header.tick = newest.unwrap_or(0);
+            p.publish(beat)?;
+            told = newest;
+        }
         if wake.now.saturating_duration_since(flushed) >= FLUSH_EVERY {
             out.flush()?;
             flushed = wake.now;
@@ -125,7 +150,7 @@ pub(crate) fn follow(
         Ok(Flow::WaitAtMost(FLUSH_EVERY))
     })?;
     // Whatever arrived while stopping.
-    drain(out, Instant::now())?;
+    let _ = drain(out, Instant::now())?;
     out.flush()?;
     if set_gone {
         tracing::info!(instance = instance.name(), "the set stopped; the tap ends");
@@ -200,7 +225,13 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
             set: about.map(|a| a.set),
         };
         let mut out = super::mcap::McapOut::new(file, &req.file, meta)?;
-        let followed = follow(&instance, &req.services, req.seconds, &mut out)?;
+        let followed = follow(
+            &instance,
+            &req.services,
+            req.seconds,
+            &mut out,
+            req.hold_lockstep,
+        )?;
         let records = out.samples();
         out.close()?;
         return Ok(RecordSummary {
@@ -225,7 +256,13 @@ pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSumma
         writer,
         file: &req.file,
     };
-    let followed = follow(&instance, &req.services, req.seconds, &mut out)?;
+    let followed = follow(
+        &instance,
+        &req.services,
+        req.seconds,
+        &mut out,
+        req.hold_lockstep,
+    )?;
     Ok(RecordSummary {
         records: out.writer.records(),
         bytes: out.writer.bytes(),

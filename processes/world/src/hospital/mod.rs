@@ -1,0 +1,392 @@
+//! Hospitals drawn from a seed: on a given map and point map, the cabinets
+//! to visit and their order, closed doors, static obstacles (boxes and
+//! cylinders, on the paths too) and walking people. Every cabinet drawn stays
+//! reachable from the start area for a disk as wide as the narrowest passage
+//! the rules leave ([`PASSAGE_M`]); each obstacle either leaves such a passage
+//! beside it or is recorded as closing the ways it stands on.
+
+mod grid;
+
+use crate::geometry::{Segment, Vec2, polygon_distance, polygon_edges, rotate};
+use crate::scenario::Person;
+use crate::{Map, PointMap};
+use grid::Grid;
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// The narrowest passage that counts as a way past an obstacle, m.
+pub const PASSAGE_M: f64 = 0.6;
+/// Obstacles keep this far from the point map's points (PICO's waypoints).
+const POINT_CLEARANCE_M: f64 = 0.45;
+/// ... from a doorway of the map (an obstacle there is a closed door).
+const DOOR_CLEARANCE_M: f64 = 0.4;
+/// ... from the start area.
+const START_CLEARANCE_M: f64 = 0.3;
+/// ... from a walking person's path (so that nobody walks through a box).
+const PERSON_CLEARANCE_M: f64 = 0.5;
+/// ... from each other.
+const OBSTACLE_GAP_M: f64 = 0.1;
+/// A way is passable beside an obstacle when its ends connect within this
+/// band either side of it.
+const BAND_M: f64 = 1.2;
+/// Whole worlds drawn for a seed before giving up.
+const MAX_ATTEMPTS: u32 = 500;
+/// Places tried for one obstacle in one world.
+const MAX_PLACEMENTS: u32 = 200;
+
+/// The ranges a generated hospital is drawn from (`[generate]` of a
+/// hospital scenario; counts are inclusive).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HospitalSpec {
+    /// How many static obstacles.
+    #[serde(default = "default_obstacles")]
+    pub obstacles: [u32; 2],
+    /// Obstacle size range: a box's sides, a cylinder's diameter, m.
+    #[serde(default = "default_obstacle_size")]
+    pub obstacle_size: [f64; 2],
+    /// How many of the map's doors are closed.
+    #[serde(default = "default_closed_doors")]
+    pub closed_doors: [u32; 2],
+    /// How many people walk.
+    #[serde(default = "default_people")]
+    pub people: [u32; 2],
+    /// How many cabinets to visit (each once, in a drawn order).
+    #[serde(default = "default_cabinets")]
+    pub cabinets: [u32; 2],
+}
+
+fn default_obstacles() -> [u32; 2] {
+    [1, 4]
+}
+fn default_obstacle_size() -> [f64; 2] {
+    [0.2, 0.8]
+}
+fn default_closed_doors() -> [u32; 2] {
+    [0, 2]
+}
+fn default_people() -> [u32; 2] {
+    [0, 2]
+}
+fn default_cabinets() -> [u32; 2] {
+    [2, 4]
+}
+
+impl Default for HospitalSpec {
+    fn default() -> Self {
+        Self {
+            obstacles: default_obstacles(),
+            obstacle_size: default_obstacle_size(),
+            closed_doors: default_closed_doors(),
+            people: default_people(),
+            cabinets: default_cabinets(),
+        }
+    }
+}
+
+impl HospitalSpec {
+    /// `Ok` when every range is ordered and fits `map`; else which one and why.
+    pub fn validate(&self, map: &Map) -> Result<(), String> {
+        let counts = [
+            ("obstacles", self.obstacles, 0, 8),
+            ("closed_doors", self.closed_doors, 0, map.doors.len() as u32),
+            ("people", self.people, 0, 4),
+            ("cabinets", self.cabinets, 1, map.cabinets.len() as u32),
+        ];
+        for (name, [lo, hi], min, max) in counts {
+            if !(lo <= hi && lo >= min && hi <= max) {
+                return Err(format!(
+                    "`{name}` = [{lo}, {hi}]: expected an ordered range within [{min}, {max}] (for this map)"
+                ));
+            }
+        }
+        let [lo, hi] = self.obstacle_size;
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo >= 0.1 && hi <= 1.5) {
+            return Err(format!(
+                "`obstacle_size` = [{lo}, {hi}]: expected an ordered range within [0.1, 1.5] m"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The shape of a drawn obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// A rectangle, turned by any angle.
+    Box,
+    /// A circle (drawn as a 16-gon).
+    Cylinder,
+}
+
+/// One obstacle drawn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrawnObstacle {
+    /// Box or cylinder.
+    pub shape: Shape,
+    /// Its centre, m.
+    pub centre: [f64; 2],
+    /// A box's sides, or a cylinder's diameter twice, m.
+    pub size: [f64; 2],
+    /// Its outline.
+    pub polygon: Vec<[f64; 2]>,
+    /// The point-map paths `[a, b]` it closes: no passage of
+    /// [`PASSAGE_M`] beside it. Empty when it leaves one, or stands off
+    /// every path.
+    pub closes: Vec<[usize; 2]>,
+}
+
+/// One walking person drawn: up and down one path of the point map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DrawnPerson {
+    /// The two ends walked between, m.
+    pub path: [[f64; 2]; 2],
+    /// Walking speed.
+    pub speed_mps: f64,
+    /// The person's radius.
+    pub radius_m: f64,
+}
+
+/// What was drawn for a seed (the report's `drawn`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Drawn {
+    /// The cabinets to visit, in order.
+    pub cabinets: Vec<u32>,
+    /// Indices of the map's doors that are closed.
+    pub closed_doors: Vec<usize>,
+    /// The static obstacles.
+    pub obstacles: Vec<DrawnObstacle>,
+    /// The walking people.
+    pub people: Vec<DrawnPerson>,
+}
+
+impl Drawn {
+    /// The people as the simulator walks them.
+    pub fn persons(&self) -> Vec<Person> {
+        self.people
+            .iter()
+            .map(|p| Person {
+                radius_m: p.radius_m,
+                speed_mps: p.speed_mps,
+                path: p.path.iter().map(|&[x, y]| Vec2::new(x, y)).collect(),
+            })
+            .collect()
+    }
+}
+
+fn v(p: Vec2) -> [f64; 2] {
+    [p.x, p.y]
+}
+
+fn count(rng: &mut impl Rng, [lo, hi]: [u32; 2]) -> usize {
+    rng.gen_range(lo..=hi) as usize
+}
+
+/// The point map's paths, once each.
+fn paths(pm: &PointMap) -> Vec<(usize, usize)> {
+    let n = pm.points.len();
+    (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .filter(|&(a, b)| pm.weights[a][b] > 0.0)
+        .collect()
+}
+
+/// The map's fixed solids: walls and cabinet sides.
+fn fixed_solids(map: &Map) -> Vec<Segment> {
+    map.walls
+        .iter()
+        .copied()
+        .chain(map.cabinets.iter().flat_map(|c| c.sides))
+        .collect()
+}
+
+/// Draws the hospital of `seed` on `map` and `pm`, with PICO starting in
+/// `start_area`; an error says why no world could be drawn.
+pub fn generate(
+    spec: &HospitalSpec,
+    map: &Map,
+    pm: &PointMap,
+    start_area: &[Vec2],
+    seed: u64,
+) -> Result<Drawn, String> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x0405_9174);
+    let (lo, hi) = map.bounds();
+    let base = Grid::new(lo, hi, &fixed_solids(map));
+    let start_cells = base.cells_in(start_area);
+    if start_cells.is_empty() {
+        return Err("the start area is empty".into());
+    }
+    // Where an obstacle may stand at all: inside the building, doors open
+    // (cells more than half a cell from a wall, so no wall is stepped over).
+    let inside = base.reach(start_cells.iter().copied(), 0.04, |_| true);
+    for _ in 0..MAX_ATTEMPTS {
+        if let Some(d) = attempt(spec, map, pm, start_area, &base, &inside, &mut rng) {
+            return Ok(d);
+        }
+    }
+    Err(format!(
+        "no world with every cabinet reachable after {MAX_ATTEMPTS} draws: narrow the ranges"
+    ))
+}
+
+fn attempt(
+    spec: &HospitalSpec,
+    map: &Map,
+    pm: &PointMap,
+    start_area: &[Vec2],
+    base: &Grid,
+    inside: &[bool],
+    rng: &mut rand_pcg::Pcg64,
+) -> Option<Drawn> {
+    let mut cabinets: Vec<u32> = (0..map.cabinets.len() as u32).collect();
+    cabinets.shuffle(rng);
+    cabinets.truncate(count(rng, spec.cabinets));
+
+    let mut doors: Vec<usize> = (0..map.doors.len()).collect();
+    doors.shuffle(rng);
+    doors.truncate(count(rng, spec.closed_doors));
+    doors.sort_unstable();
+    let closed: Vec<Segment> = doors.iter().map(|&d| map.doors[d]).collect();
+
+    let start_edges: Vec<Segment> = polygon_edges(start_area).collect();
+    let near_start = |s: &Segment, r: f64| {
+        crate::geometry::point_in_polygon(s.a, start_area)
+            || start_edges.iter().any(|e| e.distance_to(s) < r)
+    };
+    // People walk paths between two plain points, through no closed door.
+    let mut walkable: Vec<Segment> = paths(pm)
+        .into_iter()
+        .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
+        .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
+        .filter(|s| s.length() >= 1.0 && !near_start(s, 0.6))
+        .filter(|s| closed.iter().all(|d| !d.intersects(s)))
+        .collect();
+    walkable.shuffle(rng);
+    walkable.truncate(count(rng, spec.people));
+    let people: Vec<DrawnPerson> = walkable
+        .iter()
+        .map(|s| DrawnPerson {
+            path: [v(s.a), v(s.b)],
+            speed_mps: rng.gen_range(0.2..=0.4),
+            radius_m: 0.2,
+        })
+        .collect();
+
+    let solids = fixed_solids(map);
+    let mut polygons: Vec<(Shape, Vec2, [f64; 2], Vec<Vec2>)> = Vec::new();
+    for _ in 0..count(rng, spec.obstacles) {
+        let placed = (0..MAX_PLACEMENTS).find_map(|_| {
+            let o = draw_obstacle(spec, map, rng);
+            let ok = o.3.iter().all(|&p| base.cell(p).is_some_and(|i| inside[i]))
+                && solids.iter().all(|w| polygon_distance(&o.3, w) > 0.02)
+                && pm
+                    .points
+                    .iter()
+                    .all(|&p| polygon_distance(&o.3, &Segment::new(p, p)) >= POINT_CLEARANCE_M)
+                && map
+                    .doors
+                    .iter()
+                    .all(|d| polygon_distance(&o.3, d) >= DOOR_CLEARANCE_M)
+                && !start_edges
+                    .iter()
+                    .any(|e| polygon_distance(&o.3, e) < START_CLEARANCE_M)
+                && !crate::geometry::point_in_polygon(o.1, start_area)
+                && walkable
+                    .iter()
+                    .all(|s| polygon_distance(&o.3, s) >= PERSON_CLEARANCE_M)
+                && polygons.iter().all(|(_, _, _, q)| {
+                    polygon_edges(q).all(|e| polygon_distance(&o.3, &e) >= OBSTACLE_GAP_M)
+                });
+            ok.then_some(o)
+        });
+        polygons.push(placed?);
+    }
+
+    // Everything that stands, and whether each cabinet can still be reached.
+    let mut grid = base.clone();
+    for d in &closed {
+        grid.add_segment(d, PASSAGE_M);
+    }
+    for (.., poly) in &polygons {
+        grid.add_polygon(poly, PASSAGE_M);
+    }
+    let radius = PASSAGE_M / 2.0 - 0.025;
+    let reached = grid.reach(grid.cells_in(start_area), radius, |_| true);
+    for &c in &cabinets {
+        let point = pm.points[pm.cabinet_point(c)?];
+        if !grid.cells_around(point, 0.45).iter().any(|&i| reached[i]) {
+            return None;
+        }
+    }
+
+    let ways = paths(pm);
+    let obstacles = polygons
+        .iter()
+        .map(|(shape, centre, size, poly)| {
+            let closes = ways
+                .iter()
+                .filter(|&&(a, b)| {
+                    let s = Segment::new(pm.points[a], pm.points[b]);
+                    polygon_distance(poly, &s) < PASSAGE_M / 2.0 && !passable(&grid, &s, radius)
+                })
+                .map(|&(a, b)| [a, b])
+                .collect();
+            DrawnObstacle {
+                shape: *shape,
+                centre: v(*centre),
+                size: *size,
+                polygon: poly.iter().map(|&p| v(p)).collect(),
+                closes,
+            }
+        })
+        .collect();
+    Some(Drawn {
+        cabinets,
+        closed_doors: doors,
+        obstacles,
+        people,
+    })
+}
+
+/// Whether a disk of `radius` gets from one end of `s` to the other within
+/// [`BAND_M`] of it.
+fn passable(grid: &Grid, s: &Segment, radius: f64) -> bool {
+    let from = grid.cells_around(s.a, 0.3);
+    let reached = grid.reach(from, radius, |p| s.distance(p) <= BAND_M);
+    grid.cells_around(s.b, 0.3).iter().any(|&i| reached[i])
+}
+
+/// A box or a cylinder of the spec's sizes somewhere in the map's bounds.
+fn draw_obstacle(
+    spec: &HospitalSpec,
+    map: &Map,
+    rng: &mut rand_pcg::Pcg64,
+) -> (Shape, Vec2, [f64; 2], Vec<Vec2>) {
+    let (lo, hi) = map.bounds();
+    let centre = Vec2::new(rng.gen_range(lo.x..hi.x), rng.gen_range(lo.y..hi.y));
+    let [a, b] = spec.obstacle_size;
+    let size = |rng: &mut rand_pcg::Pcg64| if b > a { rng.gen_range(a..=b) } else { a };
+    if rng.gen_bool(0.5) {
+        let (w, l) = (size(rng), size(rng));
+        let turn = rng.gen_range(0.0..std::f64::consts::PI);
+        let poly = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .iter()
+            .map(|&(sx, sy)| centre + rotate(Vec2::new(sx * w / 2.0, sy * l / 2.0), turn))
+            .collect();
+        (Shape::Box, centre, [w, l], poly)
+    } else {
+        let d = size(rng);
+        let poly = (0..16)
+            .map(|k| {
+                let t = k as f64 * std::f64::consts::TAU / 16.0;
+                centre + Vec2::new(t.cos(), t.sin()) * (d / 2.0)
+            })
+            .collect();
+        (Shape::Cylinder, centre, [d, d], poly)
+    }
+}
+
+#[cfg(test)]
+mod tests;
