@@ -8,6 +8,7 @@
 pub mod escape;
 pub mod files;
 pub mod geometry;
+pub mod grid;
 pub mod hospital;
 pub mod map;
 pub mod noise;

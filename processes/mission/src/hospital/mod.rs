@@ -126,6 +126,11 @@ pub struct HospitalMission {
     detoured: Vec<[u32; 2]>,
 }
 
+/// How many times one leg is gone round before it is reported blocked (each
+/// way round is planned on what the laser sees then, so a second one knows
+/// what the first found behind the obstruction).
+const DETOURS_PER_LEG: usize = 3;
+
 /// What blocks a leg, as a detour and the closed-door check see it.
 struct Obstruction {
     /// PICO's pose.
@@ -653,12 +658,13 @@ impl HospitalMission {
                 .unwrap_or(id);
             let pair = [from as u32, id as u32];
             let seen = self.obstruction(pose, scan, goal);
+            let tries = self.detoured.iter().filter(|p| **p == pair).count();
             if self.resume == State::Drive
-                && !self.detoured.contains(&pair)
+                && tries < DETOURS_PER_LEG
                 && let Some(target) = seen.as_ref().and_then(|o| self.plan_detour(o, goal))
             {
                 self.detoured.push(pair);
-                self.detour = target.to_vec();
+                self.detour = target.clone();
                 self.start_leg(now);
                 let side = if seen
                     .as_ref()
@@ -762,11 +768,10 @@ impl HospitalMission {
     /// A way round an obstruction on the way to `goal` ([`detour::plan`]):
     /// clear of every point the laser sees and every wall and cabinet by the
     /// blocked-way half width plus 5 cm.
-    fn plan_detour(&self, o: &Obstruction, goal: Vec2) -> Option<[Vec2; 2]> {
+    fn plan_detour(&self, o: &Obstruction, goal: Vec2) -> Option<Vec<Vec2>> {
         detour::plan(
             o.frame.p,
             goal,
-            o.along,
             &o.seen,
             &self.walls,
             f64::from(self.cfg.blocked_half_width_m) + 0.05,

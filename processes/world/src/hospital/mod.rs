@@ -5,12 +5,10 @@
 //! the rules leave ([`PASSAGE_M`]); each obstacle either leaves such a passage
 //! beside it or is recorded as closing the ways it stands on.
 
-mod grid;
-
 use crate::geometry::{Segment, Vec2, polygon_distance, polygon_edges, rotate};
+use crate::grid::Grid;
 use crate::scenario::Person;
 use crate::{Map, PointMap};
-use grid::Grid;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};

@@ -1,9 +1,12 @@
-//! A clearance grid over a map: which places a disk of a given radius can
-//! stand on and reach, for checking that a drawn hospital leaves every
-//! cabinet reachable and for telling which ways an obstacle closes.
+//! A clearance grid: for every 5 cm cell, the distance to the nearest thing
+//! that stands there (walls, polygons, points seen by the laser), and which
+//! cells a disk of a given radius reaches or how it gets from one place to
+//! another. The hospital generator checks reachability with it; the mission
+//! plans its way round an obstacle on it.
 
 use crate::geometry::{Segment, Vec2, point_in_polygon, polygon_edges};
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
 
 /// Grid cells are this many metres square.
 const CELL_M: f64 = 0.05;
@@ -95,8 +98,90 @@ impl Grid {
         }
     }
 
+    /// Lowers the clearance of cells within `reach` of the point `p`.
+    pub fn add_point(&mut self, p: Vec2, reach: f64) {
+        let cells: Vec<usize> = self.cells_near(p, p, reach).collect();
+        for i in cells {
+            let d = p.metric_distance(&self.centre(i));
+            if d < self.clearance[i] {
+                self.clearance[i] = d;
+            }
+        }
+    }
+
+    /// Whether a disk of `radius` moves along the straight line `a`–`b`
+    /// (sampled every half cell) without coming closer to anything.
+    pub fn clear_line(&self, a: Vec2, b: Vec2, radius: f64) -> bool {
+        let n = (a.metric_distance(&b) / (CELL_M / 2.0)).ceil().max(1.0) as usize;
+        (0..=n).all(|k| self.clearance_at(a + (b - a) * (k as f64 / n as f64)) >= radius)
+    }
+
+    /// The shortest way (8-connected cells, A*) a disk of `radius` takes
+    /// from `from` to `to`, as cell centres from the first to the last;
+    /// cells within `own` of `from` count as free (the robot's own place).
+    /// `None` when there is none.
+    pub fn path(&self, from: Vec2, to: Vec2, radius: f64, own: f64) -> Option<Vec<Vec2>> {
+        let (start, goal) = (self.cell(from)?, self.cell(to)?);
+        let free =
+            |i: usize| self.clearance[i] >= radius || self.centre(i).metric_distance(&from) <= own;
+        if !free(goal) {
+            return None;
+        }
+        // Costs in millimetres, so that the heap orders integers.
+        let h = |i: usize| (self.centre(i).metric_distance(&to) * 1000.0) as u64;
+        let mut cost = vec![u64::MAX; self.clearance.len()];
+        let mut came = vec![usize::MAX; self.clearance.len()];
+        let mut open = BinaryHeap::new();
+        cost[start] = 0;
+        open.push(Reverse((h(start), start)));
+        let (straight, diagonal) = ((CELL_M * 1000.0) as u64, (CELL_M * 1414.2) as u64);
+        while let Some(Reverse((_, i))) = open.pop() {
+            if i == goal {
+                let mut way = vec![self.centre(i)];
+                let mut at = i;
+                while came[at] != usize::MAX {
+                    at = came[at];
+                    way.push(self.centre(at));
+                }
+                way.reverse();
+                return Some(way);
+            }
+            let (x, y) = ((i % self.nx) as i64, (i / self.nx) as i64);
+            for (dx, dy) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ] {
+                let (nx, ny) = (x + dx, y + dy);
+                if nx < 0 || ny < 0 || nx >= self.nx as i64 || ny >= self.ny as i64 {
+                    continue;
+                }
+                let j = ny as usize * self.nx + nx as usize;
+                if !free(j) {
+                    continue;
+                }
+                let step = if dx != 0 && dy != 0 {
+                    diagonal
+                } else {
+                    straight
+                };
+                let c = cost[i] + step;
+                if c < cost[j] {
+                    cost[j] = c;
+                    came[j] = i;
+                    open.push(Reverse((c + h(j), j)));
+                }
+            }
+        }
+        None
+    }
+
     /// The clearance at `p` (0 outside the grid).
-    #[cfg(test)]
     pub fn clearance_at(&self, p: Vec2) -> f64 {
         self.cell(p).map_or(0.0, |i| self.clearance[i])
     }
