@@ -191,3 +191,49 @@ fn a_lockstep_hospital_run_is_repeatable() {
             .join("\n")
     );
 }
+
+#[test]
+fn a_box_that_wakes_moves_only_once_pico_comes_within_its_radius() {
+    let dir = std::env::temp_dir().join(format!("pico-mover-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("trace.jsonl");
+    let run = run_scenario(
+        "hospital-mover.toml",
+        &["--seed", "1", "--trace", trace.to_str().unwrap()],
+    );
+    assert_success(&run, "hospital-mover seed 1");
+    // The scenario's box: at (4.4, 6.15) until PICO's centre is within
+    // 1.5 m of it, then down its path to (4.4, 4.95).
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let at = |t: &serde_json::Value, k: usize| t["movers"][0][k].as_f64().unwrap();
+    let pico = |t: &serde_json::Value| (t["x_m"].as_f64().unwrap(), t["y_m"].as_f64().unwrap());
+    let near = lines
+        .iter()
+        .position(|t| {
+            let (x, y) = pico(t);
+            (x - 4.4).hypot(y - 6.15) <= 1.5
+        })
+        .expect("PICO came near the box");
+    assert!(near > 0);
+    for t in &lines[..near] {
+        assert_eq!(
+            (at(t, 0), at(t, 1)),
+            (4.4, 6.15),
+            "still before PICO came near"
+        );
+    }
+    assert!(
+        at(&lines[near + 2], 1) < 6.15,
+        "it moved once PICO came near"
+    );
+    let last = lines.last().unwrap();
+    assert!(
+        (at(last, 1) - 4.95).abs() < 1e-6,
+        "it stays at its path's end"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -126,6 +126,7 @@ impl Outputs {
         if let Some((path, w)) = &mut self.trace {
             let p = sim.pose();
             let people = sim.people();
+            let movers = sim.movers();
             let line = TraceLine {
                 tick: sim.tick(),
                 t_s: sim.tick() as f64 * sim.dt(),
@@ -133,6 +134,7 @@ impl Outputs {
                 y_m: p.p.y,
                 yaw_rad: p.yaw,
                 people: &people,
+                movers: &movers,
             };
             serde_json::to_writer(&mut *w, &line)
                 .map_err(std::io::Error::from)

@@ -10,6 +10,7 @@
 pub mod base;
 pub mod io;
 pub mod lidar;
+pub mod mover;
 pub mod referee;
 pub mod report;
 pub mod world;
@@ -144,8 +145,12 @@ impl Sim {
     /// uniform range noise, no-return beams near 0, dust close to the sensor.
     pub fn scan(&mut self, out: &mut RawScan) {
         let circles = self.world.circles();
-        self.lidar
-            .cast(self.pose, &self.world.solids, &circles, &mut self.ranges);
+        self.lidar.cast(
+            self.pose,
+            &self.world.segments(),
+            &circles,
+            &mut self.ranges,
+        );
         let n: NoiseModel = self.scenario.noise;
         *out = RawScan::new(self.header());
         out.count = BEAMS as u32;
@@ -198,12 +203,26 @@ impl Sim {
             wz_radps: v.wz as f32,
             ..Default::default()
         };
-        for (i, w) in self.world.walkers.iter().take(MAX_PEOPLE).enumerate() {
-            let p = w.position();
+        // The movers count as people here (the contract has no movers).
+        let walkers = self.world.walkers.iter().map(|w| w.position());
+        let movers = self.world.movers.iter().map(|m| m.pose().p);
+        for (i, p) in walkers.chain(movers).take(MAX_PEOPLE).enumerate() {
             t.people[i] = [p.x as f32, p.y as f32];
             t.people_count = i as u32 + 1;
         }
         t
+    }
+
+    /// The movers' poses `[x, y, yaw]`, for the trace.
+    pub fn movers(&self) -> Vec<[f64; 3]> {
+        self.world
+            .movers
+            .iter()
+            .map(|m| {
+                let p = m.pose();
+                [p.p.x, p.p.y, p.yaw]
+            })
+            .collect()
     }
 
     /// People's positions, for the trace.
@@ -250,6 +269,7 @@ impl Sim {
         self.base.commit(v, self.dt, &mut self.odom_rng);
         self.pose = after;
         self.world.step_walkers(self.dt, &footprint(after));
+        self.world.step_movers(self.dt, &footprint(after));
         self.tick += 1;
         self.trajectory.push(after);
         let t_s = self.tick as f64 * self.dt;

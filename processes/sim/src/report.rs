@@ -78,6 +78,9 @@ pub struct TraceLine<'a> {
     pub yaw_rad: f64,
     /// People's positions.
     pub people: &'a [[f64; 2]],
+    /// The movers' poses `[x, y, yaw]` (the key only when the scenario has movers).
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub movers: &'a [[f64; 3]],
 }
 
 /// Draws the run: map, doors, obstacles, people's paths, start area, finish
@@ -165,6 +168,24 @@ pub fn svg(
     }
     for o in &world.obstacles {
         poly(&mut s, o, r##"fill="#999" stroke="#555""##);
+    }
+    for m in &world.movers {
+        let mut pts = m.path().to_vec();
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#8e44ad" stroke-dasharray="5 3"/>"##,
+            points(&mut pts.drain(..))
+        );
+        poly(
+            &mut s,
+            &m.start_rect().corners(),
+            r##"fill="#d7bde2" stroke="#8e44ad" stroke-dasharray="3 2""##,
+        );
+        poly(
+            &mut s,
+            &m.rect().corners(),
+            r##"fill="#af7ac5" stroke="#6c3483""##,
+        );
     }
     for wk in &world.walkers {
         let mut pts = wk.path.clone();

@@ -1,5 +1,7 @@
-//! What is solid in the simulated world, and the people walking in it.
+//! What is solid in the simulated world, the people walking in it and the
+//! boxes that wake.
 
+use crate::mover::Mover;
 use pico_world::geometry::{Rect, Segment, Vec2, point_in_polygon};
 use pico_world::scenario::{Start, Yaw};
 use pico_world::{Pose2, Scenario, footprint};
@@ -56,6 +58,8 @@ pub struct SimWorld {
     pub obstacles: Vec<Vec<Vec2>>,
     /// The walkers.
     pub walkers: Vec<Walker>,
+    /// The boxes that wake.
+    pub movers: Vec<Mover>,
 }
 
 /// How far a walker keeps from PICO's footprint before it stops and waits.
@@ -121,6 +125,7 @@ impl SimWorld {
             solids,
             obstacles,
             walkers,
+            movers: scenario.movers.iter().map(Mover::new).collect(),
         }
     }
 
@@ -139,11 +144,31 @@ impl SimWorld {
                 .walkers
                 .iter()
                 .any(|w| rect.touches_circle(w.position(), w.radius_m))
+            || self.movers.iter().any(|m| m.touches(rect))
+    }
+
+    /// What the laser sees as segments: the solids, and the movers where
+    /// they are now.
+    pub fn segments(&self) -> std::borrow::Cow<'_, [Segment]> {
+        if self.movers.is_empty() {
+            std::borrow::Cow::Borrowed(&self.solids)
+        } else {
+            let mut all = self.solids.clone();
+            all.extend(self.movers.iter().flat_map(Mover::sides));
+            std::borrow::Cow::Owned(all)
+        }
+    }
+
+    /// Moves the movers on by `dt` (waking those PICO has come near).
+    pub fn step_movers(&mut self, dt: f64, robot: &Rect) {
+        for m in &mut self.movers {
+            m.step(dt, robot);
+        }
     }
 
     /// Moves the walkers on by `dt`; one who would come closer than the
-    /// clearance to PICO stops and waits instead of walking through the
-    /// robot, and turns back when PICO has not made way within
+    /// clearance to PICO (and closer than it is) stops and waits instead of
+    /// walking through the robot, and turns back when PICO has not made way within
     /// [`WALKER_PATIENCE_S`] (as a person in a doorway would).
     pub fn step_walkers(&mut self, dt: f64, robot: &Rect) {
         for w in &mut self.walkers {
@@ -151,7 +176,11 @@ impl SimWorld {
                 continue;
             }
             let next = w.s + w.dir * w.speed_mps * dt;
-            if robot.touches_circle(w.at(next), w.radius_m + WALKER_CLEARANCE_M) {
+            // A step that keeps clear, or takes the walker away from PICO, is
+            // taken.
+            let keep = w.radius_m + WALKER_CLEARANCE_M;
+            let (now_d, next_d) = (robot.distance(w.position()), robot.distance(w.at(next)));
+            if next_d < keep && next_d < now_d {
                 w.held_s += dt;
                 if w.held_s > WALKER_PATIENCE_S {
                     w.dir = -w.dir;
@@ -238,6 +267,7 @@ mod tests {
             solids: Vec::new(),
             obstacles: Vec::new(),
             walkers: vec![walker(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0))],
+            movers: Vec::new(),
         };
         // PICO stands across the walker's path, 1.5 m ahead.
         let robot = footprint(Pose2::new(1.5, 0.0, 0.0));

@@ -19,6 +19,12 @@ pub const PASSAGE_M: f64 = 0.6;
 const POINT_CLEARANCE_M: f64 = 0.45;
 /// ... from a doorway of the map (an obstacle there is a closed door).
 const DOOR_CLEARANCE_M: f64 = 0.4;
+/// ... from a cabinet's approach: the strip its front sweeps
+/// [`APPROACH_DEPTH_M`] straight out (PICO comes in on its axis, and a box
+/// beside a cabinet looks like a corner to the localiser).
+const APPROACH_CLEARANCE_M: f64 = 0.3;
+/// How far out from a cabinet's front its approach reaches.
+const APPROACH_DEPTH_M: f64 = 1.0;
 /// ... from the start area.
 const START_CLEARANCE_M: f64 = 0.3;
 /// ... from a walking person's path (so that nobody walks through a box).
@@ -253,13 +259,15 @@ fn attempt(
         crate::geometry::point_in_polygon(s.a, start_area)
             || start_edges.iter().any(|e| e.distance_to(s) < r)
     };
-    // People walk paths between two plain points, through no closed door.
+    // People walk paths between two plain points, in a room or a hallway:
+    // not through a doorway (one pacing through a doorway for ever is a door
+    // that never opens).
     let mut walkable: Vec<Segment> = paths(pm)
         .into_iter()
         .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
         .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
         .filter(|s| s.length() >= 1.0 && !near_start(s, 0.6))
-        .filter(|s| closed.iter().all(|d| !d.intersects(s)))
+        .filter(|s| map.doors.iter().all(|d| d.distance_to(s) > 0.5))
         .collect();
     walkable.shuffle(rng);
     walkable.truncate(count(rng, spec.people));
@@ -273,6 +281,14 @@ fn attempt(
         .collect();
 
     let solids = fixed_solids(map);
+    let approaches: Vec<Vec<Vec2>> = map
+        .cabinets
+        .iter()
+        .map(|c| {
+            let (f, n) = (c.front(), c.outward() * APPROACH_DEPTH_M);
+            vec![f.a, f.b, f.b + n, f.a + n]
+        })
+        .collect();
     let mut polygons: Vec<(Shape, Vec2, [f64; 2], Vec<Vec2>)> = Vec::new();
     for _ in 0..count(rng, spec.obstacles) {
         let placed = (0..MAX_PLACEMENTS).find_map(|_| {
@@ -291,6 +307,11 @@ fn attempt(
                     .iter()
                     .any(|e| polygon_distance(&o.3, e) < START_CLEARANCE_M)
                 && !crate::geometry::point_in_polygon(o.1, start_area)
+                && approaches.iter().all(|a| {
+                    !crate::geometry::point_in_polygon(o.1, a)
+                        && polygon_edges(a)
+                            .all(|e| polygon_distance(&o.3, &e) >= APPROACH_CLEARANCE_M)
+                })
                 && walkable
                     .iter()
                     .all(|s| polygon_distance(&o.3, s) >= PERSON_CLEARANCE_M)

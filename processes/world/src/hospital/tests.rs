@@ -49,6 +49,15 @@ fn drawn_hospitals_keep_to_the_ranges_and_clear_of_walls_doors_start_and_points(
             for &p in &pm.points {
                 assert!(!point_in_polygon(p, &poly), "seed {seed}: on a point");
             }
+            for c in &map.cabinets {
+                // The middle of the approach, 0.5 m out from the front.
+                let f = c.front();
+                let out = Segment::new(f.a + c.outward() * 0.5, f.b + c.outward() * 0.5);
+                assert!(
+                    polygon_distance(&poly, &out) >= 0.3,
+                    "seed {seed}: in an approach"
+                );
+            }
             assert!(map.encloses(Vec2::new(o.centre[0], o.centre[1])));
         }
     }

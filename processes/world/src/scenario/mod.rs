@@ -4,9 +4,13 @@
 //! Paths inside a scenario are relative to the scenario file. Every key is
 //! documented in `config/README.md`.
 
-use crate::geometry::{Segment, Vec2, finite_vec};
+mod checks;
+
+use crate::geometry::{Segment, Vec2};
 use crate::hospital::{Drawn, HospitalSpec};
 use crate::{Map, NoiseModel, PointMap, WorldError, escape};
+pub(crate) use checks::in_range;
+use checks::{check_name, finite, noise, points, simple_polygon};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -61,6 +65,17 @@ struct RawPerson {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct RawMover {
+    size: [f64; 2],
+    speed_mps: f64,
+    trigger_radius_m: f64,
+    #[serde(default)]
+    repeat: bool,
+    path: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawFinish {
     segment: [[f64; 2]; 2],
 }
@@ -85,6 +100,8 @@ struct RawScenario {
     obstacles: Vec<RawObstacle>,
     #[serde(default)]
     people: Vec<RawPerson>,
+    #[serde(default)]
+    movers: Vec<RawMover>,
     finish: Option<RawFinish>,
     noise: Option<toml::Table>,
 }
@@ -141,6 +158,25 @@ pub struct Person {
     pub path: Vec<Vec2>,
 }
 
+/// A box that stands still until PICO comes within its trigger radius, then
+/// moves along its path once, or back and forth (the EMC simulator's moving
+/// objects).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mover {
+    /// Its length, along the way it moves, m.
+    pub length_m: f64,
+    /// Its width, m.
+    pub width_m: f64,
+    /// Its speed once woken.
+    pub speed_mps: f64,
+    /// PICO's centre this near the box's centre wakes it.
+    pub trigger_radius_m: f64,
+    /// Back and forth for ever, rather than once.
+    pub repeat: bool,
+    /// The way it moves, from where it stands.
+    pub path: Vec<Vec2>,
+}
+
 /// A validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -170,6 +206,8 @@ pub struct Scenario {
     pub obstacles: Vec<Obstacle>,
     /// Walking people.
     pub people: Vec<Person>,
+    /// Boxes that wake when PICO comes near.
+    pub movers: Vec<Mover>,
     /// The finish line (escape).
     pub finish: Option<Segment>,
     /// Noise.
@@ -177,114 +215,6 @@ pub struct Scenario {
     /// What `[generate]` drew for a hospital (its cabinets, closed doors,
     /// obstacles and people are the ones above).
     pub drawn: Option<Drawn>,
-}
-
-fn points(path: &Path, field: &str, raw: &[[f64; 2]], min: usize) -> Result<Vec<Vec2>, WorldError> {
-    if raw.len() < min {
-        return Err(WorldError::invalid(
-            path,
-            field,
-            format!("expected at least {min} points [x, y], found {}", raw.len()),
-        ));
-    }
-    raw.iter()
-        .enumerate()
-        .map(|(i, [x, y])| {
-            let v = Vec2::new(*x, *y);
-            if finite_vec(v) {
-                Ok(v)
-            } else {
-                Err(WorldError::invalid(
-                    path,
-                    &format!("{field}[{i}]"),
-                    "expected finite numbers",
-                ))
-            }
-        })
-        .collect()
-}
-
-/// `v` when it lies in `lo..=hi` (a finite number), else an error naming
-/// `field` and the range.
-pub(crate) fn in_range(
-    path: &Path,
-    field: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    unit: &str,
-) -> Result<f64, WorldError> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(WorldError::invalid(
-            path,
-            field,
-            format!("expected {lo} to {hi}{unit}, found {v}"),
-        ))
-    }
-}
-
-/// The longest scenario name (it names the output folder).
-const MAX_NAME_LEN: usize = 64;
-
-/// A name that is safe in a folder name and on a terminal: letters, digits,
-/// `-`, `_` and `.`, not starting with `.`.
-fn check_name(path: &Path, name: &str) -> Result<(), WorldError> {
-    let ok = !name.is_empty()
-        && name.chars().count() <= MAX_NAME_LEN
-        && !name.starts_with('.')
-        && name
-            .chars()
-            .all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '.'));
-    if ok {
-        Ok(())
-    } else {
-        Err(WorldError::invalid(
-            path,
-            "name",
-            format!(
-                "{}: expected 1 to {MAX_NAME_LEN} letters, digits, `-`, `_` or `.` (it names the output folder)",
-                name.escape_debug()
-            ),
-        ))
-    }
-}
-
-/// Refuses a polygon whose edges cross each other.
-fn simple_polygon(path: &Path, field: &str, polygon: &[Vec2]) -> Result<(), WorldError> {
-    let n = polygon.len();
-    let edge = |i: usize| Segment::new(polygon[i], polygon[(i + 1) % n]);
-    for i in 0..n {
-        for j in i + 1..n {
-            // Neighbouring edges share a vertex; only the others may not meet.
-            if j == i + 1 || (i == 0 && j == n - 1) {
-                continue;
-            }
-            if edge(i).intersects(&edge(j)) {
-                return Err(WorldError::invalid(
-                    path,
-                    field,
-                    format!(
-                        "edges {i} and {j} cross: expected a polygon that does not cross itself"
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-fn finite(path: &Path, field: &str, v: f64, what: &str, ok: bool) -> Result<f64, WorldError> {
-    if v.is_finite() && ok {
-        Ok(v)
-    } else {
-        Err(WorldError::invalid(
-            path,
-            field,
-            format!("expected {what}, found {v}"),
-        ))
-    }
 }
 
 impl Scenario {
@@ -536,6 +466,58 @@ impl Scenario {
             });
         }
 
+        let mut movers = Vec::new();
+        for (i, m) in raw.movers.iter().enumerate() {
+            let field = format!("movers[{i}]");
+            let size = |k: usize| {
+                in_range(
+                    path,
+                    &format!("{field}.size[{k}]"),
+                    m.size[k],
+                    0.1,
+                    3.0,
+                    " m",
+                )
+            };
+            let (length_m, width_m) = (size(0)?, size(1)?);
+            let speed_mps = in_range(
+                path,
+                &format!("{field}.speed_mps"),
+                m.speed_mps,
+                0.01,
+                2.0,
+                " m/s",
+            )?;
+            let trigger_radius_m = in_range(
+                path,
+                &format!("{field}.trigger_radius_m"),
+                m.trigger_radius_m,
+                0.0,
+                20.0,
+                " m",
+            )?;
+            let way = points(path, &format!("{field}.path"), &m.path, 2)?;
+            map.check_inside(&format!("{field}.path"), &way)
+                .map_err(|e| WorldError::invalid(path, &format!("{field}.path"), e))?;
+            let length: f64 = way.windows(2).map(|w| w[0].metric_distance(&w[1])).sum();
+            in_range(
+                path,
+                &format!("{field}.path"),
+                length,
+                0.1,
+                1000.0,
+                " m long",
+            )?;
+            movers.push(Mover {
+                length_m,
+                width_m,
+                speed_mps,
+                trigger_radius_m,
+                repeat: m.repeat,
+                path: way,
+            });
+        }
+
         let finish = match (raw.finish, &generated) {
             (Some(f), _) => {
                 let s = points(path, "finish.segment", &f.segment, 2)?;
@@ -622,52 +604,10 @@ impl Scenario {
             closed_doors,
             obstacles,
             people,
+            movers,
             finish,
             noise,
             drawn,
         })
     }
-}
-
-/// The noise model: a profile (`real-pico` when omitted, or `clean`) with any
-/// of its values overridden.
-fn noise(path: &Path, table: Option<toml::Table>) -> Result<NoiseModel, WorldError> {
-    let Some(mut table) = table else {
-        return Ok(NoiseModel::REAL_PICO);
-    };
-    let base = match table.remove("profile") {
-        None => NoiseModel::REAL_PICO,
-        Some(toml::Value::String(s)) if s == "real-pico" => NoiseModel::REAL_PICO,
-        Some(toml::Value::String(s)) if s == "clean" => NoiseModel::CLEAN,
-        Some(other) => {
-            return Err(WorldError::invalid(
-                path,
-                "noise.profile",
-                format!("expected \"real-pico\" or \"clean\", found {other}"),
-            ));
-        }
-    };
-    let mut merged = toml::Table::try_from(base)
-        .map_err(|e| WorldError::invalid(path, "noise", e.to_string()))?;
-    for (k, v) in table {
-        if !merged.contains_key(&k) {
-            let known: Vec<_> = merged.keys().cloned().collect();
-            return Err(WorldError::invalid(
-                path,
-                &format!("noise.{k}"),
-                format!(
-                    "unknown key; expected `profile` or one of {}",
-                    known.join(", ")
-                ),
-            ));
-        }
-        merged.insert(k, v);
-    }
-    let model: NoiseModel = merged.try_into().map_err(|e: toml::de::Error| {
-        WorldError::invalid(path, "noise", e.to_string().trim_end().to_owned())
-    })?;
-    for ((name, v), (_, lo, hi)) in model.values().into_iter().zip(NoiseModel::RANGES) {
-        in_range(path, &format!("noise.{name}"), v, lo, hi, "")?;
-    }
-    Ok(model)
 }
