@@ -18,6 +18,10 @@ pub struct Cli {
     /// Overrides the scenario's seed.
     #[arg(long)]
     seed: Option<u64>,
+    /// Overrides the scenario's point map (what a generated hospital is
+    /// drawn on).
+    #[arg(long)]
+    pointmap: Option<PathBuf>,
     /// Overrides the scenario's cabinet order.
     #[arg(long, num_args = 1..)]
     cabinets: Option<Vec<u32>>,
@@ -49,6 +53,7 @@ impl Cli {
         SimOptions {
             scenario: self.scenario.clone(),
             seed: self.seed,
+            pointmap: self.pointmap.clone(),
             cabinets: self.cabinets.clone(),
             report: self.report.clone(),
             picture: self.picture.clone(),

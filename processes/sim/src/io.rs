@@ -18,6 +18,8 @@ pub struct SimOptions {
     pub scenario: PathBuf,
     /// Overrides the scenario's seed.
     pub seed: Option<u64>,
+    /// Overrides the scenario's point map.
+    pub pointmap: Option<PathBuf>,
     /// Overrides the scenario's cabinet order.
     pub cabinets: Option<Vec<u32>>,
     /// Where to write the report JSON.
@@ -188,7 +190,8 @@ impl Outputs {
 /// stopped; writes the report, picture and trace; returns the report.
 #[allow(clippy::too_many_lines)]
 pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
-    let scenario = Scenario::load(&opts.scenario, opts.seed)?;
+    let scenario =
+        Scenario::load_with_pointmap(&opts.scenario, opts.seed, opts.pointmap.as_deref())?;
     let mut sim = Sim::new(scenario, opts.cabinets.clone())?;
     let mut node = Node::new(args, topics::roles::SIM)?;
     let mut commands = node.subscribe(&topics::BASE_COMMAND)?;

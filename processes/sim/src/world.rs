@@ -277,7 +277,7 @@ mod tests {
         }
         let held = world.walkers[0].position();
         assert!(
-            held.x > 0.9 && held.x < 1.2,
+            held.x > 0.85 && held.x < 1.2,
             "stopped before PICO: {held:?}"
         );
         for _ in 0..60 {

@@ -61,6 +61,10 @@ pub enum Cmd {
         /// record` started before the base); replay it with `pico tap replay`.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
+        /// The point map to plan on, in place of the scenario's (e.g. one
+        /// `pico pointmap` built).
+        #[arg(long, value_name = "FILE")]
+        pointmap: Option<PathBuf>,
         /// Check every input (scenario, map, point map, set, each worker's
         /// configuration) and exit: 0 when all are valid, 2 when not.
         #[arg(long)]
@@ -100,6 +104,19 @@ pub enum Cmd {
         /// The process set.
         #[arg(long)]
         set: Option<String>,
+        /// The point map, in place of the scenario's (see `pico run --pointmap`).
+        #[arg(long, value_name = "FILE")]
+        pointmap: Option<PathBuf>,
+    },
+    /// Build a point map for an EMC map: a point in front of every cabinet,
+    /// one each side of every doorway, points through the rooms and
+    /// hallways, straight paths where PICO's footprint clears the walls.
+    Pointmap {
+        /// The map (JSON).
+        map: PathBuf,
+        /// Write it here (never over an existing file) instead of printing it.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Start a process set in real time and keep it up until `pico stop`.
     Up {

@@ -71,6 +71,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             swap_at,
             chaos,
             record,
+            pointmap,
             check,
         } => {
             let req = run::RunRequest {
@@ -87,6 +88,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 swap_at,
                 chaos,
                 record,
+                pointmap,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };
@@ -133,6 +135,10 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Cmd::Restart { name, instance } => {
             control(instance.as_deref(), ControlKind::Restart, &name)
         }
+        Cmd::Pointmap { map, out } => match run::pointmap(&map, out.as_deref()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(&e),
+        },
         Cmd::Campaign {
             scenario,
             runs,
@@ -144,6 +150,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             chaos,
             localiser,
             set,
+            pointmap,
         } => {
             let name = scenario
                 .file_stem()
@@ -153,6 +160,13 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 ("--chaos", chaos.clone()),
                 ("--localiser", localiser.clone()),
                 ("--set", set.clone()),
+                (
+                    "--pointmap",
+                    pointmap
+                        .as_ref()
+                        .map(|p| std::path::absolute(p).unwrap_or(p.clone()))
+                        .map(|p| p.display().to_string()),
+                ),
             ] {
                 if let Some(v) = v {
                     run_args.extend([flag.to_owned(), v]);

@@ -37,6 +37,8 @@ pub struct RunRequest {
     pub chaos: Option<String>,
     /// Record every service from the first tick into this file.
     pub record: Option<PathBuf>,
+    /// The point map, in place of the scenario's.
+    pub pointmap: Option<PathBuf>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -115,7 +117,8 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
 }
 
 fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
-    let scenario = Scenario::load(&req.scenario, req.seed).map_err(BadInput::from)?;
+    let scenario = Scenario::load_with_pointmap(&req.scenario, req.seed, req.pointmap.as_deref())
+        .map_err(BadInput::from)?;
     let n_cabinets = scenario.map.cabinets.len();
     if let Some(&c) = req
         .cabinets
@@ -173,6 +176,24 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
     if let Some(t) = &req.trace {
         base_args.push("--trace".into());
         base_args.push(abs(t).display().to_string());
+    }
+    // A hospital scenario without a point map plans on one built from its
+    // map, written beside the report for the planner and the mission.
+    let mut scenario = scenario;
+    if let Some(built) = scenario.built_pointmap.take() {
+        let file = report_path.with_file_name("pointmap.json");
+        if let Some(dir) = file.parent() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
+        }
+        let text = serde_json::to_string_pretty(&built.to_json("built by pico from the map"))?;
+        std::fs::write(&file, text + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+        scenario.pointmap = Some(file);
+    }
+    if let Some(pm) = &scenario.pointmap {
+        base_args.push("--pointmap".into());
+        base_args.push(abs(pm).display().to_string());
     }
     let cabinets = req
         .cabinets
@@ -433,4 +454,39 @@ pub fn up(
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(supervise(&launch)?)
+}
+
+/// `pico pointmap MAP [--out FILE]`: builds the point map of `map`
+/// ([`pico_world::pointmap::build`]) and prints it, or writes it to `out`
+/// (never over an existing file).
+pub fn pointmap(map: &Path, out: Option<&Path>) -> Result<(), anyhow::Error> {
+    let m = pico_world::Map::load(map).map_err(BadInput::from)?;
+    let pm = pico_world::pointmap::build(&m)
+        .map_err(|e| BadInput::Other(format!("{}: no point map: {e}", map.display())))?;
+    let comment = format!(
+        "built by `pico pointmap` from {}: {} points, cabinets 0-{} at their points",
+        map.file_name().map_or_else(
+            || map.display().to_string(),
+            |n| n.to_string_lossy().into_owned()
+        ),
+        pm.points.len(),
+        m.cabinets.len().saturating_sub(1)
+    );
+    let text = serde_json::to_string_pretty(&pm.to_json(&comment))? + "\n";
+    match out {
+        None => print!("{text}"),
+        Some(file) => {
+            if file.exists() {
+                return Err(BadInput::Other(format!(
+                    "--out {}: the file exists; pico pointmap never overwrites one",
+                    file.display()
+                ))
+                .into());
+            }
+            std::fs::write(file, text)
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+            println!("point map: {} ({} points)", file.display(), pm.points.len());
+        }
+    }
+    Ok(())
 }

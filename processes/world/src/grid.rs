@@ -47,6 +47,16 @@ impl Grid {
             )
     }
 
+    /// Every cell with its centre.
+    pub fn centres(&self) -> impl Iterator<Item = (usize, Vec2)> + '_ {
+        (0..self.clearance.len()).map(|i| (i, self.centre(i)))
+    }
+
+    /// The clearance of cell `i`.
+    pub fn clearance(&self, i: usize) -> f64 {
+        self.clearance[i]
+    }
+
     /// The cell holding `p`, if inside the grid.
     pub fn cell(&self, p: Vec2) -> Option<usize> {
         let fx = ((p.x - self.lo.x) / CELL_M).floor();

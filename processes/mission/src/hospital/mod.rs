@@ -304,6 +304,19 @@ impl HospitalMission {
                     self.at_point = None;
                     self.plan("the localiser tracks the pose", now);
                     DriveTarget::with_mode(DriveMode::Idle)
+                } else if self.chart.state() == State::Relocalise
+                    && self.chart.in_state_s(now) > 2.0 * self.cfg.unstick_after_s
+                {
+                    // Turning in place has not shown the localiser enough:
+                    // move a little towards the most open side, then look
+                    // again from there.
+                    self.begin_unstick(
+                        pose,
+                        scan,
+                        "still lost after turning: moving to see more",
+                        now,
+                    );
+                    DriveTarget::with_mode(DriveMode::Halt)
                 } else if self.chart.in_state_s(now) > self.cfg.localise_wait_s {
                     DriveTarget::velocity(0.0, 0.0, self.cfg.localise_turn_radps)
                 } else {

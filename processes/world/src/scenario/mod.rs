@@ -192,6 +192,10 @@ pub struct Scenario {
     pub map_path: Option<PathBuf>,
     /// The point map file, for the hospital.
     pub pointmap: Option<PathBuf>,
+    /// The point map built from the map, for a hospital scenario that names
+    /// none (`pico run` writes it beside the report for the planner and
+    /// the mission).
+    pub built_pointmap: Option<PointMap>,
     /// Cabinets to visit, in order.
     pub cabinets: Vec<u32>,
     /// Time limit, sim seconds.
@@ -220,13 +224,35 @@ pub struct Scenario {
 impl Scenario {
     /// Loads and validates a scenario; `seed` overrides the file's seed.
     pub fn load(path: &Path, seed: Option<u64>) -> Result<Self, WorldError> {
+        Self::load_with_pointmap(path, seed, None)
+    }
+
+    /// Loads and validates a scenario with `pointmap` in place of its own
+    /// point map (`pico run --pointmap`).
+    pub fn load_with_pointmap(
+        path: &Path,
+        seed: Option<u64>,
+        pointmap: Option<&Path>,
+    ) -> Result<Self, WorldError> {
         let text = crate::read_text(path, crate::MAX_INPUT_BYTES)
             .map_err(|e| WorldError::read(path, e))?;
-        Self::parse(path, &text, seed)
+        Self::parse_with_pointmap(path, &text, seed, pointmap)
     }
 
     /// Parses and validates scenario TOML read from `path`.
     pub fn parse(path: &Path, text: &str, seed: Option<u64>) -> Result<Self, WorldError> {
+        Self::parse_with_pointmap(path, text, seed, None)
+    }
+
+    /// Parses and validates scenario TOML, with `pointmap` (when given) in
+    /// place of the scenario's own point map. A hospital scenario without
+    /// one gets one built from its map ([`crate::pointmap::build`]).
+    pub fn parse_with_pointmap(
+        path: &Path,
+        text: &str,
+        seed: Option<u64>,
+        pointmap: Option<&Path>,
+    ) -> Result<Self, WorldError> {
         let raw: RawScenario = toml::from_str(text)
             .map_err(|e| WorldError::invalid(path, "", e.to_string().trim_end().to_owned()))?;
         check_name(path, &raw.name)?;
@@ -542,7 +568,19 @@ impl Scenario {
             ));
         }
 
-        let pointmap = raw.pointmap.map(|p| dir.join(p));
+        let pointmap = pointmap
+            .map(Path::to_path_buf)
+            .or_else(|| raw.pointmap.map(|p| dir.join(p)));
+        let built_pointmap = match (&pointmap, raw.challenge) {
+            (None, Challenge::Hospital) => Some(crate::pointmap::build(&map).map_err(|m| {
+                WorldError::invalid(
+                    path,
+                    "pointmap",
+                    format!("none given, and none can be built from the map: {m}"),
+                )
+            })?),
+            _ => None,
+        };
         let mut cabinets = raw.cabinets;
         let mut drawn = None;
         if let Some(spec) = hospital_spec {
@@ -559,14 +597,17 @@ impl Scenario {
                     "`[generate]` draws it for each seed: leave it out",
                 ));
             }
-            let Some(pm_path) = &pointmap else {
-                return Err(WorldError::invalid(
-                    path,
-                    "pointmap",
-                    "missing: a generated hospital places people and checks obstacles on the point map",
-                ));
+            let pm = match (&pointmap, &built_pointmap) {
+                (Some(p), _) => PointMap::load(p, Some(&map))?,
+                (None, Some(built)) => built.clone(),
+                (None, None) => {
+                    return Err(WorldError::invalid(
+                        path,
+                        "pointmap",
+                        "missing: a generated hospital places people and checks obstacles on the point map",
+                    ));
+                }
             };
-            let pm = PointMap::load(pm_path, Some(&map))?;
             let area = match &start {
                 Start::Area { polygon, .. } => polygon.clone(),
                 Start::At { p, .. } => [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
@@ -597,6 +638,7 @@ impl Scenario {
             map,
             map_path: raw.map.as_ref().map(|m| dir.join(m)),
             pointmap,
+            built_pointmap,
             cabinets,
             time_limit_s,
             seed,

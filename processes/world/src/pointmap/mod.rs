@@ -12,6 +12,10 @@ use crate::{CABINET_REGION_DEPTH_M, Map, WorldError};
 use serde::Deserialize;
 use std::path::Path;
 
+mod build;
+
+pub use build::build;
+
 /// The most points a point map may have (its weight matrix is n × n).
 pub const MAX_POINTS: usize = 2000;
 
@@ -191,6 +195,33 @@ impl PointMap {
         validate_matrix(&self.weights)
     }
 
+    /// The point map as its file holds it (JSON): every point with its
+    /// position, the paths with their weights, the backup paths.
+    pub fn to_json(&self, comment: &str) -> serde_json::Value {
+        let n = self.points.len();
+        let points: Vec<serde_json::Value> = (0..n)
+            .map(|i| {
+                let mut p =
+                    serde_json::json!({"id": i, "x": self.points[i].x, "y": self.points[i].y});
+                if let Some(c) = self.cabinet[i] {
+                    p["cabinet"] = c.into();
+                }
+                p
+            })
+            .collect();
+        let paths: Vec<serde_json::Value> = (0..n)
+            .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+            .filter(|&(a, b)| self.weights[a][b] > 0.0)
+            .map(|(a, b)| serde_json::json!([a, b, self.weights[a][b]]))
+            .collect();
+        serde_json::json!({
+            "_comment": comment,
+            "points": points,
+            "paths": paths,
+            "backup_paths": self.backup.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>(),
+        })
+    }
+
     /// The point serving cabinet `c`.
     pub fn cabinet_point(&self, c: u32) -> Option<usize> {
         self.cabinet.iter().position(|&k| k == Some(c))
@@ -205,7 +236,7 @@ impl PointMap {
         })
     }
 
-    fn connected(&self, a: usize, b: usize) -> bool {
+    pub(crate) fn connected(&self, a: usize, b: usize) -> bool {
         let n = self.points.len();
         let mut seen = vec![false; n];
         let mut stack = vec![a];
