@@ -1,5 +1,6 @@
 //! Point maps built from the map: `pico pointmap`, `pico run --pointmap`,
 //! and a hospital scenario that names none.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
 use pico_tests::{pico, run_scenario, workspace};
 use pico_world::report::Outcome;

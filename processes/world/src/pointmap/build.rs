@@ -93,7 +93,7 @@ pub fn build(map: &Map) -> Result<PointMap, String> {
     let clear = |a: usize, b: usize| {
         let (pa, pb) = (points[a], points[b]);
         let len = pa.metric_distance(&pb);
-        if len > MAX_PATH_M || len < 1e-6 {
+        if !(1e-6..=MAX_PATH_M).contains(&len) {
             return false;
         }
         let steps = (len / 0.025).ceil() as usize;
@@ -173,9 +173,9 @@ fn keep_connected(pm: PointMap) -> Result<PointMap, String> {
         let mut stack = vec![s];
         part[s] = parts;
         while let Some(i) = stack.pop() {
-            for j in 0..n {
-                if pm.weights[i][j] > 0.0 && part[j] == usize::MAX {
-                    part[j] = parts;
+            for (j, p) in part.iter_mut().enumerate() {
+                if pm.weights[i][j] > 0.0 && *p == usize::MAX {
+                    *p = parts;
                     stack.push(j);
                 }
             }
