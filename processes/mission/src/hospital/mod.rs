@@ -274,9 +274,11 @@ impl HospitalMission {
         let status = pose.status().unwrap_or(LocaliserStatus::Lost);
         let here = Vec2::new(pose.x_m, pose.y_m);
         let state = self.chart.state();
+        // (Unstick is a few seconds' manoeuvre on the robot's own frame: it
+        // runs to its end, lost or not, and the plan after it relocalises.)
         let moving = !matches!(
             state,
-            State::Localise | State::Relocalise | State::Done | State::GaveUp
+            State::Localise | State::Relocalise | State::Done | State::GaveUp | State::Unstick
         );
         if moving && status != LocaliserStatus::Tracking {
             self.chart.go(

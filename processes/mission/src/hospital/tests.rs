@@ -220,3 +220,29 @@ fn something_that_is_not_a_door_is_tried_again_when_every_way_is() {
     m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
     assert!(m.blocked().is_empty(), "{:?}", m.blocked());
 }
+
+#[test]
+fn lost_after_turning_in_place_pico_moves_to_see_more_and_finishes_the_move() {
+    let (mut m, p, r) = at_the_door();
+    // Lost, and turning in place (as Relocalise has drive do).
+    let lost = |t: f64| Pose::new(p.x_m, p.y_m, p.yaw_rad + 0.5 * t, LocaliserStatus::Lost);
+    let mut t = 0.2;
+    m.step(&lost(t), &scan(None), Some(&r), t);
+    assert_eq!(m.chart.state(), State::Relocalise);
+    // Turning in place for twice the unstick time shows the localiser too
+    // little: PICO moves instead...
+    let limit = 2.0 * m.cfg.unstick_after_s;
+    while m.chart.state() == State::Relocalise && t < limit + 1.0 {
+        t += 1.0 / 30.0;
+        m.step(&lost(t), &scan(None), Some(&r), t);
+    }
+    assert_eq!(m.chart.state(), State::Unstick, "{:?}", said(&m));
+    assert!(t > limit, "after {t} s");
+    // ... and the move is not cut short because the pose is still lost.
+    let start = t;
+    while t < start + 3.9 {
+        t += 1.0 / 30.0;
+        m.step(&lost(start), &scan(None), Some(&r), t);
+        assert_eq!(m.chart.state(), State::Unstick, "at {t} s: {:?}", said(&m));
+    }
+}
