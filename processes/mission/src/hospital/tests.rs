@@ -246,3 +246,41 @@ fn lost_after_turning_in_place_pico_moves_to_see_more_and_finishes_the_move() {
         assert_eq!(m.chart.state(), State::Unstick, "at {t} s: {:?}", said(&m));
     }
 }
+
+#[test]
+fn something_moving_in_the_way_is_waited_for_longer_than_something_standing() {
+    let (mut m, p, r) = at_the_door();
+    // A person 0.4 m ahead, stepping to and fro by 10 cm every second.
+    let person = |t: f64| {
+        let mut s = scan(None);
+        let x = 0.4 + if (t as u64) % 2 == 0 { 0.0 } else { 0.1 };
+        for k in -6..=6 {
+            let y = k as f32 * 0.03;
+            s.push(Beam {
+                x_m: x as f32,
+                y_m: y,
+                range_m: (x as f32).hypot(y),
+                index: (500 + k) as u32,
+            });
+        }
+        s
+    };
+    let mut t = 0.2;
+    m.step(&p, &person(t), Some(&r), t);
+    assert_eq!(m.chart.state(), State::Wait);
+    while m.chart.state() == State::Wait && t < 30.0 {
+        t += 1.0 / 30.0;
+        m.step(&p, &person(t), Some(&r), t);
+    }
+    let limit = MOVING_WAIT_FACTOR * m.cfg.blocked_wait_s;
+    assert!(
+        (t - 0.2 - limit).abs() < 0.1,
+        "waited {} s, not {limit}",
+        t - 0.2
+    );
+    // What stands still is reported after blocked-wait-s (the test above):
+    // here the same, standing.
+    let (mut m, p, r) = at_the_door();
+    let t = reported(&mut m, &p, &r, &person(0.0));
+    assert!((t - 0.2 - m.cfg.blocked_wait_s).abs() < 0.1, "{t}");
+}
