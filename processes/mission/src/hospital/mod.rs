@@ -101,9 +101,6 @@ pub struct HospitalMission {
     best_dist: f64,
     best_at_s: f64,
     clear_since_s: Option<f64>,
-    /// While waiting: where the nearest thing in the way was last seen to
-    /// have moved to (along, across the way), and when.
-    moved: Option<(f32, f32, f64)>,
     back_from: Vec2,
     /// Whether the back-off follows a visit (else a failed approach).
     visited_last: bool,
@@ -133,15 +130,6 @@ pub struct HospitalMission {
 /// way round is planned on what the laser sees then, so a second one knows
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
-
-/// What blocks the way has moved when its nearest point shifts by this much
-/// (well above the laser's ±1 cm).
-const MOVED_M: f32 = 0.08;
-/// ... and counts as standing still once it has not for this long.
-const STILL_FOR_S: f64 = 1.0;
-/// Something moving in the way is waited for at most this many times
-/// `blocked-wait-s` before it is gone round or reported like anything else.
-const MOVING_WAIT_FACTOR: f64 = 2.5;
 
 /// What blocks a leg, as a detour and the closed-door check see it.
 struct Obstruction {
@@ -208,7 +196,6 @@ impl HospitalMission {
             best_dist: f64::INFINITY,
             best_at_s: 0.0,
             clear_since_s: None,
-            moved: None,
             back_from: Vec2::default(),
             visited_last: false,
             resume: State::Drive,
@@ -669,31 +656,17 @@ impl HospitalMission {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
         };
-        match self.blocked_ahead(pose, scan, goal) {
-            None => {
-                let since = *self.clear_since_s.get_or_insert(now);
-                if now - since > 0.5 {
-                    self.start_leg(now);
-                    self.chart.go(self.resume, "the way is clear again", now);
-                    return DriveTarget::with_mode(DriveMode::Halt);
-                }
+        if self.blocked_ahead(pose, scan, goal).is_none() {
+            let since = *self.clear_since_s.get_or_insert(now);
+            if now - since > 0.5 {
+                self.start_leg(now);
+                self.chart.go(self.resume, "the way is clear again", now);
+                return DriveTarget::with_mode(DriveMode::Halt);
             }
-            Some((along, across)) => {
-                self.clear_since_s = None;
-                // Moved more than the laser's noise since last seen moving?
-                let (a, c, _) = *self.moved.get_or_insert((along, across, now));
-                if (along - a).hypot(across - c) > MOVED_M {
-                    self.moved = Some((along, across, now));
-                }
-            }
+        } else {
+            self.clear_since_s = None;
         }
-        // Something that moves (a person) is waited for, up to a limit; what
-        // stands still is gone round or reported after `blocked-wait-s`.
-        let waited = self.chart.in_state_s(now);
-        let moving = self.moved.is_some_and(|(_, _, at)| now - at < STILL_FOR_S);
-        if waited > self.cfg.blocked_wait_s
-            && (!moving || waited > MOVING_WAIT_FACTOR * self.cfg.blocked_wait_s)
-        {
+        if self.chart.in_state_s(now) > self.cfg.blocked_wait_s {
             let from = self
                 .at_point
                 .or_else(|| self.nearest_point(here))
@@ -754,7 +727,6 @@ impl HospitalMission {
     fn wait(&mut self, from: State, why: &str, now: f64) -> DriveTarget {
         self.resume = from;
         self.clear_since_s = None;
-        self.moved = None;
         self.chart.go(State::Wait, why, now);
         DriveTarget::with_mode(DriveMode::Halt)
     }
