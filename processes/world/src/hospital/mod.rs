@@ -206,6 +206,18 @@ fn fixed_solids(map: &Map) -> Vec<Segment> {
         .collect()
 }
 
+/// Every cabinet's approach: the strip its front sweeps [`APPROACH_DEPTH_M`]
+/// straight out.
+fn approaches(map: &Map) -> Vec<Vec<Vec2>> {
+    map.cabinets
+        .iter()
+        .map(|c| {
+            let (f, n) = (c.front(), c.outward() * APPROACH_DEPTH_M);
+            vec![f.a, f.b, f.b + n, f.a + n]
+        })
+        .collect()
+}
+
 /// Draws the hospital of `seed` on `map` and `pm`, with PICO starting in
 /// `start_area`; an error says why no world could be drawn.
 pub fn generate(
@@ -261,13 +273,19 @@ fn attempt(
     };
     // People walk paths between two plain points, in a room or a hallway:
     // not through a doorway (one pacing through a doorway for ever is a door
-    // that never opens).
+    // that never opens), nor in front of a cabinet (nor would a box stand
+    // there).
     let mut walkable: Vec<Segment> = paths(pm)
         .into_iter()
         .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
         .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
         .filter(|s| s.length() >= 1.0 && !near_start(s, 0.6))
         .filter(|s| map.doors.iter().all(|d| d.distance_to(s) > 0.5))
+        .filter(|s| {
+            approaches(map)
+                .iter()
+                .all(|a| polygon_distance(a, s) >= PERSON_CLEARANCE_M)
+        })
         .collect();
     walkable.shuffle(rng);
     walkable.truncate(count(rng, spec.people));
@@ -281,14 +299,7 @@ fn attempt(
         .collect();
 
     let solids = fixed_solids(map);
-    let approaches: Vec<Vec<Vec2>> = map
-        .cabinets
-        .iter()
-        .map(|c| {
-            let (f, n) = (c.front(), c.outward() * APPROACH_DEPTH_M);
-            vec![f.a, f.b, f.b + n, f.a + n]
-        })
-        .collect();
+    let approaches = approaches(map);
     let mut polygons: Vec<(Shape, Vec2, [f64; 2], Vec<Vec2>)> = Vec::new();
     for _ in 0..count(rng, spec.obstacles) {
         let placed = (0..MAX_PLACEMENTS).find_map(|_| {

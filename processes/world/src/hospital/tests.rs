@@ -29,6 +29,17 @@ fn drawn_hospitals_keep_to_the_ranges_and_clear_of_walls_doors_start_and_points(
             d.closed_doors.len() <= 2 && d.people.len() <= 2,
             "seed {seed}"
         );
+        for p in &d.people {
+            let [a, b] = p.path.map(|[x, y]| Vec2::new(x, y));
+            for c in &map.cabinets {
+                let f = c.front();
+                let out = Segment::new(f.a + c.outward() * 0.5, f.b + c.outward() * 0.5);
+                assert!(
+                    out.distance_to(&Segment::new(a, b)) >= 0.5,
+                    "seed {seed}: a person before a cabinet"
+                );
+            }
+        }
         assert!((1..=4).contains(&d.obstacles.len()), "seed {seed}");
         for o in &d.obstacles {
             let poly = polygon(o);
