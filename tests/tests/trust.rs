@@ -57,8 +57,11 @@ fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
     };
     let (s, at) = again;
     eprintln!("SIGKILL of the base → a new drive handling new ticks after {at:?}\n{s}");
+    // The set restarts in order (0.25 s measured on a quiet machine; 2.4 s
+    // was seen with two campaigns beside the suite). The bound is for a
+    // robot left standing, not a speed figure (BENCHMARKS.md has that).
     assert!(
-        at < Duration::from_secs(2),
+        at < Duration::from_secs(8),
         "the set drove again only {at:?} after the base was killed"
     );
     assert!(
