@@ -266,6 +266,8 @@ fn attempt(
     doors.sort_unstable();
     let closed: Vec<Segment> = doors.iter().map(|&d| map.doors[d]).collect();
 
+    let solids = fixed_solids(map);
+    let approaches = approaches(map);
     let start_edges: Vec<Segment> = polygon_edges(start_area).collect();
     let near_start = |s: &Segment, r: f64| {
         crate::geometry::point_in_polygon(s.a, start_area)
@@ -282,7 +284,7 @@ fn attempt(
         .filter(|s| s.length() >= 1.0 && !near_start(s, 0.6))
         .filter(|s| map.doors.iter().all(|d| d.distance_to(s) > 0.5))
         .filter(|s| {
-            approaches(map)
+            approaches
                 .iter()
                 .all(|a| polygon_distance(a, s) >= PERSON_CLEARANCE_M)
         })
@@ -298,8 +300,6 @@ fn attempt(
         })
         .collect();
 
-    let solids = fixed_solids(map);
-    let approaches = approaches(map);
     let mut polygons: Vec<(Shape, Vec2, [f64; 2], Vec<Vec2>)> = Vec::new();
     for _ in 0..count(rng, spec.obstacles) {
         let placed = (0..MAX_PLACEMENTS).find_map(|_| {

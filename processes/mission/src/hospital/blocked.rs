@@ -1,0 +1,187 @@
+//! Blocked ways: waiting on what stands in the way of a leg, going round
+//! it ([`super::detour`]), telling a closed door, and reporting the way
+//! blocked when there is no passage.
+
+use super::{HospitalMission, State, detour, go_to};
+use crate::scan::obstructed;
+use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, MAX_BLOCKED, Pose};
+use pico_world::{Pose2, Vec2};
+
+/// How many times one leg is gone round before it is reported blocked (each
+/// way round is planned on what the laser sees then, so a second one knows
+/// what the first found behind the obstruction).
+const DETOURS_PER_LEG: usize = 3;
+
+/// What blocks a leg, as a detour and the closed-door check see it.
+pub(super) struct Obstruction {
+    /// PICO's pose.
+    frame: Pose2,
+    /// How far ahead on the straight way, m.
+    along: f64,
+    /// Every point the laser sees, in the map frame.
+    seen: Vec<Vec2>,
+}
+
+impl HospitalMission {
+    /// Where the current leg goes: the next path point, or on the cabinet's
+    /// approach the point in front of it (with the cabinet's point id).
+    pub(super) fn leg_goal(&self) -> Option<(usize, Vec2)> {
+        let (id, wp) = self.waypoint()?;
+        if self.resume == State::Approach {
+            Some((id, self.stands[self.visiting].pre))
+        } else {
+            Some((id, wp))
+        }
+    }
+
+    /// Waits on a blocked way: back to the leg once it has been clear for
+    /// half a second; reported blocked after `blocked-wait-s`.
+    pub(super) fn on_wait(
+        &mut self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        here: Vec2,
+        now: f64,
+    ) -> DriveTarget {
+        let Some((id, goal)) = self.leg_goal() else {
+            self.plan("the route ended", now);
+            return DriveTarget::with_mode(DriveMode::Idle);
+        };
+        if self.blocked_ahead(pose, scan, goal).is_none() {
+            let since = *self.clear_since_s.get_or_insert(now);
+            if now - since > 0.5 {
+                self.start_leg(now);
+                self.chart.go(self.resume, "the way is clear again", now);
+                return DriveTarget::with_mode(DriveMode::Halt);
+            }
+        } else {
+            self.clear_since_s = None;
+        }
+        if self.chart.in_state_s(now) > self.cfg.blocked_wait_s {
+            let from = self
+                .at_point
+                .or_else(|| self.nearest_point(here))
+                .unwrap_or(id);
+            let pair = [from as u32, id as u32];
+            let seen = self.obstruction(pose, scan, goal);
+            let tries = self.detoured.iter().filter(|p| **p == pair).count();
+            if self.resume == State::Drive
+                && tries < DETOURS_PER_LEG
+                && let Some(target) = seen.as_ref().and_then(|o| self.plan_detour(o, goal))
+            {
+                self.detoured.push(pair);
+                self.detour = target.clone();
+                self.start_leg(now);
+                let side = if seen
+                    .as_ref()
+                    .is_some_and(|o| o.frame.to_local(target[0]).y > 0.0)
+                {
+                    "left"
+                } else {
+                    "right"
+                };
+                self.chart.go(
+                    State::Drive,
+                    &format!("going round what blocks the way to point {id}, on its {side}"),
+                    now,
+                );
+                return go_to(target[0], self.cfg.cruise_mps, true);
+            }
+            if from == id || self.blocked.contains(&pair) {
+                // Blocked right where the route starts, or again: replanning
+                // would give the same leg.
+                self.begin_unstick(
+                    pose,
+                    scan,
+                    &format!("the way to point {id} stays blocked"),
+                    now,
+                );
+                return DriveTarget::with_mode(DriveMode::Halt);
+            }
+            if self.blocked.len() < MAX_BLOCKED {
+                self.blocked.push(pair);
+            }
+            if seen.as_ref().is_some_and(|o| self.door_closed(o, goal))
+                && !self.closed.contains(&pair)
+            {
+                self.closed.push(pair);
+                self.chart
+                    .say(&format!("the door on path {from}-{id} is closed"));
+            }
+            self.at_point = Some(from);
+            self.plan(&format!("path {from}-{id} is blocked"), now);
+        }
+        DriveTarget::with_mode(DriveMode::Halt)
+    }
+
+    /// Enters Wait from the leg state `from`.
+    pub(super) fn wait(&mut self, from: State, why: &str, now: f64) -> DriveTarget {
+        self.resume = from;
+        self.clear_since_s = None;
+        self.chart.go(State::Wait, why, now);
+        DriveTarget::with_mode(DriveMode::Halt)
+    }
+
+    /// What blocks the straight way to `goal`, if anything: PICO's frame,
+    /// how far ahead, and every point the laser sees, in the map frame.
+    pub(super) fn obstruction(
+        &self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        goal: Vec2,
+    ) -> Option<Obstruction> {
+        let (along, _) = self.blocked_ahead(pose, scan, goal)?;
+        let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
+        let seen = scan
+            .beams()
+            .iter()
+            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
+            .collect();
+        Some(Obstruction {
+            frame,
+            along: f64::from(along),
+            seen,
+        })
+    }
+
+    /// A way round an obstruction on the way to `goal` ([`detour::plan`]):
+    /// clear of every point the laser sees and every wall and cabinet by the
+    /// blocked-way half width plus 5 cm.
+    pub(super) fn plan_detour(&self, o: &Obstruction, goal: Vec2) -> Option<Vec<Vec2>> {
+        detour::plan(
+            o.frame.p,
+            goal,
+            &o.seen,
+            &self.walls,
+            f64::from(self.cfg.blocked_half_width_m) + 0.05,
+        )
+    }
+
+    /// Whether an obstruction on the way to `goal` is one of the map's
+    /// doors, closed: within 0.3 m of a door, and the laser seeing something
+    /// on most of that door's width ([`detour::spans`]).
+    pub(super) fn door_closed(&self, o: &Obstruction, goal: Vec2) -> bool {
+        let at = o
+            .frame
+            .to_world(o.frame.to_local(goal).normalize() * o.along);
+        self.doors
+            .iter()
+            .any(|d| d.distance(at) < 0.3 && detour::spans(d, &o.seen))
+    }
+
+    pub(super) fn blocked_ahead(
+        &self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        wp: Vec2,
+    ) -> Option<(f32, f32)> {
+        let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(wp);
+        obstructed(
+            scan,
+            (local.x as f32, local.y as f32),
+            0.1,
+            self.cfg.blocked_look_m,
+            self.cfg.blocked_half_width_m,
+        )
+    }
+}
