@@ -211,6 +211,20 @@ impl MissionState {
     }
 }
 
+/// What PICO says when it arrives at cabinet `cabinet` (the hospital
+/// mission's [`MissionEvent::ArrivedAtCabinet`]); a robot's listener reads
+/// it back with [`parse_arrival`].
+pub fn arrival_sentence(cabinet: u32) -> String {
+    format!("{ARRIVAL} {cabinet}")
+}
+
+/// The cabinet an [`arrival_sentence`] names, or `None` for any other.
+pub fn parse_arrival(sentence: &str) -> Option<u32> {
+    sentence.trim().strip_prefix(ARRIVAL)?.trim().parse().ok()
+}
+
+const ARRIVAL: &str = "I arrived at cabinet";
+
 impl Validate for MissionState {
     fn validate(&self) -> Result<(), Invalid> {
         self.event().map(|_| ())

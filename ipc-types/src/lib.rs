@@ -28,7 +28,10 @@ mod text;
 pub mod topics;
 mod world;
 
-pub use control::{BaseCommand, DriveMode, DriveTarget, MissionEvent, MissionState};
+pub use control::{
+    BaseCommand, DriveMode, DriveTarget, MissionEvent, MissionState, arrival_sentence,
+    parse_arrival,
+};
 pub use features::{
     Corner, CornerKind, Features, Gap, MAX_CORNERS, MAX_GAPS, MAX_SEGMENTS, Segment,
 };

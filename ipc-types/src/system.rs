@@ -16,6 +16,9 @@ wire_enum! {
         Running = 1,
         /// Stopping on request.
         Stopping = 2,
+        /// Running, but something outside the set it relies on is down (a
+        /// robot bridge that lost its ROS master): `pico status` says so.
+        Degraded = 3,
     }
 }
 

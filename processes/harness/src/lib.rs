@@ -48,7 +48,7 @@ mod signals;
 pub use args::{ClockMode, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
 pub use instance::{Instance, InstanceError, InstanceLock, MAX_INSTANCE_LEN};
-pub use node::{Flow, Node, StopReason, Wake};
+pub use node::{Flow, HealthHandle, Node, StopReason, Wake, Waker};
 pub use ports::{Payload, Publisher, Subscriber};
 pub use signals::StopSignal;
 

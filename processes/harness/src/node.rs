@@ -4,7 +4,9 @@ use crate::ports::{Counters, Payload};
 use crate::{ClockMode, HarnessError, Instance, NodeArgs, Publisher, StopSignal, Subscriber};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
+use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use pico_ipc_types::{Heartbeat, Text, Topic, WorkerHealth, topics};
+use std::cell::Cell;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 
@@ -56,6 +58,50 @@ pub struct Node {
     outputs: Vec<Rc<dyn iceoryx2::port::update_connections::UpdateConnections>>,
     counters: Rc<Counters>,
     stop: StopSignal,
+    /// The receiving ends of [`Node::waker`]s, attached to the wait set,
+    /// each with a copy of its sending end: so that a dropped [`Waker`]
+    /// never leaves a socket at its end, readable for ever.
+    wakers: Vec<(StreamingSocket, StreamingSocket)>,
+    health: HealthHandle,
+}
+
+/// Wakes a node's loop from another thread of the process (one that talks to
+/// something outside the set, such as a ROS client): [`Node::run`] then calls
+/// its `on_wake` with `inputs` set, as for a notified input.
+pub struct Waker {
+    socket: StreamingSocket,
+}
+
+impl Waker {
+    /// Wakes the loop (at once, or as soon as it next waits); wakes that
+    /// arrive while one is pending merge into one.
+    pub fn wake(&self) {
+        // A full socket already holds a pending wake.
+        let _ = self.socket.try_send(&[1]);
+    }
+}
+
+impl std::fmt::Debug for Waker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Waker")
+    }
+}
+
+/// What a node's heartbeats say of its health, settable from inside its
+/// loop ([`Node::health`]).
+#[derive(Debug, Clone)]
+pub struct HealthHandle(Rc<Cell<WorkerHealth>>);
+
+impl HealthHandle {
+    /// Says `health` from the next heartbeat on.
+    pub fn set(&self, health: WorkerHealth) {
+        self.0.set(health);
+    }
+
+    /// What the heartbeats say now.
+    pub fn get(&self) -> WorkerHealth {
+        self.0.get()
+    }
 }
 
 impl Node {
@@ -115,7 +161,26 @@ impl Node {
             outputs: Vec::new(),
             counters,
             stop,
+            wakers: Vec::new(),
+            health: HealthHandle(Rc::new(Cell::new(WorkerHealth::Running))),
         })
+    }
+
+    /// A [`Waker`] for another thread of this process.
+    pub fn waker(&mut self) -> Result<Waker, HarnessError> {
+        let (ours, theirs) = StreamingSocket::create_pair()
+            .map_err(|e| HarnessError::Wait(format!("a waker's socket pair: {e:?}")))?;
+        let kept = theirs
+            .duplicate()
+            .map_err(|e| HarnessError::Wait(format!("a waker's socket: {e:?}")))?;
+        self.wakers.push((ours, kept));
+        Ok(Waker { socket: theirs })
+    }
+
+    /// The handle that sets what this node's heartbeats say of its health
+    /// (`Running` unless set).
+    pub fn health(&self) -> HealthHandle {
+        self.health.clone()
     }
 
     /// The instance this node lives in.
@@ -204,7 +269,15 @@ impl Node {
                 .map_err(|e| HarnessError::Wait(format!("{name}: {e:?}")))?;
             guards.push(guard);
         }
+        let mut waker_guards = Vec::with_capacity(self.wakers.len());
+        for (socket, _) in &self.wakers {
+            let guard = waitset
+                .attach_notification(socket)
+                .map_err(|e| HarnessError::Wait(format!("a waker: {e:?}")))?;
+            waker_guards.push(guard);
+        }
         let listeners = &self.listeners;
+        let wakers = &self.wakers;
         let mut next_beat = Instant::now();
         let mut inputs = true; // handle whatever arrived before we attached
         let reason = loop {
@@ -219,7 +292,7 @@ impl Node {
             if now >= next_beat {
                 // Heartbeats are best effort: failing to send one is logged, and
                 // the supervisor notices if it persists.
-                let health = WorkerHealth::Running;
+                let health = self.health.get();
                 if let Err(e) = beat(&mut self.heartbeat, &self.counters, &self.name, health) {
                     tracing::warn!(error = %e, "heartbeat failed");
                 }
@@ -244,7 +317,7 @@ impl Node {
             let until_beat = next_beat.saturating_duration_since(now);
             let timeout = wait_at_most.map_or(until_beat, |d| d.min(until_beat));
             inputs = false;
-            if guards.is_empty() {
+            if guards.is_empty() && waker_guards.is_empty() {
                 std::thread::sleep(timeout);
                 continue;
             }
@@ -254,6 +327,13 @@ impl Node {
                         if id.has_event_from(guard) {
                             // Drain the notifications, else the waitset spins.
                             let _ = listener.try_wait(|_| {});
+                            inputs = true;
+                        }
+                    }
+                    for (guard, (socket, _)) in waker_guards.iter().zip(wakers.iter()) {
+                        if id.has_event_from(guard) {
+                            let mut buf = [0u8; 64];
+                            while socket.try_receive(&mut buf).is_ok_and(|n| n > 0) {}
                             inputs = true;
                         }
                     }
@@ -268,6 +348,7 @@ impl Node {
             }
         };
         drop(guards);
+        drop(waker_guards);
         // The last beat tells the supervisor this stop was on purpose.
         let _ = beat(
             &mut self.heartbeat,

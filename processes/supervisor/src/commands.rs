@@ -110,7 +110,25 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             set,
             scenario,
             instance,
-        } => match run::up(&set, scenario.as_deref(), &instance, &config, &bin_dir()) {
+            robot,
+            master,
+            map,
+            pointmap,
+            cabinets,
+        } => match run::up(
+            &run::UpRequest {
+                set,
+                scenario,
+                instance,
+                robot,
+                master,
+                map,
+                pointmap,
+                cabinets,
+            },
+            &config,
+            &bin_dir(),
+        ) {
             Ok(outcome) => {
                 println!("the set stopped: {:?}", outcome.cause);
                 match outcome.cause {

@@ -141,6 +141,17 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         .into());
     }
     let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    if let Some(why) = set.lockstep_refusal() {
+        // A run is judged by the simulator's referee, which a robot set
+        // has not got: lockstep is refused for the reason, real time is
+        // `pico up`'s.
+        return Err(BadInput::Other(if req.realtime {
+            format!("{why}; `pico run` judges a run by the simulator's referee, which a robot set has not got")
+        } else {
+            why
+        })
+        .into());
+    }
     let instance_name = req
         .instance
         .clone()
@@ -395,38 +406,106 @@ fn scenario_vars(scenario: &Scenario) -> ArgVars {
     vars
 }
 
+/// What `pico up` starts.
+#[derive(Debug, Clone)]
+pub struct UpRequest {
+    /// The set (a name in config/sets, or a file).
+    pub set: String,
+    /// The scenario the base loads (default: the set's).
+    pub scenario: Option<PathBuf>,
+    /// The instance.
+    pub instance: String,
+    /// A robot set's profile (a name in config/robots, or a file).
+    pub robot: Option<String>,
+    /// A robot set's ROS master.
+    pub master: Option<String>,
+    /// The map, in place of the scenario's.
+    pub map: Option<PathBuf>,
+    /// The point map, in place of the scenario's.
+    pub pointmap: Option<PathBuf>,
+    /// The cabinets, in place of the scenario's.
+    pub cabinets: Option<Vec<u32>>,
+}
+
 /// `pico up`: starts a set in real time and keeps it up until `pico stop`,
 /// Ctrl-C or SIGTERM.
-pub fn up(
-    set_name: &str,
-    scenario: Option<&Path>,
-    instance: &str,
-    config_dir: &Path,
-    bin_dir: &Path,
-) -> Result<Outcome, anyhow::Error> {
-    let set_path = ProcessSet::find(set_name, config_dir);
+pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome, anyhow::Error> {
+    let instance = req.instance.as_str();
+    let set_path = ProcessSet::find(&req.set, config_dir);
     let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
     Instance::new(instance)
         .and_then(|i| i.prepare().map(|()| i))
         .map_err(BadInput::from)?;
-    let scenario = scenario.map(PathBuf::from).or_else(|| set.scenario.clone());
+    let scenario = req.scenario.clone().or_else(|| set.scenario.clone());
     let mut base_args = Vec::new();
     let mut vars = ArgVars::default();
     let (mut map, mut seed) = (None, None);
+    let out_dir = abs(Path::new("out")).join(instance);
+    let mut loaded_map = None;
     if let Some(s) = &scenario {
         let loaded = Scenario::load(s, None).map_err(BadInput::from)?;
         vars = scenario_vars(&loaded);
         map = loaded.map_path.as_deref().map(abs);
         seed = Some(loaded.seed);
-        vars.set(
-            "out-dir",
-            vec![abs(Path::new("out")).join(instance).display().to_string()],
-        );
-        base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
+        loaded_map = Some(loaded.map.clone());
+        if !set.robot {
+            base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
+        }
+    }
+    vars.set("out-dir", vec![out_dir.display().to_string()]);
+    if let Some(m) = &req.map {
+        let loaded = pico_world::Map::load(m).map_err(BadInput::from)?;
+        vars.set("map", vec![abs(m).display().to_string()]);
+        map = Some(abs(m));
+        let loaded = &*loaded_map.insert(loaded);
+        if req.pointmap.is_none() {
+            let built = pico_world::pointmap::build(loaded)
+                .map_err(|e| BadInput::Other(format!("{}: no point map: {e}", m.display())))?;
+            let file = out_dir.join("pointmap.json");
+            std::fs::create_dir_all(&out_dir).map_err(|e| {
+                BadInput::Other(format!("cannot create {}: {e}", out_dir.display()))
+            })?;
+            let text =
+                serde_json::to_string_pretty(&built.to_json("built by pico up from the map"))?;
+            std::fs::write(&file, text + "\n")
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+            vars.set("pointmap", vec![file.display().to_string()]);
+        }
+    }
+    if let Some(pm) = &req.pointmap {
+        pico_world::PointMap::load(pm, loaded_map.as_ref()).map_err(BadInput::from)?;
+        vars.set("pointmap", vec![abs(pm).display().to_string()]);
+    }
+    if let Some(c) = &req.cabinets {
+        vars.set("cabinets", c.iter().map(u32::to_string).collect());
     }
     vars.set("config-dir", vec![abs(config_dir).display().to_string()]);
     set.expand(&vars).map_err(BadInput::Other)?;
-    if scenario.is_none() && set.workers.iter().any(|w| w.base) {
+    if set.robot {
+        if let Some(r) = &req.robot {
+            let profile = robot_profile(r, config_dir);
+            if !profile.exists() {
+                return Err(BadInput::Other(format!(
+                    "--robot {r}: no robot profile {}",
+                    profile.display()
+                ))
+                .into());
+            }
+            set.set_base_option("--robot", &abs(&profile).display().to_string())
+                .map_err(BadInput::Other)?;
+        }
+        if let Some(m) = &req.master {
+            set.set_base_option("--master", m)
+                .map_err(BadInput::Other)?;
+        }
+    } else if req.robot.is_some() || req.master.is_some() {
+        return Err(BadInput::Other(format!(
+            "--robot and --master are for a robot set; `{}` runs the simulator",
+            set.name
+        ))
+        .into());
+    }
+    if scenario.is_none() && !set.robot && set.workers.iter().any(|w| w.base) {
         return Err(BadInput::Other(format!(
             "set `{}` has a base but no scenario: pass --scenario",
             set.name
@@ -435,7 +514,7 @@ pub fn up(
     }
     let about = crate::about::About {
         set: set.name.clone(),
-        scenario: scenario.as_deref().map(abs),
+        scenario: scenario.as_deref().filter(|_| !set.robot).map(abs),
         map,
         seed,
     };
@@ -454,6 +533,16 @@ pub fn up(
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(supervise(&launch)?)
+}
+
+/// `config_dir/robots/<name>.toml`, or `name` itself when it is a file.
+fn robot_profile(name: &str, config_dir: &Path) -> PathBuf {
+    let direct = PathBuf::from(name);
+    if direct.extension().is_some_and(|e| e == "toml") || direct.exists() {
+        direct
+    } else {
+        config_dir.join("robots").join(format!("{name}.toml"))
+    }
 }
 
 /// `pico pointmap MAP [--out FILE]`: builds the point map of `map`

@@ -142,6 +142,8 @@ struct RawSet {
     name: String,
     scenario: Option<String>,
     #[serde(default)]
+    robot: bool,
+    #[serde(default)]
     supervision: Supervision,
     #[serde(rename = "worker")]
     workers: Vec<WorkerSpec>,
@@ -156,6 +158,10 @@ pub struct ProcessSet {
     pub name: String,
     /// The scenario the base loads unless told otherwise.
     pub scenario: Option<PathBuf>,
+    /// The base is a bridge to a real robot (`robot = true`): the set runs
+    /// in real time only, its base takes no scenario, and `pico up
+    /// --robot/--master` choose the robot's profile and ROS master.
+    pub robot: bool,
     /// Supervision parameters.
     pub supervision: Supervision,
     /// Workers, in start order (stopped in reverse).
@@ -205,6 +211,12 @@ impl ProcessSet {
                 ));
             }
         }
+        if raw.robot && !raw.workers.iter().any(|w| w.base) {
+            return Err(invalid(
+                "robot",
+                "a robot set needs its bridge as the base (`base = true`)".into(),
+            ));
+        }
         if raw.workers.iter().filter(|w| w.base).count() > 1 {
             return Err(invalid(
                 "worker.base",
@@ -233,6 +245,7 @@ impl ProcessSet {
             path: path.to_owned(),
             name: raw.name,
             scenario: raw.scenario.map(|s| dir.join(s)),
+            robot: raw.robot,
             supervision: raw.supervision,
             workers: raw.workers,
         })
@@ -248,6 +261,29 @@ impl ProcessSet {
                 .map_err(|e| format!("{}: worker `{}`: {e}", self.path.display(), w.name))?;
         }
         Ok(())
+    }
+
+    /// Gives the base worker `option value` (replacing its own value).
+    pub fn set_base_option(&mut self, option: &str, value: &str) -> Result<(), String> {
+        let w = self
+            .workers
+            .iter_mut()
+            .find(|w| w.base)
+            .ok_or_else(|| format!("set `{}` has no base worker", self.name))?;
+        w.args = with_option(&w.args, option, value);
+        Ok(())
+    }
+
+    /// Why this set cannot run in lockstep, if it cannot.
+    pub fn lockstep_refusal(&self) -> Option<String> {
+        self.robot.then(|| {
+            format!(
+                "set `{}` drives a real robot through a bridge (`robot = true` in {}): it runs in real time only, since nobody can hold a robot's time; start it with `pico up {}`",
+                self.name,
+                self.path.display(),
+                self.name
+            )
+        })
     }
 
     /// Starts worker `name` with `--variant variant` instead of its own.

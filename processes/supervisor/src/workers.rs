@@ -117,7 +117,10 @@ pub(crate) fn status_table(set: &str, instance: &str, workers: &[Worker], now: I
     for w in workers {
         let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
             (Some(_), _, Some((t, hb))) => (
-                "running",
+                match hb.health() {
+                    Ok(pico_ipc_types::WorkerHealth::Degraded) => "degraded",
+                    _ => "running",
+                },
                 format!("{} ms", now.saturating_duration_since(t).as_millis()),
                 hb.header.tick.to_string(),
                 hb.published.to_string(),

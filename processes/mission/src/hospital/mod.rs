@@ -364,7 +364,7 @@ impl HospitalMission {
                 let there = dist < 0.07 || (stuck && self.in_region(here));
                 if there && off < self.cfg.face_tolerance_rad {
                     let c = self.cabinets[self.visiting];
-                    let text = format!("I arrived at cabinet {c}");
+                    let text = pico_ipc_types::arrival_sentence(c);
                     self.chart.said.push(MissionState::announce(
                         MissionEvent::ArrivedAtCabinet,
                         c,

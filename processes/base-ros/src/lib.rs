@@ -1,0 +1,37 @@
+//! PICO's base on a real robot.
+//!
+//! `pico-base-ros` is the set's base when PICO is a real robot: it turns the
+//! robot's ROS 1 topics (a `sensor_msgs/LaserScan`, a `nav_msgs/Odometry`)
+//! into the set's `sensors/scan` and `sensors/odometry`, one tick per scan,
+//! and drive's `base/command` into the robot's `geometry_msgs/Twist`,
+//! capped to the robot's profile, with zero velocity whenever drive falls
+//! silent, the set stops or the ROS master goes away. What the mission says
+//! goes to the robot's speech topic.
+//!
+//! `pico-ros-robot` is the other side, for tests and for trying a set
+//! before the robot: it serves a simulator's PICO on the same ROS topics,
+//! as the course's simulator does.
+//!
+//! The algorithms are plain functions ([`convert`], [`bridge`]); the ROS
+//! node runs on tokio inside [`link`], and the harness loop stays
+//! synchronous.
+
+pub mod bridge;
+pub mod cli;
+pub mod convert;
+pub mod link;
+pub mod profile;
+pub mod robot;
+
+/// The ROS message types, generated at build time from the definitions in
+/// `msg/` (the standard ones, vendored so that building needs no ROS).
+#[allow(
+    missing_docs,
+    clippy::all,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    unused_imports
+)]
+pub mod msgs {
+    include!(concat!(env!("OUT_DIR"), "/msgs.rs"));
+}
