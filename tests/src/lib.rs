@@ -105,9 +105,16 @@ impl Proc {
 
     /// Starts `bin` with exactly `args`.
     pub fn start_raw(bin: &str, args: &[&str]) -> Proc {
+        Self::start_env(bin, args, &[])
+    }
+
+    /// Starts `bin` with exactly `args` and the environment variables `env`
+    /// added.
+    pub fn start_env(bin: &str, args: &[&str], env: &[(&str, &str)]) -> Proc {
         let mut child = Command::new(self::bin(bin))
             .args(args)
             .env("PICO_LOG", "warn")
+            .envs(env.iter().copied())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()

@@ -52,6 +52,8 @@ pub struct Bridge {
     hold_until: Option<Instant>,
     master_up: bool,
     fit: Option<ScanFit>,
+    /// The process whose commands are passed on.
+    drive_pid: Option<u32>,
 }
 
 impl Bridge {
@@ -67,6 +69,7 @@ impl Bridge {
             hold_until: None,
             master_up: false,
             fit: None,
+            drive_pid: None,
         }
     }
 
@@ -132,12 +135,20 @@ impl Bridge {
     }
 
     /// Drive's command: passed on capped, unless the bridge holds the robot.
+    /// The first command of another drive process (the one before died and
+    /// the supervisor started a new one) is answered with zero velocity
+    /// instead: a drive that died stops the robot however fast its
+    /// successor is up.
     pub fn on_command(&mut self, cmd: &BaseCommand, now: Instant) -> Action {
         if !self.master_up || self.hold_until.is_some_and(|t| now < t) {
             return Action::None;
         }
         self.last_command = Some(now);
         self.last_zero = None;
+        let before = self.drive_pid.replace(cmd.header.pid);
+        if before.is_some_and(|p| p != cmd.header.pid) {
+            return Action::Twist(convert::zero_twist());
+        }
         Action::Twist(convert::twist_of(cmd, &self.profile.caps))
     }
 
@@ -378,6 +389,20 @@ mod tests {
         // Drive is back.
         assert_eq!(twist_x(&b.on_command(&cmd(0.2), ms(t0, 1450))), Some(0.2));
         assert_eq!(b.on_time(ms(t0, 1500)).0, Action::None);
+    }
+
+    #[test]
+    fn a_new_drive_process_starts_with_zero_velocity() {
+        let t0 = Instant::now();
+        let mut b = Bridge::new(profile());
+        up(&mut b, t0);
+        let mut c = cmd(0.3);
+        c.header.pid = 10;
+        assert_eq!(twist_x(&b.on_command(&c, ms(t0, 1000))), Some(0.3));
+        assert_eq!(twist_x(&b.on_command(&c, ms(t0, 1033))), Some(0.3));
+        c.header.pid = 11;
+        assert_eq!(twist_x(&b.on_command(&c, ms(t0, 1100))), Some(0.0));
+        assert_eq!(twist_x(&b.on_command(&c, ms(t0, 1133))), Some(0.3));
     }
 
     #[test]

@@ -17,7 +17,7 @@ impl Show for RawScan {
     fn show(&self) -> Value {
         let r = self.ranges();
         let valid: Vec<f32> = r.iter().copied().filter(|v| *v > 0.1).collect();
-        json!({"header": header(&self.header), "beams": r.len(), "returns_over_0.1_m": valid.len(),
+        json!({"header": header(&self.header), "beams": r.len(), "angle_min_rad": self.angle_min_rad, "angle_increment_rad": self.angle_increment_rad, "returns_over_0.1_m": valid.len(),
                "min_m": valid.iter().copied().fold(f32::INFINITY, f32::min), "max_m": valid.iter().copied().fold(0.0, f32::max)})
     }
 }

@@ -1,0 +1,531 @@
+//! The robot's side, through a real ROS 1 master: Debian's `roscore`, the
+//! simulated PICO served on ROS by `pico-ros-robot` (its referee judges),
+//! and the hospital set driving it through `pico-base-ros`; checked with
+//! `rostopic`, which nobody here wrote. `scripts/system-deps --ros` (run by
+//! `.ci/run`) installs them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use pico_tests::{Proc, config, fresh_instance, pico, scenario_path, workspace};
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A `roscore` of the test's own, on a free port, in a process group that
+/// is killed with it.
+struct Roscore {
+    child: Option<Child>,
+    port: u16,
+    home: tempfile::TempDir,
+}
+
+impl Roscore {
+    fn start() -> Self {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let mut core = Roscore {
+            child: None,
+            port,
+            home: tempfile::tempdir().unwrap(),
+        };
+        core.restart();
+        core
+    }
+
+    fn uri(&self) -> String {
+        format!("http://127.0.0.1:{}", self.port)
+    }
+
+    fn env(&self) -> Vec<(&'static str, String)> {
+        vec![
+            ("ROS_MASTER_URI", self.uri()),
+            ("ROS_HOME", self.home.path().display().to_string()),
+        ]
+    }
+
+    /// A ROS tool with this master.
+    fn tool(&self, tool: &str) -> Command {
+        let mut c = Command::new(tool);
+        c.envs(self.env());
+        c
+    }
+
+    fn restart(&mut self) {
+        let child = Command::new("roscore")
+            .args(["-p", &self.port.to_string()])
+            .envs(self.env())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .process_group(0)
+            .spawn()
+            .expect("roscore runs (scripts/system-deps --ros installs Debian's ROS 1)");
+        self.child = Some(child);
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(30) {
+            let ok = self
+                .tool("rostopic")
+                .arg("list")
+                .output()
+                .is_ok_and(|o| o.status.success());
+            if ok {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        panic!("roscore did not come up on port {}", self.port);
+    }
+
+    fn stop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            // SAFETY: kill with a process group id and a valid signal.
+            unsafe {
+                libc::kill(-(c.id() as i32), libc::SIGINT);
+            }
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_secs(5) {
+                if let Ok(Some(_)) = c.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            // SAFETY: as above.
+            unsafe {
+                libc::kill(-(c.id() as i32), libc::SIGKILL);
+            }
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Roscore {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn env_refs<'a>(env: &'a [(&'static str, String)]) -> Vec<(&'static str, &'a str)> {
+    env.iter().map(|(k, v)| (*k, v.as_str())).collect()
+}
+
+/// The simulated PICO served on ROS: `pico run SCENARIO --set ros-sim
+/// --realtime` with its report in `report`.
+fn world(core: &Roscore, scenario: &str, cabinets: &[&str], instance: &str, report: &Path) -> Proc {
+    let (config, path) = (config(), scenario_path(scenario));
+    let mut args = vec![
+        "--config-dir",
+        &config,
+        "run",
+        &path,
+        "--set",
+        "ros-sim",
+        "--realtime",
+        "--instance",
+        instance,
+        "--report",
+        report.to_str().unwrap(),
+        "--cabinets",
+    ];
+    args.extend_from_slice(cabinets);
+    Proc::start_env("pico", &args, &env_refs(&core.env()))
+}
+
+/// `pico up hospital-robot` on the 2019 map, driving whatever robot the
+/// master serves.
+fn robot(core: &Roscore, cabinets: &[&str], instance: &str) -> Proc {
+    let config = config();
+    let uri = core.uri();
+    let map = workspace().join("maps/hospital-2019.json");
+    let pm = workspace().join("maps/hospital-2019.points.json");
+    let (map, pm) = (map.display().to_string(), pm.display().to_string());
+    let mut args = vec![
+        "--config-dir",
+        &config,
+        "up",
+        "hospital-robot",
+        "--instance",
+        instance,
+        "--master",
+        &uri,
+        "--map",
+        &map,
+        "--pointmap",
+        &pm,
+        "--cabinets",
+    ];
+    args.extend_from_slice(cabinets);
+    // No ROS_MASTER_URI here: `--master` is what reaches the bridge.
+    Proc::start_env(
+        "pico",
+        &args,
+        &[("ROS_HOME", core.home.path().to_str().unwrap())],
+    )
+}
+
+fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `rostopic echo -p TOPIC` in the background: one CSV line per message,
+/// its receipt time (ns since the epoch) first.
+fn echo_csv(core: &Roscore, topic: &str, out: &Path) -> Child {
+    core.tool("rostopic")
+        .args(["echo", "-p", topic])
+        .stdout(std::fs::File::create(out).unwrap())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// The Twists in a `rostopic echo -p` file: (receipt ns, vx, vy, wz).
+fn twists(file: &Path) -> Vec<(u64, f64, f64, f64)> {
+    std::fs::read_to_string(file)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('%'))
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((
+                f.first()?.parse().ok()?,
+                f.get(1)?.parse().ok()?,
+                f.get(2)?.parse().ok()?,
+                f.get(6)?.parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
+#[allow(clippy::disallowed_methods)] // compared with ROS stamps: the wall clock
+fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+}
+
+/// Waits until `file` holds a Twist that moves PICO.
+fn wait_for_driving(file: &Path) {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(60) {
+        if twists(file).iter().any(|t| t.1.abs() > 0.05) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("PICO never drove");
+}
+
+fn status(instance: &str) -> String {
+    pico(&["status", "--instance", instance]).1
+}
+
+#[test]
+fn the_open_hospital_through_a_real_ros_master_and_rostopic_sees_the_twists() {
+    let core = Roscore::start();
+    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+    let dir = tempfile::tempdir().unwrap();
+    let report_path = dir.path().join("report.json");
+    let mut sim = world(&core, "hospital-2019-open.toml", &["0"], &w, &report_path);
+    let up = robot(&core, &["0"], &r);
+    // While the set runs: rostopic's rate and one message.
+    let csv = dir.path().join("cmd.csv");
+    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    wait_for_driving(&csv);
+    let hz = core
+        .tool("timeout")
+        .args(["6", "rostopic", "hz", "/pico/cmd_vel"])
+        .envs(core.env())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&hz.stdout);
+    let rate: f64 = text
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("average rate: "))
+        .last()
+        .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
+        .parse()
+        .unwrap();
+    assert!((25.0..=35.0).contains(&rate), "rostopic hz: {rate} Hz");
+    let one = core
+        .tool("rostopic")
+        .args(["echo", "-n", "1", "/pico/cmd_vel"])
+        .output()
+        .unwrap();
+    let yaml = String::from_utf8_lossy(&one.stdout);
+    let values: Vec<f64> = yaml
+        .lines()
+        .filter_map(|l| l.trim().split_once(": ").and_then(|(_, v)| v.parse().ok()))
+        .collect();
+    assert_eq!(values.len(), 6, "a Twist: {yaml}");
+    assert!(values[0].abs() <= 0.5 && values[1].abs() <= 0.5, "{yaml}");
+    assert!(values[5].abs() <= 1.2, "{yaml}");
+    let status = sim.wait(Duration::from_secs(240)).expect("the run ends");
+    let rep = report(&report_path);
+    assert_eq!(rep["outcome"], "success", "{status:?}: {rep:#}");
+    assert_eq!(rep["bumps"], 0);
+    let _ = echo.kill();
+    let _ = echo.wait();
+    pico_tests::stop(&r, up);
+    // Every Twist the robot got was within the caps.
+    assert!(
+        twists(&csv)
+            .iter()
+            .all(|t| t.1.abs() <= 0.5 && t.2.abs() <= 0.5 && t.3.abs() <= 1.2)
+    );
+}
+
+#[test]
+fn the_finals_closed_door_through_ros() {
+    let core = Roscore::start();
+    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+    let dir = tempfile::tempdir().unwrap();
+    let report_path = dir.path().join("report.json");
+    // Cabinet 1 lies in room 1, whose door to room 0 is closed.
+    let mut sim = world(&core, "hospital-2019-final.toml", &["1"], &w, &report_path);
+    let up = robot(&core, &["1"], &r);
+    sim.wait(Duration::from_secs(300)).expect("the run ends");
+    let rep = report(&report_path);
+    assert_eq!(rep["outcome"], "success", "{rep:#}");
+    assert_eq!(rep["bumps"], 0);
+    // PICO met the closed door and said so (through /pico/speak).
+    let said = rep["mission_log"].to_string();
+    assert!(said.contains("the door on path 14-15 is closed"), "{said}");
+    pico_tests::stop(&r, up);
+}
+
+#[test]
+fn killing_drive_or_the_supervisor_stops_the_robot() {
+    let core = Roscore::start();
+    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+    let dir = tempfile::tempdir().unwrap();
+    let report_path = dir.path().join("report.json");
+    let _sim = world(
+        &core,
+        "hospital-2019-open.toml",
+        &["0", "1", "2"],
+        &w,
+        &report_path,
+    );
+    let mut up = robot(&core, &["0", "1", "2"], &r);
+    let csv = dir.path().join("cmd.csv");
+    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    wait_for_driving(&csv);
+    let stopped_within = |t_kill: u64, bound_ms: u64| {
+        std::thread::sleep(Duration::from_millis(bound_ms + 500));
+        twists(&csv)
+            .iter()
+            .filter(|t| t.0 > t_kill && t.1 == 0.0 && t.2 == 0.0 && t.3 == 0.0)
+            .map(|t| (t.0 - t_kill) / 1_000_000)
+            .next()
+    };
+    // SIGKILL drive: zero velocity within 0.3 s (the supervisor restarts it).
+    let drive = pico_tests::worker_pid(&status(&r), "drive").expect("drive runs");
+    let t_kill = wall_ns();
+    // SAFETY: kill with a pid and a valid signal.
+    unsafe { libc::kill(drive as i32, libc::SIGKILL) };
+    let ms = stopped_within(t_kill, 300);
+    assert!(
+        ms.is_some_and(|ms| ms <= 300),
+        "zero Twist {ms:?} ms after drive died"
+    );
+    // SIGKILL the supervisor: zero velocity, and every worker gone, within 3 s.
+    wait_for_driving(&csv);
+    let s = status(&r);
+    let pids: Vec<u32> = [
+        "base",
+        "perception",
+        "detection",
+        "localiser",
+        "planner",
+        "mission",
+        "drive",
+    ]
+    .iter()
+    .map(|w| pico_tests::worker_pid(&s, w).expect(w))
+    .collect();
+    let driving_again = twists(&csv).last().unwrap().0;
+    let t_kill = wall_ns().max(driving_again);
+    up.signal(libc::SIGKILL);
+    let _ = up.wait(Duration::from_secs(1));
+    let ms = stopped_within(t_kill, 3000);
+    assert!(
+        ms.is_some_and(|ms| ms <= 3000),
+        "zero Twist {ms:?} ms after the supervisor died"
+    );
+    let t0 = Instant::now();
+    while pids.iter().any(|&p| pico_tests::alive(p)) && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let orphans: Vec<u32> = pids.into_iter().filter(|&p| pico_tests::alive(p)).collect();
+    assert!(
+        orphans.is_empty(),
+        "workers left 3 s after the supervisor died: {orphans:?}"
+    );
+    let _ = echo.kill();
+    let _ = echo.wait();
+}
+
+#[test]
+fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
+    let mut core = Roscore::start();
+    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+    let dir = tempfile::tempdir().unwrap();
+    let report_path = dir.path().join("report.json");
+    let _sim = world(
+        &core,
+        "hospital-2019-open.toml",
+        &["0", "1", "2"],
+        &w,
+        &report_path,
+    );
+    let up = robot(&core, &["0", "1", "2"], &r);
+    let csv = dir.path().join("cmd.csv");
+    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    wait_for_driving(&csv);
+    let base = pico_tests::worker_pid(&status(&r), "base").expect("the bridge runs");
+    let t_stop = wall_ns();
+    core.stop();
+    // On the connection still open: zero velocity.
+    std::thread::sleep(Duration::from_secs(2));
+    let _ = echo.kill();
+    let _ = echo.wait();
+    assert!(
+        twists(&csv)
+            .iter()
+            .any(|t| t.0 > t_stop && t.1 == 0.0 && t.3 == 0.0),
+        "no zero Twist once the master was gone"
+    );
+    // The set says so.
+    let s = status(&r);
+    assert!(
+        s.lines()
+            .any(|l| l.starts_with("base") && l.contains("degraded")),
+        "{s}"
+    );
+    core.restart();
+    let csv2 = dir.path().join("cmd2.csv");
+    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv2);
+    let t0 = Instant::now();
+    while twists(&csv2).is_empty() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    wait_for_driving(&csv2);
+    let after = twists(&csv2);
+    assert!(
+        after[0].1 == 0.0 && after[0].3 == 0.0,
+        "the first Twist after the master came back: {:?}",
+        after[0]
+    );
+    let s = status(&r);
+    assert!(
+        s.lines()
+            .any(|l| l.starts_with("base") && l.contains("running")),
+        "{s}"
+    );
+    assert_eq!(
+        pico_tests::worker_pid(&s, "base"),
+        Some(base),
+        "the bridge lived through it"
+    );
+    let _ = echo.kill();
+    let _ = echo.wait();
+    pico_tests::stop(&r, up);
+}
+
+#[test]
+fn a_wider_laser_published_with_rostopic_reaches_perception() {
+    let core = Roscore::start();
+    let r = fresh_instance("rosp");
+    let config = config();
+    let uri = core.uri();
+    let up = Proc::start_env(
+        "pico",
+        &[
+            "--config-dir",
+            &config,
+            "up",
+            "perceive-robot",
+            "--instance",
+            &r,
+            "--master",
+            &uri,
+        ],
+        &[],
+    );
+    let t0 = Instant::now();
+    while pico(&["status", "--instance", &r]).0 != Some(0) && t0.elapsed() < Duration::from_secs(30)
+    {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // The real PICO's Hokuyo: 1081 beams over ±2.35 rad; the first 100 see
+    // nothing (below range_min).
+    let ranges: Vec<String> = (0..1081)
+        .map(|i| {
+            if i < 100 {
+                "0.0".to_owned()
+            } else {
+                "2.0".to_owned()
+            }
+        })
+        .collect();
+    let scan = format!(
+        "{{header: {{stamp: now, frame_id: laser}}, angle_min: -2.35, angle_max: 2.35, angle_increment: {}, range_min: 0.01, range_max: 10.0, ranges: [{}]}}",
+        4.7 / 1080.0,
+        ranges.join(", ")
+    );
+    let mut pubs: Vec<Child> = [
+        (
+            "/pico/odom",
+            "nav_msgs/Odometry",
+            "{header: {stamp: now}, pose: {pose: {orientation: {w: 1.0}}}}".to_owned(),
+        ),
+        ("/pico/laser", "sensor_msgs/LaserScan", scan),
+    ]
+    .into_iter()
+    .map(|(topic, ty, msg)| {
+        core.tool("rostopic")
+            .args(["pub", "-r", "20", topic, ty, &msg])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    })
+    .collect();
+    let echo = |service: &str| -> serde_json::Value {
+        let (code, out, err) = pico(&[
+            "tap",
+            "echo",
+            service,
+            "--json",
+            "--count",
+            "1",
+            "--instance",
+            &r,
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        serde_json::from_str::<serde_json::Value>(out.lines().next().unwrap()).unwrap()["sample"]
+            .clone()
+    };
+    let raw = echo("sensors/scan");
+    assert_eq!(raw["beams"], 541, "{raw}");
+    assert!(
+        (raw["angle_min_rad"].as_f64().unwrap() + 2.35).abs() < 1e-5,
+        "{raw}"
+    );
+    let inc = raw["angle_increment_rad"].as_f64().unwrap();
+    assert!((inc - 2.0 * 4.7 / 1080.0).abs() < 1e-6, "{raw}");
+    let seen = echo("perception/scan");
+    // Beams 0-99 make groups 0-49: no return; the other 491 are points.
+    assert_eq!(
+        (seen["points"].as_u64(), seen["filtered"].as_u64()),
+        (Some(491), Some(50)),
+        "{seen}"
+    );
+    for p in &mut pubs {
+        let _ = p.kill();
+        let _ = p.wait();
+    }
+    pico_tests::stop(&r, up);
+}
