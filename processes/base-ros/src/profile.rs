@@ -137,7 +137,7 @@ impl config::Bounded for Profile {
             vec![
                 range("x-m", -2.0, 2.0),
                 range("y-m", -2.0, 2.0),
-                range("yaw-rad", -std::f64::consts::PI, std::f64::consts::PI),
+                range("yaw-rad", -3.14159, 3.14159),
             ],
         ));
         r.extend(within(
@@ -292,6 +292,18 @@ wz-radps = 1.2
     fn a_robot_without_a_voice_has_no_speech_topic() {
         let p = parse(&PICO.replace("speech = \"/pico/speak\"\n", "")).unwrap();
         assert!(p.topics.speech.is_empty());
+    }
+
+    #[test]
+    fn every_number_has_a_documented_range_and_the_project_profiles_load() {
+        use pico_harness::config::Bounded;
+        let gaps = pico_harness::config::undocumented(&Profile::ranges());
+        assert!(gaps.is_empty(), "{gaps:#?}");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        for name in ["pico", "hero", "rosbot"] {
+            let p = Profile::load(&Profile::find(name, &dir)).unwrap();
+            assert_eq!(p.name, name);
+        }
     }
 
     #[test]
