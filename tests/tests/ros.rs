@@ -3,7 +3,8 @@
 //! and the hospital set driving it through `pico-base-ros`; checked with
 //! `rostopic`, which nobody here wrote. `scripts/system-deps --ros` (run by
 //! `.ci/run`) installs them.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+// Tests time their watchdogs by the wall clock.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::disallowed_methods)]
 
 use pico_tests::{Proc, config, fresh_instance, pico, scenario_path, workspace};
 use std::os::unix::process::CommandExt;
@@ -197,7 +198,7 @@ fn twists(file: &Path) -> Vec<(u64, f64, f64, f64)> {
         .collect()
 }
 
-#[allow(clippy::disallowed_methods)] // compared with ROS stamps: the wall clock
+/// The wall clock, as ROS stamps it.
 fn wall_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -243,7 +244,7 @@ fn the_open_hospital_through_a_real_ros_master_and_rostopic_sees_the_twists() {
     let rate: f64 = text
         .lines()
         .filter_map(|l| l.trim().strip_prefix("average rate: "))
-        .last()
+        .next_back()
         .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
         .parse()
         .unwrap();

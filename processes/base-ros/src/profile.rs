@@ -137,7 +137,7 @@ impl config::Bounded for Profile {
             vec![
                 range("x-m", -2.0, 2.0),
                 range("y-m", -2.0, 2.0),
-                range("yaw-rad", -3.14159, 3.14159),
+                range("yaw-rad", -3.2, 3.2),
             ],
         ));
         r.extend(within(
