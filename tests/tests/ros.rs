@@ -165,19 +165,78 @@ fn robot(core: &Roscore, cabinets: &[&str], instance: &str) -> Proc {
     )
 }
 
-fn report(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+/// The simulated PICO on ROS (`pico run --set ros-sim`) and the hospital
+/// set driving it (`pico up hospital-robot`), both for `cabinets`.
+struct Pair {
+    // The processes go before their instances are cleaned up.
+    sim: Proc,
+    up: Proc,
+    /// The robot set's instance.
+    r: pico_tests::TestInstance,
+    _w: pico_tests::TestInstance,
+    dir: tempfile::TempDir,
+}
+
+impl Pair {
+    fn start(core: &Roscore, scenario: &str, cabinets: &[&str]) -> Self {
+        let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+        let dir = tempfile::tempdir().unwrap();
+        let sim = world(
+            core,
+            scenario,
+            cabinets,
+            &w,
+            &dir.path().join("report.json"),
+        );
+        let up = robot(core, cabinets, &r);
+        Pair {
+            sim,
+            up,
+            r,
+            _w: w,
+            dir,
+        }
+    }
+
+    /// Waits for the run's end and returns its report.
+    fn report(&mut self) -> serde_json::Value {
+        let status = self
+            .sim
+            .wait(Duration::from_secs(300))
+            .expect("the run ends");
+        let path = self.dir.path().join("report.json");
+        let rep: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(rep["outcome"], "success", "{status:?}: {rep:#}");
+        rep
+    }
+
+    /// Stops the robot set.
+    fn stop(self) {
+        pico_tests::stop(&self.r, self.up);
+    }
 }
 
 /// `rostopic echo -p TOPIC` in the background: one CSV line per message,
-/// its receipt time (ns since the epoch) first.
-fn echo_csv(core: &Roscore, topic: &str, out: &Path) -> Child {
-    core.tool("rostopic")
-        .args(["echo", "-p", topic])
-        .stdout(std::fs::File::create(out).unwrap())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
+/// its receipt time (ns since the epoch) first; stopped when dropped.
+struct Echo(Child);
+
+impl Drop for Echo {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn echo_csv(core: &Roscore, topic: &str, out: &Path) -> Echo {
+    Echo(
+        core.tool("rostopic")
+            .args(["echo", "-p", topic])
+            .stdout(std::fs::File::create(out).unwrap())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
 }
 
 /// The Twists in a `rostopic echo -p` file: (receipt ns, vx, vy, wz).
@@ -225,14 +284,10 @@ fn status(instance: &str) -> String {
 #[test]
 fn the_open_hospital_through_a_real_ros_master_and_rostopic_sees_the_twists() {
     let core = Roscore::start();
-    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
-    let dir = tempfile::tempdir().unwrap();
-    let report_path = dir.path().join("report.json");
-    let mut sim = world(&core, "hospital-2019-open.toml", &["0"], &w, &report_path);
-    let up = robot(&core, &["0"], &r);
+    let mut pair = Pair::start(&core, "hospital-2019-open.toml", &["0"]);
     // While the set runs: rostopic's rate and one message.
-    let csv = dir.path().join("cmd.csv");
-    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    let csv = pair.dir.path().join("cmd.csv");
+    let echo = echo_csv(&core, "/pico/cmd_vel", &csv);
     wait_for_driving(&csv);
     let hz = core
         .tool("timeout")
@@ -262,56 +317,38 @@ fn the_open_hospital_through_a_real_ros_master_and_rostopic_sees_the_twists() {
     assert_eq!(values.len(), 6, "a Twist: {yaml}");
     assert!(values[0].abs() <= 0.5 && values[1].abs() <= 0.5, "{yaml}");
     assert!(values[5].abs() <= 1.2, "{yaml}");
-    let status = sim.wait(Duration::from_secs(240)).expect("the run ends");
-    let rep = report(&report_path);
-    assert_eq!(rep["outcome"], "success", "{status:?}: {rep:#}");
+    let rep = pair.report();
     assert_eq!(rep["bumps"], 0);
-    let _ = echo.kill();
-    let _ = echo.wait();
-    pico_tests::stop(&r, up);
+    drop(echo);
     // Every Twist the robot got was within the caps.
     assert!(
         twists(&csv)
             .iter()
             .all(|t| t.1.abs() <= 0.5 && t.2.abs() <= 0.5 && t.3.abs() <= 1.2)
     );
+    pair.stop();
 }
 
 #[test]
 fn the_finals_closed_door_through_ros() {
     let core = Roscore::start();
-    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
-    let dir = tempfile::tempdir().unwrap();
-    let report_path = dir.path().join("report.json");
     // Cabinet 1 lies in room 1, whose door to room 0 is closed.
-    let mut sim = world(&core, "hospital-2019-final.toml", &["1"], &w, &report_path);
-    let up = robot(&core, &["1"], &r);
-    sim.wait(Duration::from_secs(300)).expect("the run ends");
-    let rep = report(&report_path);
-    assert_eq!(rep["outcome"], "success", "{rep:#}");
+    let mut pair = Pair::start(&core, "hospital-2019-final.toml", &["1"]);
+    let rep = pair.report();
     assert_eq!(rep["bumps"], 0);
     // PICO met the closed door and said so (through /pico/speak).
     let said = rep["mission_log"].to_string();
     assert!(said.contains("the door on path 14-15 is closed"), "{said}");
-    pico_tests::stop(&r, up);
+    pair.stop();
 }
 
 #[test]
 fn killing_drive_or_the_supervisor_stops_the_robot() {
     let core = Roscore::start();
-    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
-    let dir = tempfile::tempdir().unwrap();
-    let report_path = dir.path().join("report.json");
-    let _sim = world(
-        &core,
-        "hospital-2019-open.toml",
-        &["0", "1", "2"],
-        &w,
-        &report_path,
-    );
-    let mut up = robot(&core, &["0", "1", "2"], &r);
-    let csv = dir.path().join("cmd.csv");
-    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    let mut pair = Pair::start(&core, "hospital-2019-open.toml", &["0", "1", "2"]);
+    let r = pair.r.name().to_owned();
+    let csv = pair.dir.path().join("cmd.csv");
+    let _echo = echo_csv(&core, "/pico/cmd_vel", &csv);
     wait_for_driving(&csv);
     let stopped_within = |t_kill: u64, bound_ms: u64| {
         std::thread::sleep(Duration::from_millis(bound_ms + 500));
@@ -348,8 +385,8 @@ fn killing_drive_or_the_supervisor_stops_the_robot() {
     .collect();
     let driving_again = twists(&csv).last().unwrap().0;
     let t_kill = wall_ns().max(driving_again);
-    up.signal(libc::SIGKILL);
-    let _ = up.wait(Duration::from_secs(1));
+    pair.up.signal(libc::SIGKILL);
+    let _ = pair.up.wait(Duration::from_secs(1));
     let ms = stopped_within(t_kill, 3000);
     assert!(
         ms.is_some_and(|ms| ms <= 3000),
@@ -364,34 +401,22 @@ fn killing_drive_or_the_supervisor_stops_the_robot() {
         orphans.is_empty(),
         "workers left 3 s after the supervisor died: {orphans:?}"
     );
-    let _ = echo.kill();
-    let _ = echo.wait();
 }
 
 #[test]
 fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
     let mut core = Roscore::start();
-    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
-    let dir = tempfile::tempdir().unwrap();
-    let report_path = dir.path().join("report.json");
-    let _sim = world(
-        &core,
-        "hospital-2019-open.toml",
-        &["0", "1", "2"],
-        &w,
-        &report_path,
-    );
-    let up = robot(&core, &["0", "1", "2"], &r);
-    let csv = dir.path().join("cmd.csv");
-    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    let pair = Pair::start(&core, "hospital-2019-open.toml", &["0", "1", "2"]);
+    let r = pair.r.name().to_owned();
+    let csv = pair.dir.path().join("cmd.csv");
+    let echo = echo_csv(&core, "/pico/cmd_vel", &csv);
     wait_for_driving(&csv);
     let base = pico_tests::worker_pid(&status(&r), "base").expect("the bridge runs");
     let t_stop = wall_ns();
     core.stop();
     // On the connection still open: zero velocity.
     std::thread::sleep(Duration::from_secs(2));
-    let _ = echo.kill();
-    let _ = echo.wait();
+    drop(echo);
     assert!(
         twists(&csv)
             .iter()
@@ -406,8 +431,8 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
         "{s}"
     );
     core.restart();
-    let csv2 = dir.path().join("cmd2.csv");
-    let mut echo = echo_csv(&core, "/pico/cmd_vel", &csv2);
+    let csv2 = pair.dir.path().join("cmd2.csv");
+    let echo = echo_csv(&core, "/pico/cmd_vel", &csv2);
     let t0 = Instant::now();
     while twists(&csv2).is_empty() && t0.elapsed() < Duration::from_secs(30) {
         std::thread::sleep(Duration::from_millis(50));
@@ -430,9 +455,8 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
         Some(base),
         "the bridge lived through it"
     );
-    let _ = echo.kill();
-    let _ = echo.wait();
-    pico_tests::stop(&r, up);
+    drop(echo);
+    pair.stop();
 }
 
 #[test]

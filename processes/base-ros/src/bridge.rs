@@ -3,11 +3,12 @@
 //! the watchdogs — as a plain state machine of its inputs and the time;
 //! [`run`] wires it to the set's ports and the robot's ROS topics.
 
+use crate::RunError;
 use crate::convert::{self, ScanFit};
 use crate::link::{Event, Kind, Link, Message, Wiring};
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs};
 use crate::profile::Profile;
-use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs, StopReason};
+use pico_harness::{ClockMode, Flow, Node, NodeArgs, StopReason};
 use pico_ipc_types::{
     BaseCommand, Header, MissionEvent, MissionState, Odometry, RawScan, WorkerHealth, topics,
 };
@@ -203,27 +204,11 @@ impl Bridge {
     }
 }
 
-/// Why the bridge stopped with an error.
-#[derive(Debug, thiserror::Error)]
-pub enum BridgeError {
-    /// The set's shared memory failed.
-    #[error(transparent)]
-    Harness(#[from] HarnessError),
-    /// The ROS side could not start.
-    #[error(transparent)]
-    Link(#[from] crate::link::LinkError),
-    /// Asked to run in lockstep (bad input: exit status 2).
-    #[error(
-        "pico-base-ros drives a real robot, whose time nobody can hold: it runs in real time only (`--clock realtime`, as `pico up` starts it)"
-    )]
-    Lockstep,
-}
-
 /// Runs the bridge until stopped; on every way out it sends the robot zero
 /// velocity and waits (briefly) for it to be written.
-pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReason, BridgeError> {
+pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReason, RunError> {
     if args.clock == ClockMode::Lockstep && !args.check {
-        return Err(BridgeError::Lockstep);
+        return Err(RunError::Lockstep);
     }
     let mut node = Node::new(args, topics::roles::SIM)?;
     let mut commands = node.subscribe(&topics::BASE_COMMAND)?;
@@ -250,7 +235,7 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
     let mut bridge = Bridge::new(profile);
     let mut scan = Box::new(RawScan::new(Header::default()));
     let mut warned_odometry = false;
-    let result = node.run(|wake| -> Result<Flow, BridgeError> {
+    let result = node.run(|wake| -> Result<Flow, RunError> {
         let now = wake.now;
         let send = |a: Action| {
             if let Action::Twist(t) = a {

@@ -1,6 +1,7 @@
 //! The command line both binaries share: the harness options, the robot's
 //! profile and its master; and how they exit.
 
+use crate::RunError;
 use crate::profile::{self, Profile};
 use pico_harness::NodeArgs;
 use std::path::PathBuf;
@@ -37,8 +38,29 @@ impl RobotArgs {
     }
 }
 
-/// Exit status 2, for bad input, with the message logged.
-pub fn bad_input(message: &str) -> ExitCode {
+/// A binary's `main`: logging, the profile and master resolved (exit 2
+/// naming what is wrong), then `run`; exit 0 when it stopped as asked or
+/// only checked its input, 2 for bad input, 1 otherwise.
+pub fn main<T>(
+    args: &RobotArgs,
+    run: impl FnOnce(&NodeArgs, Profile, String) -> Result<T, RunError>,
+) -> ExitCode {
+    pico_harness::logging::init();
+    let (profile, master) = match args.resolve() {
+        Ok(v) => v,
+        Err(e) => return bad_input(&e),
+    };
+    match run(&args.node, profile, master) {
+        Ok(_) | Err(RunError::Harness(pico_harness::HarnessError::Checked)) => ExitCode::SUCCESS,
+        Err(e @ RunError::Lockstep) => bad_input(&e.to_string()),
+        Err(e) => {
+            tracing::error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn bad_input(message: &str) -> ExitCode {
     tracing::error!("{message}");
     ExitCode::from(2)
 }

@@ -35,3 +35,19 @@ pub mod robot;
 pub mod msgs {
     include!(concat!(env!("OUT_DIR"), "/msgs.rs"));
 }
+
+/// Why `pico-base-ros` or `pico-ros-robot` stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The set's shared memory failed.
+    #[error(transparent)]
+    Harness(#[from] pico_harness::HarnessError),
+    /// The ROS side could not start.
+    #[error(transparent)]
+    Link(#[from] link::LinkError),
+    /// The bridge was asked to run in lockstep (bad input: exit status 2).
+    #[error(
+        "pico-base-ros drives a real robot, whose time nobody can hold: it runs in real time only (`--clock realtime`, as `pico up` starts it)"
+    )]
+    Lockstep,
+}

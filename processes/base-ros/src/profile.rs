@@ -4,7 +4,7 @@
 
 use pico_harness::config::{self, ConfigError, range, within};
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 /// One robot's ROS interface and limits.
@@ -160,15 +160,6 @@ impl Profile {
         Ok(p)
     }
 
-    /// `config_dir/robots/<name>.toml`, or `name` itself when it is a path.
-    pub fn find(name: &str, config_dir: &Path) -> PathBuf {
-        if name.ends_with(".toml") || name.contains('/') {
-            PathBuf::from(name)
-        } else {
-            config_dir.join("robots").join(format!("{name}.toml"))
-        }
-    }
-
     fn check(&self, path: &Path) -> Result<(), ConfigError> {
         let bad = |key: &str, message: String| ConfigError::Invalid {
             path: path.to_owned(),
@@ -301,7 +292,7 @@ wz-radps = 1.2
         assert!(gaps.is_empty(), "{gaps:#?}");
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
         for name in ["pico", "hero", "rosbot"] {
-            let p = Profile::load(&Profile::find(name, &dir)).unwrap();
+            let p = Profile::load(&dir.join("robots").join(format!("{name}.toml"))).unwrap();
             assert_eq!(p.name, name);
         }
     }

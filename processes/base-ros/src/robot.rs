@@ -7,10 +7,11 @@
 //! as the course's judges did. The referee still judges from the
 //! simulator's side.
 
+use crate::RunError;
 use crate::convert;
 use crate::link::{Event, Kind, Link, Message, Wiring};
 use crate::profile::Profile;
-use pico_harness::{Flow, HarnessError, Node, NodeArgs, StopReason};
+use pico_harness::{Flow, Node, NodeArgs, StopReason};
 use pico_ipc_types::{
     Header, MissionEvent, MissionState, Odometry, RawScan, parse_arrival, topics,
 };
@@ -41,17 +42,6 @@ impl Pending {
     }
 }
 
-/// Why the robot stopped with an error.
-#[derive(Debug, thiserror::Error)]
-pub enum RobotError {
-    /// The set's shared memory failed.
-    #[error(transparent)]
-    Harness(#[from] HarnessError),
-    /// The ROS side could not start.
-    #[error(transparent)]
-    Link(#[from] crate::link::LinkError),
-}
-
 #[allow(clippy::disallowed_methods)] // ROS stamps are the wall clock, by ROS's definition
 fn wall_ns() -> u64 {
     std::time::SystemTime::now()
@@ -60,7 +50,7 @@ fn wall_ns() -> u64 {
 }
 
 /// Serves the set's simulated PICO on `profile`'s topics until stopped.
-pub fn run(args: &NodeArgs, profile: &Profile, master: String) -> Result<StopReason, RobotError> {
+pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReason, RunError> {
     let mut node = Node::new(args, topics::roles::OTHER)?;
     let mut scans = node.subscribe(&topics::SCAN)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;
@@ -84,7 +74,7 @@ pub fn run(args: &NodeArgs, profile: &Profile, master: String) -> Result<StopRea
     let link = Link::start(wiring, node.waker()?)?;
     let mut pending = Pending::default();
     let mut seq = 0u32;
-    let result = node.run(|_wake| -> Result<Flow, RobotError> {
+    let result = node.run(|_wake| -> Result<Flow, RunError> {
         while let Some(s) = scans.receive()? {
             pending.scan = Some(Box::new(s));
         }

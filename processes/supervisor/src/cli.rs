@@ -119,34 +119,7 @@ pub enum Cmd {
         out: Option<PathBuf>,
     },
     /// Start a process set in real time and keep it up until `pico stop`.
-    Up {
-        /// The set (a name in config/sets, or a file).
-        set: String,
-        /// The scenario the base loads (default: the set's).
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        /// The instance.
-        #[arg(long, default_value = "default")]
-        instance: String,
-        /// A robot set: the robot's profile, a name in `config/robots` or a
-        /// file (default: the set's, `pico`).
-        #[arg(long)]
-        robot: Option<String>,
-        /// A robot set: the ROS master (default: `ROS_MASTER_URI`, else the
-        /// profile's).
-        #[arg(long)]
-        master: Option<String>,
-        /// The map (EMC JSON), in place of the scenario's.
-        #[arg(long)]
-        map: Option<PathBuf>,
-        /// The point map, in place of the scenario's; with `--map` and no
-        /// point map, one is built from the map.
-        #[arg(long)]
-        pointmap: Option<PathBuf>,
-        /// The cabinets to visit, in order, in place of the scenario's.
-        #[arg(long, num_args = 1..)]
-        cabinets: Option<Vec<u32>>,
-    },
+    Up(pico_supervisor::run::UpRequest),
     /// The shortest route on a point map (the planner's algorithm, offline).
     Plan {
         /// The point map (JSON).

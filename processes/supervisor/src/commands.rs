@@ -106,29 +106,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
-        Cmd::Up {
-            set,
-            scenario,
-            instance,
-            robot,
-            master,
-            map,
-            pointmap,
-            cabinets,
-        } => match run::up(
-            &run::UpRequest {
-                set,
-                scenario,
-                instance,
-                robot,
-                master,
-                map,
-                pointmap,
-                cabinets,
-            },
-            &config,
-            &bin_dir(),
-        ) {
+        Cmd::Up(req) => match run::up(&req, &config, &bin_dir()) {
             Ok(outcome) => {
                 println!("the set stopped: {:?}", outcome.cause);
                 match outcome.cause {

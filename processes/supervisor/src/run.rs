@@ -193,13 +193,7 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
     let mut scenario = scenario;
     if let Some(built) = scenario.built_pointmap.take() {
         let file = report_path.with_file_name("pointmap.json");
-        if let Some(dir) = file.parent() {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
-        }
-        let text = serde_json::to_string_pretty(&built.to_json("built by pico from the map"))?;
-        std::fs::write(&file, text + "\n")
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+        write_built_pointmap(&built, &file, "built by pico from the map")?;
         scenario.pointmap = Some(file);
     }
     if let Some(pm) = &scenario.pointmap {
@@ -406,24 +400,34 @@ fn scenario_vars(scenario: &Scenario) -> ArgVars {
     vars
 }
 
-/// What `pico up` starts.
-#[derive(Debug, Clone)]
+/// What `pico up` starts (its command line).
+#[derive(Debug, Clone, clap::Args)]
 pub struct UpRequest {
     /// The set (a name in config/sets, or a file).
     pub set: String,
     /// The scenario the base loads (default: the set's).
+    #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// The instance.
+    #[arg(long, default_value = "default")]
     pub instance: String,
-    /// A robot set's profile (a name in config/robots, or a file).
+    /// A robot set: the robot's profile, a name in `config/robots` or a
+    /// file (default: the set's, `pico`).
+    #[arg(long)]
     pub robot: Option<String>,
-    /// A robot set's ROS master.
+    /// A robot set: the ROS master (default: `ROS_MASTER_URI`, else the
+    /// profile's).
+    #[arg(long)]
     pub master: Option<String>,
-    /// The map, in place of the scenario's.
+    /// The map (EMC JSON), in place of the scenario's.
+    #[arg(long)]
     pub map: Option<PathBuf>,
-    /// The point map, in place of the scenario's.
+    /// The point map, in place of the scenario's; with `--map` and no
+    /// point map, one is built from the map.
+    #[arg(long)]
     pub pointmap: Option<PathBuf>,
-    /// The cabinets, in place of the scenario's.
+    /// The cabinets to visit, in order, in place of the scenario's.
+    #[arg(long, num_args = 1..)]
     pub cabinets: Option<Vec<u32>>,
 }
 
@@ -462,13 +466,7 @@ pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome,
             let built = pico_world::pointmap::build(loaded)
                 .map_err(|e| BadInput::Other(format!("{}: no point map: {e}", m.display())))?;
             let file = out_dir.join("pointmap.json");
-            std::fs::create_dir_all(&out_dir).map_err(|e| {
-                BadInput::Other(format!("cannot create {}: {e}", out_dir.display()))
-            })?;
-            let text =
-                serde_json::to_string_pretty(&built.to_json("built by pico up from the map"))?;
-            std::fs::write(&file, text + "\n")
-                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+            write_built_pointmap(&built, &file, "built by pico up from the map")?;
             vars.set("pointmap", vec![file.display().to_string()]);
         }
     }
@@ -483,7 +481,7 @@ pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome,
     set.expand(&vars).map_err(BadInput::Other)?;
     if set.robot {
         if let Some(r) = &req.robot {
-            let profile = robot_profile(r, config_dir);
+            let profile = crate::set::config_file(r, config_dir, "robots");
             if !profile.exists() {
                 return Err(BadInput::Other(format!(
                     "--robot {r}: no robot profile {}",
@@ -535,14 +533,21 @@ pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome,
     Ok(supervise(&launch)?)
 }
 
-/// `config_dir/robots/<name>.toml`, or `name` itself when it is a file.
-fn robot_profile(name: &str, config_dir: &Path) -> PathBuf {
-    let direct = PathBuf::from(name);
-    if direct.extension().is_some_and(|e| e == "toml") || direct.exists() {
-        direct
-    } else {
-        config_dir.join("robots").join(format!("{name}.toml"))
+/// Writes a point map built from a map to `file` (its folder made first),
+/// for the planner and the mission to read.
+fn write_built_pointmap(
+    pm: &pico_world::PointMap,
+    file: &Path,
+    comment: &str,
+) -> Result<(), anyhow::Error> {
+    if let Some(dir) = file.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
     }
+    let text = serde_json::to_string_pretty(&pm.to_json(comment))?;
+    std::fs::write(file, text + "\n")
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+    Ok(())
 }
 
 /// `pico pointmap MAP [--out FILE]`: builds the point map of `map`

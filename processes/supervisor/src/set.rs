@@ -171,12 +171,7 @@ pub struct ProcessSet {
 impl ProcessSet {
     /// Finds a set by name (`config/sets/<name>.toml` under `config_dir`) or path.
     pub fn find(name_or_path: &str, config_dir: &Path) -> PathBuf {
-        let direct = PathBuf::from(name_or_path);
-        if direct.extension().is_some_and(|e| e == "toml") || direct.exists() {
-            direct
-        } else {
-            config_dir.join("sets").join(format!("{name_or_path}.toml"))
-        }
+        config_file(name_or_path, config_dir, "sets")
     }
 
     /// Loads and validates a set file.
@@ -304,6 +299,17 @@ impl ProcessSet {
                 .heartbeat_timeout_ms
                 .unwrap_or(self.supervision.heartbeat_timeout_ms),
         )
+    }
+}
+
+/// A configuration file named on the command line: `name_or_path` itself
+/// when it is a `.toml` path or exists, else `config_dir/folder/<name>.toml`.
+pub fn config_file(name_or_path: &str, config_dir: &Path, folder: &str) -> PathBuf {
+    let direct = PathBuf::from(name_or_path);
+    if direct.extension().is_some_and(|e| e == "toml") || direct.exists() {
+        direct
+    } else {
+        config_dir.join(folder).join(format!("{name_or_path}.toml"))
     }
 }
 

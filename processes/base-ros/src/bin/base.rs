@@ -1,7 +1,6 @@
 //! `pico-base-ros`: the set's base on a real robot (see the crate docs).
 use clap::Parser;
-use pico_base_ros::bridge::{self, BridgeError};
-use pico_base_ros::cli::{RobotArgs, bad_input};
+use pico_base_ros::cli::RobotArgs;
 use std::process::ExitCode;
 
 /// The set's base on a real robot: the robot's ROS 1 laser and odometry in,
@@ -16,17 +15,5 @@ struct Cli {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    pico_harness::logging::init();
-    let (profile, master) = match cli.args.resolve() {
-        Ok(v) => v,
-        Err(e) => return bad_input(&e),
-    };
-    match bridge::run(&cli.args.node, profile, master) {
-        Ok(_) | Err(BridgeError::Harness(pico_harness::HarnessError::Checked)) => ExitCode::SUCCESS,
-        Err(e @ BridgeError::Lockstep) => bad_input(&e.to_string()),
-        Err(e) => {
-            tracing::error!("{e}");
-            ExitCode::FAILURE
-        }
-    }
+    pico_base_ros::cli::main(&cli.args, pico_base_ros::bridge::run)
 }
