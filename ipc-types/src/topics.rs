@@ -21,6 +21,9 @@ pub struct Topic<T> {
     pub buffer: usize,
     /// Whether publishing also notifies listeners (wakes blocked subscribers).
     pub wakes: bool,
+    /// The deepest queue any subscriber may ask for (a tap's): every
+    /// publisher's shared memory holds this many samples per subscriber.
+    pub max_buffer: usize,
     _payload: PhantomData<fn() -> T>,
 }
 
@@ -40,6 +43,7 @@ impl<T> Topic<T> {
             history: 1,
             buffer: 4,
             wakes: true,
+            max_buffer: TAP_BUFFER,
             _payload: PhantomData,
         }
     }
@@ -53,6 +57,14 @@ impl<T> Topic<T> {
     /// The same topic with a subscriber queue of `n`.
     pub const fn buffer(mut self, n: usize) -> Self {
         self.buffer = n;
+        self
+    }
+
+    /// The same topic with room for subscriber queues of at most `n` samples
+    /// (default [`TAP_BUFFER`]), for large samples: a publisher's shared
+    /// memory holds `n` of them per subscriber.
+    pub const fn max_buffer(mut self, n: usize) -> Self {
+        self.max_buffer = n;
         self
     }
 

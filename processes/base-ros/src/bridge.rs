@@ -233,7 +233,6 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
     tracing::info!(robot = %profile.name, %master, laser = %profile.topics.laser, command = %profile.topics.command, "the bridge starts");
     let link = Link::start(wiring, node.waker()?)?;
     let mut bridge = Bridge::new(profile);
-    let mut scan = Box::new(RawScan::new(Header::default()));
     let mut warned_odometry = false;
     let result = node.run(|wake| -> Result<Flow, RunError> {
         let now = wake.now;
@@ -246,11 +245,12 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
             match event {
                 Event::Heard(Message::Odometry(o)) => bridge.on_odometry(&o, now),
                 Event::Heard(Message::Laser(l)) => {
+                    let mut scan = scan_out.loan()?;
                     let (odometry, fit) = bridge.on_scan(&l, now, &mut scan);
                     if let Some(f) = fit.filter(|f| f.step > 1 || f.beams_in != pico_ipc_types::SCAN_BEAMS) {
                         tracing::info!(beams = f.beams_in, carried = f.beams_out, every = f.step, "the robot's laser differs from the contract's 1000 beams: carried as it is, decimated where it has more");
                     }
-                    scan_out.publish(*scan)?;
+                    // The tick's odometry before its scan, the trigger.
                     match odometry {
                         Some(o) => {
                             odometry_out.publish(o)?;
@@ -261,6 +261,7 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
                         }
                         None => {}
                     }
+                    scan.send()?;
                 }
                 Event::Heard(_) => {}
                 Event::Up => {

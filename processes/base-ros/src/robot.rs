@@ -76,10 +76,10 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
     let mut seq = 0u32;
     let result = node.run(|_wake| -> Result<Flow, RunError> {
         while let Some(s) = scans.receive()? {
-            pending.scan = Some(Box::new(s));
+            pending.scan = Some(Box::new(*s));
         }
         while let Some(o) = odometry.receive()? {
-            pending.odometry = Some(o);
+            pending.odometry = Some(*o);
         }
         if let (Some(tick), Some(scan), Some(odo)) = (
             pending.ready(),

@@ -3,7 +3,7 @@
 
 use crate::{DetectionConfig, Detector};
 use pico_harness::{Flow, HarnessError, Node, NodeArgs};
-use pico_ipc_types::{Features, topics};
+use pico_ipc_types::topics;
 
 /// Runs detection until stopped.
 pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
@@ -11,7 +11,6 @@ pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
     let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
     let mut out = node.publisher(&topics::FEATURES)?;
     let mut detector = Detector::new(cfg.clone());
-    let mut features = Box::new(Features::new(Default::default()));
     let mut last_tick = None;
     node.run(|_wake| {
         while let Some(scan) = scans.receive()? {
@@ -20,8 +19,9 @@ pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
                 continue;
             }
             last_tick = Some(scan.header.tick);
+            let mut features = out.loan()?;
             detector.detect(&scan, &mut features);
-            out.publish(*features)?;
+            features.send()?;
         }
         Ok::<_, HarnessError>(Flow::Wait)
     })?;

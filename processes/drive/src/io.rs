@@ -11,10 +11,12 @@ use pico_world::standstill::{Stall, StandstillWatch};
 pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::DRIVE)?;
     let mut targets = node.subscribe(&topics::DRIVE_TARGET)?;
-    let mut poses = node.subscribe(&topics::POSE)?;
+    // The target wakes it: the pose and the scan it was computed from, and
+    // the odometry of the tick, were all sent before it.
+    let mut poses = node.subscribe_quiet(&topics::POSE)?;
     let mut live = pico_ipc_types::LiveGeneration::new();
-    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
-    let mut odometry = node.subscribe(&topics::ODOMETRY)?;
+    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
+    let mut odometry = node.subscribe_quiet(&topics::ODOMETRY)?;
     let mut commands = node.publisher(&topics::BASE_COMMAND)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
@@ -26,7 +28,7 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let mut unwatched: std::collections::VecDeque<Odometry> = Default::default();
     node.run(|_wake| {
         while let Some(o) = odometry.receive()? {
-            unwatched.push_back(o);
+            unwatched.push_back(*o);
         }
         targets.refresh()?;
         poses.refresh_with(|p| live.follow(p))?;

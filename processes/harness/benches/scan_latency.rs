@@ -21,26 +21,12 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+mod common;
+use common::{median, mono, percentile, thread_cpu};
+
 const WARMUP: usize = 200;
 const PACE: Duration = Duration::from_millis(1);
 
-fn clock_ns(clock: libc::clockid_t) -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    unsafe { libc::clock_gettime(clock, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-fn mono() -> u64 {
-    clock_ns(libc::CLOCK_MONOTONIC)
-}
-fn thread_cpu() -> u64 {
-    clock_ns(libc::CLOCK_THREAD_CPUTIME_ID)
-}
-
-/// A scan with realistic, varied ranges (so JSON carries realistic digits).
 /// The CPU time one `thread_cpu()` read itself costs (median of back-to-back
 /// reads); subtracted from every per-sample CPU figure.
 fn clock_overhead_ns() -> u64 {
@@ -54,6 +40,7 @@ fn clock_overhead_ns() -> u64 {
     d[d.len() / 2]
 }
 
+/// A scan with realistic, varied ranges (so JSON carries realistic digits).
 fn scan(seq: u64) -> RawScan {
     let mut s = RawScan::new(Header::at(seq, 0));
     s.count = SCAN_BEAMS as u32;
@@ -71,11 +58,6 @@ struct JsonScan {
     angle_min_rad: f32,
     angle_increment_rad: f32,
     ranges_m: Vec<f32>,
-}
-
-fn percentile(sorted: &[u64], p: f64) -> f64 {
-    let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
-    sorted[i] as f64 / 1000.0
 }
 
 type RawScanService =
@@ -358,11 +340,7 @@ fn main() {
             cpus.entry(variant).or_default().push(f.cpu_median_us);
         }
     }
-    let mid = |v: &Vec<f64>| {
-        let mut v = v.clone();
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
+    let mid = |v: &Vec<f64>| median(v);
     let (raw, harness, json) = (
         mid(&medians["raw"]),
         mid(&medians["harness"]),

@@ -49,7 +49,7 @@ pub use args::{ClockMode, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
 pub use instance::{Instance, InstanceError, InstanceLock, MAX_INSTANCE_LEN};
 pub use node::{Flow, HealthHandle, Node, StopReason, Wake, Waker};
-pub use ports::{Payload, Publisher, Subscriber};
+pub use ports::{BORROW_LIMIT, Loan, Payload, Publisher, Received, Subscriber};
 pub use signals::StopSignal;
 
 pub use pico_ipc_types::Topic;

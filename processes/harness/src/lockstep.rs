@@ -106,10 +106,93 @@ impl<T> StampedInbox<T> {
     }
 }
 
+/// An input of the tick before: a backward edge of the ring (the mission's
+/// goal for the planner, the planner's route for the mission). Tick k uses
+/// the newest sample of a tick before k; the last `depth` samples are kept so
+/// that it is found even when the sample of tick k (or later) is in too,
+/// however the wake-ups fell.
+#[derive(Debug, Clone)]
+pub struct Previous<T> {
+    depth: usize,
+    recent: std::collections::VecDeque<T>,
+}
+
+impl<T: pico_ipc_types::Validate> Previous<T> {
+    /// Keeps the last `depth` samples (at least one).
+    pub fn new(depth: usize) -> Self {
+        Self {
+            depth: depth.max(1),
+            recent: Default::default(),
+        }
+    }
+
+    /// A sample, in arrival order.
+    pub fn push(&mut self, sample: T) {
+        if self.recent.len() == self.depth {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(sample);
+    }
+
+    /// The first tick this input is ready for (the newest sample's tick + 1):
+    /// the value to gate on beside the trigger ([`TickGate::ready`]).
+    pub fn ready_for(&self) -> Option<u64> {
+        self.recent.back().map(|s| s.header().tick + 1)
+    }
+
+    /// The sample tick `tick` uses: the newest of a tick before it; in real
+    /// time, when there is none, the newest there is.
+    pub fn for_tick(&self, clock: ClockMode, tick: u64) -> Option<&T> {
+        let before = self.recent.iter().rev().find(|s| s.header().tick < tick);
+        match clock {
+            ClockMode::Lockstep => before,
+            ClockMode::Realtime => before.or(self.recent.back()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use ClockMode::*;
+    use pico_ipc_types::{Header, MissionGoal};
+
+    fn goal(tick: u64) -> MissionGoal {
+        let mut g = <MissionGoal as zerocopy::FromZeros>::new_zeroed();
+        g.header = Header::at(tick, 0);
+        g
+    }
+
+    #[test]
+    fn the_tick_before_is_found_whatever_else_came_in() {
+        let mut goals = Previous::new(4);
+        assert_eq!(goals.ready_for(), None);
+        assert!(goals.for_tick(Lockstep, 5).is_none());
+        // A goal published just before the pose of the next tick.
+        goals.push(goal(4));
+        assert_eq!(goals.ready_for(), Some(5));
+        assert_eq!(goals.for_tick(Lockstep, 5).unwrap().header.tick, 4);
+        // A late wake-up: the goals of ticks 5 and 6 are in by the time tick
+        // 5 is handled; tick 5 still uses 4, tick 6 uses 5.
+        goals.push(goal(5));
+        goals.push(goal(6));
+        assert_eq!(goals.for_tick(Lockstep, 5).unwrap().header.tick, 4);
+        assert_eq!(goals.for_tick(Lockstep, 6).unwrap().header.tick, 5);
+        // Only the last `depth` are kept.
+        goals.push(goal(7));
+        goals.push(goal(8));
+        assert!(goals.for_tick(Lockstep, 5).is_none());
+        assert_eq!(goals.for_tick(Lockstep, 6).unwrap().header.tick, 5);
+    }
+
+    #[test]
+    fn real_time_falls_back_to_the_newest() {
+        let mut goals = Previous::new(2);
+        goals.push(goal(9));
+        assert!(goals.for_tick(Lockstep, 9).is_none());
+        assert_eq!(goals.for_tick(Realtime, 9).unwrap().header.tick, 9);
+        assert_eq!(goals.for_tick(Realtime, 12).unwrap().header.tick, 9);
+    }
 
     #[test]
     fn a_stamped_input_acts_at_its_stamp_plus_the_delay_whenever_it_came() {

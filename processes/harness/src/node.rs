@@ -221,7 +221,29 @@ impl Node {
         self.subscribe_with_buffer(topic, topic.buffer)
     }
 
-    /// A subscriber with a queue of `buffer` samples (at most
+    /// A subscriber on `topic` that never wakes this process: it is read
+    /// when another input does. For an input that, in lockstep, is always in
+    /// before the input that wakes the stage (published before it, or before
+    /// what it was computed from: the odometry the simulator sends before the
+    /// tick's scan, the scan a pose was computed from). A tick's wake-ups are
+    /// then one per stage, not one per input. Were such an input late after
+    /// all, the stage would still handle the tick, on its next wake-up (at
+    /// the latest one heartbeat period later).
+    pub fn subscribe_quiet<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+    ) -> Result<Subscriber<T>, HarnessError> {
+        let (subscriber, _) = Subscriber::new(
+            &self.node,
+            &topic.quiet(),
+            topic.buffer,
+            Rc::clone(&self.counters),
+        )?;
+        Ok(subscriber)
+    }
+
+    /// A subscriber with a queue of `buffer` samples (at most the topic's
+    /// `max_buffer`, by default
     /// [`TAP_BUFFER`](pico_ipc_types::topics::TAP_BUFFER)), for taps that must
     /// not lose samples to a fast run.
     pub fn subscribe_with_buffer<T: Payload>(

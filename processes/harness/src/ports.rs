@@ -5,15 +5,24 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS, TAP_BUFFER};
+use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
 use pico_ipc_types::{Topic, Validate};
 use std::cell::Cell;
 use std::fmt::Debug;
+use std::ops::{Deref, DerefMut};
 use std::rc::Rc;
+use zerocopy::FromZeros;
 
-/// What a payload type must be to travel through the harness.
-pub trait Payload: Validate + ZeroCopySend + Debug + Copy + 'static {}
-impl<T: Validate + ZeroCopySend + Debug + Copy + 'static> Payload for T {}
+/// What a payload type must be to travel through the harness: a fixed-size
+/// sample that validates itself and for which all-zero bytes are a value (a
+/// loaned slot starts as zeros).
+pub trait Payload: Validate + ZeroCopySend + FromZeros + Debug + Copy + 'static {}
+impl<T: Validate + ZeroCopySend + FromZeros + Debug + Copy + 'static> Payload for T {}
+
+/// How many samples of one topic a subscriber may hold at once: its
+/// [`Subscriber::latest`] and the views its process keeps (a [`Received`] and
+/// its clones count once). A process that keeps more copies them out.
+pub const BORROW_LIMIT: usize = 4;
 
 /// Counters a node shares with its ports, reported in heartbeats.
 #[derive(Debug, Default)]
@@ -46,8 +55,8 @@ pub(crate) fn open_pubsub<T: Payload>(
         .max_subscribers(MAX_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .history_size(topic.history)
-        .subscriber_max_buffer_size(topic.buffer.max(TAP_BUFFER))
-        .subscriber_max_borrowed_samples(2)
+        .subscriber_max_buffer_size(topic.buffer.max(topic.max_buffer))
+        .subscriber_max_borrowed_samples(BORROW_LIMIT)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| HarnessError::Service {
@@ -135,26 +144,45 @@ impl<T: Payload> Publisher<T> {
         &self.topic
     }
 
-    /// Publishes `value`, stamping its header's `seq`, `source` and `pid` (the
-    /// caller sets `tick` and `stamp_ns`). Returns how many subscribers got it.
-    pub fn publish(&mut self, mut value: T) -> Result<usize, HarnessError> {
+    /// Loans a slot in shared memory, zeroed, for the caller to write the
+    /// sample in place; [`Loan::send`] publishes it. The sample is written once,
+    /// where its subscribers read it.
+    pub fn loan(&mut self) -> Result<Loan<'_, T>, HarnessError> {
+        let mut sample = self.port.loan_uninit().map_err(|e| self.send_err(&e))?;
+        // SAFETY: `T: FromZeros`, so the all-zero bytes just written are a
+        // valid `T`.
+        let sample = unsafe {
+            sample.payload_mut().as_mut_ptr().write_bytes(0, 1);
+            sample.assume_init()
+        };
+        Ok(Loan {
+            sample,
+            publisher: self,
+        })
+    }
+
+    /// Publishes `value` (copied once, into its slot): [`Publisher::loan`]
+    /// for a small sample built on the stack. Returns how many subscribers got it.
+    pub fn publish(&mut self, value: T) -> Result<usize, HarnessError> {
+        let sample = self.port.loan_uninit().map_err(|e| self.send_err(&e))?;
+        self.send(sample.write_payload(value))
+    }
+
+    /// Stamps the header's `seq`, `source` and `pid` (the caller sets `tick`
+    /// and `stamp_ns`), sends, notifies and counts.
+    fn send(
+        &mut self,
+        mut sample: iceoryx2::sample_mut::SampleMut<ipc::Service, T, ()>,
+    ) -> Result<usize, HarnessError> {
         self.seq += 1;
-        let header = value.header_mut();
+        let header = sample.payload_mut().header_mut();
         header.seq = self.seq;
         header.source = self.source;
         header.pid = self.pid;
         let tick = header.tick;
-        let send_err = |e: &dyn Debug| HarnessError::Send {
-            service: self.topic.name.to_owned(),
-            detail: format!("{e:?}"),
-        };
-        let sample = self.port.loan_uninit().map_err(|e| send_err(&e))?;
-        let delivered = sample
-            .write_payload(value)
-            .send()
-            .map_err(|e| send_err(&e))?;
+        let delivered = sample.send().map_err(|e| self.send_err(&e))?;
         if let Some(notifier) = &self.notifier {
-            notifier.notify().map_err(|e| send_err(&e))?;
+            notifier.notify().map_err(|e| self.send_err(&e))?;
         }
         let c = &self.counters;
         c.published.set(c.published.get() + 1);
@@ -165,19 +193,92 @@ impl<T: Payload> Publisher<T> {
         Ok(delivered)
     }
 
+    fn send_err(&self, e: &dyn Debug) -> HarnessError {
+        HarnessError::Send {
+            service: self.topic.name.to_owned(),
+            detail: format!("{e:?}"),
+        }
+    }
+
     /// The port, for the node to deliver history to late subscribers.
     pub(crate) fn connections(&self) -> Rc<dyn UpdateConnections> {
         Rc::clone(&self.port) as Rc<dyn UpdateConnections>
     }
 }
 
-/// A typed subscriber. It hands out only samples that pass validation; the
-/// others are counted (see the heartbeat's `rejected`) and dropped.
+/// A slot loaned from a [`Publisher`]: the sample is written here, in shared
+/// memory, and [`Loan::send`] publishes it. Dropped unsent, the slot goes back
+/// and nothing is published.
+pub struct Loan<'p, T: Payload> {
+    sample: iceoryx2::sample_mut::SampleMut<ipc::Service, T, ()>,
+    publisher: &'p mut Publisher<T>,
+}
+
+impl<T: Payload> Loan<'_, T> {
+    /// Publishes the sample, stamping its header's `seq`, `source` and `pid`
+    /// (the caller sets `tick` and `stamp_ns`). Returns how many subscribers got it.
+    pub fn send(self) -> Result<usize, HarnessError> {
+        self.publisher.send(self.sample)
+    }
+}
+
+impl<T: Payload> Deref for Loan<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        self.sample.payload()
+    }
+}
+
+impl<T: Payload> DerefMut for Loan<'_, T> {
+    fn deref_mut(&mut self) -> &mut T {
+        self.sample.payload_mut()
+    }
+}
+
+impl<T: Payload> Debug for Loan<'_, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("Loan").field(self.sample.payload()).finish()
+    }
+}
+
+/// A valid sample as it lies in shared memory, borrowed from the publisher's
+/// slot until the last clone is dropped. It reads as `&T`; `*received` copies
+/// it out (for a process that keeps more than [`BORROW_LIMIT`] samples).
+pub struct Received<T: Payload>(Rc<iceoryx2::sample::Sample<ipc::Service, T, ()>>);
+
+impl<T: Payload> Clone for Received<T> {
+    fn clone(&self) -> Self {
+        Self(Rc::clone(&self.0))
+    }
+}
+
+impl<T: Payload> Deref for Received<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        self.0.payload()
+    }
+}
+
+impl<T: Payload> AsRef<T> for Received<T> {
+    fn as_ref(&self) -> &T {
+        self.0.payload()
+    }
+}
+
+impl<T: Payload> Debug for Received<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.payload().fmt(f)
+    }
+}
+
+/// A typed subscriber. It hands out views of the samples in shared memory
+/// ([`Received`]), and only of samples that pass validation; the others are
+/// counted (see the heartbeat's `rejected`) and dropped.
 pub struct Subscriber<T: Payload> {
     topic: Topic<T>,
     port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
     _service: PubSub<T>,
-    latest: Option<T>,
+    latest: Option<Received<T>>,
     counters: Rc<Counters>,
 }
 
@@ -230,7 +331,16 @@ impl<T: Payload> Subscriber<T> {
 
     /// The next valid sample in arrival order, or `None` when the queue is empty.
     /// Every sample returned also becomes [`Subscriber::latest`].
-    pub fn receive(&mut self) -> Result<Option<T>, HarnessError> {
+    pub fn receive(&mut self) -> Result<Option<Received<T>>, HarnessError> {
+        let next = self.next_valid()?;
+        if let Some(r) = &next {
+            self.latest = Some(r.clone());
+        }
+        Ok(next)
+    }
+
+    /// The next sample that passes validation, leaving `latest` alone.
+    fn next_valid(&mut self) -> Result<Option<Received<T>>, HarnessError> {
         loop {
             let sample = self.port.receive().map_err(|e| HarnessError::Receive {
                 service: self.topic.name.to_owned(),
@@ -239,13 +349,8 @@ impl<T: Payload> Subscriber<T> {
             let Some(sample) = sample else {
                 return Ok(None);
             };
-            let value = *sample.payload();
-            drop(sample);
-            match value.validate() {
-                Ok(()) => {
-                    self.latest = Some(value);
-                    return Ok(Some(value));
-                }
+            match sample.payload().validate() {
+                Ok(()) => return Ok(Some(Received(Rc::new(sample)))),
                 Err(why) => {
                     let c = &self.counters;
                     c.rejected.set(c.rejected.get().saturating_add(1));
@@ -259,7 +364,8 @@ impl<T: Payload> Subscriber<T> {
     /// anything new arrived.
     pub fn refresh(&mut self) -> Result<bool, HarnessError> {
         let mut any = false;
-        while self.receive()?.is_some() {
+        while let Some(r) = self.next_valid()? {
+            self.latest = Some(r);
             any = true;
         }
         Ok(any)
@@ -268,20 +374,24 @@ impl<T: Payload> Subscriber<T> {
     /// Drains the queue like [`Subscriber::refresh`], but only samples `keep`
     /// accepts become [`Subscriber::latest`]; returns whether one did.
     pub fn refresh_with(&mut self, mut keep: impl FnMut(&T) -> bool) -> Result<bool, HarnessError> {
-        let before = self.latest.take();
-        let mut kept = None;
-        while let Some(s) = self.receive()? {
-            if keep(&s) {
-                kept = Some(s);
+        let mut any = false;
+        while let Some(r) = self.next_valid()? {
+            if keep(&r) {
+                self.latest = Some(r);
+                any = true;
             }
         }
-        self.latest = kept.or(before);
-        Ok(kept.is_some())
+        Ok(any)
     }
 
-    /// The newest valid sample received so far.
+    /// The newest valid sample received so far, where it lies in shared memory.
     pub fn latest(&self) -> Option<&T> {
-        self.latest.as_ref()
+        self.latest.as_deref()
+    }
+
+    /// The newest valid sample received so far, as a view that may be kept.
+    pub fn latest_view(&self) -> Option<Received<T>> {
+        self.latest.clone()
     }
 
     /// How many publishers and subscribers the service has now (this one included).

@@ -42,12 +42,17 @@ pub fn run_map(
 ) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::LOCALISER)?;
     let mut features = node.subscribe(&topics::FEATURES)?;
-    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
-    let mut odometry = node.subscribe(&topics::PERCEPTION_ODOMETRY)?;
-    let mut initial = node.subscribe(&topics::INITIAL_POSE)?;
+    // The features wake it; perception sent the scan and the odometry they
+    // were found in before them, and the mission its re-seeds ticks before.
+    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
+    let mut odometry = node.subscribe_quiet(&topics::PERCEPTION_ODOMETRY)?;
+    let mut initial = node.subscribe_quiet(&topics::INITIAL_POSE)?;
     let mut poses = node.publisher(&topics::POSE)?;
     let mut seeding = if live_seed {
-        Some((LiveSeed::new(generation), node.subscribe(&topics::POSE)?))
+        Some((
+            LiveSeed::new(generation),
+            node.subscribe_quiet(&topics::POSE)?,
+        ))
     } else {
         None
     };

@@ -2,7 +2,7 @@
 //! drive target of tick k and every announcement out.
 
 use crate::escape::{EscapeConfig, EscapeMission};
-use pico_harness::lockstep::{StampedInbox, TickGate};
+use pico_harness::lockstep::{Previous, StampedInbox, TickGate};
 use pico_harness::{Flow, HarnessError, Node, NodeArgs, Publisher};
 use pico_ipc_types::{AlertKind, Header, MissionState, topics};
 
@@ -19,7 +19,7 @@ pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessErro
     let mut features = node.subscribe(&topics::FEATURES)?;
     let mut poses = node.subscribe(&topics::POSE)?;
     let mut live = pico_ipc_types::LiveGeneration::new();
-    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
+    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
     let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
     let mut states = node.publisher(&topics::MISSION_STATE)?;
     let clock = node.clock();
@@ -123,9 +123,9 @@ pub fn run_hospital(
     let mut node = Node::new(args, topics::roles::MISSION)?;
     let mut poses = node.subscribe(&topics::POSE)?;
     let mut live = pico_ipc_types::LiveGeneration::new();
-    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
+    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
     let mut routes = node.subscribe(&topics::ROUTE)?;
-    let mut alerts = node.subscribe(&topics::ALERT)?;
+    let mut alerts = node.subscribe_quiet(&topics::ALERT)?;
     let mut standstills = StampedInbox::new(ALERT_DELAY_TICKS);
     let mut goals = node.publisher(&topics::GOAL)?;
     let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
@@ -137,15 +137,12 @@ pub fn run_hospital(
     // route of tick k-1 (already there, as it answered pose k-1), while the
     // planner works on pose k beside the mission. Keeping the last routes
     // lets tick k pick exactly k-1 even when route k is in too.
-    let mut recent: std::collections::VecDeque<pico_ipc_types::Route> = Default::default();
+    let mut routes_before = Previous::<pico_ipc_types::Route>::new(4);
     node.run(|_wake| {
         poses.refresh_with(|p| live.follow(p))?;
         scans.refresh()?;
         while let Some(r) = routes.receive()? {
-            recent.push_back(r);
-            if recent.len() > 4 {
-                recent.pop_front();
-            }
+            routes_before.push(*r);
         }
         while let Some(a) = alerts.receive()? {
             if a.kind() == Ok(AlertKind::Standstill) {
@@ -163,7 +160,7 @@ pub fn run_hospital(
             return Ok(Flow::Wait);
         };
         // Ready for tick k once a route of tick k-1 or later exists.
-        let route_ready = recent.back().map(|r| r.header.tick + 1);
+        let route_ready = routes_before.ready_for();
         let Some(tick) = gate.ready(
             clock,
             Some(p.header.tick),
@@ -171,15 +168,7 @@ pub fn run_hospital(
         ) else {
             return Ok(Flow::Wait);
         };
-        let route = recent
-            .iter()
-            .rev()
-            .find(|r| r.header.tick < tick)
-            .or(match clock {
-                pico_harness::ClockMode::Realtime => recent.back(),
-                pico_harness::ClockMode::Lockstep => None,
-            })
-            .copied();
+        let route = routes_before.for_tick(clock, tick).copied();
         let t_s = s.header.stamp_s();
         if !announced {
             announced = true;

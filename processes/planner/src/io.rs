@@ -5,22 +5,22 @@
 //! the planner then works beside the mission instead of before it.
 
 use crate::route_for;
-use pico_harness::lockstep::TickGate;
-use pico_harness::{ClockMode, Flow, HarnessError, Node, NodeArgs};
+use pico_harness::lockstep::{Previous, TickGate};
+use pico_harness::{Flow, HarnessError, Node, NodeArgs};
 use pico_ipc_types::{Header, LiveGeneration, MissionGoal, topics};
 use pico_world::PointMap;
-use std::collections::VecDeque;
 
 /// Runs the planner until stopped.
 pub fn run(args: &NodeArgs, pm: &PointMap) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::PLANNER)?;
     let mut poses = node.subscribe(&topics::POSE)?;
     let mut live = LiveGeneration::new();
-    let mut goals = node.subscribe(&topics::GOAL)?;
+    // Quiet: the goal of tick k-1 was sent before pose k was computed.
+    let mut goals = node.subscribe_quiet(&topics::GOAL)?;
     let mut routes = node.publisher(&topics::ROUTE)?;
     let clock = node.clock();
     let mut gate = TickGate::new();
-    let mut recent: VecDeque<MissionGoal> = VecDeque::new();
+    let mut goals_before = Previous::<MissionGoal>::new(16);
     let mut last_answer = None;
     node.run(|_wake| {
         while let Some(pose) = poses.receive()? {
@@ -28,10 +28,7 @@ pub fn run(args: &NodeArgs, pm: &PointMap) -> Result<(), HarnessError> {
             // mission's goal of tick k-1 comes before pose k) is in now,
             // however late this wake-up ran.
             while let Some(g) = goals.receive()? {
-                recent.push_back(g);
-                if recent.len() > 16 {
-                    recent.pop_front();
-                }
+                goals_before.push(*g);
             }
             if !live.follow(&pose) {
                 continue;
@@ -39,11 +36,8 @@ pub fn run(args: &NodeArgs, pm: &PointMap) -> Result<(), HarnessError> {
             let Some(tick) = gate.ready(clock, Some(pose.header.tick), &[]) else {
                 continue;
             };
-            // The goal of the tick before (in real time: the newest).
-            let goal = match clock {
-                ClockMode::Lockstep => recent.iter().rev().find(|g| g.header.tick < tick),
-                ClockMode::Realtime => recent.back(),
-            };
+            // The goal of the tick before (in real time, else the newest).
+            let goal = goals_before.for_tick(clock, tick);
             let mut route = route_for(pm, goal, &pose);
             let answer = (route.goal, route.status_raw, route.count, route.length_m.to_bits());
             if route.request > 0 && last_answer != Some(answer) {

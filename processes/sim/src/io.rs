@@ -115,16 +115,18 @@ struct Outputs {
     odometry: Publisher<pico_ipc_types::Odometry>,
     truth: Publisher<pico_ipc_types::SimTruth>,
     referee: Publisher<RefereeEvent>,
-    scan_buf: Box<RawScan>,
     trace: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
 }
 
 impl Outputs {
     fn publish_tick(&mut self, sim: &mut Sim) -> Result<(), SimRunError> {
-        sim.scan(&mut self.scan_buf);
-        self.scan.publish(*self.scan_buf)?;
+        // The scan, the tick's trigger, last: a stage woken by it finds the
+        // tick's odometry already in.
         self.odometry.publish(sim.odometry())?;
         self.truth.publish(sim.truth())?;
+        let mut scan = self.scan.loan()?;
+        sim.scan(&mut scan);
+        scan.send()?;
         if let Some((path, w)) = &mut self.trace {
             let p = sim.pose();
             let people = sim.people();
@@ -195,8 +197,9 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
     let mut sim = Sim::new(scenario, opts.cabinets.clone())?;
     let mut node = Node::new(args, topics::roles::SIM)?;
     let mut commands = node.subscribe(&topics::BASE_COMMAND)?;
-    let mut states = node.subscribe(&topics::MISSION_STATE)?;
-    let mut poses = node.subscribe(&topics::POSE)?;
+    // The command wakes it; what the mission said and the pose came before it.
+    let mut states = node.subscribe_quiet(&topics::MISSION_STATE)?;
+    let mut poses = node.subscribe_quiet(&topics::POSE)?;
     let mut recorder = if opts.await_recorder {
         Some(Recorder {
             progress: node.subscribe(&topics::RECORDER_PROGRESS)?,
@@ -221,7 +224,6 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
         odometry: node.publisher(&topics::ODOMETRY)?,
         truth: node.publisher(&topics::TRUTH)?,
         referee: node.publisher(&topics::REFEREE)?,
-        scan_buf: Box::new(RawScan::new(Default::default())),
         trace,
     };
     let clock = node.clock();

@@ -158,8 +158,8 @@ fn supervise_locked(
     let mut node = Node::new(&args, topics::roles::SUPERVISOR)?;
     let mut supervisor = Supervisor::new(launch, &mut node)?;
     let stopped = node.run(|wake| {
-        child_exited.store(false, Ordering::Relaxed);
-        supervisor.wake(wake.now)
+        let exited = child_exited.swap(false, Ordering::Relaxed);
+        supervisor.wake(wake.now, exited || !wake.inputs)
     })?;
     Ok(supervisor.finish(stopped))
 }

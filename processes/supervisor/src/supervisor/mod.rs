@@ -28,6 +28,9 @@ use std::time::{Duration, Instant};
 const STALE_AFTER: Duration = Duration::from_secs(1);
 /// How often the supervisor looks at the set when nothing wakes it.
 const PERIOD: Duration = Duration::from_millis(50);
+/// How often at most a wake for inputs also sweeps every concern: a lockstep
+/// run wakes the supervisor every tick, thousands of times a second.
+const SWEEP: Duration = Duration::from_millis(10);
 
 /// A control request whose reply waits for a swap.
 type Pending =
@@ -78,6 +81,8 @@ pub(crate) struct Supervisor<'a> {
     /// whole run's time).
     sim_offset_s: f64,
     base_tick: u64,
+    /// When a wake for inputs sweeps every concern again.
+    next_sweep: Instant,
     cause: Option<StopCause>,
     logs: Logs,
 }
@@ -103,8 +108,9 @@ impl<'a> Supervisor<'a> {
             // sample of a fast lockstep run even when the supervisor lags (its
             // alerts are then the same in every run, as drive's judgement is).
             odometry: node.subscribe_with_buffer(&topics::ODOMETRY, topics::TAP_BUFFER)?,
-            poses: node.subscribe(&topics::POSE)?,
-            says: node.subscribe(&topics::MISSION_STATE)?,
+            // Read on the odometry's wake-ups (every tick) and the sweeps.
+            poses: node.subscribe_quiet(&topics::POSE)?,
+            says: node.subscribe_quiet(&topics::MISSION_STATE)?,
             calls: if launch.print_mission {
                 Some(node.subscribe(&topics::REFEREE)?)
             } else {
@@ -158,13 +164,24 @@ impl<'a> Supervisor<'a> {
             last_header: Header::default(),
             sim_offset_s: 0.0,
             base_tick: 0,
+            next_sweep: now0,
             cause: None,
             logs: Logs::default(),
         })
     }
 
-    /// One look at the set at `now`: every concern in turn.
-    pub(crate) fn wake(&mut self, now: Instant) -> Result<Flow, SuperviseError> {
+    /// One look at the set at `now`. A wake for inputs alone (the base's
+    /// odometry, every tick) takes in the samples; every concern in turn (the
+    /// sweep) runs on the watch period, at most every [`SWEEP`], and whenever
+    /// `full` (a child exited, or the period ran out).
+    pub(crate) fn wake(&mut self, now: Instant, full: bool) -> Result<Flow, SuperviseError> {
+        if !full && now < self.next_sweep {
+            self.odometry(now)?;
+            self.take_poses()?;
+            self.mission_messages()?;
+            return Ok(Flow::WaitAtMost(self.next_sweep - now));
+        }
+        self.next_sweep = now + SWEEP;
         self.heartbeats(now)?;
         self.start_in_order(now);
         if self.cause.is_none() {
@@ -177,9 +194,7 @@ impl<'a> Supervisor<'a> {
         self.due_restarts(now);
         self.odometry(now)?;
         self.odometry_silence(now)?;
-        while let Some(p) = self.ports.poses.receive()? {
-            self.view.observe(&p);
-        }
+        self.take_poses()?;
         self.scheduled_swap(now);
         self.swap_progress(now);
         self.retire(now);
@@ -200,6 +215,13 @@ impl<'a> Supervisor<'a> {
         Ok(Flow::WaitAtMost(
             next_restart.map_or(PERIOD, |d| d.min(PERIOD)),
         ))
+    }
+
+    fn take_poses(&mut self) -> Result<(), SuperviseError> {
+        while let Some(p) = self.ports.poses.receive()? {
+            self.view.observe(&p);
+        }
+        Ok(())
     }
 
     /// Stops what still runs and says what happened; `stopped` is why the
@@ -267,7 +289,7 @@ impl<'a> Supervisor<'a> {
             if w.progress.is_none_or(|(_, steps)| hb.steps > steps) {
                 w.progress = Some((now, hb.steps));
             }
-            w.beat = Some((now, hb));
+            w.beat = Some((now, *hb));
         }
         Ok(())
     }

@@ -240,7 +240,7 @@ impl<T: TapPayload> Tapped for Tap<T> {
         each: &mut dyn FnMut(&dyn Sample) -> Result<(), TapError>,
     ) -> Result<(), TapError> {
         while let Some(s) = self.0.receive()? {
-            each(&s)?;
+            each(&*s)?;
         }
         Ok(())
     }
