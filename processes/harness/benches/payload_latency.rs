@@ -17,13 +17,12 @@
 
 mod common;
 
-use common::{median, mono, percentile};
+use common::{Receiver, median, mono, percentile};
 use iceoryx2::prelude::*;
 use pico_harness::{Flow, Node, NodeArgs, Payload, Topic};
 use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
 use pico_ipc_types::{Header, Invalid, RawScan, SCAN_BEAMS, Validate};
-use std::io::{BufRead, BufReader, Write};
-use std::process::{Command, Stdio};
+use std::io::Write;
 use std::time::Duration;
 use zerocopy::FromZeros;
 
@@ -217,16 +216,14 @@ fn sender<T: Bench>(variant: &str, samples: usize) -> Vec<u64> {
     let instance = format!("bench-{}-{variant}", std::process::id());
     let name = "bench/payload";
     let total = WARMUP + samples;
-    let mut child = Command::new(std::env::current_exe().unwrap())
-        .env("PICO_BENCH_ROLE", variant)
-        .env("PICO_BENCH_SIZE", T::NAME)
-        .env("PICO_BENCH_INSTANCE", &instance)
-        .env("PICO_BENCH_SAMPLES", total.to_string())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let rx = Receiver::start(
+        variant,
+        &instance,
+        &[
+            ("PICO_BENCH_SIZE", T::NAME.to_owned()),
+            ("PICO_BENCH_SAMPLES", total.to_string()),
+        ],
+    );
     match variant {
         "raw" => {
             let (_node, svc, ev) = raw_services::<T>(&instance, name);
@@ -261,17 +258,7 @@ fn sender<T: Bench>(variant: &str, samples: usize) -> Vec<u64> {
         }
         other => panic!("unknown variant {other}"),
     }
-    let mut lat: Vec<u64> = lines
-        .map(|l| l.unwrap().parse::<u64>().unwrap())
-        .skip(WARMUP)
-        .collect();
-    child.wait().unwrap();
-    if let Ok(i) = pico_harness::Instance::new(&instance) {
-        let _ = i.remove_leftovers();
-    }
-    assert_eq!(lat.len(), samples, "{variant}: every sample arrived");
-    lat.sort_unstable();
-    lat
+    rx.latencies(WARMUP, samples)
 }
 
 /// One size, both variants, `rounds` interleaved rounds: prints a row per

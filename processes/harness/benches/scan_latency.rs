@@ -16,13 +16,12 @@
 use iceoryx2::prelude::*;
 use pico_harness::{Flow, Node, NodeArgs};
 use pico_ipc_types::{Header, RawScan, SCAN_BEAMS, topics};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 mod common;
-use common::{median, mono, percentile, thread_cpu};
+use common::{Receiver, median, mono, percentile, thread_cpu};
 
 const WARMUP: usize = 200;
 const PACE: Duration = Duration::from_millis(1);
@@ -176,15 +175,11 @@ struct Figures {
 /// Sender side: starts the receiver, sends, collects the receiver's latencies.
 fn sender(variant: &str, samples: usize) -> Figures {
     let instance = format!("bench-{}-{variant}", std::process::id());
-    let mut child = Command::new(std::env::current_exe().unwrap())
-        .env("PICO_BENCH_ROLE", variant)
-        .env("PICO_BENCH_INSTANCE", &instance)
-        .env("PICO_BENCH_SAMPLES", samples.to_string())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let rx = Receiver::start(
+        variant,
+        &instance,
+        &[("PICO_BENCH_SAMPLES", samples.to_string())],
+    );
     let total = WARMUP + samples;
     let mut cpu = Vec::with_capacity(total);
     // The part of `cpu` spent waking the receiver (notify / socket write).
@@ -254,16 +249,7 @@ fn sender(variant: &str, samples: usize) -> Figures {
         }
         other => panic!("unknown variant {other}"),
     }
-    let mut lat: Vec<u64> = lines
-        .map(|l| l.unwrap().parse::<u64>().unwrap())
-        .skip(WARMUP)
-        .collect();
-    child.wait().unwrap();
-    if let Ok(i) = pico_harness::Instance::new(&instance) {
-        let _ = i.remove_leftovers();
-    }
-    assert_eq!(lat.len(), samples, "{variant}: every sample arrived");
-    lat.sort_unstable();
+    let lat = rx.latencies(WARMUP, samples);
     let overhead = clock_overhead_ns();
     let mut cpu: Vec<u64> = cpu
         .into_iter()

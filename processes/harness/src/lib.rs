@@ -9,6 +9,10 @@
 //! - typed [`Publisher`]s and [`Subscriber`]s for the [`Topic`]s of
 //!   `pico-ipc-types`, each paired with an event service so that a process
 //!   blocks until any input arrives or a timeout passes (no busy polling);
+//!   quiet subscribers ([`Node::subscribe_quiet`]) are read without waking;
+//! - zero copy: a publisher loans a slot the stage writes in place
+//!   ([`Publisher::loan`]); a subscriber hands out [`Received`] views of the
+//!   samples where they lie;
 //! - every received sample validated before use: corrupt ones are counted and
 //!   dropped, never handed to the algorithm;
 //! - heartbeats on a wall-clock period, whatever the data does;

@@ -33,3 +33,53 @@ pub fn median(v: &[f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
+
+/// A bench's receiving side: this executable run again as `role`, which
+/// prints `ready`, then one latency in ns per line.
+pub struct Receiver {
+    child: std::process::Child,
+    lines: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+    instance: String,
+    variant: String,
+}
+
+impl Receiver {
+    /// Starts the receiver of `variant` in `instance`, with `env` besides
+    /// `PICO_BENCH_ROLE` and `PICO_BENCH_INSTANCE`, and waits until it is ready.
+    pub fn start(variant: &str, instance: &str, env: &[(&str, String)]) -> Self {
+        use std::io::BufRead;
+        let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+            .env("PICO_BENCH_ROLE", variant)
+            .env("PICO_BENCH_INSTANCE", instance)
+            .envs(env.iter().map(|(k, v)| (k, v)))
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+        assert_eq!(lines.next().unwrap().unwrap(), "ready");
+        Self {
+            child,
+            lines,
+            instance: instance.to_owned(),
+            variant: variant.to_owned(),
+        }
+    }
+
+    /// The receiver's latencies after the first `warmup`, sorted; waits for
+    /// it to exit and removes the instance's files.
+    pub fn latencies(mut self, warmup: usize, samples: usize) -> Vec<u64> {
+        let mut lat: Vec<u64> = self
+            .lines
+            .by_ref()
+            .map(|l| l.unwrap().parse::<u64>().unwrap())
+            .skip(warmup)
+            .collect();
+        self.child.wait().unwrap();
+        if let Ok(i) = pico_harness::Instance::new(&self.instance) {
+            let _ = i.remove_leftovers();
+        }
+        assert_eq!(lat.len(), samples, "{}: every sample arrived", self.variant);
+        lat.sort_unstable();
+        lat
+    }
+}
