@@ -17,12 +17,11 @@
 
 mod common;
 
-use common::{Receiver, median, mono, percentile};
+use common::{Receiver, median, mono, percentile, serve_harness, serve_raw};
 use iceoryx2::prelude::*;
-use pico_harness::{Flow, Node, NodeArgs, Payload, Topic};
+use pico_harness::{Node, NodeArgs, Payload, Topic};
 use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
 use pico_ipc_types::{Header, Invalid, RawScan, SCAN_BEAMS, Validate};
-use std::io::Write;
 use std::time::Duration;
 use zerocopy::FromZeros;
 
@@ -152,8 +151,8 @@ fn raw_services<T: Bench>(
 /// Receiver side: prints one latency in ns per line on stdout.
 fn receiver<T: Bench>(variant: &str, instance: &str, total: usize) {
     let name = "bench/payload";
-    let mut out = std::io::stdout().lock();
     let mut sink = 0u8;
+    let touch = |t: &T| sink ^= t.last_byte();
     match variant {
         "raw" => {
             let (_node, svc, ev) = raw_services::<T>(instance, name);
@@ -163,52 +162,12 @@ fn receiver<T: Bench>(variant: &str, instance: &str, total: usize) {
                 .create()
                 .unwrap();
             let listener = ev.listener_builder().create().unwrap();
-            writeln!(out, "ready").unwrap();
-            out.flush().unwrap();
-            let ws = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-            let guard = ws.attach_notification(&listener).unwrap();
-            let mut got = 0;
-            while got < total {
-                ws.wait_and_process_once(|id| {
-                    if id.has_event_from(&guard) {
-                        listener.try_wait(|_| {}).unwrap();
-                        while let Some(s) = sub.receive().unwrap() {
-                            sink ^= s.payload().last_byte();
-                            let lat = mono() - s.payload().header().stamp_ns;
-                            writeln!(out, "{lat}").unwrap();
-                            got += 1;
-                        }
-                    }
-                    CallbackProgression::Continue
-                })
-                .unwrap();
-            }
+            serve_raw(&sub, &listener, total, touch);
         }
-        "harness" => {
-            let mut node = Node::new(&NodeArgs::for_tests(instance, "bench-rx"), 0).unwrap();
-            let mut sub = node.subscribe(&topic::<T>(name)).unwrap();
-            writeln!(out, "ready").unwrap();
-            out.flush().unwrap();
-            let mut got = 0;
-            node.run(|_| {
-                while let Some(s) = sub.receive()? {
-                    sink ^= s.last_byte();
-                    let lat = mono() - s.header().stamp_ns;
-                    writeln!(out, "{lat}").unwrap();
-                    got += 1;
-                }
-                Ok::<_, pico_harness::HarnessError>(if got >= total {
-                    Flow::Stop
-                } else {
-                    Flow::Wait
-                })
-            })
-            .unwrap();
-        }
+        "harness" => serve_harness(instance, &topic::<T>(name), total, touch),
         other => panic!("unknown variant {other}"),
     }
     std::hint::black_box(sink);
-    out.flush().unwrap();
 }
 
 /// Sender side: starts the receiver, sends, returns its latencies (sorted).

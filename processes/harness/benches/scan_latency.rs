@@ -14,14 +14,14 @@
 #![allow(clippy::disallowed_methods)] // a bench measures the wall clock on purpose
 
 use iceoryx2::prelude::*;
-use pico_harness::{Flow, Node, NodeArgs};
+use pico_harness::{Node, NodeArgs};
 use pico_ipc_types::{Header, RawScan, SCAN_BEAMS, topics};
 use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::time::Duration;
 
 mod common;
-use common::{Receiver, median, mono, percentile, thread_cpu};
+use common::{Receiver, median, mono, percentile, serve_harness, serve_raw, thread_cpu};
 
 const WARMUP: usize = 200;
 const PACE: Duration = Duration::from_millis(1);
@@ -94,53 +94,16 @@ fn raw_services(
 /// Receiver side: prints one latency in ns per line on stdout.
 fn receiver(variant: &str, instance: &str, samples: usize) {
     let total = WARMUP + samples;
-    let mut out = std::io::stdout().lock();
     match variant {
         "raw" => {
             let (_node, svc, ev) = raw_services(instance);
             let sub = svc.subscriber_builder().create().unwrap();
             let listener = ev.listener_builder().create().unwrap();
-            writeln!(out, "ready").unwrap();
-            out.flush().unwrap();
-            let ws = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-            let guard = ws.attach_notification(&listener).unwrap();
-            let mut got = 0;
-            while got < total {
-                ws.wait_and_process_once(|id| {
-                    if id.has_event_from(&guard) {
-                        listener.try_wait(|_| {}).unwrap();
-                        while let Some(s) = sub.receive().unwrap() {
-                            let lat = mono() - s.header.stamp_ns;
-                            writeln!(out, "{lat}").unwrap();
-                            got += 1;
-                        }
-                    }
-                    CallbackProgression::Continue
-                })
-                .unwrap();
-            }
+            serve_raw(&sub, &listener, total, |_| {});
         }
-        "harness" => {
-            let mut node = Node::new(&NodeArgs::for_tests(instance, "bench-rx"), 0).unwrap();
-            let mut sub = node.subscribe(&topics::SCAN).unwrap();
-            writeln!(out, "ready").unwrap();
-            out.flush().unwrap();
-            let mut got = 0;
-            node.run(|_| {
-                while let Some(s) = sub.receive()? {
-                    let lat = mono() - s.header.stamp_ns;
-                    writeln!(out, "{lat}").unwrap();
-                    got += 1;
-                }
-                Ok::<_, pico_harness::HarnessError>(if got >= total {
-                    Flow::Stop
-                } else {
-                    Flow::Wait
-                })
-            })
-            .unwrap();
-        }
+        "harness" => serve_harness(instance, &topics::SCAN, total, |_| {}),
         "json" => {
+            let mut out = std::io::stdout().lock();
             let path = format!("/tmp/pico-bench-{instance}.sock");
             let _ = std::fs::remove_file(&path);
             let listener = UnixListener::bind(&path).unwrap();
@@ -158,10 +121,10 @@ fn receiver(variant: &str, instance: &str, samples: usize) {
                 writeln!(out, "{}", mono() - s.stamp_ns).unwrap();
             }
             let _ = std::fs::remove_file(&path);
+            out.flush().unwrap();
         }
         other => panic!("unknown variant {other}"),
     }
-    out.flush().unwrap();
 }
 
 struct Figures {

@@ -363,12 +363,7 @@ impl<T: Payload> Subscriber<T> {
     /// Drains the queue, keeping only the newest valid sample; returns whether
     /// anything new arrived.
     pub fn refresh(&mut self) -> Result<bool, HarnessError> {
-        let mut any = false;
-        while let Some(r) = self.next_valid()? {
-            self.latest = Some(r);
-            any = true;
-        }
-        Ok(any)
+        self.refresh_with(|_| true)
     }
 
     /// Drains the queue like [`Subscriber::refresh`], but only samples `keep`

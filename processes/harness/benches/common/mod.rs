@@ -83,3 +83,69 @@ impl Receiver {
         lat
     }
 }
+
+type RawSubscriber<T> =
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, T, ()>;
+type RawListener = iceoryx2::port::listener::Listener<iceoryx2::prelude::ipc::Service>;
+
+/// The raw receiver: says `ready`, then blocks on a wait set and prints the
+/// latency of each of `total` samples, after handing it to `touch`.
+pub fn serve_raw<T: pico_harness::Payload>(
+    sub: &RawSubscriber<T>,
+    listener: &RawListener,
+    total: usize,
+    mut touch: impl FnMut(&T),
+) {
+    use iceoryx2::prelude::*;
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "ready").unwrap();
+    out.flush().unwrap();
+    let ws = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
+    let guard = ws.attach_notification(listener).unwrap();
+    let mut got = 0;
+    while got < total {
+        ws.wait_and_process_once(|id| {
+            if id.has_event_from(&guard) {
+                listener.try_wait(|_| {}).unwrap();
+                while let Some(s) = sub.receive().unwrap() {
+                    touch(s.payload());
+                    writeln!(out, "{}", mono() - s.payload().header().stamp_ns).unwrap();
+                    got += 1;
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .unwrap();
+    }
+    out.flush().unwrap();
+}
+
+/// The harness's receiver on `topic` in `instance`: says `ready`, then runs
+/// a node and prints the latency of each of `total` samples, after handing
+/// it to `touch`.
+pub fn serve_harness<T: pico_harness::Payload>(
+    instance: &str,
+    topic: &pico_harness::Topic<T>,
+    total: usize,
+    mut touch: impl FnMut(&T),
+) {
+    use pico_harness::{Flow, Node, NodeArgs};
+    use std::io::Write;
+    let mut node = Node::new(&NodeArgs::for_tests(instance, "bench-rx"), 0).unwrap();
+    let mut sub = node.subscribe(topic).unwrap();
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "ready").unwrap();
+    out.flush().unwrap();
+    let mut got = 0;
+    node.run(|_| {
+        while let Some(s) = sub.receive()? {
+            touch(&s);
+            writeln!(out, "{}", mono() - s.header().stamp_ns).unwrap();
+            got += 1;
+        }
+        Ok::<_, pico_harness::HarnessError>(if got >= total { Flow::Stop } else { Flow::Wait })
+    })
+    .unwrap();
+    out.flush().unwrap();
+}
