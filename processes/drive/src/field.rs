@@ -32,6 +32,22 @@ pub fn footprint_distance(x: f32, y: f32) -> f32 {
     dx.hypot(dy)
 }
 
+/// The unit vector from the footprint's nearest point to a point (robot
+/// frame); for a point inside the footprint, from the centre.
+pub fn away_from_footprint(x: f32, y: f32) -> (f32, f32) {
+    let (cx, cy) = (
+        x.clamp(-HALF_DEPTH_M, HALF_DEPTH_M),
+        y.clamp(-HALF_WIDTH_M, HALF_WIDTH_M),
+    );
+    let (ux, uy) = if (x - cx).abs() + (y - cy).abs() > 1e-6 {
+        (x - cx, y - cy)
+    } else {
+        (x, y)
+    };
+    let len = ux.hypot(uy).max(1e-6);
+    (ux / len, uy / len)
+}
+
 /// The repulsion vector (robot frame, m/s) from the points within `region_m`
 /// of the footprint: each pushes away along the line from it to the
 /// footprint with weight `((R − d)/R)²` (1 at contact, 0 at the region's
@@ -45,14 +61,16 @@ pub fn repulsion(beams: &[Beam], region_m: f32, gain: f32, max_mps: f32) -> (f32
         if d >= region_m {
             continue;
         }
-        // The nearest point of the footprint to the obstacle point.
-        let cx = b.x_m.clamp(-HALF_DEPTH_M, HALF_DEPTH_M);
-        let cy = b.y_m.clamp(-HALF_WIDTH_M, HALF_WIDTH_M);
-        let (ux, uy) = (cx - b.x_m, cy - b.y_m);
-        let len = ux.hypot(uy).max(1e-6);
+        // Away from the obstacle point (a point inside the footprint pushes
+        // no way in particular).
+        let (ax, ay) = if d > 0.0 {
+            away_from_footprint(b.x_m, b.y_m)
+        } else {
+            (0.0, 0.0)
+        };
         let w = ((region_m - d) / region_m).powi(2);
-        fx += ux / len * w;
-        fy += uy / len * w;
+        fx -= ax * w;
+        fy -= ay * w;
         n += 1;
     }
     if n == 0 {

@@ -308,6 +308,16 @@ impl Drive {
             dy *= lim / speed;
         }
         let dw = dw.clamp(-cfg.max_turn_radps.min(1.2), cfg.max_turn_radps.min(1.2));
+        // Small commands would not overcome static friction: they are raised
+        // to it here, before the stops below, so that what is checked is what
+        // is sent.
+        let lift = |v: f64, min: f64| {
+            if v != 0.0 && v.abs() < min && v.abs() > 1e-3 {
+                min.copysign(v)
+            } else {
+                v
+            }
+        };
         let (mut vx, mut vy, vw);
         if halt {
             self.vx.halt();
@@ -315,9 +325,9 @@ impl Drive {
             self.wz.halt();
             (vx, vy, vw) = (0.0, 0.0, 0.0);
         } else {
-            vx = self.vx.drive(dx, dt);
-            vy = self.vy.drive(dy, dt);
-            vw = self.wz.drive(dw, dt);
+            vx = lift(self.vx.drive(dx, dt), cfg.min_speed_x_mps);
+            vy = lift(self.vy.drive(dy, dt), cfg.min_speed_y_mps);
+            vw = lift(self.wz.drive(dw, dt), cfg.min_turn_radps);
         }
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
@@ -351,8 +361,14 @@ impl Drive {
             {
                 let len = b.x_m.hypot(b.y_m).max(1e-6);
                 let (ax, ay) = (
-                    (-b.x_m / len) as f64 * cfg.back_off_mps,
-                    (-b.y_m / len) as f64 * cfg.back_off_mps,
+                    lift(
+                        (-b.x_m / len) as f64 * cfg.back_off_mps,
+                        cfg.min_speed_x_mps,
+                    ),
+                    lift(
+                        (-b.y_m / len) as f64 * cfg.back_off_mps,
+                        cfg.min_speed_y_mps,
+                    ),
                 );
                 if !self.blocks(beams, ax, ay) {
                     (vx, vy) = (ax, ay);
@@ -362,19 +378,6 @@ impl Drive {
         } else {
             vw
         };
-        // Small commands would not overcome static friction: raise them to it.
-        let unstick = |v: f64, min: f64| {
-            if v != 0.0 && v.abs() < min && v.abs() > 1e-3 {
-                min.copysign(v)
-            } else {
-                v
-            }
-        };
-        let (vx, vy, vw) = (
-            unstick(vx, cfg.min_speed_x_mps),
-            unstick(vy, cfg.min_speed_y_mps),
-            unstick(vw, cfg.min_turn_radps),
-        );
         let cmd = BaseCommand {
             vx_mps: vx,
             vy_mps: vy,
@@ -429,9 +432,22 @@ impl Drive {
             .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
             .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
             .fold(f32::INFINITY, f32::min);
-        swept < self.cfg.stop_margin_m && swept < now - 1e-3
+        // Sliding along what is within the margin may not turn into moving
+        // towards it: past a round thing or a corner the sweep above allows
+        // a millimetre at a time, tick after tick.
+        let towards = field::within(beams, margin).any(|b| {
+            let (nx, ny) = field::away_from_footprint(b.x_m, b.y_m);
+            nx * ux + ny * uy > SLIDE_TOWARDS
+        });
+        towards || (swept < self.cfg.stop_margin_m && swept < now - 1e-3)
     }
 }
+
+/// Within the stop margin, the most a motion may head towards a point seen
+/// (the cosine of its angle to the way from the footprint to the point):
+/// about 1°, so that sliding along a wall is not stopped by the wall's
+/// roughness.
+const SLIDE_TOWARDS: f32 = 0.02;
 
 /// Distance from the footprint swept `horizon` metres along (ux, uy) to a point.
 fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f32 {
@@ -509,6 +525,60 @@ mod tests {
         t.avoid = 0;
         let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
         assert!(!n.stopped && c.vy_mps > 0.0);
+    }
+
+    /// The laser's view of a 0.2 m person centred at (`cx`, `cy`): the arc
+    /// facing the laser, a beam every 4 mrad.
+    fn person(cx: f32, cy: f32) -> Vec<Beam> {
+        let r = 0.2f32;
+        let (d, at) = (cx.hypot(cy), cy.atan2(cx));
+        let half = (r / d).asin();
+        (0..)
+            .map(|i| -half + i as f32 * 0.004)
+            .take_while(|a| *a < half)
+            .enumerate()
+            .map(|(i, a)| {
+                // The near intersection of the beam at bearing `at + a` with the circle.
+                let range = d * a.cos() - (r * r - (d * a.sin()).powi(2)).max(0.0).sqrt();
+                let (s, c) = (at + a).sin_cos();
+                Beam {
+                    x_m: range * c,
+                    y_m: range * s,
+                    range_m: range,
+                    index: i as u32,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_slide_past_a_person_at_the_front_corner_never_drives_into_them() {
+        // Asked to slide left slowly and to go ahead, with a person just
+        // off the front right corner (seed 23 of hospital-random): the
+        // commands sent, raised to static friction, must keep clear of them.
+        let mut d = Drive::new(DriveConfig::default());
+        let (mut cx, mut cy) = (0.404f32, -0.179f32);
+        let dt = 1.0 / 30.0;
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.vx_mps = 0.15;
+        t.vy_mps = 0.055;
+        t.avoid = 0;
+        for tick in 0..90 {
+            let (c, _) = d.step(&t, None, &person(cx, cy), tick as f64 * dt, dt);
+            cx -= (c.vx_mps * dt) as f32;
+            cy -= (c.vy_mps * dt) as f32;
+            let true_gap = {
+                let dx = (cx.abs() - field::HALF_DEPTH_M).max(0.0);
+                let dy = (cy.abs() - field::HALF_WIDTH_M).max(0.0);
+                dx.hypot(dy) - 0.2
+            };
+            assert!(
+                true_gap > 0.002,
+                "tick {tick}: {true_gap:.4} m from the person after ({:.3}, {:.3})",
+                c.vx_mps,
+                c.vy_mps
+            );
+        }
     }
 }
 
