@@ -9,7 +9,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
 /// Grid cells are this many metres square.
-const CELL_M: f64 = 0.05;
+pub const CELL_M: f64 = 0.05;
 
 /// Clearance of every cell of a map's bounding box to what stands in it.
 #[derive(Debug, Clone)]

@@ -342,7 +342,7 @@ fn attempt(
     for (.., poly) in &polygons {
         grid.add_polygon(poly, PASSAGE_M);
     }
-    let radius = PASSAGE_M / 2.0 - 0.025;
+    let radius = passage_radius();
     let reached = grid.reach(grid.cells_in(start_area), radius, |_| true);
     for &c in &cabinets {
         let point = pm.points[pm.cabinet_point(c)?];
@@ -378,6 +378,13 @@ fn attempt(
         obstacles,
         people,
     })
+}
+
+/// The disk that stands for PICO on the grid: a way through cells whose
+/// centres keep this clearance crosses every gap within half a cell of a
+/// centre, so it only passes gaps at least [`PASSAGE_M`] wide.
+pub fn passage_radius() -> f64 {
+    PASSAGE_M / 2.0 + crate::grid::CELL_M / 2.0
 }
 
 /// Whether a disk of `radius` gets from one end of `s` to the other within

@@ -90,9 +90,7 @@ fn every_cabinet_drawn_is_reachable_and_obstacles_stand_on_paths_too() {
         for o in &d.obstacles {
             g.add_polygon(&polygon(o), 1.0);
         }
-        let seen = g.reach(g.cells_in(&map.start_area), PASSAGE_M / 2.0 - 0.025, |_| {
-            true
-        });
+        let seen = g.reach(g.cells_in(&map.start_area), passage_radius(), |_| true);
         for &c in &d.cabinets {
             let p = pm.points[pm.cabinet_point(c).unwrap()];
             assert!(
