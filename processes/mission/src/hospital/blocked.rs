@@ -12,6 +12,11 @@ use pico_world::{Pose2, Vec2};
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
 
+/// Whether two paths join the same two points, either way round.
+pub(super) fn same_path(a: [u32; 2], b: [u32; 2]) -> bool {
+    a == b || a == [b[1], b[0]]
+}
+
 /// What blocks a leg, as a detour and the closed-door check see it.
 pub(super) struct Obstruction {
     /// PICO's pose.
@@ -87,7 +92,7 @@ impl HospitalMission {
                 );
                 return go_to(target[0], self.cfg.cruise_mps, true);
             }
-            if from == id || self.blocked.contains(&pair) {
+            if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
                 // Blocked right where the route starts, or again: replanning
                 // would give the same leg.
                 self.begin_unstick(
@@ -98,13 +103,19 @@ impl HospitalMission {
                 );
                 return DriveTarget::with_mode(DriveMode::Halt);
             }
-            if self.blocked.len() < MAX_BLOCKED {
-                self.blocked.push(pair);
-            }
-            if seen.as_ref().is_some_and(|o| self.door_closed(o, goal))
-                && !self.closed.contains(&pair)
+            self.block(pair);
+            if let Some(door) = seen.as_ref().and_then(|o| self.closed_door(o, goal))
+                && !self.closed.iter().any(|c| same_path(*c, pair))
             {
-                self.closed.push(pair);
+                // Every way through a closed door is closed, not only the
+                // one that found it.
+                let through = self.doors[door].1.clone();
+                for p in std::iter::once(pair).chain(through) {
+                    if !self.closed.iter().any(|c| same_path(*c, p)) {
+                        self.closed.push(p);
+                    }
+                    self.block(p);
+                }
                 self.chart
                     .say(&format!("the door on path {from}-{id} is closed"));
             }
@@ -157,16 +168,23 @@ impl HospitalMission {
         )
     }
 
-    /// Whether an obstruction on the way to `goal` is one of the map's
-    /// doors, closed: within 0.3 m of a door, and the laser seeing something
-    /// on most of that door's width ([`detour::spans`]).
-    pub(super) fn door_closed(&self, o: &Obstruction, goal: Vec2) -> bool {
+    /// Which of the map's doors an obstruction on the way to `goal` is,
+    /// closed: within 0.3 m of a door, and the laser seeing something on
+    /// most of that door's width ([`detour::spans`]).
+    pub(super) fn closed_door(&self, o: &Obstruction, goal: Vec2) -> Option<usize> {
         let at = o
             .frame
             .to_world(o.frame.to_local(goal).normalize() * o.along);
         self.doors
             .iter()
-            .any(|d| d.distance(at) < 0.3 && detour::spans(d, &o.seen))
+            .position(|(d, _)| d.distance(at) < 0.3 && detour::spans(d, &o.seen))
+    }
+
+    /// Reports `path` blocked to the planner (once, while there is room).
+    fn block(&mut self, path: [u32; 2]) {
+        if self.blocked.len() < MAX_BLOCKED && !self.blocked.iter().any(|b| same_path(*b, path)) {
+            self.blocked.push(path);
+        }
     }
 
     pub(super) fn blocked_ahead(

@@ -117,8 +117,9 @@ pub struct HospitalMission {
     /// The points of a detour under way, next first (Drive goes through
     /// them before the leg's point).
     detour: Vec<Vec2>,
-    /// The map's doors.
-    doors: Vec<Segment>,
+    /// The map's doors, each with the point-map paths (backups too) that
+    /// go through it.
+    doors: Vec<(Segment, Vec<[u32; 2]>)>,
     /// The paths a door was seen closed across: they stay blocked when the
     /// other blocked ways are tried again.
     closed: Vec<[u32; 2]>,
@@ -196,7 +197,11 @@ impl HospitalMission {
                 .collect(),
             detour: Vec::new(),
             detoured: Vec::new(),
-            doors: map.doors.clone(),
+            doors: map
+                .doors
+                .iter()
+                .map(|d| (*d, paths_through(pm, d)))
+                .collect(),
             closed: Vec::new(),
         })
     }
@@ -525,7 +530,8 @@ impl HospitalMission {
                     // obstacle be passable from another side. Doors seen
                     // closed stay closed.
                     let closed = &self.closed;
-                    self.blocked.retain(|p| closed.contains(p));
+                    self.blocked
+                        .retain(|p| closed.iter().any(|c| blocked::same_path(*c, *p)));
                     self.detoured.clear();
                     self.request_route(self.at_point);
                     self.chart
@@ -649,6 +655,19 @@ impl HospitalMission {
                 .total_cmp(&self.points[b].metric_distance(&p))
         })
     }
+}
+
+/// The point-map paths (backups too) that cross `door`.
+fn paths_through(pm: &PointMap, door: &Segment) -> Vec<[u32; 2]> {
+    let n = pm.points.len();
+    (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .filter(|&(a, b)| {
+            pm.weights[a][b] > 0.0 || pm.backup.contains(&(a, b)) || pm.backup.contains(&(b, a))
+        })
+        .filter(|&(a, b)| Segment::new(pm.points[a], pm.points[b]).intersects(door))
+        .map(|(a, b)| [a as u32, b as u32])
+        .collect()
 }
 
 /// Drive to `p`, with the potential field on or (the last centimetres to a

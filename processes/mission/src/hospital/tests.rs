@@ -246,3 +246,34 @@ fn lost_after_turning_in_place_pico_moves_to_see_more_and_finishes_the_move() {
         assert_eq!(m.chart.state(), State::Unstick, "at {t} s: {:?}", said(&m));
     }
 }
+
+#[test]
+fn a_door_seen_closed_closes_every_way_through_it() {
+    // Driving from point 8 to point 9 (cabinet 2 wanted), door 2 (x = 2.6)
+    // closed 0.58 m ahead: the backup path 7-9 goes through the same door,
+    // so it is closed too, and stays so when every way is tried again.
+    let mut m = mission(&[2]);
+    let p = pose(3.2, 5.6, std::f64::consts::PI);
+    m.step(&p, &scan(None), None, 0.0);
+    let c = m.points[2];
+    let r = route(
+        &m,
+        // (point 8 where PICO stands, short of the door)
+        &[(8, 3.2, 5.6), (9, 2.0, 5.6), (2, c.x as f32, c.y as f32)],
+    );
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    let t = reported(&mut m, &p, &r, &scan(Some(0.58)));
+    assert!(
+        said(&m)
+            .iter()
+            .any(|s| s == "the door on path 8-9 is closed"),
+        "{:?}",
+        said(&m)
+    );
+    let through = |b: &[[u32; 2]]| b.contains(&[8, 9]) && b.contains(&[7, 9]);
+    assert!(through(m.blocked()), "{:?}", m.blocked());
+    assert!(through(m.goal.blocked()), "{:?}", m.goal.blocked());
+    m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
+    assert!(through(m.blocked()), "{:?}", m.blocked());
+}
