@@ -94,6 +94,36 @@ fn a_base_killed_by_chaos_in_lockstep_restarts_the_set_and_the_run_succeeds() {
 }
 
 #[test]
+fn kills_chaos_injects_do_not_count_towards_the_restart_intensity() {
+    // The hospital set with a restart intensity of 2 in an hour, and a kill
+    // every second of sim time: every worker is killed more often than
+    // that. Those are the supervisor's own faults, not a crash loop: the run
+    // goes on and succeeds.
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("hospital-strict.toml");
+    let mut text =
+        std::fs::read_to_string(pico_tests::workspace().join("config/sets/hospital.toml")).unwrap();
+    text.push_str("\n[supervision]\nintensity = 2\nintensity-period-s = 3600\n");
+    std::fs::write(&set, text).unwrap();
+    let out = pico_tests::run_scenario(
+        "hospital-2019-open.toml",
+        &[
+            "--cabinets",
+            "0",
+            "--chaos",
+            "kill:every=1s",
+            "--set",
+            set.to_str().unwrap(),
+        ],
+    );
+    let r = &out.report;
+    assert_eq!(r.outcome, Outcome::Success, "{}", out.stdout);
+    assert_eq!(r.bumps, 0);
+    let most = r.restarts.values().copied().max().unwrap_or(0);
+    assert!(most > 2, "{:?}", r.restarts);
+}
+
+#[test]
 fn two_runs_on_one_instance_at_the_same_moment_never_both_run() {
     let instance = fresh_instance("twice");
     let dir = tempfile::tempdir().unwrap();

@@ -139,10 +139,11 @@ pub(crate) fn inject<R>(
             if alive.is_empty() {
                 return "nothing to hit".into();
             }
-            let w = &workers[alive[chaos.pick(alive.len())]];
+            let w = &mut workers[alive[chaos.pick(alive.len())]];
             let Some(pid) = w.pid() else {
                 return "nothing to hit".into();
             };
+            w.injected = true;
             if kind == ChaosKind::Kill {
                 send(libc::SIGKILL, pid);
                 format!("killed `{}` (pid {pid})", w.spec.name)
@@ -151,9 +152,10 @@ pub(crate) fn inject<R>(
                 format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
             }
         }
-        ChaosKind::KillBase => match workers.iter().find(|w| w.spec.base) {
+        ChaosKind::KillBase => match workers.iter_mut().find(|w| w.spec.base) {
             Some(w) => match w.pid() {
                 Some(pid) => {
+                    w.injected = true;
                     send(libc::SIGKILL, pid);
                     format!("killed the base `{}` (pid {pid})", w.spec.name)
                 }

@@ -36,6 +36,9 @@ pub(crate) struct Worker {
     pub(crate) intensity: Intensity,
     /// Arguments for the next start only (a localiser restarted with the pose).
     pub(crate) seed_args: Option<Vec<String>>,
+    /// Chaos killed or hung this process: its end is the supervisor's doing,
+    /// not a failure, and does not count towards the restart intensity.
+    pub(crate) injected: bool,
 }
 
 impl Worker {

@@ -136,6 +136,7 @@ impl<'a> Supervisor<'a> {
                 progress: None,
                 restarts: 0,
                 seed_args: None,
+                injected: false,
                 intensity: Intensity::new(
                     sup.intensity,
                     Duration::from_secs_f64(sup.intensity_period_s),
@@ -370,7 +371,11 @@ impl<'a> Supervisor<'a> {
                 }
                 continue;
             }
-            if !w.intensity.record(now) {
+            // A fault chaos injected is no sign that restarting does not
+            // help (in lockstep, chaos every 20 s of sim time is many kills
+            // a wall-clock second).
+            let injected = std::mem::take(&mut w.injected);
+            if !injected && !w.intensity.record(now) {
                 let msg = format!(
                     "`{name}` {how} and was restarted more than {} times within {} s: restarting does not help, stopping the set",
                     sup.intensity, sup.intensity_period_s
@@ -382,7 +387,7 @@ impl<'a> Supervisor<'a> {
             let delay = policy::backoff(
                 Duration::from_millis(sup.backoff_initial_ms),
                 Duration::from_millis(sup.backoff_max_ms),
-                w.intensity.in_window() - 1,
+                w.intensity.in_window().saturating_sub(1),
             );
             tracing::warn!(worker = %name, ?delay, "{how}; restarting");
             w.phase = Phase::Waiting(now + delay);
@@ -487,6 +492,7 @@ fn spawn(launch: &Launch, w: &mut Worker, now: Instant) -> Result<(), String> {
     w.phase = Phase::Running;
     w.started = now;
     w.beat = None;
+    w.injected = false;
     Ok(())
 }
 

@@ -83,6 +83,7 @@ impl Supervisor<'_> {
                         w.phase = Phase::Running;
                         w.started = now;
                         w.beat = None;
+                        w.injected = false;
                         w.progress = None;
                     }
                     None => {
