@@ -277,3 +277,64 @@ fn a_door_seen_closed_closes_every_way_through_it() {
     m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
     assert!(through(m.blocked()), "{:?}", m.blocked());
 }
+
+/// Between points 18 and 19 (the 1.6 m wide middle of the hospital),
+/// driving north, with `thing(t)` seen on the way from t = 0.2 s: when
+/// the chart goes round it (or `None` within 6 s).
+fn goes_round_at(thing: impl Fn(f64) -> Box<ConditionedScan>) -> Option<f64> {
+    let mut m = mission(&[3]);
+    let p = pose(3.5, 1.6, std::f64::consts::FRAC_PI_2);
+    m.step(&p, &scan(None), None, 0.0);
+    let c = m.points[3];
+    let r = route(
+        &m,
+        &[(18, 3.5, 1.6), (19, 3.5, 3.6), (3, c.x as f32, c.y as f32)],
+    );
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    let mut t = 0.2;
+    while t < 6.0 {
+        m.step(&p, &thing(t), Some(&r), t);
+        if said(&m).iter().any(|s| s.starts_with("going round")) {
+            return Some(t);
+        }
+        t += 1.0 / 30.0;
+    }
+    None
+}
+
+/// A 0.2 m wide thing 0.5 m ahead, `y` off the line.
+fn thing_at(y: f32) -> Box<ConditionedScan> {
+    let mut s = scan(None);
+    for k in -3..=3 {
+        let yk = y + k as f32 * 0.03;
+        s.push(Beam {
+            x_m: 0.5,
+            y_m: yk,
+            range_m: 0.5f32.hypot(yk),
+            index: (500 + k) as u32,
+        });
+    }
+    s
+}
+
+#[test]
+fn what_stands_still_on_the_way_is_gone_round_without_the_full_wait() {
+    let at = goes_round_at(|_| thing_at(0.0)).expect("gone round");
+    let cfg = HospitalConfig::default();
+    assert!(
+        at < 0.2 + cfg.unmoved_wait_s + 0.2 && at < cfg.blocked_wait_s,
+        "after {at:.2} s"
+    );
+}
+
+#[test]
+fn what_moves_on_the_way_is_waited_on_the_full_time() {
+    // Someone stepping from side to side across the line (up to 0.4 m/s).
+    let at = goes_round_at(|t| thing_at((0.2 * (t * 2.0).sin()) as f32));
+    let cfg = HospitalConfig::default();
+    assert!(
+        at.is_none_or(|at| at > cfg.blocked_wait_s),
+        "after {at:?} s"
+    );
+}
