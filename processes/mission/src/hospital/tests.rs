@@ -247,22 +247,31 @@ fn lost_after_turning_in_place_pico_moves_to_see_more_and_finishes_the_move() {
     }
 }
 
+/// Driving the leg `from` → `to` (ids and places), PICO at `from` facing
+/// `yaw`, with cabinet `cabinet` (whose point ends the route) wanted.
+fn driving(
+    cabinet: u32,
+    from: (u32, f32, f32),
+    to: (u32, f32, f32),
+    yaw: f64,
+) -> (HospitalMission, Pose, Route) {
+    let mut m = mission(&[cabinet]);
+    let p = pose(f64::from(from.1), f64::from(from.2), yaw);
+    m.step(&p, &scan(None), None, 0.0);
+    let c = m.points[cabinet as usize];
+    let r = route(&m, &[from, to, (cabinet, c.x as f32, c.y as f32)]);
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    (m, p, r)
+}
+
 #[test]
 fn a_door_seen_closed_closes_every_way_through_it() {
     // Driving from point 8 to point 9 (cabinet 2 wanted), door 2 (x = 2.6)
     // closed 0.58 m ahead: the backup path 7-9 goes through the same door,
     // so it is closed too, and stays so when every way is tried again.
-    let mut m = mission(&[2]);
-    let p = pose(3.2, 5.6, std::f64::consts::PI);
-    m.step(&p, &scan(None), None, 0.0);
-    let c = m.points[2];
-    let r = route(
-        &m,
-        // (point 8 where PICO stands, short of the door)
-        &[(8, 3.2, 5.6), (9, 2.0, 5.6), (2, c.x as f32, c.y as f32)],
-    );
-    m.step(&p, &scan(None), Some(&r), 0.1);
-    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    // (Point 8 where PICO stands, short of the door.)
+    let (mut m, p, r) = driving(2, (8, 3.2, 5.6), (9, 2.0, 5.6), std::f64::consts::PI);
     let t = reported(&mut m, &p, &r, &scan(Some(0.58)));
     assert!(
         said(&m)
@@ -282,16 +291,12 @@ fn a_door_seen_closed_closes_every_way_through_it() {
 /// driving north, with `thing(t)` seen on the way from t = 0.2 s: when
 /// the chart goes round it (or `None` within 6 s).
 fn goes_round_at(thing: impl Fn(f64) -> Box<ConditionedScan>) -> Option<f64> {
-    let mut m = mission(&[3]);
-    let p = pose(3.5, 1.6, std::f64::consts::FRAC_PI_2);
-    m.step(&p, &scan(None), None, 0.0);
-    let c = m.points[3];
-    let r = route(
-        &m,
-        &[(18, 3.5, 1.6), (19, 3.5, 3.6), (3, c.x as f32, c.y as f32)],
+    let (mut m, p, r) = driving(
+        3,
+        (18, 3.5, 1.6),
+        (19, 3.5, 3.6),
+        std::f64::consts::FRAC_PI_2,
     );
-    m.step(&p, &scan(None), Some(&r), 0.1);
-    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
     let mut t = 0.2;
     while t < 6.0 {
         m.step(&p, &thing(t), Some(&r), t);
