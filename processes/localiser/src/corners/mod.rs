@@ -27,6 +27,11 @@ use pico_world::{Map, Pose2, Vec2, wrap_angle};
 mod config;
 pub use config::CornersConfig;
 
+/// Odometry steps below these between two scans are PICO standing still
+/// (the slowest command drive sends moves it more in a tick).
+const STILL_STEP_M: f64 = 5e-4;
+const STILL_STEP_RAD: f64 = 5e-4;
+
 /// The corners of the map: every vertex of its walls and cabinets.
 pub fn map_corners(map: &Map) -> Vec<Vec2> {
     let mut out: Vec<Vec2> = Vec::new();
@@ -108,6 +113,8 @@ pub struct CornersLocaliser {
     driven_m: f64,
     /// Radians turned since the last correction.
     turned_rad: f64,
+    /// Whether odometry moved PICO since the last scan.
+    moved_since_scan: bool,
 }
 
 impl CornersLocaliser {
@@ -127,6 +134,7 @@ impl CornersLocaliser {
             lost_for: 0,
             driven_m: 0.0,
             turned_rad: 0.0,
+            moved_since_scan: false,
         }
     }
 
@@ -184,6 +192,8 @@ impl CornersLocaliser {
             self.pose = self.pose * step;
             self.driven_m += step.p.norm();
             self.turned_rad += step.yaw.abs();
+            self.moved_since_scan |=
+                step.p.norm() > STILL_STEP_M || step.yaw.abs() > STILL_STEP_RAD;
         }
         self.last_odometry = Some(odometry);
     }
@@ -317,6 +327,7 @@ impl CornersLocaliser {
     }
 
     fn apply(&mut self, update: Update, wide: bool) {
+        let moved_now = std::mem::take(&mut self.moved_since_scan);
         match update {
             Update::Corrected(f) if wide => {
                 // A wide fix must repeat before it is trusted.
@@ -354,7 +365,13 @@ impl CornersLocaliser {
             Update::Rejected(_) | Update::TooFew => {
                 self.misses = self.misses.saturating_add(1);
                 if matches!(update, Update::Rejected(_)) {
-                    self.rejections = self.rejections.saturating_add(1);
+                    // Standing still, the prediction cannot have gone wrong
+                    // since the scan before: what disagrees is what PICO
+                    // looks at (a box's face taken for a wall), not where it
+                    // is. Only rejections on the move count towards Lost.
+                    if moved_now {
+                        self.rejections = self.rejections.saturating_add(1);
+                    }
                 } else {
                     self.rejections = 0;
                 }
@@ -535,3 +552,6 @@ fn fit(pairs: &[(Vec2, Vec2)], fallback: Pose2) -> Pose2 {
         yaw,
     }
 }
+
+#[cfg(test)]
+mod tests;
