@@ -432,9 +432,26 @@ impl Drive {
             .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
             .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
             .fold(f32::INFINITY, f32::min);
-        swept < self.cfg.stop_margin_m && swept < now - 1e-3
+        // Closer than `HOLD_OFF_M` to something, the slide the sweep above
+        // allows may not head towards it: past a round thing or a corner it
+        // would creep in a millimetre a tick, into a person.
+        let towards = now < HOLD_OFF_M
+            && field::within(beams, HOLD_OFF_M).any(|b| {
+                let (nx, ny) = field::away_from_footprint(b.x_m, b.y_m);
+                nx * ux + ny * uy > SLIDE_TOWARDS
+            });
+        towards || (swept < self.cfg.stop_margin_m && swept < now - 1e-3)
     }
 }
+
+/// How close the slide along something may bring the footprint to it, m.
+const HOLD_OFF_M: f32 = 0.005;
+
+/// Closer than [`HOLD_OFF_M`], the most a motion may head towards a point
+/// seen (the cosine of its angle to the way from the footprint to the
+/// point): about 1°, so that sliding along a wall is not stopped by the
+/// wall's roughness.
+const SLIDE_TOWARDS: f32 = 0.02;
 
 /// Distance from the footprint swept `horizon` metres along (ux, uy) to a point.
 fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f32 {
@@ -560,7 +577,7 @@ mod tests {
                 dx.hypot(dy) - 0.2
             };
             assert!(
-                true_gap > 0.0,
+                true_gap > 0.002,
                 "tick {tick}: {true_gap:.4} m from the person after ({:.3}, {:.3})",
                 c.vx_mps,
                 c.vy_mps
