@@ -12,11 +12,6 @@ use pico_world::{Pose2, Vec2};
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
 
-/// What blocks the way and stays within this of where it was (ahead and
-/// across) has not moved, m: a few times the laser's noise; a person walking
-/// at 0.2 m/s goes farther in 0.15 s.
-const UNMOVED_M: f32 = 0.03;
-
 /// Whether two paths join the same two points, either way round.
 pub(super) fn same_path(a: [u32; 2], b: [u32; 2]) -> bool {
     a == b || a == [b[1], b[0]]
@@ -57,37 +52,17 @@ impl HospitalMission {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
         };
-        match self.blocked_ahead(pose, scan, goal) {
-            None => {
-                self.unmoved = None;
-                let since = *self.clear_since_s.get_or_insert(now);
-                if now - since > 0.5 {
-                    self.start_leg(now);
-                    self.chart.go(self.resume, "the way is clear again", now);
-                    return DriveTarget::with_mode(DriveMode::Halt);
-                }
+        if self.blocked_ahead(pose, scan, goal).is_none() {
+            let since = *self.clear_since_s.get_or_insert(now);
+            if now - since > 0.5 {
+                self.start_leg(now);
+                self.chart.go(self.resume, "the way is clear again", now);
+                return DriveTarget::with_mode(DriveMode::Halt);
             }
-            Some((along, across)) => {
-                self.clear_since_s = None;
-                // PICO stands in Wait: the same place in its frame is the
-                // same place in the world.
-                let same = self.unmoved.is_some_and(|(a, c, _)| {
-                    (a - along).abs() < UNMOVED_M && (c - across).abs() < UNMOVED_M
-                });
-                if !same {
-                    self.unmoved = Some((along, across, now));
-                }
-            }
+        } else {
+            self.clear_since_s = None;
         }
-        let waited = self.chart.in_state_s(now) > self.cfg.blocked_wait_s;
-        // What stands still (a box, a person who stopped) is gone round at
-        // once; what moves is waited on, and reported only after the wait.
-        let unmoved = !self.unmoved_tried
-            && self
-                .unmoved
-                .is_some_and(|(.., since)| now - since > self.cfg.unmoved_wait_s);
-        if waited || unmoved {
-            self.unmoved_tried = true;
+        if self.chart.in_state_s(now) > self.cfg.blocked_wait_s {
             let from = self
                 .at_point
                 .or_else(|| self.nearest_point(here))
@@ -116,11 +91,6 @@ impl HospitalMission {
                     now,
                 );
                 return go_to(target[0], self.cfg.cruise_mps, true);
-            }
-            if !waited {
-                // No way round what stands there: wait it out before
-                // reporting the way blocked.
-                return DriveTarget::with_mode(DriveMode::Halt);
             }
             if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
                 // Blocked right where the route starts, or again: replanning
@@ -159,8 +129,6 @@ impl HospitalMission {
     pub(super) fn wait(&mut self, from: State, why: &str, now: f64) -> DriveTarget {
         self.resume = from;
         self.clear_since_s = None;
-        self.unmoved = None;
-        self.unmoved_tried = false;
         self.chart.go(State::Wait, why, now);
         DriveTarget::with_mode(DriveMode::Halt)
     }

@@ -34,9 +34,6 @@ pub struct HospitalConfig {
     pub blocked_half_width_m: f32,
     /// A way blocked this long is reported blocked (well under the 30 s rule), s.
     pub blocked_wait_s: f64,
-    /// What blocks the way and has not moved for this long is gone round
-    /// (when there is a passage) without waiting out `blocked-wait-s`, s.
-    pub unmoved_wait_s: f64,
     /// No progress towards a point for this long counts as blocked, s.
     pub no_progress_s: f64,
     /// Standing still this long (outside announcing), PICO turns to the most
@@ -62,7 +59,6 @@ impl pico_harness::config::Bounded for HospitalConfig {
             range("blocked-look-m", 0.0, 5.0),
             range("blocked-half-width-m", 0.0, 2.0),
             range("blocked-wait-s", 0.0, 25.0),
-            range("unmoved-wait-s", 0.0, 25.0),
             range("no-progress-s", 0.1, 25.0),
             range("unstick-after-s", 0.1, 25.0),
         ]
@@ -86,7 +82,6 @@ impl Default for HospitalConfig {
             blocked_look_m: 0.6,
             blocked_half_width_m: 0.22,
             blocked_wait_s: 4.0,
-            unmoved_wait_s: 1.0,
             no_progress_s: 8.0,
             unstick_after_s: 12.0,
         }

@@ -102,11 +102,6 @@ pub struct HospitalMission {
     best_dist: f64,
     best_at_s: f64,
     clear_since_s: Option<f64>,
-    /// What blocks the way in Wait, as (ahead, off the line) in PICO's
-    /// frame, and since when it has stood there; whether a way round it
-    /// was looked for once it stood still.
-    unmoved: Option<(f32, f32, f64)>,
-    unmoved_tried: bool,
     back_from: Vec2,
     /// Whether the back-off follows a visit (else a failed approach).
     visited_last: bool,
@@ -188,8 +183,6 @@ impl HospitalMission {
             best_dist: f64::INFINITY,
             best_at_s: 0.0,
             clear_since_s: None,
-            unmoved: None,
-            unmoved_tried: false,
             back_from: Vec2::default(),
             visited_last: false,
             resume: State::Drive,
