@@ -659,12 +659,11 @@ impl HospitalMission {
 
 /// The point-map paths (backups too) that cross `door`.
 fn paths_through(pm: &PointMap, door: &Segment) -> Vec<[u32; 2]> {
-    let n = pm.points.len();
-    (0..n)
-        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
-        .filter(|&(a, b)| {
-            pm.weights[a][b] > 0.0 || pm.backup.contains(&(a, b)) || pm.backup.contains(&(b, a))
-        })
+    let mut all = pm.paths();
+    all.extend(pm.backup.iter().map(|&(a, b)| (a.min(b), a.max(b))));
+    all.sort_unstable();
+    all.dedup();
+    all.into_iter()
         .filter(|&(a, b)| Segment::new(pm.points[a], pm.points[b]).intersects(door))
         .map(|(a, b)| [a as u32, b as u32])
         .collect()

@@ -188,15 +188,6 @@ fn count(rng: &mut impl Rng, [lo, hi]: [u32; 2]) -> usize {
     rng.gen_range(lo..=hi) as usize
 }
 
-/// The point map's paths, once each.
-fn paths(pm: &PointMap) -> Vec<(usize, usize)> {
-    let n = pm.points.len();
-    (0..n)
-        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
-        .filter(|&(a, b)| pm.weights[a][b] > 0.0)
-        .collect()
-}
-
 /// The map's fixed solids: walls and cabinet sides.
 fn fixed_solids(map: &Map) -> Vec<Segment> {
     map.walls
@@ -277,7 +268,8 @@ fn attempt(
     // not through a doorway (one pacing through a doorway for ever is a door
     // that never opens), nor in front of a cabinet (nor would a box stand
     // there).
-    let mut walkable: Vec<Segment> = paths(pm)
+    let mut walkable: Vec<Segment> = pm
+        .paths()
         .into_iter()
         .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
         .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
@@ -351,7 +343,7 @@ fn attempt(
         }
     }
 
-    let ways = paths(pm);
+    let ways = pm.paths();
     let obstacles = polygons
         .iter()
         .map(|(shape, centre, size, poly)| {

@@ -100,7 +100,7 @@ fn every_cabinet_drawn_is_reachable_and_obstacles_stand_on_paths_too() {
         }
         for o in &d.obstacles {
             let poly = polygon(o);
-            let on = paths(&pm).iter().any(|&(a, b)| {
+            let on = pm.paths().iter().any(|&(a, b)| {
                 polygon_distance(&poly, &Segment::new(pm.points[a], pm.points[b]))
                     < FOOTPRINT_HALF_WIDTH_M
             });

@@ -222,6 +222,15 @@ impl PointMap {
         })
     }
 
+    /// Every path with a weight, as `(a, b)` with `a < b`.
+    pub fn paths(&self) -> Vec<(usize, usize)> {
+        let n = self.points.len();
+        (0..n)
+            .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+            .filter(|&(a, b)| self.weights[a][b] > 0.0)
+            .collect()
+    }
+
     /// The point serving cabinet `c`.
     pub fn cabinet_point(&self, c: u32) -> Option<usize> {
         self.cabinet.iter().position(|&k| k == Some(c))
