@@ -72,24 +72,31 @@ impl HospitalMission {
             let tries = self.detoured.iter().filter(|p| **p == pair).count();
             if self.resume == State::Drive
                 && tries < DETOURS_PER_LEG
-                && let Some(target) = seen.as_ref().and_then(|o| self.plan_detour(o, goal))
+                && let Some(o) = seen.as_ref()
+                && let Some((target, passed)) = self.way_round(o, id, goal)
             {
                 self.detoured.push(pair);
-                self.detour = target.clone();
-                self.start_leg(now);
-                let side = if seen
-                    .as_ref()
-                    .is_some_and(|o| o.frame.to_local(target[0]).y > 0.0)
-                {
+                let side = if o.frame.to_local(target[0]).y > 0.0 {
                     "left"
                 } else {
                     "right"
                 };
-                self.chart.go(
-                    State::Drive,
-                    &format!("going round what blocks the way to point {id}, on its {side}"),
-                    now,
-                );
+                let why = if passed {
+                    // The point is taken (a person turning on it, a box on
+                    // it): it is only a corner of the route, so the way
+                    // round goes on to the point after it.
+                    self.at_point = Some(id);
+                    self.next += 1;
+                    format!(
+                        "point {id} is taken; going round it to point {}, on its {side}",
+                        self.route[self.next].0
+                    )
+                } else {
+                    format!("going round what blocks the way to point {id}, on its {side}")
+                };
+                self.detour = target.clone();
+                self.start_leg(now);
+                self.chart.go(State::Drive, &why, now);
                 return go_to(target[0], self.cfg.cruise_mps, true);
             }
             if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
@@ -153,6 +160,22 @@ impl HospitalMission {
             along: f64::from(along),
             seen,
         })
+    }
+
+    /// A way round what blocks the leg to point `id` at `goal`: round it to
+    /// the point itself, or, when there is no way to the point (something
+    /// stands on it) and the route goes on from it to another point driven
+    /// to, round it to that next point; `true` when the point is passed by.
+    fn way_round(&self, o: &Obstruction, id: usize, goal: Vec2) -> Option<(Vec<Vec2>, bool)> {
+        if let Some(way) = self.plan_detour(o, goal) {
+            return Some((way, false));
+        }
+        let &(after, next) = self.route.get(self.next + 1)?;
+        // The route's last point is a cabinet's, reached by its approach.
+        if self.next + 2 >= self.route.len() || after == id {
+            return None;
+        }
+        self.plan_detour(o, next).map(|way| (way, true))
     }
 
     /// A way round an obstruction on the way to `goal` ([`detour::plan`]):

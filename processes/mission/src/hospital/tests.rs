@@ -1,6 +1,7 @@
 //! Unit tests of the hospital chart, without shared memory.
 use super::*;
 use pico_ipc_types::{Beam, Header, RoutePoint};
+use pico_world::Pose2;
 use std::path::Path;
 
 fn mission(cabinets: &[u32]) -> HospitalMission {
@@ -285,4 +286,80 @@ fn a_door_seen_closed_closes_every_way_through_it() {
     assert!(through(m.goal.blocked()), "{:?}", m.goal.blocked());
     m.step(&p, &scan(None), Some(&unreachable(&m)), t + 0.1);
     assert!(through(m.blocked()), "{:?}", m.blocked());
+}
+
+/// The laser's view from `p` of a person (a 0.2 m circle) at `centre`: the
+/// half of the circle facing PICO, in PICO's frame.
+fn person_seen(p: &Pose, centre: Vec2) -> Box<ConditionedScan> {
+    let frame = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
+    let here = Vec2::new(p.x_m, p.y_m);
+    let mut s = scan(None);
+    for k in 0..72 {
+        let t = f64::from(k) * std::f64::consts::TAU / 72.0;
+        let on = centre + Vec2::new(t.cos(), t.sin()) * 0.2;
+        if (on - centre).dot(&(here - centre)) <= 0.0 {
+            continue;
+        }
+        let l = frame.to_local(on);
+        s.push(Beam {
+            x_m: l.x as f32,
+            y_m: l.y as f32,
+            range_m: l.norm() as f32,
+            index: k,
+        });
+    }
+    s
+}
+
+#[test]
+fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_it() {
+    // Hospital-random seed 22: a person paces 19-18 and has stopped on point
+    // 18, the corner where the route turns to 17, held there by PICO beside
+    // them. Point 18 cannot be reached, the way to 17 can: PICO goes round
+    // the person to 17 instead of reporting 19-18 blocked.
+    let mut m = mission(&[1]);
+    let p = pose(3.95, 1.9, -2.55);
+    m.step(&p, &scan(None), None, 0.0);
+    let r = route(
+        &m,
+        &[
+            (18, 3.5, 1.6),
+            (17, 2.0, 1.6),
+            (15, 1.25, 1.5),
+            (1, 0.4, 0.8),
+        ],
+    );
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    let person = Vec2::new(3.5, 1.77);
+    let seen = person_seen(&p, person);
+    let mut t = 0.2;
+    m.step(&p, &seen, Some(&r), t);
+    assert_eq!(m.chart.state(), State::Wait, "{:?}", said(&m));
+    let mut out = m.step(&p, &seen, Some(&r), t);
+    while m.chart.state() == State::Wait && t < 10.0 {
+        t += 1.0 / 30.0;
+        out = m.step(&p, &seen, Some(&r), t);
+    }
+    assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
+    assert!(
+        said(&m)
+            .iter()
+            .any(|s| s.starts_with("point 18 is taken; going round it to point 17")),
+        "{:?}",
+        said(&m)
+    );
+    assert!(m.blocked().is_empty(), "{:?}", m.blocked());
+    // The way round keeps PICO's half width from the person, ends at 17.
+    let mut way = vec![Vec2::new(p.x_m, p.y_m)];
+    way.extend(&m.detour);
+    way.push(Vec2::new(2.0, 1.6));
+    assert_eq!(out.target.mode(), Ok(DriveMode::GoTo));
+    assert!((Vec2::new(out.target.x_m, out.target.y_m) - way[1]).norm() < 1e-6);
+    for w in way.windows(2).skip(1) {
+        for k in 0..=20 {
+            let q = w[0] + (w[1] - w[0]) * (f64::from(k) / 20.0);
+            assert!(q.metric_distance(&person) > 0.2 + 0.22, "{q:?} in {way:?}");
+        }
+    }
 }
