@@ -15,6 +15,23 @@ pub fn range_towards(scan: &ConditionedScan, angle: f32, half: f32) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
+/// How far ahead the laser sees something straight in front: the median
+/// forward distance of the points ahead within `half_width` of PICO's axis,
+/// or `None` when fewer than three are.
+pub fn range_ahead(scan: &ConditionedScan, half_width: f32) -> Option<f32> {
+    let mut ahead: Vec<f32> = scan
+        .beams()
+        .iter()
+        .filter(|b| b.x_m > 0.0 && b.y_m.abs() <= half_width)
+        .map(|b| b.x_m)
+        .collect();
+    if ahead.len() < 3 {
+        return None;
+    }
+    let mid = ahead.len() / 2;
+    Some(*ahead.select_nth_unstable_by(mid, f32::total_cmp).1)
+}
+
 /// The point seen along the beam nearest `angle` (robot frame).
 pub fn point_towards(scan: &ConditionedScan, angle: f32) -> Option<(f32, f32)> {
     scan.beams()

@@ -23,6 +23,7 @@ use pico_world::{Map, PointMap, Segment, Vec2, wrap_angle};
 mod blocked;
 mod config;
 pub mod detour;
+mod dock;
 pub use config::HospitalConfig;
 
 /// The states of the hospital chart.
@@ -360,39 +361,7 @@ impl HospitalMission {
                 }
                 DriveTarget::face(stand.facing)
             }
-            State::Dock => {
-                // Straight in, facing the cabinet, without the field.
-                let stand = self.stands[self.visiting];
-                let dist = here.metric_distance(&stand.point);
-                let off = wrap_angle(stand.facing - pose.yaw_rad).abs();
-                let stuck = self.stuck(dist, now);
-                let there = dist < 0.07 || (stuck && self.in_region(here));
-                if there && off < self.cfg.face_tolerance_rad {
-                    let c = self.cabinets[self.visiting];
-                    let text = pico_ipc_types::arrival_sentence(c);
-                    self.chart.said.push(MissionState::announce(
-                        MissionEvent::ArrivedAtCabinet,
-                        c,
-                        &text,
-                    ));
-                    snapshot = Some(c);
-                    self.chart
-                        .go(State::Announce, &format!("in front of cabinet {c}"), now);
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else if there {
-                    DriveTarget::face(stand.facing)
-                } else if stuck {
-                    self.back_from = here;
-                    self.chart.go(
-                        State::BackOff,
-                        "cannot reach the cabinet's front; backing off to retry",
-                        now,
-                    );
-                    DriveTarget::with_mode(DriveMode::Halt)
-                } else {
-                    go_to(stand.point, self.cfg.approach_mps, false)
-                }
-            }
+            State::Dock => self.on_dock(pose, scan, now, &mut snapshot),
             State::Announce => {
                 if self.chart.in_state_s(now) >= self.cfg.announce_s {
                     self.back_from = here;
@@ -466,11 +435,6 @@ impl HospitalMission {
             goal,
             snapshot,
         }
-    }
-
-    fn in_region(&self, here: Vec2) -> bool {
-        let s = self.stands[self.visiting];
-        here.metric_distance(&s.point) < 0.1
     }
 
     /// Whether the distance to the goal has not improved by 5 cm for

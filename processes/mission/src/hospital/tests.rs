@@ -363,3 +363,45 @@ fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_i
         }
     }
 }
+
+#[test]
+fn docking_takes_the_depth_from_the_laser_when_the_pose_is_off() {
+    // Docking at cabinet 2, the pose at the stand point, facing the front.
+    let mut m = mission(&[2]);
+    let stand = m.stands[0];
+    let p = pose(stand.point.x, stand.point.y, stand.facing);
+    m.chart.go(State::Dock, "test", 0.0);
+    // The laser sees the front 0.40 m ahead, not 0.27 m: the pose is 13 cm
+    // short, and so far out PICO would stand at the region's edge. It
+    // drives on, 13 cm nearer the cabinet.
+    let out = m.step(&p, &scan(Some(0.40)), None, 0.1);
+    assert_eq!(m.chart.state(), State::Dock, "{:?}", said(&m));
+    assert_eq!(out.target.mode(), Ok(DriveMode::GoTo));
+    let to = Vec2::new(out.target.x_m, out.target.y_m);
+    let towards = Vec2::new(stand.facing.cos(), stand.facing.sin());
+    assert!(
+        ((to - stand.point).dot(&towards) - 0.13).abs() < 1e-3,
+        "{to:?}"
+    );
+    assert!((to - stand.point).norm() < 0.13 + 1e-3);
+    // Where the laser agrees, PICO is there and announces.
+    m.step(&p, &scan(Some(0.27)), None, 0.2);
+    assert_eq!(m.chart.state(), State::Announce, "{:?}", said(&m));
+}
+
+#[test]
+fn docking_keeps_to_the_pose_when_what_the_laser_sees_ahead_is_not_the_front() {
+    // Something 5 cm ahead (a hand, a person) is not the cabinet's front,
+    // 27 cm ahead by the pose: the stand point stays where the pose says.
+    let mut m = mission(&[2]);
+    let stand = m.stands[0];
+    let p = pose(stand.point.x, stand.point.y, stand.facing);
+    m.chart.go(State::Dock, "test", 0.0);
+    assert_eq!(m.dock_point(&stand, &p, &scan(Some(0.05))), stand.point);
+    // Nor is the laser read while PICO does not yet face the cabinet.
+    let turned = pose(stand.point.x, stand.point.y, stand.facing + 0.3);
+    assert_eq!(
+        m.dock_point(&stand, &turned, &scan(Some(0.40))),
+        stand.point
+    );
+}
