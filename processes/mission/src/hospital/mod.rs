@@ -298,12 +298,11 @@ impl HospitalMission {
                     self.at_point = None;
                     self.plan("the localiser tracks the pose", now);
                     DriveTarget::with_mode(DriveMode::Idle)
-                } else if self.chart.state() == State::Relocalise
-                    && self.chart.in_state_s(now) > 2.0 * self.cfg.unstick_after_s
-                {
-                    // Turning in place has not shown the localiser enough:
-                    // move a little towards the most open side, then look
-                    // again from there.
+                } else if self.chart.in_state_s(now) > 2.0 * self.cfg.unstick_after_s {
+                    // Turning in place has not shown the localiser enough
+                    // (at the start too: what PICO sees from its start may
+                    // not tell where it is): move a little towards the most
+                    // open side, then look again from there.
                     self.begin_unstick(
                         pose,
                         scan,

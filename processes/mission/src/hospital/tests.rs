@@ -405,3 +405,21 @@ fn docking_keeps_to_the_pose_when_what_the_laser_sees_ahead_is_not_the_front() {
         stand.point
     );
 }
+
+#[test]
+fn not_localised_after_turning_at_the_start_pico_moves_to_see_more() {
+    // Hospital-random seed 55: a cylinder in the start room, and the view
+    // from the start shows the corners localiser too little; turning in
+    // place for 270 s did not help. After twice the unstick time PICO moves
+    // to see more, as when it is lost later.
+    let mut m = mission(&[1]);
+    let unknown = |t: f64| Pose::new(5.1, 2.4, 0.5 * t, LocaliserStatus::Initialising);
+    let limit = 2.0 * m.cfg.unstick_after_s;
+    let mut t = 0.0;
+    while m.chart.state() == State::Localise && t < limit + 1.0 {
+        m.step(&unknown(t), &scan(None), None, t);
+        t += 1.0 / 30.0;
+    }
+    assert_eq!(m.chart.state(), State::Unstick, "{:?}", said(&m));
+    assert!(t > limit, "after {t} s");
+}
