@@ -91,8 +91,12 @@ fn main() {
             init.scan(points);
             p_init.push(t0.elapsed().as_secs_f64() * 1e6);
         }
-        for (truth, corners, walls, _) in &scenes {
-            let seen = Seen { corners, walls };
+        for (truth, corners, walls, beams) in &scenes {
+            let seen = Seen {
+                corners,
+                walls,
+                beams,
+            };
             let mut loc = CornersLocaliser::new(CornersConfig::default(), &scenario.map, guess);
             let t0 = Instant::now();
             std::hint::black_box(loc.update(seen));

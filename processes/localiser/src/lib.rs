@@ -63,7 +63,7 @@ impl MapLocaliser for corners::CornersLocaliser {
     fn odometry(&mut self, odometry: Pose2) {
         corners::CornersLocaliser::odometry(self, odometry);
     }
-    fn observe(&mut self, features: &Features, _scan: &ConditionedScan) {
+    fn observe(&mut self, features: &Features, scan: &ConditionedScan) {
         let f64v = |x: f32, y: f32| Vec2::new(f64::from(x), f64::from(y));
         let seen: Vec<Vec2> = features
             .corners()
@@ -75,9 +75,11 @@ impl MapLocaliser for corners::CornersLocaliser {
             .iter()
             .map(|s| (f64v(s.x0_m, s.y0_m), f64v(s.x1_m, s.y1_m)))
             .collect();
+        let beams: Vec<Vec2> = scan.beams().iter().map(|b| f64v(b.x_m, b.y_m)).collect();
         self.update(corners::Seen {
             corners: &seen,
             walls: &walls,
+            beams: &beams,
         });
     }
     fn reset(&mut self, p: Vec2, yaw: Option<f64>) {

@@ -151,9 +151,13 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
             LocaliserStatus::Lost => f.lost += 1,
             LocaliserStatus::Initialising => {}
         }
-        // Wait for the localiser before moving, as the mission does.
+        // Wait for the localiser before moving, turning in place as the
+        // mission does (a search's fix is trusted after half a turn).
         let cmd = if f.converged_at.is_none() {
-            Twist::default()
+            Twist {
+                wz: 0.5,
+                ..Twist::default()
+            }
         } else {
             let goal = pm.points[points[next]];
             if truth.p.metric_distance(&goal) < 0.15 {
@@ -224,14 +228,22 @@ fn particles_tracking_error_on_the_open_map_is_under_3_cm_rms() {
 }
 
 fn start_up(make: Make, what: &str) {
+    start_up_in("hospital-2019-open.toml", make, what);
+}
+
+/// Scans a start may take: half a turn at 0.6 rad/s is 157, and a
+/// candidate that a view through a doorway discredits starts the turn again.
+const STARTUP_TICKS: usize = 900;
+
+fn start_up_in(name: &str, make: Make, what: &str) {
     for seed in 1..=12 {
         // From the start area alone, turning in place as the mission does
         // while the localiser initialises (it may face a corner of the room).
-        let sc = scenario("hospital-2019-open.toml", seed);
+        let sc = scenario(name, seed);
         let mut loc = make(&sc.map);
         let mut robot = Robot::new(sc);
         let mut converged = None;
-        for tick in 0..90 {
+        for tick in 0..STARTUP_TICKS {
             robot.sense(loc.as_mut());
             if loc.estimate().1 == LocaliserStatus::Tracking {
                 converged = Some(tick);
@@ -252,7 +264,7 @@ fn start_up(make: Make, what: &str) {
             "{what} start seed {seed}: truth yaw {:.2}, converged after {converged:?} scans, error {e:.3} m / {ey:.3} rad",
             truth.yaw
         );
-        assert!(converged.is_some(), "seed {seed} did not converge in 3 s");
+        assert!(converged.is_some(), "seed {seed} did not converge in 30 s");
         assert!(e < 0.05 && ey < 0.03, "seed {seed}: {e:.3} m / {ey:.3} rad");
     }
 }
@@ -260,6 +272,20 @@ fn start_up(make: Make, what: &str) {
 #[test]
 fn corners_start_up_with_unknown_heading_in_the_start_area_converges() {
     start_up(corners, "corners");
+}
+
+#[test]
+fn corners_start_up_in_a_nearly_symmetric_room_takes_the_doorway_s_side_not_the_half_turned_match()
+{
+    // The corridor hospital's start room D is 2.5 x 2 m, its doorway almost
+    // centred on one long wall: its corners match turned half round too, and
+    // only the view through the doorway tells the two apart (seed 5 used to
+    // track the half-turned pose and give up at a "closed" door).
+    start_up_in(
+        "hospital-corridor-random.toml",
+        corners,
+        "corners, corridor",
+    );
 }
 
 #[test]

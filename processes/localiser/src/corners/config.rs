@@ -80,7 +80,7 @@ impl Default for CornersConfig {
             wide_gate_m: 0.5,
             inlier_m: 0.06,
             min_inliers: 3,
-            min_inliers_wide: 4,
+            min_inliers_wide: 3,
             max_range_m: 5.0,
             max_jump_m: 0.2,
             max_turn_rad: 0.12,

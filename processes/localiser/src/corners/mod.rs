@@ -49,6 +49,28 @@ pub fn map_corners(map: &Map) -> Vec<Vec2> {
     out
 }
 
+/// Positions `START_SPACING_M` apart over the polygon `area` (its cells'
+/// centres that lie inside it); none for an area too small to need them.
+fn start_grid(area: &[Vec2]) -> Vec<Vec2> {
+    if area.len() < 3 {
+        return Vec::new();
+    }
+    let (lo, hi) = pico_world::grid::bounds(area);
+    let (nx, ny) = (
+        ((hi.x - lo.x) / START_SPACING_M).ceil().max(1.0) as usize,
+        ((hi.y - lo.y) / START_SPACING_M).ceil().max(1.0) as usize,
+    );
+    if nx * ny <= 1 {
+        return Vec::new();
+    }
+    let (dx, dy) = ((hi.x - lo.x) / nx as f64, (hi.y - lo.y) / ny as f64);
+    (0..nx)
+        .flat_map(|i| (0..ny).map(move |j| (i, j)))
+        .map(|(i, j)| Vec2::new(lo.x + (i as f64 + 0.5) * dx, lo.y + (j as f64 + 0.5) * dy))
+        .filter(|&p| pico_world::geometry::point_in_polygon(p, area))
+        .collect()
+}
+
 /// What one heading of the sweep scored.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
@@ -93,7 +115,27 @@ pub struct Seen<'a> {
     pub corners: &'a [Vec2],
     /// Walls, as end points.
     pub walls: &'a [(Vec2, Vec2)],
+    /// The points the laser's beams ended on (none: the see-through check
+    /// of a wide fix is skipped).
+    pub beams: &'a [Vec2],
 }
+
+/// A wide fix is believed only when at most this share of the scan's points
+/// lie beyond a map wall from it ([`CornersLocaliser::through_walls`]).
+const THROUGH_WALLS_MAX: f64 = 0.02;
+/// A beam's end is pulled back this far before it is checked: a point on a
+/// wall, seen with noise and a pose some centimetres off, is not beyond it, m.
+const THROUGH_MARGIN_M: f64 = 0.15;
+/// Every this many beams is checked.
+const THROUGH_STEP: usize = 3;
+/// A wide fix is trusted once PICO has turned this far with it and it
+/// explained every view on the way (the laser's field of view and half a
+/// turn cover the whole room): a room's corners can match turned half
+/// round, and only the view of its doorway tells the two apart, rad.
+const LOOK_AROUND_RAD: f64 = std::f64::consts::PI;
+/// The start search also tries positions this far apart over the start
+/// area, so that every place in it is within the wide gate of one, m.
+const START_SPACING_M: f64 = 0.4;
 
 /// The `corners` localiser's state.
 #[derive(Debug, Clone)]
@@ -101,6 +143,11 @@ pub struct CornersLocaliser {
     cfg: CornersConfig,
     corners: Vec<Vec2>,
     walls: Vec<(Segment, Option<Vec2>)>,
+    /// What the laser cannot see through: the map's walls and cabinets.
+    solids: Vec<Segment>,
+    /// More positions the start search tries when none is found from the
+    /// guess: a grid over the map's start area.
+    starts: Vec<Vec2>,
     pose: Pose2,
     status: LocaliserStatus,
     last_odometry: Option<Pose2>,
@@ -113,6 +160,9 @@ pub struct CornersLocaliser {
     driven_m: f64,
     /// Radians turned since the last correction.
     turned_rad: f64,
+    /// Radians turned since the wide search's current candidate was first
+    /// found.
+    looked_rad: f64,
     /// Whether odometry moved PICO since the last scan.
     moved_since_scan: bool,
 }
@@ -125,6 +175,13 @@ impl CornersLocaliser {
             cfg,
             corners: map_corners(map),
             walls: walls::map_walls_facing(map),
+            solids: map
+                .walls
+                .iter()
+                .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
+                .copied()
+                .collect(),
+            starts: start_grid(&map.start_area),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
             last_odometry: None,
@@ -134,6 +191,7 @@ impl CornersLocaliser {
             lost_for: 0,
             driven_m: 0.0,
             turned_rad: 0.0,
+            looked_rad: 0.0,
             moved_since_scan: false,
         }
     }
@@ -161,6 +219,8 @@ impl CornersLocaliser {
         self.fixes = 0;
         self.driven_m = 0.0;
         self.turned_rad = 0.0;
+        // Re-seeded: the search is around the given place only.
+        self.starts.clear();
         self.status = match yaw {
             Some(_) => LocaliserStatus::Tracking,
             None => LocaliserStatus::Initialising,
@@ -192,6 +252,7 @@ impl CornersLocaliser {
             self.pose = self.pose * step;
             self.driven_m += step.p.norm();
             self.turned_rad += step.yaw.abs();
+            self.looked_rad += step.yaw.abs();
             self.moved_since_scan |=
                 step.p.norm() > STILL_STEP_M || step.yaw.abs() > STILL_STEP_RAD;
         }
@@ -236,7 +297,16 @@ impl CornersLocaliser {
         if self.status == LocaliserStatus::Lost {
             self.lost_for = self.lost_for.saturating_add(1);
         }
-        let mut fix = self.locate(&corners, self.pose, self.sweep(), self.gate());
+        if wide && self.fixes > 0 && self.through_walls(seen.beams, self.pose) > THROUGH_WALLS_MAX {
+            // The search's candidate does not explain this view: the laser
+            // sees through a wall from it.
+            self.fixes = 0;
+        }
+        let mut fix = if self.status == LocaliserStatus::Initialising {
+            self.start_fix(&corners, seen.beams)
+        } else {
+            self.locate(&corners, self.pose, self.sweep(), self.gate())
+        };
         if wide {
             // Searching: iterate from the first fix with the tracking sweep,
             // so a position guess off by decimetres settles.
@@ -275,6 +345,7 @@ impl CornersLocaliser {
             f.pose.p.metric_distance(&self.pose.p) <= bounds * self.cfg.max_jump_m
                 && wrap_angle(f.pose.yaw - self.pose.yaw).abs() <= bounds * self.cfg.max_turn_rad
         };
+        let mut vouched = false;
         let update = match checked {
             None if !wide => {
                 // No corner fix: the walls alone, from the prediction.
@@ -293,22 +364,49 @@ impl CornersLocaliser {
             None => Update::TooFew,
             Some((f, false)) => Update::Rejected(f),
             Some((f, true)) if !wide || lost => {
-                if near(&f) || (lost && self.wide_enough(&f)) {
+                if near(&f) {
+                    // (Lost: the prediction vouches for it.)
+                    vouched = lost;
+                    Update::Corrected(f)
+                } else if lost && self.wide_enough(&f, seen.beams) {
                     Update::Corrected(f)
                 } else {
                     Update::Rejected(f)
                 }
             }
             Some((f, true)) => {
-                if self.wide_enough(&f) {
+                if self.wide_enough(&f, seen.beams) {
                     Update::Corrected(f)
                 } else {
                     Update::Rejected(f)
                 }
             }
         };
-        self.apply(update, wide);
+        self.apply(update, wide, vouched);
         update
+    }
+
+    /// The start search's fix: from the candidate and from every position
+    /// over the start area, the one with the most consistent corners (the
+    /// candidate's on a tie) from which the laser sees through no map wall.
+    fn start_fix(&self, corners: &[Vec2], beams: &[Vec2]) -> Option<Fix> {
+        let mut best: Option<Fix> = None;
+        for p in std::iter::once(self.pose.p).chain(self.starts.iter().copied()) {
+            let around = Pose2 {
+                p,
+                yaw: self.pose.yaw,
+            };
+            let Some(f) = self.locate(corners, around, self.sweep(), self.gate()) else {
+                continue;
+            };
+            if best.is_some_and(|b| b.inliers >= f.inliers)
+                || self.through_walls(beams, f.pose) > THROUGH_WALLS_MAX
+            {
+                continue;
+            }
+            best = Some(f);
+        }
+        best
     }
 
     /// Moves the estimate `gain` of the way to `to`.
@@ -321,12 +419,43 @@ impl CornersLocaliser {
         };
     }
 
-    /// Whether a fix found by a wide search is strong enough to believe.
-    fn wide_enough(&self, f: &Fix) -> bool {
-        f.inliers >= self.cfg.min_inliers_wide && 2 * f.inliers >= f.used
+    /// Whether a fix found by a wide search is strong enough to believe:
+    /// enough consistent corners, and the laser does not see through a map
+    /// wall from it (a room's corners match turned half round, too; its
+    /// doorway then does not).
+    fn wide_enough(&self, f: &Fix, beams: &[Vec2]) -> bool {
+        f.inliers >= self.cfg.min_inliers_wide
+            && 2 * f.inliers >= f.used
+            && self.through_walls(beams, f.pose) <= THROUGH_WALLS_MAX
     }
 
-    fn apply(&mut self, update: Update, wide: bool) {
+    /// The share of the scan's points (robot frame) that, seen from `pose`,
+    /// lie beyond a wall or cabinet of the map. What the map does not know
+    /// (boxes, people, closed doors) only ever shortens a beam, so from the
+    /// right pose this is (nearly) none.
+    pub fn through_walls(&self, beams: &[Vec2], pose: Pose2) -> f64 {
+        let (mut checked, mut through) = (0usize, 0usize);
+        for b in beams.iter().step_by(THROUGH_STEP) {
+            let r = b.norm();
+            if r <= THROUGH_MARGIN_M {
+                continue;
+            }
+            checked += 1;
+            let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
+            if self.solids.iter().any(|w| w.intersects(&ray)) {
+                through += 1;
+            }
+        }
+        if checked == 0 {
+            0.0
+        } else {
+            through as f64 / checked as f64
+        }
+    }
+
+    /// Applies what a scan did; `vouched`: a wide fix agrees with the
+    /// prediction odometry carried (lost only a moment ago).
+    fn apply(&mut self, update: Update, wide: bool, vouched: bool) {
         let moved_now = std::mem::take(&mut self.moved_since_scan);
         match update {
             Update::Corrected(f) if wide => {
@@ -334,13 +463,18 @@ impl CornersLocaliser {
                 let consistent = self.fixes == 0
                     || (f.pose.p.metric_distance(&self.pose.p) < 0.1
                         && wrap_angle(f.pose.yaw - self.pose.yaw).abs() < 0.1);
+                if !consistent || self.fixes == 0 {
+                    self.looked_rad = 0.0;
+                }
                 self.fixes = if consistent { self.fixes + 1 } else { 1 };
                 self.pose = f.pose;
                 self.misses = 0;
                 self.rejections = 0;
                 self.driven_m = 0.0;
                 self.turned_rad = 0.0;
-                if self.fixes >= self.cfg.fixes_to_track {
+                if self.fixes >= self.cfg.fixes_to_track
+                    && (vouched || self.looked_rad >= LOOK_AROUND_RAD)
+                {
                     self.status = LocaliserStatus::Tracking;
                     self.lost_for = 0;
                 }
@@ -378,7 +512,8 @@ impl CornersLocaliser {
                 let moved = self.driven_m >= self.cfg.lost_motion_m
                     || self.turned_rad >= self.cfg.lost_turn_rad;
                 if wide {
-                    self.fixes = 0;
+                    // Searching: a scan without a fix is no evidence against
+                    // the candidate (the see-through check in `update` is).
                 } else if (self.misses >= self.cfg.lost_after && moved)
                     || self.rejections >= self.cfg.lost_after
                 {

@@ -35,7 +35,7 @@ fn rejected_fixes_while_standing_still_never_make_it_lost_but_on_the_move_they_d
         let seen = seen_from(&corners, truth);
         let u = loc.update(Seen {
             corners: &seen,
-            walls: &[],
+            ..Seen::default()
         });
         assert!(matches!(u, Update::Rejected(_)), "scan {scan}: {u:?}");
         assert_eq!(loc.pose().1, LocaliserStatus::Tracking, "scan {scan}");
@@ -50,7 +50,7 @@ fn rejected_fixes_while_standing_still_never_make_it_lost_but_on_the_move_they_d
         let seen = seen_from(&corners, truth);
         loc.update(Seen {
             corners: &seen,
-            walls: &[],
+            ..Seen::default()
         });
         if loc.pose().1 == LocaliserStatus::Lost {
             lost_at = Some(scan);
