@@ -584,6 +584,48 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn turning_in_a_doorway_never_sweeps_a_corner_into_the_jamb() {
+        // Hospital-random seed 91 (particles): PICO turns hard in place with
+        // a door jamb's corner 0.267 m from its centre, just outside the
+        // reach of its footprint's corner (0.270 m) as it stands.
+        let jamb: Vec<(f32, f32)> = (0..=160)
+            .map(|i| (1.7 + i as f32 * 0.005, 2.0))
+            .chain((1..=40).map(|i| (1.7, 2.0 + i as f32 * 0.005)))
+            .collect();
+        let (mut x, mut y, mut yaw) = (1.545f32, 1.783f32, -0.727f32);
+        let mut d = Drive::new(DriveConfig::default());
+        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+        t.wz_radps = -1.2;
+        t.avoid = 0;
+        let dt = 1.0f32 / 30.0;
+        for tick in 0..60 {
+            let (s, c) = yaw.sin_cos();
+            let beams: Vec<Beam> = jamb
+                .iter()
+                .enumerate()
+                .map(|(i, &(px, py))| {
+                    let (lx, ly) = (c * (px - x) + s * (py - y), -s * (px - x) + c * (py - y));
+                    Beam {
+                        x_m: lx,
+                        y_m: ly,
+                        range_m: lx.hypot(ly),
+                        index: i as u32,
+                    }
+                })
+                .collect();
+            let gap = beams
+                .iter()
+                .map(|b| field::footprint_distance(b.x_m, b.y_m))
+                .fold(f32::INFINITY, f32::min);
+            assert!(gap > 0.0, "tick {tick}: the footprint touches the jamb");
+            let (cmd, _) = d.step(&t, None, &beams, f64::from(tick as f32 * dt), f64::from(dt));
+            x += (c * cmd.vx_mps as f32 - s * cmd.vy_mps as f32) * dt;
+            y += (s * cmd.vx_mps as f32 + c * cmd.vy_mps as f32) * dt;
+            yaw += cmd.wz_radps as f32 * dt;
+        }
+    }
 }
 
 #[cfg(test)]

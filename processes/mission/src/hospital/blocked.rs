@@ -70,7 +70,7 @@ impl HospitalMission {
             let pair = [from as u32, id as u32];
             let seen = self.obstruction(pose, scan, goal);
             let tries = self.detoured.iter().filter(|p| **p == pair).count();
-            if self.resume == State::Drive
+            if matches!(self.resume, State::Drive | State::Approach)
                 && tries < DETOURS_PER_LEG
                 && let Some(o) = seen.as_ref()
                 && let Some((target, passed)) = self.way_round(o, id, goal)
@@ -96,7 +96,7 @@ impl HospitalMission {
                 };
                 self.detour = target.clone();
                 self.start_leg(now);
-                self.chart.go(State::Drive, &why, now);
+                self.chart.go(self.resume, &why, now);
                 return go_to(target[0], self.cfg.cruise_mps, true);
             }
             if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
@@ -130,6 +130,47 @@ impl HospitalMission {
             self.plan(&format!("path {from}-{id} is blocked"), now);
         }
         DriveTarget::with_mode(DriveMode::Halt)
+    }
+
+    /// Follows the way round (`detour`) of the leg to point `id`, if there
+    /// is one: `None` once it is driven (or there was none), else the target
+    /// for this tick (or Wait when the way round is blocked too, or PICO
+    /// makes no progress along it).
+    pub(super) fn follow_detour(
+        &mut self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        here: Vec2,
+        id: usize,
+        now: f64,
+    ) -> Option<DriveTarget> {
+        while self
+            .detour
+            .first()
+            .is_some_and(|d| here.metric_distance(d) < self.cfg.waypoint_tolerance_m)
+        {
+            self.detour.remove(0);
+            self.start_leg(now);
+        }
+        let &d = self.detour.first()?;
+        let leg = self.chart.state();
+        Some(if self.blocked_ahead(pose, scan, d).is_some() {
+            self.detour.clear();
+            self.wait(
+                leg,
+                &format!("the way round to point {id} is blocked too"),
+                now,
+            )
+        } else if self.stuck(here.metric_distance(&d), now) {
+            self.detour.clear();
+            self.wait(
+                leg,
+                &format!("no progress on the way round to point {id}"),
+                now,
+            )
+        } else {
+            go_to(d, self.cfg.cruise_mps, true)
+        })
     }
 
     /// Enters Wait from the leg state `from`.

@@ -333,7 +333,12 @@ impl HospitalMission {
             State::Drive => self.on_drive(pose, scan, here, now),
             State::Wait => self.on_wait(pose, scan, here, now),
             State::Approach => {
-                // To the point in front of the cabinet, on its axis.
+                // To the point in front of the cabinet, on its axis (round
+                // what stood in the way first, if anything did).
+                let id = self.waypoint().map_or(0, |(id, _)| id);
+                if let Some(t) = self.follow_detour(pose, scan, here, id, now) {
+                    return self.output(t, None);
+                }
                 let stand = self.stands[self.visiting];
                 let dist = here.metric_distance(&stand.pre);
                 let stuck = self.stuck(dist, now);
@@ -533,32 +538,8 @@ impl HospitalMission {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
         };
-        while self
-            .detour
-            .first()
-            .is_some_and(|d| here.metric_distance(d) < self.cfg.waypoint_tolerance_m)
-        {
-            self.detour.remove(0);
-            self.start_leg(now);
-        }
-        if let Some(&d) = self.detour.first() {
-            if self.blocked_ahead(pose, scan, d).is_some() {
-                self.detour.clear();
-                return self.wait(
-                    State::Drive,
-                    &format!("the way round to point {id} is blocked too"),
-                    now,
-                );
-            } else if self.stuck(here.metric_distance(&d), now) {
-                self.detour.clear();
-                return self.wait(
-                    State::Drive,
-                    &format!("no progress on the way round to point {id}"),
-                    now,
-                );
-            } else {
-                return go_to(d, self.cfg.cruise_mps, true);
-            }
+        if let Some(t) = self.follow_detour(pose, scan, here, id, now) {
+            return t;
         }
         let dist = here.metric_distance(&wp);
         if dist < self.cfg.waypoint_tolerance_m {

@@ -423,3 +423,53 @@ fn not_localised_after_turning_at_the_start_pico_moves_to_see_more() {
     assert_eq!(m.chart.state(), State::Unstick, "{:?}", said(&m));
     assert!(t > limit, "after {t} s");
 }
+
+#[test]
+fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
+    // Hospital-corridor-random seed 100: a cylinder between the last point
+    // and the place in front of cabinet 0. The approach waits, then goes
+    // round it, and stays the approach (the cabinet's point is not driven
+    // to), instead of reporting both ways to the cabinet blocked forever.
+    let mut m = mission(&[1]);
+    let pre = m.stands[0].pre;
+    let here = Vec2::new(1.25, 1.5);
+    let towards = pre - here;
+    let p = pose(here.x, here.y, towards.y.atan2(towards.x));
+    m.step(&p, &scan(None), None, 0.0);
+    let r = route(&m, &[(15, 1.25, 1.5), (1, 0.4, 0.8)]);
+    m.step(&p, &scan(None), Some(&r), 0.1);
+    assert_eq!(m.chart.state(), State::Approach, "{:?}", said(&m));
+    let mut thing = scan(None);
+    for k in -5..=5 {
+        let y = k as f32 * 0.02;
+        thing.push(Beam {
+            x_m: 0.45,
+            y_m: y,
+            range_m: 0.45f32.hypot(y),
+            index: (500 + k) as u32,
+        });
+    }
+    let mut t = 0.2;
+    m.step(&p, &thing, Some(&r), t);
+    assert_eq!(m.chart.state(), State::Wait, "{:?}", said(&m));
+    while m.chart.state() == State::Wait && t < 10.0 {
+        t += 1.0 / 30.0;
+        m.step(&p, &thing, Some(&r), t);
+    }
+    assert_eq!(m.chart.state(), State::Approach, "{:?}", said(&m));
+    assert!(
+        said(&m)
+            .iter()
+            .any(|s| s.starts_with("going round what blocks the way to point 1")),
+        "{:?}",
+        said(&m)
+    );
+    assert!(m.blocked().is_empty(), "{:?}", m.blocked());
+    // The way round leaves the straight line by more than PICO's half width.
+    let frame = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
+    assert!(
+        m.detour.iter().any(|d| frame.to_local(*d).y.abs() > 0.2),
+        "{:?}",
+        m.detour
+    );
+}
