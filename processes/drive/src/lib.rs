@@ -18,6 +18,7 @@
 
 pub mod field;
 pub mod io;
+pub mod memory;
 pub mod scurve;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
@@ -158,6 +159,8 @@ pub struct Drive {
     pub refused: u64,
     recovery_until_s: Option<f64>,
     recovery_pending: bool,
+    /// Points near the footprint the laser no longer sees.
+    memory: memory::NearMemory,
 }
 
 impl Drive {
@@ -173,6 +176,7 @@ impl Drive {
             refused: 0,
             recovery_until_s: None,
             recovery_pending: false,
+            memory: memory::NearMemory::default(),
         }
     }
 
@@ -246,12 +250,23 @@ impl Drive {
         &mut self,
         target: &DriveTarget,
         pose: Option<&Pose>,
-        beams: &[Beam],
+        seen: &[Beam],
         t_s: f64,
         dt: f64,
     ) -> (BaseCommand, StepNotes) {
         let cfg = self.cfg.clone();
         let mut notes = StepNotes::default();
+        // The stops below judge what the laser sees and what it saw near
+        // the footprint that is now behind it.
+        let hidden =
+            self.memory
+                .update(pose.map(|p| Pose2::new(p.x_m, p.y_m, p.yaw_rad)), seen, t_s);
+        let beams: std::borrow::Cow<'_, [Beam]> = if hidden.is_empty() {
+            std::borrow::Cow::Borrowed(seen)
+        } else {
+            std::borrow::Cow::Owned([seen, &hidden].concat())
+        };
+        let beams = &*beams;
         let sane = [target.x_m, target.y_m].iter().all(|v| v.abs() < 1e4)
             && [
                 target.vx_mps,
@@ -294,7 +309,7 @@ impl Drive {
             // not brake (the footprint stop and the approach speeds do), so
             // walls alongside, seen only ahead, cannot hold PICO back.
             let (fx, fy) =
-                field::repulsion(beams, cfg.field_region_m, cfg.field_gain, cfg.field_max_mps);
+                field::repulsion(seen, cfg.field_region_m, cfg.field_gain, cfg.field_max_mps);
             let (ux, uy) = (dx / speed, dy / speed);
             let along = fx as f64 * ux + fy as f64 * uy;
             dx += fx as f64 - along * ux;
@@ -465,168 +480,7 @@ fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_goal_is_turned_into_the_robot_frame() {
-        // PICO at (1, 1) facing +y; a goal at (1, 3) lies 2 m straight ahead,
-        // one at (0, 1) 1 m to its left.
-        let pose = Pose::new(
-            1.0,
-            1.0,
-            std::f64::consts::FRAC_PI_2,
-            pico_ipc_types::LocaliserStatus::Tracking,
-        );
-        let (x, y) = goal_in_robot_frame(&pose, 1.0, 3.0);
-        assert!((x - 2.0).abs() < 1e-12 && y.abs() < 1e-12);
-        let (x, y) = goal_in_robot_frame(&pose, 0.0, 1.0);
-        assert!(x.abs() < 1e-12 && (y - 1.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn absurd_targets_are_refused_and_counted() {
-        let mut d = Drive::new(DriveConfig::default());
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.vx_mps = 1e9;
-        let (cmd, notes) = d.step(&t, None, &[], 0.0, 1.0 / 30.0);
-        assert!(notes.refused);
-        assert_eq!(d.refused, 1);
-        assert_eq!((cmd.vx_mps, cmd.vy_mps, cmd.wz_radps), (0.0, 0.0, 0.0));
-    }
-
-    #[test]
-    fn limits_hold_whatever_is_asked() {
-        let mut d = Drive::new(DriveConfig::default());
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.vx_mps = 3.0;
-        t.vy_mps = 3.0;
-        t.wz_radps = 9.0;
-        for k in 0..200 {
-            let (c, _) = d.step(&t, None, &[], k as f64 / 30.0, 1.0 / 30.0);
-            assert!(c.vx_mps.hypot(c.vy_mps) <= 0.5 + 1e-9 && c.wz_radps.abs() <= 1.2 + 1e-9);
-        }
-    }
-
-    #[test]
-    fn a_wall_ahead_stops_forward_motion_but_not_sideways() {
-        let mut d = Drive::new(DriveConfig::default());
-        let wall: Vec<Beam> = (0..50)
-            .map(|i| Beam {
-                x_m: 0.2,
-                y_m: -0.5 + i as f32 * 0.02,
-                range_m: 0.3,
-                index: i,
-            })
-            .collect();
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.vx_mps = 0.3;
-        t.avoid = 0;
-        let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
-        assert!(n.stopped && c.vx_mps == 0.0);
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.vy_mps = 0.3;
-        t.avoid = 0;
-        let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
-        assert!(!n.stopped && c.vy_mps > 0.0);
-    }
-
-    /// The laser's view of a 0.2 m person centred at (`cx`, `cy`): the arc
-    /// facing the laser, a beam every 4 mrad.
-    fn person(cx: f32, cy: f32) -> Vec<Beam> {
-        let r = 0.2f32;
-        let (d, at) = (cx.hypot(cy), cy.atan2(cx));
-        let half = (r / d).asin();
-        (0..)
-            .map(|i| -half + i as f32 * 0.004)
-            .take_while(|a| *a < half)
-            .enumerate()
-            .map(|(i, a)| {
-                // The near intersection of the beam at bearing `at + a` with the circle.
-                let range = d * a.cos() - (r * r - (d * a.sin()).powi(2)).max(0.0).sqrt();
-                let (s, c) = (at + a).sin_cos();
-                Beam {
-                    x_m: range * c,
-                    y_m: range * s,
-                    range_m: range,
-                    index: i as u32,
-                }
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_slide_past_a_person_at_the_front_corner_never_drives_into_them() {
-        // Asked to slide left slowly and to go ahead, with a person just
-        // off the front right corner (seed 23 of hospital-random): the
-        // commands sent, raised to static friction, must keep clear of them.
-        let mut d = Drive::new(DriveConfig::default());
-        let (mut cx, mut cy) = (0.404f32, -0.179f32);
-        let dt = 1.0 / 30.0;
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.vx_mps = 0.15;
-        t.vy_mps = 0.055;
-        t.avoid = 0;
-        for tick in 0..90 {
-            let (c, _) = d.step(&t, None, &person(cx, cy), tick as f64 * dt, dt);
-            cx -= (c.vx_mps * dt) as f32;
-            cy -= (c.vy_mps * dt) as f32;
-            let true_gap = {
-                let dx = (cx.abs() - field::HALF_DEPTH_M).max(0.0);
-                let dy = (cy.abs() - field::HALF_WIDTH_M).max(0.0);
-                dx.hypot(dy) - 0.2
-            };
-            assert!(
-                true_gap > 0.002,
-                "tick {tick}: {true_gap:.4} m from the person after ({:.3}, {:.3})",
-                c.vx_mps,
-                c.vy_mps
-            );
-        }
-    }
-
-    #[test]
-    fn turning_in_a_doorway_never_sweeps_a_corner_into_the_jamb() {
-        // Hospital-random seed 91 (particles): PICO turns hard in place with
-        // a door jamb's corner 0.267 m from its centre, just outside the
-        // reach of its footprint's corner (0.270 m) as it stands.
-        let jamb: Vec<(f32, f32)> = (0..=160)
-            .map(|i| (1.7 + i as f32 * 0.005, 2.0))
-            .chain((1..=40).map(|i| (1.7, 2.0 + i as f32 * 0.005)))
-            .collect();
-        let (mut x, mut y, mut yaw) = (1.545f32, 1.783f32, -0.727f32);
-        let mut d = Drive::new(DriveConfig::default());
-        let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-        t.wz_radps = -1.2;
-        t.avoid = 0;
-        let dt = 1.0f32 / 30.0;
-        for tick in 0..60 {
-            let (s, c) = yaw.sin_cos();
-            let beams: Vec<Beam> = jamb
-                .iter()
-                .enumerate()
-                .map(|(i, &(px, py))| {
-                    let (lx, ly) = (c * (px - x) + s * (py - y), -s * (px - x) + c * (py - y));
-                    Beam {
-                        x_m: lx,
-                        y_m: ly,
-                        range_m: lx.hypot(ly),
-                        index: i as u32,
-                    }
-                })
-                .collect();
-            let gap = beams
-                .iter()
-                .map(|b| field::footprint_distance(b.x_m, b.y_m))
-                .fold(f32::INFINITY, f32::min);
-            assert!(gap > 0.0, "tick {tick}: the footprint touches the jamb");
-            let (cmd, _) = d.step(&t, None, &beams, f64::from(tick as f32 * dt), f64::from(dt));
-            x += (c * cmd.vx_mps as f32 - s * cmd.vy_mps as f32) * dt;
-            y += (s * cmd.vx_mps as f32 + c * cmd.vy_mps as f32) * dt;
-            yaw += cmd.wz_radps as f32 * dt;
-        }
-    }
-}
+mod tests;
 
 #[cfg(test)]
 mod range_tests {

@@ -1,0 +1,127 @@
+//! What drive remembers of the points near the footprint that the laser no
+//! longer sees. The laser covers ±2 rad; a turn in place swings the rear
+//! corners through what PICO passed a moment ago (a door jamb beside it),
+//! which the footprint stop must still know about.
+
+use crate::field;
+use pico_ipc_types::Beam;
+use pico_world::{Pose2, Vec2};
+
+/// Points are remembered this long (a person who walked on behind PICO may
+/// hold its turns back that long; a jamb forgotten too soon is hit), s.
+const KEEP_S: f64 = 10.0;
+/// Remembered points are kept at least this far apart, m.
+const SPACING_M: f64 = 0.015;
+/// Points within this of the footprint are remembered, m.
+const REACH_M: f32 = 0.05;
+/// A remembered point is forgotten only once it is this far inside the
+/// laser's view and not seen (at the view's edge a beam may just miss it),
+/// rad.
+const EDGE_RAD: f32 = 0.05;
+
+/// Points near the footprint, in the map frame, with when they were seen.
+#[derive(Debug, Clone, Default)]
+pub struct NearMemory {
+    points: Vec<(f64, Vec2)>,
+}
+
+impl NearMemory {
+    /// Takes in the scan seen from `pose` (map frame) at `t_s` and returns
+    /// the remembered points that are now outside the laser's view (beyond
+    /// the widest bearing a beam came back from, less [`EDGE_RAD`]), in the
+    /// robot frame. Points well in view are not kept: the scan shows them
+    /// again, or they are gone.
+    /// Without a pose nothing is remembered.
+    pub fn update(&mut self, pose: Option<Pose2>, beams: &[Beam], t_s: f64) -> Vec<Beam> {
+        let Some(pose) = pose else {
+            self.points.clear();
+            return Vec::new();
+        };
+        let view = beams
+            .iter()
+            .map(|b| b.y_m.atan2(b.x_m).abs())
+            .fold(0.0f32, f32::max)
+            - EDGE_RAD;
+        let out_of_view = |p: Vec2| {
+            let l = pose.to_local(p);
+            l.y.atan2(l.x).abs() as f32 >= view
+        };
+        self.points
+            .retain(|&(t, p)| t_s - t <= KEEP_S && out_of_view(p));
+        let hidden: Vec<Beam> = self
+            .points
+            .iter()
+            .map(|&(_, p)| {
+                let l = pose.to_local(p);
+                Beam {
+                    x_m: l.x as f32,
+                    y_m: l.y as f32,
+                    range_m: l.norm() as f32,
+                    index: u32::MAX,
+                }
+            })
+            .collect();
+        for b in field::within(beams, REACH_M) {
+            let w = pose.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m)));
+            if self
+                .points
+                .iter()
+                .all(|(_, q)| q.metric_distance(&w) > SPACING_M)
+            {
+                self.points.push((t_s, w));
+            }
+        }
+        hidden
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn beam(x: f32, y: f32) -> Beam {
+        Beam {
+            x_m: x,
+            y_m: y,
+            range_m: x.hypot(y),
+            index: 0,
+        }
+    }
+
+    #[test]
+    fn a_point_turned_out_of_view_is_remembered_for_a_while_then_forgotten() {
+        let mut m = NearMemory::default();
+        // A jamb 0.27 m to the left; the laser sees to ±2 rad (a wall far
+        // ahead at both edges).
+        let edges = [beam(-0.8, 1.8), beam(-0.8, -1.8)];
+        let mut scan = vec![beam(0.0, 0.27)];
+        scan.extend(edges);
+        assert!(
+            m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &scan, 0.0)
+                .is_empty()
+        );
+        // Turned 1 rad clockwise: the jamb is now at bearing 2.57 rad, behind
+        // the laser's view; it is still there, in the new frame.
+        let turned = Pose2::new(0.0, 0.0, -1.0);
+        let hidden = m.update(Some(turned), &edges, 0.5);
+        assert_eq!(hidden.len(), 1);
+        let (x, y) = (hidden[0].x_m, hidden[0].y_m);
+        assert!((x + 0.27 * 1.0f32.sin()).abs() < 1e-4, "{x}");
+        assert!((y - 0.27 * 1.0f32.cos()).abs() < 1e-4, "{y}");
+        // After 10 s it is forgotten.
+        assert_eq!(m.update(Some(turned), &edges, 9.9).len(), 1);
+        assert_eq!(m.update(Some(turned), &edges, 10.1).len(), 0);
+        // Back in view and not seen: gone at once (a person walked on).
+        let mut m = NearMemory::default();
+        m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &scan, 0.0);
+        assert_eq!(
+            m.update(Some(Pose2::new(0.0, 0.0, -1.0)), &edges, 0.1)
+                .len(),
+            1
+        );
+        assert!(
+            m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &edges, 0.2)
+                .is_empty()
+        );
+    }
+}

@@ -1,0 +1,192 @@
+//! Unit tests of drive, without shared memory.
+use super::*;
+
+#[test]
+fn the_goal_is_turned_into_the_robot_frame() {
+    // PICO at (1, 1) facing +y; a goal at (1, 3) lies 2 m straight ahead,
+    // one at (0, 1) 1 m to its left.
+    let pose = Pose::new(
+        1.0,
+        1.0,
+        std::f64::consts::FRAC_PI_2,
+        pico_ipc_types::LocaliserStatus::Tracking,
+    );
+    let (x, y) = goal_in_robot_frame(&pose, 1.0, 3.0);
+    assert!((x - 2.0).abs() < 1e-12 && y.abs() < 1e-12);
+    let (x, y) = goal_in_robot_frame(&pose, 0.0, 1.0);
+    assert!(x.abs() < 1e-12 && (y - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn absurd_targets_are_refused_and_counted() {
+    let mut d = Drive::new(DriveConfig::default());
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 1e9;
+    let (cmd, notes) = d.step(&t, None, &[], 0.0, 1.0 / 30.0);
+    assert!(notes.refused);
+    assert_eq!(d.refused, 1);
+    assert_eq!((cmd.vx_mps, cmd.vy_mps, cmd.wz_radps), (0.0, 0.0, 0.0));
+}
+
+#[test]
+fn limits_hold_whatever_is_asked() {
+    let mut d = Drive::new(DriveConfig::default());
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 3.0;
+    t.vy_mps = 3.0;
+    t.wz_radps = 9.0;
+    for k in 0..200 {
+        let (c, _) = d.step(&t, None, &[], k as f64 / 30.0, 1.0 / 30.0);
+        assert!(c.vx_mps.hypot(c.vy_mps) <= 0.5 + 1e-9 && c.wz_radps.abs() <= 1.2 + 1e-9);
+    }
+}
+
+#[test]
+fn a_wall_ahead_stops_forward_motion_but_not_sideways() {
+    let mut d = Drive::new(DriveConfig::default());
+    let wall: Vec<Beam> = (0..50)
+        .map(|i| Beam {
+            x_m: 0.2,
+            y_m: -0.5 + i as f32 * 0.02,
+            range_m: 0.3,
+            index: i,
+        })
+        .collect();
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 0.3;
+    t.avoid = 0;
+    let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
+    assert!(n.stopped && c.vx_mps == 0.0);
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vy_mps = 0.3;
+    t.avoid = 0;
+    let (c, n) = d.step(&t, None, &wall, 0.0, 1.0 / 30.0);
+    assert!(!n.stopped && c.vy_mps > 0.0);
+}
+
+/// The laser's view of a 0.2 m person centred at (`cx`, `cy`): the arc
+/// facing the laser, a beam every 4 mrad.
+fn person(cx: f32, cy: f32) -> Vec<Beam> {
+    let r = 0.2f32;
+    let (d, at) = (cx.hypot(cy), cy.atan2(cx));
+    let half = (r / d).asin();
+    (0..)
+        .map(|i| -half + i as f32 * 0.004)
+        .take_while(|a| *a < half)
+        .enumerate()
+        .map(|(i, a)| {
+            // The near intersection of the beam at bearing `at + a` with the circle.
+            let range = d * a.cos() - (r * r - (d * a.sin()).powi(2)).max(0.0).sqrt();
+            let (s, c) = (at + a).sin_cos();
+            Beam {
+                x_m: range * c,
+                y_m: range * s,
+                range_m: range,
+                index: i as u32,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_slide_past_a_person_at_the_front_corner_never_drives_into_them() {
+    // Asked to slide left slowly and to go ahead, with a person just
+    // off the front right corner (seed 23 of hospital-random): the
+    // commands sent, raised to static friction, must keep clear of them.
+    let mut d = Drive::new(DriveConfig::default());
+    let (mut cx, mut cy) = (0.404f32, -0.179f32);
+    let dt = 1.0 / 30.0;
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 0.15;
+    t.vy_mps = 0.055;
+    t.avoid = 0;
+    for tick in 0..90 {
+        let (c, _) = d.step(&t, None, &person(cx, cy), tick as f64 * dt, dt);
+        cx -= (c.vx_mps * dt) as f32;
+        cy -= (c.vy_mps * dt) as f32;
+        let true_gap = {
+            let dx = (cx.abs() - field::HALF_DEPTH_M).max(0.0);
+            let dy = (cy.abs() - field::HALF_WIDTH_M).max(0.0);
+            dx.hypot(dy) - 0.2
+        };
+        assert!(
+            true_gap > 0.002,
+            "tick {tick}: {true_gap:.4} m from the person after ({:.3}, {:.3})",
+            c.vx_mps,
+            c.vy_mps
+        );
+    }
+}
+
+#[test]
+fn turning_never_sweeps_a_rear_corner_into_what_the_laser_saw_a_moment_ago() {
+    // Hospital-random seed 91 (particles): PICO turns right in place
+    // beside a door jamb. The laser covers ±2 rad; the jamb's corner,
+    // 0.26 m from PICO's centre at its left, passes out of view as PICO
+    // turns, then the footprint's rear left corner (0.27 m out) swings
+    // into it. Drive must remember it.
+    let r = 0.262f32;
+    let post: Vec<(f32, f32)> = (-3..=3)
+        .map(|k| {
+            let a = 1.9 + k as f32 * 0.01;
+            (r * a.cos(), r * a.sin())
+        })
+        .collect();
+    let mut yaw = 0.0f32;
+    let mut d = Drive::new(DriveConfig::default());
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.wz_radps = -0.3;
+    t.avoid = 0;
+    let dt = 1.0f32 / 30.0;
+    let mut out_of_view = false;
+    for tick in 0..120 {
+        let (s, c) = yaw.sin_cos();
+        let all: Vec<Beam> = post
+            .iter()
+            .enumerate()
+            .map(|(i, &(px, py))| {
+                let (lx, ly) = (c * px + s * py, -s * px + c * py);
+                Beam {
+                    x_m: lx,
+                    y_m: ly,
+                    range_m: lx.hypot(ly),
+                    index: i as u32,
+                }
+            })
+            .collect();
+        let gap = all
+            .iter()
+            .map(|b| field::footprint_distance(b.x_m, b.y_m))
+            .fold(f32::INFINITY, f32::min);
+        assert!(gap > 0.0, "tick {tick}: the footprint touches the post");
+        // What the laser sees: ±2 rad, and a wall far ahead at both edges.
+        let mut seen: Vec<Beam> = all
+            .into_iter()
+            .filter(|b| b.y_m.atan2(b.x_m).abs() <= 2.0)
+            .collect();
+        out_of_view |= seen.is_empty();
+        for a in [-2.0f32, 2.0] {
+            seen.push(Beam {
+                x_m: 3.0 * a.cos(),
+                y_m: 3.0 * a.sin(),
+                range_m: 3.0,
+                index: 0,
+            });
+        }
+        let pose = Pose::new(
+            0.0,
+            0.0,
+            f64::from(yaw),
+            pico_ipc_types::LocaliserStatus::Tracking,
+        );
+        let (cmd, _) = d.step(
+            &t,
+            Some(&pose),
+            &seen,
+            f64::from(tick as f32 * dt),
+            f64::from(dt),
+        );
+        yaw += cmd.wz_radps as f32 * dt;
+    }
+    assert!(out_of_view, "the post never left the laser's view");
+}
