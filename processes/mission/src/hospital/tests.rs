@@ -41,6 +41,15 @@ fn said(m: &HospitalMission) -> Vec<String> {
         .collect()
 }
 
+/// Asserts that the chart said something starting with `prefix`.
+fn assert_said(m: &HospitalMission, prefix: &str) {
+    assert!(
+        said(m).iter().any(|s| s.starts_with(prefix)),
+        "{prefix:?} not in {:?}",
+        said(m)
+    );
+}
+
 fn route(m: &HospitalMission, ids: &[(u32, f32, f32)]) -> Route {
     let mut r = Route::new(Header::default());
     r.request = m.goal.request;
@@ -342,13 +351,7 @@ fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_i
         out = m.step(&p, &seen, Some(&r), t);
     }
     assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
-    assert!(
-        said(&m)
-            .iter()
-            .any(|s| s.starts_with("point 18 is taken; going round it to point 17")),
-        "{:?}",
-        said(&m)
-    );
+    assert_said(&m, "point 18 is taken; going round it to point 17");
     assert!(m.blocked().is_empty(), "{:?}", m.blocked());
     // The way round keeps PICO's half width from the person, ends at 17.
     let mut way = vec![Vec2::new(p.x_m, p.y_m)];
@@ -457,13 +460,7 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
         m.step(&p, &thing, Some(&r), t);
     }
     assert_eq!(m.chart.state(), State::Approach, "{:?}", said(&m));
-    assert!(
-        said(&m)
-            .iter()
-            .any(|s| s.starts_with("going round what blocks the way to point 1")),
-        "{:?}",
-        said(&m)
-    );
+    assert_said(&m, "going round what blocks the way to point 1");
     assert!(m.blocked().is_empty(), "{:?}", m.blocked());
     // The way round leaves the straight line by more than PICO's half width.
     let frame = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
