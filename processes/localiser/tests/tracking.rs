@@ -228,15 +228,18 @@ fn particles_tracking_error_on_the_open_map_is_under_3_cm_rms() {
 }
 
 fn start_up(make: Make, what: &str) {
-    start_up_in("hospital-2019-open.toml", make, what);
+    start_up_in("hospital-2019-open.toml", &SEEDS, make, what);
 }
+
+/// The start-up seeds.
+const SEEDS: [u64; 12] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12];
 
 /// Scans a start may take: half a turn at 0.6 rad/s is 157, and a
 /// candidate that a view through a doorway discredits starts the turn again.
 const STARTUP_TICKS: usize = 900;
 
-fn start_up_in(name: &str, make: Make, what: &str) {
-    for seed in 1..=12 {
+fn start_up_in(name: &str, seeds: &[u64], make: Make, what: &str) {
+    for &seed in seeds {
         // From the start area alone, turning in place as the mission does
         // while the localiser initialises (it may face a corner of the room).
         let sc = scenario(name, seed);
@@ -283,8 +286,24 @@ fn corners_start_up_in_a_nearly_symmetric_room_takes_the_doorway_s_side_not_the_
     // track the half-turned pose and give up at a "closed" door).
     start_up_in(
         "hospital-corridor-random.toml",
+        &SEEDS,
         corners,
         "corners, corridor",
+    );
+}
+
+#[test]
+fn particles_start_up_in_a_nearly_symmetric_room_takes_the_doorway_s_side_not_the_half_turned_match()
+ {
+    // The same room for the particle filter: it settled on the half-turned
+    // pose within a few scans (corridor seeds 22, 84, 100 gave up at a
+    // "closed" door); now a cloud the view contradicts is scattered again,
+    // and a start is trusted after half a turn.
+    start_up_in(
+        "hospital-corridor-random.toml",
+        &[22, 84, 100, 1, 2, 3],
+        particles,
+        "particles, corridor",
     );
 }
 

@@ -123,11 +123,6 @@ pub struct Seen<'a> {
 /// A wide fix is believed only when at most this share of the scan's points
 /// lie beyond a map wall from it ([`CornersLocaliser::through_walls`]).
 const THROUGH_WALLS_MAX: f64 = 0.02;
-/// A beam's end is pulled back this far before it is checked: a point on a
-/// wall, seen with noise and a pose some centimetres off, is not beyond it, m.
-const THROUGH_MARGIN_M: f64 = 0.15;
-/// Every this many beams is checked.
-const THROUGH_STEP: usize = 3;
 /// A wide fix is trusted once PICO has turned this far with it and it
 /// explained every view on the way (the laser's field of view and half a
 /// turn cover the whole room): a room's corners can match turned half
@@ -175,12 +170,7 @@ impl CornersLocaliser {
             cfg,
             corners: map_corners(map),
             walls: walls::map_walls_facing(map),
-            solids: map
-                .walls
-                .iter()
-                .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
-                .copied()
-                .collect(),
+            solids: walls::solids(map),
             starts: start_grid(&map.start_area),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
@@ -430,27 +420,9 @@ impl CornersLocaliser {
     }
 
     /// The share of the scan's points (robot frame) that, seen from `pose`,
-    /// lie beyond a wall or cabinet of the map. What the map does not know
-    /// (boxes, people, closed doors) only ever shortens a beam, so from the
-    /// right pose this is (nearly) none.
+    /// lie beyond a wall or cabinet of the map ([`walls::through_walls`]).
     pub fn through_walls(&self, beams: &[Vec2], pose: Pose2) -> f64 {
-        let (mut checked, mut through) = (0usize, 0usize);
-        for b in beams.iter().step_by(THROUGH_STEP) {
-            let r = b.norm();
-            if r <= THROUGH_MARGIN_M {
-                continue;
-            }
-            checked += 1;
-            let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
-            if self.solids.iter().any(|w| w.intersects(&ray)) {
-                through += 1;
-            }
-        }
-        if checked == 0 {
-            0.0
-        } else {
-            through as f64 / checked as f64
-        }
+        walls::through_walls(&self.solids, beams, pose)
     }
 
     /// Applies what a scan did; `vouched`: a wide fix agrees with the

@@ -128,7 +128,19 @@ pub struct ParticlesLocaliser {
     w_slow: f64,
     w_fast: f64,
     converged_for: u32,
+    /// What the laser cannot see through (the start's see-through check).
+    solids: Vec<Segment>,
+    /// Radians turned since the cloud converged.
+    looked_rad: f64,
 }
+
+/// A start is trusted once PICO has turned this far with the cloud
+/// converged (the laser's ±2 rad and half a turn cover the room: a room
+/// matching turned half round shows its doorway on the way), rad.
+const LOOK_AROUND_RAD: f64 = std::f64::consts::PI;
+/// While starting, a converged cloud from whose estimate more than this
+/// share of the scan's points lies beyond a map wall is scattered again.
+const THROUGH_WALLS_MAX: f64 = 0.02;
 
 /// A draw from the standard normal distribution.
 fn gaussian(rng: &mut impl Rng) -> f64 {
@@ -161,6 +173,8 @@ impl ParticlesLocaliser {
             w_slow: 0.0,
             w_fast: 0.0,
             converged_for: 0,
+            solids: crate::walls::solids(map),
+            looked_rad: 0.0,
         };
         me.scatter_over_start();
         me
@@ -279,6 +293,7 @@ impl ParticlesLocaliser {
             return;
         };
         let step = prev.delta_to(&odometry);
+        self.looked_rad += step.yaw.abs();
         let dist = step.p.norm();
         let c = &self.cfg;
         let s_xy = c.noise_xy_per_m * dist + c.jitter_m;
@@ -363,6 +378,16 @@ impl ParticlesLocaliser {
         let steady = self.estimate.p.metric_distance(&prior.p) < 0.01
             && wrap_angle(self.estimate.yaw - prior.yaw).abs() < 0.01;
         self.update_status(steady);
+        if self.status == LocaliserStatus::Initialising
+            && self.converged_for > 0
+            && crate::walls::through_walls(&self.solids, points, self.estimate) > THROUGH_WALLS_MAX
+        {
+            // Settled on a pose this view contradicts (the laser sees
+            // through a wall from it): start again over the start area.
+            self.scatter_over_start();
+            self.converged_for = 0;
+            return;
+        }
         let n_eff = 1.0
             / self
                 .particles
@@ -381,10 +406,17 @@ impl ParticlesLocaliser {
         let (sxy, syaw) = self.spread;
         let converged = steady && sxy < self.cfg.converged_m && syaw < self.cfg.converged_rad;
         self.converged_for = if converged { self.converged_for + 1 } else { 0 };
+        if self.converged_for <= 1 {
+            self.looked_rad = 0.0;
+        }
+        let enough = self.converged_for >= self.cfg.converged_scans;
         self.status = match self.status {
             LocaliserStatus::Tracking if sxy > self.cfg.lost_m => LocaliserStatus::Lost,
             LocaliserStatus::Tracking => LocaliserStatus::Tracking,
-            _ if self.converged_for >= self.cfg.converged_scans => LocaliserStatus::Tracking,
+            LocaliserStatus::Initialising if enough && self.looked_rad >= LOOK_AROUND_RAD => {
+                LocaliserStatus::Tracking
+            }
+            LocaliserStatus::Lost if enough => LocaliserStatus::Tracking,
             s => s,
         };
     }
