@@ -249,6 +249,46 @@ fn solve3(h: [[f64; 3]; 3], g: [f64; 3]) -> Option<[f64; 3]> {
     Some(x)
 }
 
+/// What the laser cannot see through: the map's walls and cabinets.
+pub fn solids(map: &Map) -> Vec<Segment> {
+    map.walls
+        .iter()
+        .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
+        .copied()
+        .collect()
+}
+
+/// A scan's point is pulled back this far before the see-through check: a
+/// point on a wall, seen with noise and a pose some centimetres off, is not
+/// beyond it, m.
+const THROUGH_MARGIN_M: f64 = 0.15;
+/// Every this many of a scan's points is checked.
+const THROUGH_STEP: usize = 3;
+
+/// The share of the scan's points (robot frame) that, seen from `pose`, lie
+/// beyond one of `solids`: the laser saw through a wall, so the pose is
+/// wrong. What the map does not know (boxes, people, closed doors) only
+/// ever shortens a beam, so from the right pose this is (nearly) none.
+pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
+    let (mut checked, mut through) = (0usize, 0usize);
+    for b in beams.iter().step_by(THROUGH_STEP) {
+        let r = b.norm();
+        if r <= THROUGH_MARGIN_M {
+            continue;
+        }
+        checked += 1;
+        let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
+        if solids.iter().any(|w| w.intersects(&ray)) {
+            through += 1;
+        }
+    }
+    if checked == 0 {
+        0.0
+    } else {
+        through as f64 / checked as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -340,45 +380,5 @@ mod tests {
         let f = fit(&room(), &seen_from(truth), Pose2::new(1.5, 1.2, 0.6));
         assert_eq!(f.matched, 0);
         assert_eq!(f.pose, Pose2::new(1.5, 1.2, 0.6));
-    }
-}
-
-/// What the laser cannot see through: the map's walls and cabinets.
-pub fn solids(map: &Map) -> Vec<Segment> {
-    map.walls
-        .iter()
-        .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
-        .copied()
-        .collect()
-}
-
-/// A scan's point is pulled back this far before the see-through check: a
-/// point on a wall, seen with noise and a pose some centimetres off, is not
-/// beyond it, m.
-const THROUGH_MARGIN_M: f64 = 0.15;
-/// Every this many of a scan's points is checked.
-const THROUGH_STEP: usize = 3;
-
-/// The share of the scan's points (robot frame) that, seen from `pose`, lie
-/// beyond one of `solids`: the laser saw through a wall, so the pose is
-/// wrong. What the map does not know (boxes, people, closed doors) only
-/// ever shortens a beam, so from the right pose this is (nearly) none.
-pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
-    let (mut checked, mut through) = (0usize, 0usize);
-    for b in beams.iter().step_by(THROUGH_STEP) {
-        let r = b.norm();
-        if r <= THROUGH_MARGIN_M {
-            continue;
-        }
-        checked += 1;
-        let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
-        if solids.iter().any(|w| w.intersects(&ray)) {
-            through += 1;
-        }
-    }
-    if checked == 0 {
-        0.0
-    } else {
-        through as f64 / checked as f64
     }
 }
