@@ -132,6 +132,9 @@ pub struct ParticlesLocaliser {
     solids: Vec<Segment>,
     /// Radians turned since the cloud converged.
     looked_rad: f64,
+    /// Where the current search was seeded (`reset` without a heading);
+    /// `None`: the start area.
+    search_around: Option<Vec2>,
 }
 
 /// A start is trusted once PICO has turned this far with the cloud
@@ -175,6 +178,7 @@ impl ParticlesLocaliser {
             converged_for: 0,
             solids: crate::walls::solids(map),
             looked_rad: 0.0,
+            search_around: None,
         };
         me.scatter_over_start();
         me
@@ -230,6 +234,7 @@ impl ParticlesLocaliser {
     /// Re-seeds the cloud around a known pose (a hot swap, `mission/initial-pose`):
     /// tracking at once. Without a heading, initialises over a disc around `p`.
     pub fn reset(&mut self, p: Vec2, yaw: Option<f64>) {
+        self.search_around = yaw.is_none().then_some(p);
         let n = self.cfg.particles;
         self.particles.clear();
         for _ in 0..n {
@@ -383,8 +388,11 @@ impl ParticlesLocaliser {
             && crate::walls::through_walls(&self.solids, points, self.estimate) > THROUGH_WALLS_MAX
         {
             // Settled on a pose this view contradicts (the laser sees
-            // through a wall from it): start again over the start area.
-            self.scatter_over_start();
+            // through a wall from it): search again where this search began.
+            match self.search_around {
+                Some(p) => self.reset(p, None),
+                None => self.scatter_over_start(),
+            }
             self.converged_for = 0;
             return;
         }
