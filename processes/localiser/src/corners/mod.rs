@@ -25,6 +25,7 @@ use pico_world::geometry::{Segment, rotate};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 mod config;
+mod start;
 pub use config::CornersConfig;
 
 /// Odometry steps below these between two scans are PICO standing still
@@ -47,28 +48,6 @@ pub fn map_corners(map: &Map) -> Vec<Vec2> {
         }
     }
     out
-}
-
-/// Positions `START_SPACING_M` apart over the polygon `area` (its cells'
-/// centres that lie inside it); none for an area too small to need them.
-fn start_grid(area: &[Vec2]) -> Vec<Vec2> {
-    if area.len() < 3 {
-        return Vec::new();
-    }
-    let (lo, hi) = pico_world::grid::bounds(area);
-    let (nx, ny) = (
-        ((hi.x - lo.x) / START_SPACING_M).ceil().max(1.0) as usize,
-        ((hi.y - lo.y) / START_SPACING_M).ceil().max(1.0) as usize,
-    );
-    if nx * ny <= 1 {
-        return Vec::new();
-    }
-    let (dx, dy) = ((hi.x - lo.x) / nx as f64, (hi.y - lo.y) / ny as f64);
-    (0..nx)
-        .flat_map(|i| (0..ny).map(move |j| (i, j)))
-        .map(|(i, j)| Vec2::new(lo.x + (i as f64 + 0.5) * dx, lo.y + (j as f64 + 0.5) * dy))
-        .filter(|&p| pico_world::geometry::point_in_polygon(p, area))
-        .collect()
 }
 
 /// What one heading of the sweep scored.
@@ -128,9 +107,6 @@ const THROUGH_WALLS_MAX: f64 = 0.02;
 /// turn cover the whole room): a room's corners can match turned half
 /// round, and only the view of its doorway tells the two apart, rad.
 const LOOK_AROUND_RAD: f64 = std::f64::consts::PI;
-/// The start search also tries positions this far apart over the start
-/// area, so that every place in it is within the wide gate of one, m.
-const START_SPACING_M: f64 = 0.4;
 
 /// The `corners` localiser's state.
 #[derive(Debug, Clone)]
@@ -171,7 +147,7 @@ impl CornersLocaliser {
             corners: map_corners(map),
             walls: walls::map_walls_facing(map),
             solids: walls::solids(map),
-            starts: start_grid(&map.start_area),
+            starts: start::grid(&map.start_area),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
             last_odometry: None,
@@ -374,29 +350,6 @@ impl CornersLocaliser {
         };
         self.apply(update, wide, vouched);
         update
-    }
-
-    /// The start search's fix: from the candidate and from every position
-    /// over the start area, the one with the most consistent corners (the
-    /// candidate's on a tie) from which the laser sees through no map wall.
-    fn start_fix(&self, corners: &[Vec2], beams: &[Vec2]) -> Option<Fix> {
-        let mut best: Option<Fix> = None;
-        for p in std::iter::once(self.pose.p).chain(self.starts.iter().copied()) {
-            let around = Pose2 {
-                p,
-                yaw: self.pose.yaw,
-            };
-            let Some(f) = self.locate(corners, around, self.sweep(), self.gate()) else {
-                continue;
-            };
-            if best.is_some_and(|b| b.inliers >= f.inliers)
-                || self.through_walls(beams, f.pose) > THROUGH_WALLS_MAX
-            {
-                continue;
-            }
-            best = Some(f);
-        }
-        best
     }
 
     /// Moves the estimate `gain` of the way to `to`.
