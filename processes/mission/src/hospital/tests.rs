@@ -32,6 +32,22 @@ fn scan(ahead_m: Option<f32>) -> Box<ConditionedScan> {
     s
 }
 
+/// A scan of a narrow thing `ahead_m` in front: 11 points `spacing_m` apart
+/// across PICO's axis.
+fn narrow_thing(ahead_m: f32, spacing_m: f32) -> Box<ConditionedScan> {
+    let mut s = scan(None);
+    for k in -5..=5 {
+        let y = k as f32 * spacing_m;
+        s.push(Beam {
+            x_m: ahead_m,
+            y_m: y,
+            range_m: ahead_m.hypot(y),
+            index: (500 + k) as u32,
+        });
+    }
+    s
+}
+
 /// Everything the chart said, in order.
 fn said(m: &HospitalMission) -> Vec<String> {
     m.chart
@@ -211,16 +227,7 @@ fn a_door_seen_closed_stays_blocked_when_every_way_is_tried_again() {
 fn something_that_is_not_a_door_is_tried_again_when_every_way_is() {
     let (mut m, p, r) = at_the_door();
     // A narrow thing 0.4 m ahead, before the door: not the door's line.
-    let mut thing = scan(None);
-    for k in -5..=5 {
-        let y = k as f32 * 0.03;
-        thing.push(Beam {
-            x_m: 0.4,
-            y_m: y,
-            range_m: 0.4f32.hypot(y),
-            index: (500 + k) as u32,
-        });
-    }
+    let thing = narrow_thing(0.4, 0.03);
     let t = reported(&mut m, &p, &r, &thing);
     assert!(
         !said(&m).iter().any(|s| s.contains("is closed")),
@@ -442,16 +449,7 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
     let r = route(&m, &[(15, 1.25, 1.5), (1, 0.4, 0.8)]);
     m.step(&p, &scan(None), Some(&r), 0.1);
     assert_eq!(m.chart.state(), State::Approach, "{:?}", said(&m));
-    let mut thing = scan(None);
-    for k in -5..=5 {
-        let y = k as f32 * 0.02;
-        thing.push(Beam {
-            x_m: 0.45,
-            y_m: y,
-            range_m: 0.45f32.hypot(y),
-            index: (500 + k) as u32,
-        });
-    }
+    let thing = narrow_thing(0.45, 0.02);
     let mut t = 0.2;
     m.step(&p, &thing, Some(&r), t);
     assert_eq!(m.chart.state(), State::Wait, "{:?}", said(&m));
