@@ -2,28 +2,34 @@
 //! features of tick k out.
 
 use crate::{DetectionConfig, Detector};
-use pico_harness::{Flow, HarnessError, Node, NodeArgs};
+use pico_harness::stage::Stage;
+use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
 use pico_ipc_types::topics;
 
-/// Runs detection until stopped.
-pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
-    let mut node = Node::new(args, topics::roles::DETECTION)?;
-    let mut scans = node.subscribe(&topics::PERCEPTION_SCAN)?;
-    let mut out = node.publisher(&topics::FEATURES)?;
+/// Declares detection's stage on `w` and returns its step: every conditioned
+/// scan, in order, answered with its features (a repeated tick, from a
+/// restarted upstream, is skipped).
+pub fn stage<W: Wiring>(
+    w: &mut W,
+    cfg: &DetectionConfig,
+) -> Result<impl FnMut() -> Result<(), HarnessError> + use<W>, HarnessError> {
+    let mut scans = Stage::every(w, &topics::PERCEPTION_SCAN)?;
+    let mut out = w.publisher(&topics::FEATURES)?;
     let mut detector = Detector::new(cfg.clone());
-    let mut last_tick = None;
-    node.run(|_wake| {
-        while let Some(scan) = scans.receive()? {
-            // One output per tick: a repeated tick (a restarted upstream) is skipped.
-            if last_tick.is_some_and(|t| scan.header.tick <= t) {
-                continue;
-            }
-            last_tick = Some(scan.header.tick);
+    Ok(move || {
+        while let Some((_, scan)) = scans.next_tick()? {
             let mut features = out.loan()?;
             detector.detect(&scan, &mut features);
             features.send()?;
         }
-        Ok::<_, HarnessError>(Flow::Wait)
-    })?;
+        Ok(())
+    })
+}
+
+/// Runs detection until stopped.
+pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
+    let mut node = Node::new(args, topics::roles::DETECTION)?;
+    let step = stage(&mut node, cfg)?;
+    node.run_stage(step)?;
     Ok(())
 }

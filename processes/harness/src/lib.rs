@@ -44,14 +44,17 @@ mod error;
 mod instance;
 pub mod lockstep;
 pub mod logging;
+mod memory;
 mod node;
 mod ports;
 pub mod private;
 mod signals;
+pub mod stage;
 
 pub use args::{ClockMode, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
 pub use instance::{Instance, InstanceError, InstanceLock, MAX_INSTANCE_LEN};
+pub use memory::{MemoryBus, Wiring};
 pub use node::{Flow, HealthHandle, Node, StopReason, Wake, Waker};
 pub use ports::{BORROW_LIMIT, Loan, Payload, Publisher, Received, Subscriber};
 pub use signals::StopSignal;

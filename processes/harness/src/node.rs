@@ -209,7 +209,9 @@ impl Node {
         topic: &Topic<T>,
     ) -> Result<Publisher<T>, HarnessError> {
         let publisher = Publisher::new(&self.node, topic, self.role, Rc::clone(&self.counters))?;
-        self.outputs.push(publisher.connections());
+        if let Some(port) = publisher.connections() {
+            self.outputs.push(port);
+        }
         Ok(publisher)
     }
 
@@ -380,6 +382,42 @@ impl Node {
         );
         tracing::debug!(worker = %self.name, ?reason, "loop ended");
         Ok(reason)
+    }
+}
+
+impl crate::Wiring for Node {
+    fn clock(&self) -> ClockMode {
+        self.clock
+    }
+
+    fn subscribe<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Subscriber<T>, HarnessError> {
+        Node::subscribe(self, topic)
+    }
+
+    fn subscribe_quiet<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+    ) -> Result<Subscriber<T>, HarnessError> {
+        Node::subscribe_quiet(self, topic)
+    }
+
+    fn publisher<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError> {
+        Node::publisher(self, topic)
+    }
+}
+
+impl Node {
+    /// Runs a declared stage's `step` ([`crate::stage`]) on every wake-up
+    /// until the process is stopped: the loop of a pipeline stage, which
+    /// waits for its inputs and handles every tick that is ready.
+    pub fn run_stage(
+        &mut self,
+        mut step: impl FnMut() -> Result<(), HarnessError>,
+    ) -> Result<StopReason, HarnessError> {
+        self.run(|_wake| {
+            step()?;
+            Ok::<_, HarnessError>(Flow::Wait)
+        })
     }
 }
 

@@ -1,6 +1,7 @@
 //! Typed publishers and subscribers over iceoryx2, paired with event services.
 
 use crate::HarnessError;
+use crate::memory::{MemoryOutbox, MemoryQueue};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -84,14 +85,27 @@ pub(crate) fn open_event<T>(
         })
 }
 
+/// Where a publisher's samples go.
+// One per publisher, so the size does not matter; boxing the larger variant
+// would add an indirection to every send.
+#[allow(clippy::large_enum_variant)]
+enum PubPort<T: Payload> {
+    /// iceoryx2 shared memory, with the topic's event service.
+    Shm {
+        port: Rc<iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>>,
+        notifier: Option<Notifier<ipc::Service>>,
+        _service: PubSub<T>,
+    },
+    /// The in-memory transport of unit tests.
+    Mem(MemoryOutbox),
+}
+
 /// A typed publisher. Publishing stamps the header (`seq`, `source`, `pid`),
 /// writes the sample into shared memory and, for waking topics, notifies the
 /// subscribers' listeners.
 pub struct Publisher<T: Payload> {
     topic: Topic<T>,
-    port: Rc<iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>>,
-    notifier: Option<Notifier<ipc::Service>>,
-    _service: PubSub<T>,
+    port: PubPort<T>,
     seq: u64,
     source: u32,
     pid: u32,
@@ -129,14 +143,33 @@ impl<T: Payload> Publisher<T> {
         };
         Ok(Self {
             topic: *topic,
-            port,
-            notifier,
-            _service: service,
+            port: PubPort::Shm {
+                port,
+                notifier,
+                _service: service,
+            },
             seq: 0,
             source,
             pid: std::process::id(),
             counters,
         })
+    }
+
+    /// A publisher on the in-memory transport.
+    pub(crate) fn in_memory(
+        topic: &Topic<T>,
+        source: u32,
+        outbox: MemoryOutbox,
+        counters: Rc<Counters>,
+    ) -> Self {
+        Self {
+            topic: *topic,
+            port: PubPort::Mem(outbox),
+            seq: 0,
+            source,
+            pid: std::process::id(),
+            counters,
+        }
     }
 
     /// The topic this publisher serves.
@@ -148,12 +181,19 @@ impl<T: Payload> Publisher<T> {
     /// sample in place; [`Loan::send`] publishes it. The sample is written once,
     /// where its subscribers read it.
     pub fn loan(&mut self) -> Result<Loan<'_, T>, HarnessError> {
-        let mut sample = self.port.loan_uninit().map_err(|e| self.send_err(&e))?;
-        // SAFETY: `T: FromZeros`, so the all-zero bytes just written are a
-        // valid `T`.
-        let sample = unsafe {
-            sample.payload_mut().as_mut_ptr().write_bytes(0, 1);
-            sample.assume_init()
+        let sample = match &self.port {
+            PubPort::Shm { port, .. } => {
+                let mut sample = port.loan_uninit().map_err(|e| self.send_err(&e))?;
+                // SAFETY: `T: FromZeros`, so the all-zero bytes just written
+                // are a valid `T`.
+                Slot::Shm(unsafe {
+                    sample.payload_mut().as_mut_ptr().write_bytes(0, 1);
+                    sample.assume_init()
+                })
+            }
+            // Built on the stack: the in-memory transport carries the
+            // robot's samples (at most tens of KB), not the benches' 4 MB.
+            PubPort::Mem(_) => Slot::Mem(Box::new(T::new_zeroed())),
         };
         Ok(Loan {
             sample,
@@ -164,26 +204,36 @@ impl<T: Payload> Publisher<T> {
     /// Publishes `value` (copied once, into its slot): [`Publisher::loan`]
     /// for a small sample built on the stack. Returns how many subscribers got it.
     pub fn publish(&mut self, value: T) -> Result<usize, HarnessError> {
-        let sample = self.port.loan_uninit().map_err(|e| self.send_err(&e))?;
-        self.send(sample.write_payload(value))
+        let slot = match &self.port {
+            PubPort::Shm { port, .. } => {
+                let sample = port.loan_uninit().map_err(|e| self.send_err(&e))?;
+                Slot::Shm(sample.write_payload(value))
+            }
+            PubPort::Mem(_) => Slot::Mem(Box::new(value)),
+        };
+        self.send(slot)
     }
 
     /// Stamps the header's `seq`, `source` and `pid` (the caller sets `tick`
     /// and `stamp_ns`), sends, notifies and counts.
-    fn send(
-        &mut self,
-        mut sample: iceoryx2::sample_mut::SampleMut<ipc::Service, T, ()>,
-    ) -> Result<usize, HarnessError> {
+    fn send(&mut self, mut slot: Slot<T>) -> Result<usize, HarnessError> {
         self.seq += 1;
-        let header = sample.payload_mut().header_mut();
+        let header = slot.payload_mut().header_mut();
         header.seq = self.seq;
         header.source = self.source;
         header.pid = self.pid;
         let tick = header.tick;
-        let delivered = sample.send().map_err(|e| self.send_err(&e))?;
-        if let Some(notifier) = &self.notifier {
-            notifier.notify().map_err(|e| self.send_err(&e))?;
-        }
+        let delivered = match (&self.port, slot) {
+            (PubPort::Shm { notifier, .. }, Slot::Shm(sample)) => {
+                let delivered = sample.send().map_err(|e| self.send_err(&e))?;
+                if let Some(notifier) = notifier {
+                    notifier.notify().map_err(|e| self.send_err(&e))?;
+                }
+                delivered
+            }
+            (PubPort::Mem(outbox), Slot::Mem(sample)) => outbox.send(*sample),
+            _ => unreachable!("a slot is always loaned from its publisher's own transport"),
+        };
         let c = &self.counters;
         c.published.set(c.published.get() + 1);
         if tick > c.last_tick.get() || c.steps.get() == 0 {
@@ -200,9 +250,13 @@ impl<T: Payload> Publisher<T> {
         }
     }
 
-    /// The port, for the node to deliver history to late subscribers.
-    pub(crate) fn connections(&self) -> Rc<dyn UpdateConnections> {
-        Rc::clone(&self.port) as Rc<dyn UpdateConnections>
+    /// The port, for the node to deliver history to late subscribers (none
+    /// for the in-memory transport, which delivers it on subscription).
+    pub(crate) fn connections(&self) -> Option<Rc<dyn UpdateConnections>> {
+        match &self.port {
+            PubPort::Shm { port, .. } => Some(Rc::clone(port) as Rc<dyn UpdateConnections>),
+            PubPort::Mem(_) => None,
+        }
     }
 }
 
@@ -210,8 +264,30 @@ impl<T: Payload> Publisher<T> {
 /// memory, and [`Loan::send`] publishes it. Dropped unsent, the slot goes back
 /// and nothing is published.
 pub struct Loan<'p, T: Payload> {
-    sample: iceoryx2::sample_mut::SampleMut<ipc::Service, T, ()>,
+    sample: Slot<T>,
     publisher: &'p mut Publisher<T>,
+}
+
+/// A loaned slot: in shared memory, or on the heap for the in-memory transport.
+enum Slot<T: Payload> {
+    Shm(iceoryx2::sample_mut::SampleMut<ipc::Service, T, ()>),
+    Mem(Box<T>),
+}
+
+impl<T: Payload> Slot<T> {
+    fn payload(&self) -> &T {
+        match self {
+            Slot::Shm(s) => s.payload(),
+            Slot::Mem(b) => b,
+        }
+    }
+
+    fn payload_mut(&mut self) -> &mut T {
+        match self {
+            Slot::Shm(s) => s.payload_mut(),
+            Slot::Mem(b) => b,
+        }
+    }
 }
 
 impl<T: Payload> Loan<'_, T> {
@@ -244,7 +320,22 @@ impl<T: Payload> Debug for Loan<'_, T> {
 /// A valid sample as it lies in shared memory, borrowed from the publisher's
 /// slot until the last clone is dropped. It reads as `&T`; `*received` copies
 /// it out (for a process that keeps more than [`BORROW_LIMIT`] samples).
-pub struct Received<T: Payload>(Rc<iceoryx2::sample::Sample<ipc::Service, T, ()>>);
+pub struct Received<T: Payload>(Rc<Held<T>>);
+
+/// What a [`Received`] views.
+enum Held<T: Payload> {
+    Shm(iceoryx2::sample::Sample<ipc::Service, T, ()>),
+    Mem(T),
+}
+
+impl<T: Payload> Held<T> {
+    fn payload(&self) -> &T {
+        match self {
+            Held::Shm(s) => s.payload(),
+            Held::Mem(v) => v,
+        }
+    }
+}
 
 impl<T: Payload> Clone for Received<T> {
     fn clone(&self) -> Self {
@@ -271,13 +362,21 @@ impl<T: Payload> Debug for Received<T> {
     }
 }
 
+/// Where a subscriber's samples come from.
+enum SubPort<T: Payload> {
+    Shm {
+        port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
+        service: PubSub<T>,
+    },
+    Mem(Rc<MemoryQueue<T>>),
+}
+
 /// A typed subscriber. It hands out views of the samples in shared memory
 /// ([`Received`]), and only of samples that pass validation; the others are
 /// counted (see the heartbeat's `rejected`) and dropped.
 pub struct Subscriber<T: Payload> {
     topic: Topic<T>,
-    port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
-    _service: PubSub<T>,
+    port: SubPort<T>,
     latest: Option<Received<T>>,
     counters: Rc<Counters>,
 }
@@ -315,13 +414,26 @@ impl<T: Payload> Subscriber<T> {
         Ok((
             Self {
                 topic: *topic,
-                port,
-                _service: service,
+                port: SubPort::Shm { port, service },
                 latest: None,
                 counters,
             },
             listener,
         ))
+    }
+
+    /// A subscriber on the in-memory transport.
+    pub(crate) fn in_memory(
+        topic: &Topic<T>,
+        queue: Rc<MemoryQueue<T>>,
+        counters: Rc<Counters>,
+    ) -> Self {
+        Self {
+            topic: *topic,
+            port: SubPort::Mem(queue),
+            latest: None,
+            counters,
+        }
     }
 
     /// The topic this subscriber reads.
@@ -342,15 +454,21 @@ impl<T: Payload> Subscriber<T> {
     /// The next sample that passes validation, leaving `latest` alone.
     fn next_valid(&mut self) -> Result<Option<Received<T>>, HarnessError> {
         loop {
-            let sample = self.port.receive().map_err(|e| HarnessError::Receive {
-                service: self.topic.name.to_owned(),
-                detail: format!("{e:?}"),
-            })?;
-            let Some(sample) = sample else {
+            let held = match &self.port {
+                SubPort::Shm { port, .. } => port
+                    .receive()
+                    .map_err(|e| HarnessError::Receive {
+                        service: self.topic.name.to_owned(),
+                        detail: format!("{e:?}"),
+                    })?
+                    .map(Held::Shm),
+                SubPort::Mem(queue) => queue.pop().map(Held::Mem),
+            };
+            let Some(held) = held else {
                 return Ok(None);
             };
-            match sample.payload().validate() {
-                Ok(()) => return Ok(Some(Received(Rc::new(sample)))),
+            match held.payload().validate() {
+                Ok(()) => return Ok(Some(Received(Rc::new(held)))),
                 Err(why) => {
                     let c = &self.counters;
                     c.rejected.set(c.rejected.get().saturating_add(1));
@@ -390,9 +508,13 @@ impl<T: Payload> Subscriber<T> {
     }
 
     /// How many publishers and subscribers the service has now (this one included).
+    /// (0, 0) on the in-memory transport.
     pub fn ports(&self) -> (usize, usize) {
         use iceoryx2::service::port_factory::PortFactory;
-        let config = self._service.dynamic_config();
+        let SubPort::Shm { service, .. } = &self.port else {
+            return (0, 0);
+        };
+        let config = service.dynamic_config();
         (
             config.number_of_publishers(),
             config.number_of_subscribers(),

@@ -2,9 +2,9 @@
 //! drive target of tick k and every announcement out.
 
 use crate::escape::{EscapeConfig, EscapeMission};
-use pico_harness::lockstep::{Previous, StampedInbox, TickGate};
-use pico_harness::{Flow, HarnessError, Node, NodeArgs, Publisher};
-use pico_ipc_types::{AlertKind, Header, MissionState, topics};
+use pico_harness::stage::{Need, Stage, Wake};
+use pico_harness::{HarnessError, Node, NodeArgs, Publisher, Wiring};
+use pico_ipc_types::{AlertKind, Header, LiveGeneration, MissionState, topics};
 
 /// Ticks after its stamp at which a supervisor's "recover" warning acts
 /// (0.5 s). The chart's own no-stall guard (`unstick-after-s`, 12 s) acts
@@ -13,52 +13,48 @@ use pico_ipc_types::{AlertKind, Header, MissionState, topics};
 /// whenever the supervisor is less than this far behind the ring.
 pub const ALERT_DELAY_TICKS: u64 = 15;
 
+/// Declares the escape chart's stage on `w` and returns its step: the
+/// newest features, with the pose computed from them and the scan they were
+/// found in, turned into a drive target.
+pub fn escape_stage<W: Wiring>(
+    w: &mut W,
+    cfg: &EscapeConfig,
+) -> Result<impl FnMut() -> Result<(), HarnessError> + use<W>, HarnessError> {
+    let mut features = Stage::newest(w, &topics::FEATURES)?;
+    let mut live = LiveGeneration::new();
+    let poses = features.latest_keeping(w, &topics::POSE, Wake::Wakes, move |p| live.follow(p))?;
+    let scans = features.latest(w, &topics::PERCEPTION_SCAN, Wake::Quiet)?;
+    let mut targets = w.publisher(&topics::DRIVE_TARGET)?;
+    let mut states = w.publisher(&topics::MISSION_STATE)?;
+    let mut mission = EscapeMission::new(cfg.clone());
+    mission
+        .chart
+        .say("I am PICO. I will find the way out of this room.");
+    Ok(move || {
+        while let Some((tick, f)) = features.next_tick()? {
+            let (Some(p), Some(s)) = (poses.get(), scans.get()) else {
+                continue;
+            };
+            let t_s = s.header.stamp_s();
+            let out = mission.step(&p, &f, &s, t_s);
+            publish_said(
+                &mut mission.chart.said,
+                Header::at(tick, s.header.stamp_ns),
+                &mut states,
+            )?;
+            let mut target = out.target;
+            target.header = Header::at(tick, s.header.stamp_ns);
+            targets.publish(target)?;
+        }
+        Ok(())
+    })
+}
+
 /// Runs the escape chart until stopped.
 pub fn run_escape(args: &NodeArgs, cfg: &EscapeConfig) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::MISSION)?;
-    let mut features = node.subscribe(&topics::FEATURES)?;
-    let mut poses = node.subscribe(&topics::POSE)?;
-    let mut live = pico_ipc_types::LiveGeneration::new();
-    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
-    let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
-    let mut states = node.publisher(&topics::MISSION_STATE)?;
-    let clock = node.clock();
-    let mut gate = TickGate::new();
-    let mut mission = EscapeMission::new(cfg.clone());
-    let mut announced = false;
-    node.run(|_wake| {
-        features.refresh()?;
-        poses.refresh_with(|p| live.follow(p))?;
-        scans.refresh()?;
-        let (Some(f), Some(p), Some(s)) = (features.latest(), poses.latest(), scans.latest())
-        else {
-            return Ok(Flow::Wait);
-        };
-        let Some(tick) = gate.ready(
-            clock,
-            Some(f.header.tick),
-            &[Some(p.header.tick), Some(s.header.tick)],
-        ) else {
-            return Ok(Flow::Wait);
-        };
-        let t_s = s.header.stamp_s();
-        if !announced {
-            announced = true;
-            mission
-                .chart
-                .say("I am PICO. I will find the way out of this room.");
-        }
-        let out = mission.step(p, f, s, t_s);
-        publish_said(
-            &mut mission.chart.said,
-            Header::at(tick, s.header.stamp_ns),
-            &mut states,
-        )?;
-        let mut target = out.target;
-        target.header = Header::at(tick, s.header.stamp_ns);
-        targets.publish(target)?;
-        Ok::<_, HarnessError>(Flow::Wait)
-    })?;
+    let step = escape_stage(&mut node, cfg)?;
+    node.run_stage(step)?;
     Ok(())
 }
 
@@ -113,85 +109,74 @@ pub struct HospitalSetup {
     pub out_dir: Option<std::path::PathBuf>,
 }
 
-/// Runs the hospital chart until stopped: pose, scan and route of tick k in;
-/// the goal, then the drive target of tick k, and every announcement out.
-pub fn run_hospital(
-    args: &NodeArgs,
+/// How many of the planner's routes the mission keeps for the backward edge.
+const ROUTES_KEPT: usize = 4;
+
+/// Declares the hospital chart's stage on `w` and returns its step: the
+/// newest pose, with the scan it was computed from and the planner's route
+/// of the tick before, turned into the goal, then the drive target, and
+/// every announcement.
+pub fn hospital_stage<'s, W: Wiring>(
+    w: &mut W,
     mut mission: crate::hospital::HospitalMission,
-    setup: &HospitalSetup,
-) -> Result<(), HarnessError> {
-    let mut node = Node::new(args, topics::roles::MISSION)?;
-    let mut poses = node.subscribe(&topics::POSE)?;
-    let mut live = pico_ipc_types::LiveGeneration::new();
-    let mut scans = node.subscribe_quiet(&topics::PERCEPTION_SCAN)?;
-    let mut routes = node.subscribe(&topics::ROUTE)?;
-    let mut alerts = node.subscribe_quiet(&topics::ALERT)?;
-    let mut standstills = StampedInbox::new(ALERT_DELAY_TICKS);
-    let mut goals = node.publisher(&topics::GOAL)?;
-    let mut targets = node.publisher(&topics::DRIVE_TARGET)?;
-    let mut states = node.publisher(&topics::MISSION_STATE)?;
-    let clock = node.clock();
-    let mut gate = TickGate::new();
-    let mut announced = false;
+    setup: &'s HospitalSetup,
+) -> Result<impl FnMut() -> Result<(), HarnessError> + use<'s, W>, HarnessError> {
+    let mut live = LiveGeneration::new();
+    let mut poses = Stage::newest(w, &topics::POSE)?.keeping(move |p| live.follow(p));
+    let scans = poses.latest(w, &topics::PERCEPTION_SCAN, Wake::Quiet)?;
     // The planner is kept off the critical path of a tick: tick k uses the
     // route of tick k-1 (already there, as it answered pose k-1), while the
     // planner works on pose k beside the mission. Keeping the last routes
     // lets tick k pick exactly k-1 even when route k is in too.
-    let mut routes_before = Previous::<pico_ipc_types::Route>::new(4);
-    node.run(|_wake| {
-        poses.refresh_with(|p| live.follow(p))?;
-        scans.refresh()?;
-        while let Some(r) = routes.receive()? {
-            routes_before.push(*r);
-        }
-        while let Some(a) = alerts.receive()? {
-            if a.kind() == Ok(AlertKind::Standstill) {
-                let late = standstills.late();
-                standstills.push(a.header.tick, gate.last(), a.standstill_s);
-                if standstills.late() > late {
-                    tracing::warn!(
-                        tick = a.header.tick,
-                        "a standstill alert came after the tick it was due at: it acts now"
-                    );
+    let routes = poses.previous(
+        w,
+        &topics::ROUTE,
+        ROUTES_KEPT,
+        Wake::Wakes,
+        Need::OfTickBefore,
+    )?;
+    let alerts = poses.stamped(w, &topics::ALERT, ALERT_DELAY_TICKS)?;
+    let mut goals = w.publisher(&topics::GOAL)?;
+    let mut targets = w.publisher(&topics::DRIVE_TARGET)?;
+    let mut states = w.publisher(&topics::MISSION_STATE)?;
+    mission
+        .chart
+        .say("I am PICO. I will visit the cabinets in order.");
+    Ok(move || {
+        while let Some((tick, p)) = poses.next_tick()? {
+            let Some(s) = scans.get() else { continue };
+            let route = routes.for_tick(tick);
+            let t_s = s.header.stamp_s();
+            for a in alerts.due(tick) {
+                if a.kind() == Ok(AlertKind::Standstill) {
+                    mission.alerted(&p, &s, a.standstill_s, t_s);
                 }
             }
+            let out = mission.step(&p, &s, route.as_ref(), t_s);
+            let header = Header::at(tick, s.header.stamp_ns);
+            publish_said(&mut mission.chart.said, header, &mut states)?;
+            if let Some(c) = out.snapshot {
+                save_snapshot(setup, c, &s, &p, route.as_ref(), t_s);
+            }
+            let mut goal = out.goal;
+            goal.header = header;
+            goals.publish(goal)?;
+            let mut target = out.target;
+            target.header = header;
+            targets.publish(target)?;
         }
-        let (Some(p), Some(s)) = (poses.latest(), scans.latest()) else {
-            return Ok(Flow::Wait);
-        };
-        // Ready for tick k once a route of tick k-1 or later exists.
-        let route_ready = routes_before.ready_for();
-        let Some(tick) = gate.ready(
-            clock,
-            Some(p.header.tick),
-            &[Some(s.header.tick), route_ready],
-        ) else {
-            return Ok(Flow::Wait);
-        };
-        let route = routes_before.for_tick(clock, tick).copied();
-        let t_s = s.header.stamp_s();
-        if !announced {
-            announced = true;
-            mission
-                .chart
-                .say("I am PICO. I will visit the cabinets in order.");
-        }
-        for still_s in standstills.due(tick) {
-            mission.alerted(p, s, still_s, t_s);
-        }
-        let out = mission.step(p, s, route.as_ref(), t_s);
-        let header = Header::at(tick, s.header.stamp_ns);
-        publish_said(&mut mission.chart.said, header, &mut states)?;
-        if let Some(c) = out.snapshot {
-            save_snapshot(setup, c, s, p, route.as_ref(), t_s);
-        }
-        let mut goal = out.goal;
-        goal.header = header;
-        goals.publish(goal)?;
-        let mut target = out.target;
-        target.header = header;
-        targets.publish(target)?;
-        Ok::<_, HarnessError>(Flow::Wait)
-    })?;
+        Ok(())
+    })
+}
+
+/// Runs the hospital chart until stopped ([`hospital_stage`]).
+pub fn run_hospital(
+    args: &NodeArgs,
+    mission: crate::hospital::HospitalMission,
+    setup: &HospitalSetup,
+) -> Result<(), HarnessError> {
+    let mut node = Node::new(args, topics::roles::MISSION)?;
+    let step = hospital_stage(&mut node, mission, setup)?;
+    node.run_stage(step)?;
     Ok(())
 }
