@@ -16,7 +16,11 @@
 //! - every received sample validated before use: corrupt ones are counted and
 //!   dropped, never handed to the algorithm;
 //! - heartbeats on a wall-clock period, whatever the data does;
-//! - the lockstep tick protocol ([`lockstep`]);
+//! - stages declared ([`stage`]): a stage names its trigger and its other
+//!   inputs once, each with a policy, and the harness does the lockstep
+//!   gating and keeps the backward edges (built on [`lockstep`]);
+//! - an in-memory transport ([`MemoryBus`]) with the same ports, so that a
+//!   stage's loop is unit-tested without shared memory ([`Wiring`]);
 //! - a graceful stop on SIGINT/SIGTERM and when the supervising parent dies;
 //! - strict TOML configuration ([`config`]) and `tracing` logs ([`logging`]).
 //!

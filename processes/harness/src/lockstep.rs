@@ -7,6 +7,9 @@
 //! for the planner, the command for the sim) are read as latest values and are
 //! not part of the gate. In real time a stage runs on every new trigger sample
 //! with whatever the other inputs last said.
+//!
+//! These are the pure decisions; [`crate::stage`] applies them to a stage's
+//! declared inputs.
 
 use crate::ClockMode;
 
