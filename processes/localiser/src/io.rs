@@ -144,3 +144,66 @@ pub fn run_map(
     node.run_stage(step)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use crate::corners::{CornersConfig, CornersLocaliser};
+    use pico_harness::{ClockMode, MemoryBus};
+    use pico_ipc_types::{ConditionedScan, Features, InitialPose, LocaliserStatus};
+
+    fn odometry(tick: u64, x_m: f64) -> ConditionedOdometry {
+        ConditionedOdometry {
+            header: Header::at(tick, tick * 33_333_333),
+            x_m,
+            ..Default::default()
+        }
+    }
+
+    /// Perception's and detection's outputs of `tick`, in the order they send them.
+    fn tick(bus: &MemoryBus, tick: u64, x_m: f64) {
+        let header = Header::at(tick, tick * 33_333_333);
+        bus.publish(&topics::PERCEPTION_ODOMETRY, odometry(tick, x_m))
+            .unwrap();
+        bus.publish(&topics::PERCEPTION_SCAN, ConditionedScan::new(header))
+            .unwrap();
+        bus.publish(&topics::FEATURES, Features::new(header))
+            .unwrap();
+    }
+
+    #[test]
+    fn a_re_seed_sent_before_the_features_is_taken_before_their_tick_s_odometry() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let map = pico_world::Map::load(&dir.join("hospital-2019.json")).unwrap();
+        let mut loc = CornersLocaliser::new(CornersConfig::default(), &map, Vec2::new(5.0, 2.5));
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let mut step = map_stage(&mut bus, 3, false, &mut loc).unwrap();
+        tick(&bus, 1, 0.0);
+        step().unwrap();
+        let first = bus.take(&topics::POSE);
+        assert_eq!(first.len(), 1);
+        assert_eq!((first[0].header.tick, first[0].generation), (1, 3));
+        // The mission re-seeds PICO at tick 1, facing +y; PICO then drives
+        // 0.2 m forward by the odometry of tick 2.
+        let mut seed = InitialPose {
+            header: Header::at(1, 0),
+            x_m: 1.0,
+            y_m: 2.0,
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            yaw_known: 1,
+            ..Default::default()
+        };
+        seed.xy_std_m = 0.1;
+        bus.publish(&topics::INITIAL_POSE, seed).unwrap();
+        tick(&bus, 2, 0.2);
+        step().unwrap();
+        let p = bus.take(&topics::POSE);
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].status(), Ok(LocaliserStatus::Tracking));
+        // Re-seeded, then carried on by the drive: 0.2 m along +y.
+        assert!((p[0].x_m - 1.0).abs() < 1e-6, "{}", p[0].x_m);
+        assert!((p[0].y_m - 2.2).abs() < 1e-6, "{}", p[0].y_m);
+        assert!((p[0].odom_x_m - 0.2).abs() < 1e-9);
+    }
+}

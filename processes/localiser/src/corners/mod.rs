@@ -20,11 +20,13 @@
 //! only part of the way.
 
 use crate::walls::{self, WallFit};
+use nearest::CornerIndex;
 use pico_ipc_types::LocaliserStatus;
 use pico_world::geometry::{Segment, rotate};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 mod config;
+mod nearest;
 mod start;
 pub use config::CornersConfig;
 
@@ -112,7 +114,7 @@ const LOOK_AROUND_RAD: f64 = std::f64::consts::PI;
 #[derive(Debug, Clone)]
 pub struct CornersLocaliser {
     cfg: CornersConfig,
-    corners: Vec<Vec2>,
+    corners: CornerIndex,
     walls: Vec<(Segment, Option<Vec2>)>,
     /// What the laser cannot see through: the map's walls and cabinets.
     solids: Vec<Segment>,
@@ -142,9 +144,11 @@ impl CornersLocaliser {
     /// A localiser on `map` that starts searching widely around `guess` (the
     /// start area's centre, heading unknown).
     pub fn new(cfg: CornersConfig, map: &Map, guess: Vec2) -> Self {
+        // Cells as wide as the widest gate a lookup uses.
+        let corners = CornerIndex::new(map_corners(map), cfg.gate_m.max(cfg.wide_gate_m));
         Self {
             cfg,
-            corners: map_corners(map),
+            corners,
             walls: walls::map_walls_facing(map),
             solids: walls::solids(map),
             starts: start::grid(&map.start_area),
@@ -492,21 +496,23 @@ impl CornersLocaliser {
     }
 
     /// The nearest map corner of each seen corner put into the map from
-    /// `pose`, and the error to it, for matches within `gate`.
-    fn matches(&self, seen: &[Vec2], pose: Pose2, gate: f64, out: &mut Vec<(Vec2, Vec2)>) {
+    /// `pose`, and the error to it, for matches within `gate`. Stops early,
+    /// with fewer, once fewer than `need` could match.
+    fn matches(
+        &self,
+        seen: &[Vec2],
+        pose: Pose2,
+        gate: f64,
+        need: usize,
+        out: &mut Vec<(Vec2, Vec2)>,
+    ) {
         out.clear();
-        for &c in seen {
-            let w = pose.to_world(c);
-            let mut nearest = None;
-            let mut best = gate * gate;
-            for &m in &self.corners {
-                let d = (m - w).dot(&(m - w));
-                if d < best {
-                    best = d;
-                    nearest = Some(m);
-                }
+        for (i, &c) in seen.iter().enumerate() {
+            if out.len() + (seen.len() - i) < need {
+                return;
             }
-            if let Some(m) = nearest {
+            let w = pose.to_world(c);
+            if let Some(m) = self.corners.nearest_within(w, gate) {
                 out.push((w, m));
             }
         }
@@ -517,7 +523,7 @@ impl CornersLocaliser {
     /// counting as outliers. Infinite when too few corners match.
     fn score(&self, seen: &[Vec2], pose: Pose2, gate: f64, pairs: &mut Vec<Vec2>) -> f64 {
         let mut m = Vec::with_capacity(seen.len());
-        self.matches(seen, pose, gate, &mut m);
+        self.matches(seen, pose, gate, self.cfg.min_inliers, &mut m);
         if m.len() < self.cfg.min_inliers {
             return f64::INFINITY;
         }
@@ -541,7 +547,7 @@ impl CornersLocaliser {
 
     fn inlier_pairs(&self, seen: &[Vec2], pose: Pose2, gate: f64) -> Vec<(Vec2, Vec2)> {
         let mut m = Vec::new();
-        self.matches(seen, pose, gate, &mut m);
+        self.matches(seen, pose, gate, 0, &mut m);
         let errors: Vec<Vec2> = m.iter().map(|&(w, c)| c - w).collect();
         if errors.is_empty() {
             return m;
