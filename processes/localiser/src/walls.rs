@@ -270,6 +270,10 @@ const THROUGH_STEP: usize = 3;
 /// wrong. What the map does not know (boxes, people, closed doors) only
 /// ever shortens a beam, so from the right pose this is (nearly) none.
 pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
+    // Each solid's bounding box, so that a ray is tested against only the
+    // solids whose box its own box meets (a margin wider than the touch
+    // tolerance of `Segment::intersects` keeps every touch).
+    let boxes: Vec<Bounds> = solids.iter().map(Bounds::of).collect();
     let (mut checked, mut through) = (0usize, 0usize);
     for b in beams.iter().step_by(THROUGH_STEP) {
         let r = b.norm();
@@ -278,7 +282,12 @@ pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
         }
         checked += 1;
         let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
-        if solids.iter().any(|w| w.intersects(&ray)) {
+        let reach = Bounds::of(&ray);
+        if solids
+            .iter()
+            .zip(&boxes)
+            .any(|(w, bx)| bx.meets(&reach) && w.intersects(&ray))
+        {
             through += 1;
         }
     }
@@ -286,6 +295,31 @@ pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
         0.0
     } else {
         through as f64 / checked as f64
+    }
+}
+
+/// An axis-aligned box round a segment.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl Bounds {
+    fn of(s: &Segment) -> Self {
+        Self {
+            lo: Vec2::new(s.a.x.min(s.b.x), s.a.y.min(s.b.y)),
+            hi: Vec2::new(s.a.x.max(s.b.x), s.a.y.max(s.b.y)),
+        }
+    }
+
+    /// Whether the boxes overlap or lie within 1 nm of each other.
+    fn meets(&self, o: &Bounds) -> bool {
+        const SLACK_M: f64 = 1e-9;
+        self.lo.x <= o.hi.x + SLACK_M
+            && o.lo.x <= self.hi.x + SLACK_M
+            && self.lo.y <= o.hi.y + SLACK_M
+            && o.lo.y <= self.hi.y + SLACK_M
     }
 }
 
@@ -380,5 +414,60 @@ mod tests {
         let f = fit(&room(), &seen_from(truth), Pose2::new(1.5, 1.2, 0.6));
         assert_eq!(f.matched, 0);
         assert_eq!(f.pose, Pose2::new(1.5, 1.2, 0.6));
+    }
+
+    #[test]
+    fn the_see_through_share_is_what_testing_every_solid_gives() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        // Solids on a 5 cm lattice, many axis-aligned, so that rays touch
+        // ends and run along walls.
+        let mut at = || {
+            Vec2::new(
+                f64::from(rng.gen_range(0..80)) * 0.05,
+                f64::from(rng.gen_range(0..60)) * 0.05,
+            )
+        };
+        let solids: Vec<Segment> = (0..120)
+            .map(|i| {
+                let a = at();
+                let b = at();
+                match i % 3 {
+                    0 => Segment::new(a, Vec2::new(b.x, a.y)),
+                    1 => Segment::new(a, Vec2::new(a.x, b.y)),
+                    _ => Segment::new(a, b),
+                }
+            })
+            .collect();
+        let naive = |beams: &[Vec2], pose: Pose2| {
+            let (mut checked, mut through) = (0usize, 0usize);
+            for b in beams.iter().step_by(THROUGH_STEP) {
+                let r = b.norm();
+                if r <= THROUGH_MARGIN_M {
+                    continue;
+                }
+                checked += 1;
+                let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
+                through += usize::from(solids.iter().any(|w| w.intersects(&ray)));
+            }
+            through as f64 / checked.max(1) as f64
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        for _ in 0..200 {
+            let pose = Pose2::new(
+                f64::from(rng.gen_range(0..80)) * 0.05,
+                f64::from(rng.gen_range(0..60)) * 0.05,
+                f64::from(rng.gen_range(0..8)) * std::f64::consts::FRAC_PI_4,
+            );
+            let beams: Vec<Vec2> = (0..300)
+                .map(|_| {
+                    Vec2::new(
+                        f64::from(rng.gen_range(-60..60)) * 0.05,
+                        f64::from(rng.gen_range(-60..60)) * 0.05,
+                    )
+                })
+                .collect();
+            assert_eq!(through_walls(&solids, &beams, pose), naive(&beams, pose));
+        }
     }
 }
