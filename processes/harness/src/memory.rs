@@ -59,8 +59,11 @@ pub(crate) struct MemoryQueue<T> {
 }
 
 impl<T: Payload> MemoryQueue<T> {
-    pub(crate) fn pop(&self) -> Option<T> {
-        self.samples.borrow_mut().pop_front()
+    /// The oldest sample, on the heap (built in this frame, not the
+    /// caller's: see `ports::boxed`).
+    #[inline(never)]
+    pub(crate) fn pop(&self) -> Option<Box<T>> {
+        self.samples.borrow_mut().pop_front().map(Box::new)
     }
 }
 
@@ -119,14 +122,18 @@ pub(crate) struct MemoryOutbox {
 impl MemoryOutbox {
     /// Delivers `sample` to every subscriber of the topic, keeps it as
     /// history and in the log, and notes a wake-up if a waking subscriber got it.
-    pub(crate) fn send<T: Payload>(&self, sample: T) -> usize {
+    ///
+    /// Boxed, and in a frame of its own, so that the shared-memory path
+    /// beside it never holds a `T` on the stack.
+    #[inline(never)]
+    pub(crate) fn send<T: Payload>(&self, sample: Box<T>) -> usize {
         let state = self.bus.state.borrow();
         let mut delivered = 0;
         let mut woke = false;
         if let Some(t) = state.topics.get(self.name) {
             for (wakes, inbox) in &t.inboxes {
                 if let Some(inbox) = inbox.upgrade() {
-                    inbox.deliver(&sample);
+                    inbox.deliver(&*sample);
                     delivered += 1;
                     woke |= *wakes;
                 }
@@ -139,7 +146,7 @@ impl MemoryOutbox {
         let mut state = self.bus.state.borrow_mut();
         let t = state.topics.entry(self.name).or_default();
         t.history_len = t.history_len.max(self.history);
-        let kept: Rc<dyn Any> = Rc::new(sample);
+        let kept: Rc<dyn Any> = Rc::<T>::from(sample);
         t.history.push_back(Rc::clone(&kept));
         while t.history.len() > t.history_len {
             t.history.pop_front();

@@ -191,9 +191,7 @@ impl<T: Payload> Publisher<T> {
                     sample.assume_init()
                 })
             }
-            // Built on the stack: the in-memory transport carries the
-            // robot's samples (at most tens of KB), not the benches' 4 MB.
-            PubPort::Mem(_) => Slot::Mem(Box::new(T::new_zeroed())),
+            PubPort::Mem(_) => Slot::Mem(boxed(T::new_zeroed)),
         };
         Ok(Loan {
             sample,
@@ -209,7 +207,7 @@ impl<T: Payload> Publisher<T> {
                 let sample = port.loan_uninit().map_err(|e| self.send_err(&e))?;
                 Slot::Shm(sample.write_payload(value))
             }
-            PubPort::Mem(_) => Slot::Mem(Box::new(value)),
+            PubPort::Mem(_) => Slot::Mem(boxed(|| value)),
         };
         self.send(slot)
     }
@@ -231,7 +229,7 @@ impl<T: Payload> Publisher<T> {
                 }
                 delivered
             }
-            (PubPort::Mem(outbox), Slot::Mem(sample)) => outbox.send(*sample),
+            (PubPort::Mem(outbox), Slot::Mem(sample)) => outbox.send(sample),
             _ => unreachable!("a slot is always loaned from its publisher's own transport"),
         };
         let c = &self.counters;
@@ -258,6 +256,15 @@ impl<T: Payload> Publisher<T> {
             PubPort::Mem(_) => None,
         }
     }
+}
+
+/// A sample of the in-memory transport on the heap, built in a frame of its
+/// own: were it built in the caller's, every call of the shared-memory path
+/// beside it would reserve (and probe) a frame the size of `T`, which for a
+/// 4 MB sample overflows the stack.
+#[inline(never)]
+fn boxed<T>(make: impl FnOnce() -> T) -> Box<T> {
+    Box::new(make())
 }
 
 /// A slot loaned from a [`Publisher`]: the sample is written here, in shared
@@ -322,10 +329,11 @@ impl<T: Payload> Debug for Loan<'_, T> {
 /// it out (for a process that keeps more than [`BORROW_LIMIT`] samples).
 pub struct Received<T: Payload>(Rc<Held<T>>);
 
-/// What a [`Received`] views.
+/// What a [`Received`] views. Never holds a `T` inline: a frame or an `Rc`
+/// the size of a 4 MB sample would be built on the stack.
 enum Held<T: Payload> {
     Shm(iceoryx2::sample::Sample<ipc::Service, T, ()>),
-    Mem(T),
+    Mem(Box<T>),
 }
 
 impl<T: Payload> Held<T> {
