@@ -15,56 +15,23 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 #![allow(clippy::disallowed_methods)] // a bench measures the wall clock on purpose
 
+#[path = "common/blob.rs"]
+mod blob;
 mod common;
+use blob::Blob;
 
 use common::{Receiver, median, mono, percentile, serve_harness, serve_raw};
 use iceoryx2::prelude::*;
 use pico_harness::{Node, NodeArgs, Payload, Topic};
 use pico_ipc_types::topics::{MAX_NODES, MAX_SUBSCRIBERS};
-use pico_ipc_types::{Header, Invalid, RawScan, SCAN_BEAMS, Validate};
+use pico_ipc_types::{RawScan, SCAN_BEAMS};
 use std::time::Duration;
-use zerocopy::FromZeros;
 
 const WARMUP: usize = 100;
 const PACE: Duration = Duration::from_millis(1);
 /// Every subscriber queue of the bench's services (the harness's topics let
 /// large samples cap it: each queued sample is a slot of shared memory).
 const QUEUE: usize = 4;
-
-/// `N` bytes after a header: a large sample (a map, a grid, an image).
-#[derive(Clone, Copy, FromZeros)]
-#[repr(C)]
-struct Blob<const N: usize> {
-    header: Header,
-    used: u64,
-    bytes: [u8; N],
-}
-
-// SAFETY: `Blob` is `repr(C)` plain data with no pointers, the same in
-// every process.
-unsafe impl<const N: usize> ZeroCopySend for Blob<N> {}
-
-impl<const N: usize> std::fmt::Debug for Blob<N> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Blob<{N}> {{ used: {} }}", self.used)
-    }
-}
-
-impl<const N: usize> Validate for Blob<N> {
-    fn validate(&self) -> Result<(), Invalid> {
-        if self.used as usize <= N {
-            Ok(())
-        } else {
-            Err(Invalid::CountOverCapacity("used"))
-        }
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-}
 
 /// What both variants need of a payload: where its last byte is, and how to
 /// fill it.

@@ -112,3 +112,38 @@ fn a_quiet_subscriber_gets_every_sample_without_a_listener() {
     assert!(quiet.refresh().unwrap());
     assert_eq!(quiet.latest().unwrap().header.tick, 3);
 }
+
+#[path = "../benches/common/blob.rs"]
+mod blob;
+
+/// A 4 MB sample through the real ports on a thread with a 1 MB stack: no
+/// frame on the shared-memory path holds a sample (one did, once, for the
+/// in-memory transport's sake, and overflowed the stack).
+#[test]
+fn a_4_mb_sample_travels_without_ever_being_on_the_stack() {
+    type Big = blob::Blob<{ 4 << 20 }>;
+    let run = || {
+        let (mut tx, mut rx) = pair("big");
+        let t: Topic<Big> = Topic::new("test/big").buffer(2).max_buffer(2);
+        let mut publisher = tx.publisher(&t).unwrap();
+        let mut subscriber = rx.subscribe(&t).unwrap();
+        for tick in 1..=3u64 {
+            let mut slot = publisher.loan().unwrap();
+            slot.header = Header::at(tick, 0);
+            slot.used = 4 << 20;
+            slot.bytes[(4 << 20) - 1] = tick as u8;
+            slot.send().unwrap();
+            let got = subscriber.receive().unwrap().expect("the sample arrived");
+            assert_eq!(
+                (got.header.tick, got.bytes[(4 << 20) - 1]),
+                (tick, tick as u8)
+            );
+        }
+    };
+    std::thread::Builder::new()
+        .stack_size(1 << 20)
+        .spawn(run)
+        .unwrap()
+        .join()
+        .unwrap();
+}
