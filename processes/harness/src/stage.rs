@@ -111,6 +111,8 @@ pub struct Stage<T: Payload> {
     pending: Option<Received<T>>,
     gate: TickGate,
     inputs: Vec<Rc<dyn Polled>>,
+    /// The gating inputs' ticks, refilled on every call of `next_tick`.
+    synced: Vec<Option<u64>>,
 }
 
 impl<T: Payload> std::fmt::Debug for Stage<T> {
@@ -133,6 +135,7 @@ impl<T: Payload> Stage<T> {
             pending: None,
             gate: TickGate::new(),
             inputs: Vec::new(),
+            synced: Vec::new(),
         })
     }
 
@@ -295,8 +298,14 @@ impl<T: Payload> Stage<T> {
                 self.pending = None;
                 continue;
             }
-            let synced: Vec<Option<u64>> = self.inputs.iter().filter_map(|i| i.gate()).collect();
-            if self.gate.ready(self.clock, Some(tick), &synced).is_none() {
+            self.synced.clear();
+            self.synced
+                .extend(self.inputs.iter().filter_map(|i| i.gate()));
+            if self
+                .gate
+                .ready(self.clock, Some(tick), &self.synced)
+                .is_none()
+            {
                 return Ok(None);
             }
             return Ok(self.pending.take().map(|s| (tick, s)));

@@ -249,13 +249,51 @@ fn solve3(h: [[f64; 3]; 3], g: [f64; 3]) -> Option<[f64; 3]> {
     Some(x)
 }
 
-/// What the laser cannot see through: the map's walls and cabinets.
-pub fn solids(map: &Map) -> Vec<Segment> {
-    map.walls
-        .iter()
-        .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
-        .copied()
-        .collect()
+/// What the laser cannot see through: the map's walls and cabinets, each
+/// with its bounding box, so that a ray is tested only against the solids
+/// whose box its own box meets.
+#[derive(Debug, Clone)]
+pub struct Solids {
+    segments: Vec<Segment>,
+    boxes: Vec<Bounds>,
+}
+
+impl Solids {
+    /// The walls and cabinet sides of `map`.
+    pub fn of(map: &Map) -> Self {
+        Self::new(
+            map.walls
+                .iter()
+                .chain(map.cabinets.iter().flat_map(|c| c.sides.iter()))
+                .copied()
+                .collect(),
+        )
+    }
+
+    /// These segments.
+    pub fn new(segments: Vec<Segment>) -> Self {
+        let boxes = segments.iter().map(Bounds::of).collect();
+        Self { segments, boxes }
+    }
+
+    /// Whether `ray` touches or crosses a solid (the box margin is wider
+    /// than the touch tolerance of `Segment::intersects`, so every touch
+    /// is kept).
+    fn blocks(&self, ray: &Segment) -> bool {
+        let reach = Bounds::of(ray);
+        self.segments
+            .iter()
+            .zip(&self.boxes)
+            .any(|(w, bx)| bx.meets(&reach) && w.intersects(ray))
+    }
+
+    /// The share of the scan's points (robot frame) that, seen from `pose`,
+    /// lie beyond a solid: the laser saw through a wall, so the pose is
+    /// wrong. What the map does not know (boxes, people, closed doors) only
+    /// ever shortens a beam, so from the right pose this is (nearly) none.
+    pub fn seen_through(&self, beams: &[Vec2], pose: Pose2) -> f64 {
+        share_blocked(beams, pose, |ray| self.blocks(ray))
+    }
 }
 
 /// A scan's point is pulled back this far before the see-through check: a
@@ -265,15 +303,9 @@ const THROUGH_MARGIN_M: f64 = 0.15;
 /// Every this many of a scan's points is checked.
 const THROUGH_STEP: usize = 3;
 
-/// The share of the scan's points (robot frame) that, seen from `pose`, lie
-/// beyond one of `solids`: the laser saw through a wall, so the pose is
-/// wrong. What the map does not know (boxes, people, closed doors) only
-/// ever shortens a beam, so from the right pose this is (nearly) none.
-pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
-    // Each solid's bounding box, so that a ray is tested against only the
-    // solids whose box its own box meets (a margin wider than the touch
-    // tolerance of `Segment::intersects` keeps every touch).
-    let boxes: Vec<Bounds> = solids.iter().map(Bounds::of).collect();
+/// The share of the checked rays from `pose` to (just short of) the scan's
+/// points that `blocked` says are blocked.
+fn share_blocked(beams: &[Vec2], pose: Pose2, blocked: impl Fn(&Segment) -> bool) -> f64 {
     let (mut checked, mut through) = (0usize, 0usize);
     for b in beams.iter().step_by(THROUGH_STEP) {
         let r = b.norm();
@@ -282,14 +314,7 @@ pub fn through_walls(solids: &[Segment], beams: &[Vec2], pose: Pose2) -> f64 {
         }
         checked += 1;
         let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
-        let reach = Bounds::of(&ray);
-        if solids
-            .iter()
-            .zip(&boxes)
-            .any(|(w, bx)| bx.meets(&reach) && w.intersects(&ray))
-        {
-            through += 1;
-        }
+        through += usize::from(blocked(&ray));
     }
     if checked == 0 {
         0.0
@@ -439,19 +464,10 @@ mod tests {
                 }
             })
             .collect();
-        let naive = |beams: &[Vec2], pose: Pose2| {
-            let (mut checked, mut through) = (0usize, 0usize);
-            for b in beams.iter().step_by(THROUGH_STEP) {
-                let r = b.norm();
-                if r <= THROUGH_MARGIN_M {
-                    continue;
-                }
-                checked += 1;
-                let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
-                through += usize::from(solids.iter().any(|w| w.intersects(&ray)));
-            }
-            through as f64 / checked.max(1) as f64
+        let every = |beams: &[Vec2], pose: Pose2| {
+            share_blocked(beams, pose, |ray| solids.iter().any(|w| w.intersects(ray)))
         };
+        let boxed = Solids::new(solids.clone());
         let mut rng = rand::rngs::StdRng::seed_from_u64(4);
         for _ in 0..200 {
             let pose = Pose2::new(
@@ -467,7 +483,7 @@ mod tests {
                     )
                 })
                 .collect();
-            assert_eq!(through_walls(&solids, &beams, pose), naive(&beams, pose));
+            assert_eq!(boxed.seen_through(&beams, pose), every(&beams, pose));
         }
     }
 }

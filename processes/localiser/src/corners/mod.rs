@@ -117,7 +117,7 @@ pub struct CornersLocaliser {
     corners: CornerIndex,
     walls: Vec<(Segment, Option<Vec2>)>,
     /// What the laser cannot see through: the map's walls and cabinets.
-    solids: Vec<Segment>,
+    solids: walls::Solids,
     /// More positions the start search tries when none is found from the
     /// guess: a grid over the map's start area.
     starts: Vec<Vec2>,
@@ -150,7 +150,7 @@ impl CornersLocaliser {
             cfg,
             corners,
             walls: walls::map_walls_facing(map),
-            solids: walls::solids(map),
+            solids: walls::Solids::of(map),
             starts: start::grid(&map.start_area),
             pose: Pose2 { p: guess, yaw: 0.0 },
             status: LocaliserStatus::Initialising,
@@ -377,9 +377,9 @@ impl CornersLocaliser {
     }
 
     /// The share of the scan's points (robot frame) that, seen from `pose`,
-    /// lie beyond a wall or cabinet of the map ([`walls::through_walls`]).
+    /// lie beyond a wall or cabinet of the map ([`walls::Solids::seen_through`]).
     pub fn through_walls(&self, beams: &[Vec2], pose: Pose2) -> f64 {
-        walls::through_walls(&self.solids, beams, pose)
+        self.solids.seen_through(beams, pose)
     }
 
     /// Applies what a scan did; `vouched`: a wide fix agrees with the

@@ -129,7 +129,7 @@ pub struct ParticlesLocaliser {
     w_fast: f64,
     converged_for: u32,
     /// What the laser cannot see through (the start's see-through check).
-    solids: Vec<Segment>,
+    solids: crate::walls::Solids,
     /// Radians turned since the cloud converged.
     looked_rad: f64,
     /// Where the current search was seeded (`reset` without a heading);
@@ -176,7 +176,7 @@ impl ParticlesLocaliser {
             w_slow: 0.0,
             w_fast: 0.0,
             converged_for: 0,
-            solids: crate::walls::solids(map),
+            solids: crate::walls::Solids::of(map),
             looked_rad: 0.0,
             search_around: None,
         };
@@ -385,7 +385,7 @@ impl ParticlesLocaliser {
         self.update_status(steady);
         if self.status == LocaliserStatus::Initialising
             && self.converged_for > 0
-            && crate::walls::through_walls(&self.solids, points, self.estimate) > THROUGH_WALLS_MAX
+            && self.solids.seen_through(points, self.estimate) > THROUGH_WALLS_MAX
         {
             // Settled on a pose this view contradicts (the laser sees
             // through a wall from it): search again where this search began.
