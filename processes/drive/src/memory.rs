@@ -37,11 +37,7 @@ impl NearMemory {
             self.points.clear();
             return Vec::new();
         };
-        let view = beams
-            .iter()
-            .map(|b| b.y_m.atan2(b.x_m).abs())
-            .fold(0.0f32, f32::max)
-            - EDGE_RAD;
+        let view = widest_bearing(beams) - EDGE_RAD;
         let out_of_view = |p: Vec2| {
             let l = pose.to_local(p);
             l.y.atan2(l.x).abs() as f32 >= view
@@ -75,6 +71,45 @@ impl NearMemory {
     }
 }
 
+/// The widest bearing `|atan2(y, x)|` of the beams (0 for none), exactly as
+/// folding `f32::max` over every beam's gives it, with `atan2` evaluated only
+/// for the beams whose bearing is within [`CANDIDATE_RAD`] of the widest.
+/// Which those are is decided on `x·|x| / (x² + y²)`, which falls as the
+/// bearing's magnitude grows; `atan2f` is within a few ulp of the true
+/// bearing, so no other beam's can come out larger.
+pub(crate) fn widest_bearing(beams: &[Beam]) -> f32 {
+    // The signed squared cosine of the bearing; NaN for a NaN or (0, 0) beam
+    // (whose bearing is NaN or 0, neither of which can be the widest
+    // unless every beam's is: then the fold's start, 0, is the answer).
+    let key = |b: &Beam| {
+        let (x, y) = (f64::from(b.x_m), f64::from(b.y_m));
+        x * x.abs() / (x * x + y * y)
+    };
+    let Some(lowest) = beams
+        .iter()
+        .map(key)
+        .filter(|k| !k.is_nan())
+        .reduce(f64::min)
+    else {
+        return 0.0;
+    };
+    // The key of the bearing CANDIDATE_RAD narrower than the widest.
+    let widest = lowest.signum() * lowest.abs().sqrt();
+    let edge = (widest.clamp(-1.0, 1.0).acos() - CANDIDATE_RAD)
+        .max(0.0)
+        .cos();
+    let threshold = edge * edge.abs();
+    beams
+        .iter()
+        .filter(|b| key(b) <= threshold)
+        .map(|b| b.y_m.atan2(b.x_m).abs())
+        .fold(0.0f32, f32::max)
+}
+
+/// How close to the widest bearing a beam's must be for `atan2` to be
+/// evaluated, rad: a thousand times more than `atan2f`'s error.
+const CANDIDATE_RAD: f64 = 1e-3;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -86,6 +121,56 @@ mod tests {
             range_m: x.hypot(y),
             index: 0,
         }
+    }
+
+    /// The fold over every beam, as `update` computed it before.
+    fn widest_by_folding(beams: &[Beam]) -> f32 {
+        beams
+            .iter()
+            .map(|b| b.y_m.atan2(b.x_m).abs())
+            .fold(0.0f32, f32::max)
+    }
+
+    #[test]
+    fn the_widest_bearing_is_exactly_the_fold_over_every_beam() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for case in 0..2000 {
+            let n = rng.gen_range(0..400);
+            // Scans of every kind: the laser's ±2 rad, the whole circle
+            // (remembered points behind), ties, duplicates, the origin, NaN.
+            let span = if case % 2 == 0 {
+                2.0
+            } else {
+                std::f32::consts::PI
+            };
+            let mut beams: Vec<Beam> = (0..n)
+                .map(|_| {
+                    let a: f32 = rng.gen_range(-span..=span);
+                    let r: f32 = rng.gen_range(0.01..10.0);
+                    beam(r * a.cos(), r * a.sin())
+                })
+                .collect();
+            if case % 7 == 0 && n > 0 {
+                let twin = beams[0];
+                beams.push(beam(twin.x_m * 2.0, twin.y_m * 2.0));
+                beams.push(twin);
+            }
+            if case % 11 == 0 {
+                beams.push(beam(0.0, 0.0));
+                beams.push(beam(f32::NAN, 1.0));
+                beams.push(beam(-1.0, 0.0));
+                beams.push(beam(-1.0, -0.0));
+            }
+            let (got, want) = (widest_bearing(&beams), widest_by_folding(&beams));
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "case {case}: {got} != {want}"
+            );
+        }
+        assert_eq!(widest_bearing(&[]), 0.0);
+        assert_eq!(widest_bearing(&[beam(0.0, 0.0)]), 0.0);
     }
 
     #[test]
