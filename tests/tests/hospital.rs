@@ -158,9 +158,9 @@ fn an_unknown_cabinet_is_refused_before_anything_starts() {
     assert!(err.contains("cabinet 7 does not exist"), "{err}");
 }
 
-#[test]
-fn a_lockstep_hospital_run_is_repeatable() {
-    // Compared key by key, less the wall-clock figures.
+/// Asserts two runs' reports are the same key by key, less the wall-clock
+/// figures.
+fn assert_same_run(a: pico_world::report::Report, b: pico_world::report::Report, what: &str) {
     let strip = |r: pico_world::report::Report| {
         let mut v = serde_json::to_value(r).unwrap();
         for k in ["wall_time_s", "command_latency_us"] {
@@ -168,14 +168,7 @@ fn a_lockstep_hospital_run_is_repeatable() {
         }
         v
     };
-    let a = strip(run_scenario("hospital-2019-final.toml", &["--seed", "7"]).report);
-    let b = strip(
-        run_scenario(
-            "hospital-2019-final.toml",
-            &["--seed", "7", "--cabinets", "0", "1", "3"],
-        )
-        .report,
-    );
+    let (a, b) = (strip(a), strip(b));
     let keys: Vec<&String> = a
         .as_object()
         .unwrap()
@@ -184,12 +177,36 @@ fn a_lockstep_hospital_run_is_repeatable() {
         .collect();
     assert!(
         keys.is_empty(),
-        "the same seed gives the same run; these differ: {keys:?}\n{}",
+        "{what}; these differ: {keys:?}\n{}",
         keys.iter()
             .map(|k| format!("{k}: {} vs {}", a[k.as_str()], b[k.as_str()]))
             .collect::<Vec<_>>()
             .join("\n")
     );
+}
+
+#[test]
+fn a_lockstep_hospital_run_is_repeatable() {
+    let a = run_scenario("hospital-2019-final.toml", &["--seed", "7"]).report;
+    let b = run_scenario(
+        "hospital-2019-final.toml",
+        &["--seed", "7", "--cabinets", "0", "1", "3"],
+    )
+    .report;
+    assert_same_run(a, b, "the same seed gives the same run");
+}
+
+#[test]
+fn a_ring_that_spins_runs_the_same_as_one_that_blocks() {
+    // `--spin-us` changes how the stages wait, never what they see: the
+    // gating is the stages' own, on ticks.
+    let blocking = run_scenario("hospital-2019-final.toml", &["--seed", "4"]).report;
+    let spinning = run_scenario(
+        "hospital-2019-final.toml",
+        &["--seed", "4", "--spin-us", "2000"],
+    )
+    .report;
+    assert_same_run(blocking, spinning, "spinning changed the run");
 }
 
 #[test]

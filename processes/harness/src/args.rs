@@ -44,7 +44,17 @@ pub struct NodeArgs {
     /// See `standstill_warn_s`.
     #[arg(long, env = "PICO_STANDSTILL_ESCALATE_S", default_value_t = 20.0)]
     pub standstill_escalate_s: f64,
+    /// In lockstep, how long a stage's wait polls its inputs, yielding the
+    /// CPU between polls, before it blocks, in microseconds (0: block at
+    /// once). Faster for one run on an otherwise idle machine, slower for
+    /// runs side by side (`pico run --spin-us`).
+    #[arg(long, env = "PICO_LOCKSTEP_SPIN_US", default_value_t = 0)]
+    #[arg(value_parser = clap::value_parser!(u64).range(0..=MAX_SPIN_US))]
+    pub lockstep_spin_us: u64,
 }
+
+/// The longest lockstep spin a process accepts, µs.
+pub const MAX_SPIN_US: u64 = 100_000;
 
 impl NodeArgs {
     /// Options for a test or tool: instance `instance`, worker `name`, lockstep.
@@ -58,6 +68,7 @@ impl NodeArgs {
             check: false,
             standstill_warn_s: 15.0,
             standstill_escalate_s: 20.0,
+            lockstep_spin_us: 0,
         }
     }
 

@@ -55,7 +55,7 @@ pub mod private;
 mod signals;
 pub mod stage;
 
-pub use args::{ClockMode, NodeArgs, ProcessArgs};
+pub use args::{ClockMode, MAX_SPIN_US, NodeArgs, ProcessArgs};
 pub use error::HarnessError;
 pub use instance::{Instance, InstanceError, InstanceLock, MAX_INSTANCE_LEN};
 pub use memory::{MemoryBus, Wiring};

@@ -1,6 +1,6 @@
 //! A pico node: the process's place in its instance, its ports and its loop.
 
-use crate::ports::{Counters, Payload};
+use crate::ports::{Counters, Payload, Pending};
 use crate::{ClockMode, HarnessError, Instance, NodeArgs, Publisher, StopSignal, Subscriber};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
@@ -53,6 +53,8 @@ pub struct Node {
     /// None for a node that must not publish at all (a tap).
     heartbeat: Option<Publisher<Heartbeat>>,
     listeners: Vec<(String, Listener<ipc::Service>)>,
+    /// The waking subscribers' queues, polled by a lockstep wait's spin.
+    pending: Vec<Rc<dyn Pending>>,
     /// Every publisher's port: on each heartbeat their history is delivered
     /// to subscribers that connected after the last sample was sent.
     outputs: Vec<Rc<dyn iceoryx2::port::update_connections::UpdateConnections>>,
@@ -63,6 +65,12 @@ pub struct Node {
     /// never leaves a socket at its end, readable for ever.
     wakers: Vec<(StreamingSocket, StreamingSocket)>,
     health: HealthHandle,
+    /// How long a wait first polls its inputs, yielding the CPU between
+    /// polls, before it blocks (None: it blocks at once); set by
+    /// [`Node::spin_in_lockstep`] from `spin_allowed`.
+    spin: Option<Duration>,
+    /// `--lockstep-spin-us`, in lockstep only.
+    spin_allowed: Option<Duration>,
 }
 
 /// Wakes a node's loop from another thread of the process (one that talks to
@@ -158,11 +166,15 @@ impl Node {
             heartbeat_period: args.heartbeat_period(),
             heartbeat,
             listeners: Vec::new(),
+            pending: Vec::new(),
             outputs: Vec::new(),
             counters,
             stop,
             wakers: Vec::new(),
             health: HealthHandle(Rc::new(Cell::new(WorkerHealth::Running))),
+            spin: None,
+            spin_allowed: (args.clock == ClockMode::Lockstep && args.lockstep_spin_us > 0)
+                .then(|| Duration::from_micros(args.lockstep_spin_us)),
         })
     }
 
@@ -235,10 +247,19 @@ impl Node {
         &mut self,
         topic: &Topic<T>,
     ) -> Result<Subscriber<T>, HarnessError> {
+        self.subscribe_quiet_with_buffer(topic, topic.buffer)
+    }
+
+    /// [`Node::subscribe_quiet`] with a queue of `buffer` samples.
+    pub fn subscribe_quiet_with_buffer<T: Payload>(
+        &mut self,
+        topic: &Topic<T>,
+        buffer: usize,
+    ) -> Result<Subscriber<T>, HarnessError> {
         let (subscriber, _) = Subscriber::new(
             &self.node,
             &topic.quiet(),
-            topic.buffer,
+            buffer,
             Rc::clone(&self.counters),
         )?;
         Ok(subscriber)
@@ -255,8 +276,9 @@ impl Node {
     ) -> Result<Subscriber<T>, HarnessError> {
         let (subscriber, listener) =
             Subscriber::new(&self.node, topic, buffer, Rc::clone(&self.counters))?;
-        if let Some(listener) = listener {
+        if let Some((listener, pending)) = listener {
             self.listeners.push((topic.name.to_owned(), listener));
+            self.pending.push(pending);
         }
         Ok(subscriber)
     }
@@ -334,13 +356,36 @@ impl Node {
                 Flow::Wait => None,
                 Flow::WaitAtMost(d) => Some(d),
             };
-            if self.stop.requested() {
+            if self.stop.flagged() {
                 continue;
             }
             let now = Instant::now();
             let until_beat = next_beat.saturating_duration_since(now);
             let timeout = wait_at_most.map_or(until_beat, |d| d.min(until_beat));
             inputs = false;
+            if let Some(spin) = self.spin {
+                let until = now + spin.min(timeout);
+                loop {
+                    // A sample in a queue is a cheap hint; its notification
+                    // (sent just after it) is what counts, so that a sample
+                    // the stage left queued does not make the wait spin hot.
+                    if self.pending.iter().any(|p| p.pending()) {
+                        for (_, listener) in listeners {
+                            let _ = listener.try_wait(|_| inputs = true);
+                        }
+                        if inputs {
+                            break;
+                        }
+                    }
+                    if self.stop.flagged() || Instant::now() >= until {
+                        break;
+                    }
+                    std::thread::yield_now();
+                }
+                if inputs {
+                    continue;
+                }
+            }
             if guards.is_empty() && waker_guards.is_empty() {
                 std::thread::sleep(timeout);
                 continue;
@@ -407,6 +452,15 @@ impl crate::Wiring for Node {
 }
 
 impl Node {
+    /// Makes this node's waits poll their inputs for up to
+    /// `--lockstep-spin-us`, yielding the CPU between polls, before they
+    /// block: for a process on the lockstep ring (a stage, the simulator),
+    /// never for one beside it. Nothing changes in real time or without the
+    /// option. A [`Waker`]'s wake is seen once the spin ends.
+    pub fn spin_in_lockstep(&mut self) {
+        self.spin = self.spin_allowed;
+    }
+
     /// Runs a declared stage's `step` ([`crate::stage`]) on every wake-up
     /// until the process is stopped: the loop of a pipeline stage, which
     /// waits for its inputs and handles every tick that is ready.
@@ -414,6 +468,7 @@ impl Node {
         &mut self,
         mut step: impl FnMut() -> Result<(), HarnessError>,
     ) -> Result<StopReason, HarnessError> {
+        self.spin_in_lockstep();
         self.run(|_wake| {
             step()?;
             Ok::<_, HarnessError>(Flow::Wait)
@@ -460,6 +515,7 @@ impl Drop for Node {
     fn drop(&mut self) {
         self.heartbeat = None;
         self.listeners.clear();
+        self.pending.clear();
         self.outputs.clear();
         // SAFETY: `node` is not used after this; it is dropped exactly once,
         // here, before the check below, which must not count this node.

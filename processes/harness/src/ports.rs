@@ -373,11 +373,28 @@ impl<T: Payload> Debug for Received<T> {
 /// Where a subscriber's samples come from.
 enum SubPort<T: Payload> {
     Shm {
-        port: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
+        port: Rc<iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>>,
         service: PubSub<T>,
     },
     Mem(Rc<MemoryQueue<T>>),
 }
+
+/// Whether a subscriber's queue holds a sample, seen in shared memory
+/// without a system call: what a lockstep wait polls before it blocks.
+pub(crate) trait Pending {
+    /// A sample is waiting (or the port cannot tell: then look).
+    fn pending(&self) -> bool;
+}
+
+impl<T: Payload> Pending for iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()> {
+    fn pending(&self) -> bool {
+        self.has_samples().unwrap_or(true)
+    }
+}
+
+/// What a waking subscriber gives its node: the listener the node blocks
+/// on, and the queue a lockstep spin polls.
+pub(crate) type Wakeup = (Listener<ipc::Service>, Rc<dyn Pending>);
 
 /// A typed subscriber. It hands out views of the samples in shared memory
 /// ([`Received`]), and only of samples that pass validation; the others are
@@ -397,25 +414,26 @@ impl<T: Payload> Subscriber<T> {
         topic: &Topic<T>,
         buffer: usize,
         counters: Rc<Counters>,
-    ) -> Result<(Self, Option<Listener<ipc::Service>>), HarnessError> {
+    ) -> Result<(Self, Option<Wakeup>), HarnessError> {
         let service = open_pubsub(node, topic)?;
         let port_err = |e: &dyn Debug| HarnessError::Port {
             service: topic.name.to_owned(),
             detail: format!("{e:?}"),
         };
-        let port = service
-            .subscriber_builder()
-            .buffer_size(buffer)
-            .create()
-            .map_err(|e| port_err(&e))?;
+        let port = Rc::new(
+            service
+                .subscriber_builder()
+                .buffer_size(buffer)
+                .create()
+                .map_err(|e| port_err(&e))?,
+        );
         let listener = if topic.wakes {
             let events = open_event(node, topic)?;
-            Some(
-                events
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| port_err(&e))?,
-            )
+            let listener = events
+                .listener_builder()
+                .create()
+                .map_err(|e| port_err(&e))?;
+            Some((listener, Rc::clone(&port) as Rc<dyn Pending>))
         } else {
             None
         };

@@ -40,6 +40,13 @@ impl StopSignal {
         self.flag.load(Ordering::Relaxed) || self.parent_gone()
     }
 
+    /// Whether a signal or [`StopSignal::request`] asked for a stop (the
+    /// flag alone, without a system call: for a loop that polls often; the
+    /// kernel's SIGTERM on the parent's death sets it too).
+    pub fn flagged(&self) -> bool {
+        self.flag.load(Ordering::Relaxed)
+    }
+
     /// Whether the supervising parent has died (we were re-parented).
     pub fn parent_gone(&self) -> bool {
         match self.parent {

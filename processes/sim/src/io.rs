@@ -196,6 +196,7 @@ pub fn run(args: &NodeArgs, opts: &SimOptions) -> Result<Report, SimRunError> {
         Scenario::load_with_pointmap(&opts.scenario, opts.seed, opts.pointmap.as_deref())?;
     let mut sim = Sim::new(scenario, opts.cabinets.clone())?;
     let mut node = Node::new(args, topics::roles::SIM)?;
+    node.spin_in_lockstep();
     let mut commands = node.subscribe(&topics::BASE_COMMAND)?;
     // The command wakes it; what the mission said and the pose came before it.
     let mut states = node.subscribe_quiet(&topics::MISSION_STATE)?;

@@ -30,6 +30,19 @@ pub enum Cmd {
         /// Run in real time (30 Hz) instead of lockstep.
         #[arg(long)]
         realtime: bool,
+        /// Lockstep only: each stage and the simulator poll for their next
+        /// input for up to US microseconds, yielding the CPU between polls,
+        /// before they block. Faster for one run on an otherwise idle
+        /// machine; slower when runs share the cores (see BENCHMARKS.md).
+        /// Reports are the same either way.
+        #[arg(
+            long,
+            value_name = "US",
+            default_value_t = 0,
+            conflicts_with = "realtime"
+        )]
+        #[arg(value_parser = clap::value_parser!(u64).range(0..=pico_harness::MAX_SPIN_US))]
+        spin_us: u64,
         /// Where to write the report JSON.
         #[arg(long)]
         report: Option<PathBuf>,

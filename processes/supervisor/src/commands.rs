@@ -62,6 +62,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             cabinets,
             seed,
             realtime,
+            spin_us,
             report,
             picture,
             trace,
@@ -89,6 +90,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
                 chaos,
                 record,
                 pointmap,
+                spin_us,
                 config_dir: config,
                 bin_dir: bin_dir(),
             };

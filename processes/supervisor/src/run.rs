@@ -39,6 +39,8 @@ pub struct RunRequest {
     pub record: Option<PathBuf>,
     /// The point map, in place of the scenario's.
     pub pointmap: Option<PathBuf>,
+    /// The lockstep ring's spin, µs (0: none).
+    pub spin_us: u64,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
@@ -285,6 +287,7 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
             seed: Some(scenario.seed),
         },
         watch_standstill: true,
+        spin_us: req.spin_us,
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(Prepared {
@@ -528,6 +531,7 @@ pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome,
         chaos: None,
         about,
         watch_standstill: true,
+        spin_us: 0,
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(supervise(&launch)?)

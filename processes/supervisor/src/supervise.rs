@@ -42,6 +42,8 @@ pub struct Launch {
     /// Whether to enforce the no-stall rule (not on a replay, whose base is a
     /// recording that cannot be made to move).
     pub watch_standstill: bool,
+    /// The ring's lockstep spin, µs (0: none; `--spin-us`).
+    pub spin_us: u64,
 }
 
 /// Why the set stopped.
@@ -152,6 +154,8 @@ fn supervise_locked(
         check: false,
         standstill_warn_s: launch.set.supervision.standstill_warn_s,
         standstill_escalate_s: launch.set.supervision.standstill_escalate_s,
+        // Beside the ring, not on it: the supervisor never spins.
+        lockstep_spin_us: 0,
     };
     // Before the node: a tap that finds the supervisor finds the note too.
     launch.about.write(instance);
@@ -193,6 +197,7 @@ pub(crate) fn worker_command(
             "PICO_STANDSTILL_ESCALATE_S",
             launch.set.supervision.standstill_escalate_s.to_string(),
         )
+        .env("PICO_LOCKSTEP_SPIN_US", launch.spin_us.to_string())
         .stdin(Stdio::null())
         // Its own process group: a Ctrl-C in the terminal reaches only the
         // supervisor, which then stops the workers in order.

@@ -317,6 +317,7 @@ pub(crate) fn tap_node(instance: &Instance, role: u32) -> Result<Node, HarnessEr
         check: false,
         standstill_warn_s: 15.0,
         standstill_escalate_s: 20.0,
+        lockstep_spin_us: 0,
         instance: instance.name().to_owned(),
         heartbeat_ms: if supervised.is_some() { 100 } else { 0 },
         worker_name: Some(supervised.unwrap_or_else(|| "pico-tap".into())),

@@ -280,6 +280,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         chaos: None,
         about,
         watch_standstill: false,
+        spin_us: 0,
     };
     let outcome = supervise(&launch).map_err(|e| TapError::Replay(e.to_string()))?;
     if !matches!(outcome.cause, StopCause::BaseFinished) {
