@@ -38,8 +38,9 @@ impl NearMemory {
             return Vec::new();
         };
         let view = widest_bearing(beams) - EDGE_RAD;
+        let frame = pose.frame();
         let out_of_view = |p: Vec2| {
-            let l = pose.to_local(p);
+            let l = frame.to_local(p);
             l.y.atan2(l.x).abs() as f32 >= view
         };
         self.points
@@ -48,7 +49,7 @@ impl NearMemory {
             .points
             .iter()
             .map(|&(_, p)| {
-                let l = pose.to_local(p);
+                let l = frame.to_local(p);
                 Beam {
                     x_m: l.x as f32,
                     y_m: l.y as f32,
@@ -58,7 +59,7 @@ impl NearMemory {
             })
             .collect();
         for b in field::within(beams, REACH_M) {
-            let w = pose.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m)));
+            let w = frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m)));
             if self
                 .points
                 .iter()

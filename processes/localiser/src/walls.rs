@@ -181,6 +181,7 @@ pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2
         let mut h = [[0.0f64; 3]; 3];
         let mut g = [0.0f64; 3];
         matched = 0;
+        let frame = at.frame();
         for &(p, q) in &long {
             let Some(w) = match_wall(walls, at, (p, q)) else {
                 continue;
@@ -189,7 +190,7 @@ pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2
             let u = (w.b - w.a) * (1.0 / w.length());
             let n = Vec2::new(-u.y, u.x);
             for local in [p, q] {
-                let x = at.to_world(local);
+                let x = frame.to_world(local);
                 let r = at.p - x;
                 // d(x)/d(yaw) = perp(x - t).
                 let j = [n.x, n.y, n.dot(&Vec2::new(r.y, -r.x))];
@@ -307,13 +308,14 @@ const THROUGH_STEP: usize = 3;
 /// points that `blocked` says are blocked.
 fn share_blocked(beams: &[Vec2], pose: Pose2, blocked: impl Fn(&Segment) -> bool) -> f64 {
     let (mut checked, mut through) = (0usize, 0usize);
+    let frame = pose.frame();
     for b in beams.iter().step_by(THROUGH_STEP) {
         let r = b.norm();
         if r <= THROUGH_MARGIN_M {
             continue;
         }
         checked += 1;
-        let ray = Segment::new(pose.p, pose.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
+        let ray = Segment::new(pose.p, frame.to_world(*b * ((r - THROUGH_MARGIN_M) / r)));
         through += usize::from(blocked(&ray));
     }
     if checked == 0 {

@@ -1,7 +1,7 @@
 //! `pico-perception` as a process: scan and odometry of tick k in, the
 //! conditioned pair of tick k out.
 
-use crate::{OdometryConditioner, PerceptionConfig, condition_scan};
+use crate::{OdometryConditioner, PerceptionConfig, ScanConditioner};
 use pico_harness::stage::{Stage, Wake};
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
 use pico_ipc_types::topics;
@@ -18,6 +18,7 @@ pub fn stage<W: Wiring>(
     let mut odo_out = w.publisher(&topics::PERCEPTION_ODOMETRY)?;
     let mut odo = OdometryConditioner::new();
     let cfg = cfg.clone();
+    let mut conditioner = ScanConditioner::default();
     Ok(move || {
         while let Some((_, scan)) = scans.next_tick()? {
             let Some(o) = odometry.get() else { continue };
@@ -27,7 +28,7 @@ pub fn stage<W: Wiring>(
             co.header = scan.header;
             odo_out.publish(co)?;
             let mut conditioned = scan_out.loan()?;
-            condition_scan(&scan, &cfg, &mut conditioned);
+            conditioner.condition(&scan, &cfg, &mut conditioned);
             conditioned.send()?;
         }
         Ok(())

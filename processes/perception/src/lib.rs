@@ -48,37 +48,67 @@ impl Default for PerceptionConfig {
 
 /// Conditions a raw scan into `out`: only valid returns, in beam order,
 /// cartesian in the robot frame. Never panics, whatever the input holds.
+/// A process conditioning scan after scan uses a [`ScanConditioner`], which
+/// keeps the beams' directions.
 pub fn condition_scan(raw: &RawScan, cfg: &PerceptionConfig, out: &mut ConditionedScan) {
-    *out = ConditionedScan::new(raw.header);
-    out.angle_min_rad = raw.angle_min_rad;
-    out.angle_increment_rad = raw.angle_increment_rad;
-    let max = cfg
-        .max_range_m
-        .min(if raw.range_max_m.is_finite() && raw.range_max_m > 0.0 {
-            raw.range_max_m
-        } else {
-            cfg.max_range_m
-        });
-    let mut filtered = 0u32;
-    for (i, &r) in raw.ranges().iter().enumerate() {
-        if !(r.is_finite() && r > cfg.min_range_m && r <= max) {
-            filtered += 1;
-            continue;
+    ScanConditioner::default().condition(raw, cfg, out);
+}
+
+/// [`condition_scan`] for a stream of scans: each beam's direction (the sine
+/// and cosine of its angle) is computed once for as long as the scans' angle
+/// start, increment and beam count stay the same, which they do on one laser.
+#[derive(Debug, Clone, Default)]
+pub struct ScanConditioner {
+    /// The bits of the angle start and increment the directions are for.
+    key: Option<(u32, u32)>,
+    /// Beam i's (sin, cos), for as many beams as a scan has had.
+    dirs: Vec<(f32, f32)>,
+}
+
+impl ScanConditioner {
+    /// Conditions `raw` into `out`, exactly as [`condition_scan`] does.
+    pub fn condition(&mut self, raw: &RawScan, cfg: &PerceptionConfig, out: &mut ConditionedScan) {
+        *out = ConditionedScan::new(raw.header);
+        out.angle_min_rad = raw.angle_min_rad;
+        out.angle_increment_rad = raw.angle_increment_rad;
+        let max = cfg
+            .max_range_m
+            .min(if raw.range_max_m.is_finite() && raw.range_max_m > 0.0 {
+                raw.range_max_m
+            } else {
+                cfg.max_range_m
+            });
+        let ranges = raw.ranges();
+        let key = (
+            raw.angle_min_rad.to_bits(),
+            raw.angle_increment_rad.to_bits(),
+        );
+        if self.key != Some(key) {
+            self.key = Some(key);
+            self.dirs.clear();
         }
-        let a = raw.angle(i);
-        let (s, c) = a.sin_cos();
-        if !(s.is_finite() && c.is_finite()) {
-            filtered += 1;
-            continue;
+        for i in self.dirs.len()..ranges.len() {
+            self.dirs.push(raw.angle(i).sin_cos());
         }
-        out.push(Beam {
-            x_m: r * c,
-            y_m: r * s,
-            range_m: r,
-            index: i as u32,
-        });
+        let mut filtered = 0u32;
+        for (i, (&r, &(s, c))) in ranges.iter().zip(&self.dirs).enumerate() {
+            if !(r.is_finite() && r > cfg.min_range_m && r <= max) {
+                filtered += 1;
+                continue;
+            }
+            if !(s.is_finite() && c.is_finite()) {
+                filtered += 1;
+                continue;
+            }
+            out.push(Beam {
+                x_m: r * c,
+                y_m: r * s,
+                range_m: r,
+                index: i as u32,
+            });
+        }
+        out.filtered = filtered;
     }
-    out.filtered = filtered;
 }
 
 /// Unwraps odometry headings and computes per-tick motion.
@@ -155,6 +185,37 @@ mod tests {
         assert!(
             (b.x_m - 2.0 * f32::cos(a)).abs() < 1e-5 && (b.y_m - 2.0 * f32::sin(a)).abs() < 1e-5
         );
+    }
+
+    #[test]
+    fn a_conditioner_kept_across_scans_gives_what_each_scan_alone_does() {
+        // Scans of two lasers in turn, of different lengths: the kept
+        // directions follow the angles and are extended as scans grow.
+        let mut kept = ScanConditioner::default();
+        for k in 0..6u8 {
+            let n = [10, SCAN_BEAMS, 300, SCAN_BEAMS, 0, 999][usize::from(k)];
+            let ranges: Vec<f32> = (0..n).map(|i| 0.05 + (i % 97) as f32 * 0.11).collect();
+            let mut s = raw(&ranges);
+            if k % 2 == 1 {
+                s.angle_min_rad = -1.5;
+                s.angle_increment_rad = 3.0 / 700.0;
+            }
+            let (mut a, mut b) = (
+                ConditionedScan::new(Header::default()),
+                ConditionedScan::new(Header::default()),
+            );
+            kept.condition(&s, &PerceptionConfig::default(), &mut a);
+            condition_scan(&s, &PerceptionConfig::default(), &mut b);
+            assert_eq!(a.filtered, b.filtered, "scan {k}");
+            assert_eq!(a.beams().len(), b.beams().len(), "scan {k}");
+            for (x, y) in a.beams().iter().zip(b.beams()) {
+                assert_eq!(
+                    (x.x_m.to_bits(), x.y_m.to_bits(), x.index),
+                    (y.x_m.to_bits(), y.y_m.to_bits(), y.index),
+                    "scan {k}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -49,9 +49,10 @@ impl Lidar {
         out: &mut [f64; BEAMS],
     ) {
         out.fill(f64::INFINITY);
+        let frame = pose.frame();
         for s in segments {
-            let a = pose.to_local(s.a);
-            let b = pose.to_local(s.b);
+            let a = frame.to_local(s.a);
+            let b = frame.to_local(s.b);
             let local = Segment::new(a, b);
             let (ta, tb) = (a.y.atan2(a.x), b.y.atan2(b.x));
             let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
@@ -74,7 +75,7 @@ impl Lidar {
             }
         }
         for &(centre, radius) in circles {
-            let c = pose.to_local(centre);
+            let c = frame.to_local(centre);
             let dist = c.norm();
             if dist <= radius {
                 out.fill(0.0);

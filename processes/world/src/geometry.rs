@@ -62,13 +62,32 @@ impl Pose2 {
     }
     /// A point given in this pose's frame, expressed in the parent frame.
     pub fn to_world(&self, local: Vec2) -> Vec2 {
-        self.isometry().transform_point(&Point2::from(local)).coords
+        self.frame().to_world(local)
     }
     /// A parent-frame point expressed in this pose's frame.
     pub fn to_local(&self, world: Vec2) -> Vec2 {
-        self.isometry()
-            .inverse_transform_point(&Point2::from(world))
-            .coords
+        self.frame().to_local(world)
+    }
+    /// The pose's frame, its heading's sine and cosine computed once: for
+    /// moving many points into or out of it (the same arithmetic as
+    /// [`Pose2::to_world`] and [`Pose2::to_local`], point by point).
+    pub fn frame(&self) -> Frame {
+        Frame(self.isometry())
+    }
+}
+
+/// A pose's frame as a rigid transform, ready to move points ([`Pose2::frame`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame(Isometry2<f64>);
+
+impl Frame {
+    /// A point given in this frame, expressed in the parent frame.
+    pub fn to_world(&self, local: Vec2) -> Vec2 {
+        self.0.transform_point(&Point2::from(local)).coords
+    }
+    /// A parent-frame point expressed in this frame.
+    pub fn to_local(&self, world: Vec2) -> Vec2 {
+        self.0.inverse_transform_point(&Point2::from(world)).coords
     }
 }
 

@@ -507,11 +507,12 @@ impl CornersLocaliser {
         out: &mut Vec<(Vec2, Vec2)>,
     ) {
         out.clear();
+        let frame = pose.frame();
         for (i, &c) in seen.iter().enumerate() {
             if out.len() + (seen.len() - i) < need {
                 return;
             }
-            let w = pose.to_world(c);
+            let w = frame.to_world(c);
             if let Some(m) = self.corners.nearest_within(w, gate) {
                 out.push((w, m));
             }
@@ -555,9 +556,10 @@ impl CornersLocaliser {
         let med = median_vec(&errors);
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         // Back to the robot frame of `pose` for the fit.
+        let frame = pose.frame();
         m.into_iter()
             .filter(|&(w, c)| ((c - w) - med).dot(&((c - w) - med)) < cap)
-            .map(|(w, c)| (pose.to_local(w), c))
+            .map(|(w, c)| (frame.to_local(w), c))
             .collect()
     }
 }
