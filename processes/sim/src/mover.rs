@@ -88,7 +88,7 @@ impl Mover {
 
     /// Whether it touches `rect`.
     pub fn touches(&self, rect: &Rect) -> bool {
-        self.sides().iter().any(|s| rect.touches_segment(s)) || self.rect().contains(rect.pose.p)
+        rect.touches_any(&self.sides()) || self.rect().contains(rect.pose.p)
     }
 
     /// Moves on by `dt` with PICO's footprint at `robot`: wakes when PICO

@@ -139,7 +139,7 @@ impl SimWorld {
 
     /// Whether a rectangle touches anything solid or anybody.
     pub fn touches(&self, rect: &Rect) -> bool {
-        self.solids.iter().any(|s| rect.touches_segment(s))
+        rect.touches_any(&self.solids)
             || self
                 .walkers
                 .iter()

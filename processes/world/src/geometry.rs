@@ -242,6 +242,10 @@ pub fn polygon_distance(polygon: &[Vec2], s: &Segment) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// How far beyond a rectangle's bounding box [`Rect::touches_any`] still
+/// asks a segment, m: far more than rounding can move a point across a side.
+pub const BOX_SLACK_M: f64 = 1e-6;
+
 /// An oriented rectangle: a pose and half extents along its own x and y.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rect {
@@ -256,12 +260,18 @@ pub struct Rect {
 impl Rect {
     /// Whether a world-frame point lies inside (or on the border).
     pub fn contains(&self, p: Vec2) -> bool {
-        let l = self.pose.to_local(p);
+        self.contains_in(&self.pose.frame(), p)
+    }
+
+    /// [`Rect::contains`] with the rectangle's frame already at hand.
+    fn contains_in(&self, frame: &Frame, p: Vec2) -> bool {
+        let l = frame.to_local(p);
         l.x.abs() <= self.half_x && l.y.abs() <= self.half_y
     }
 
     /// The four corners, counter-clockwise, world frame.
     pub fn corners(&self) -> [Vec2; 4] {
+        let frame_of = self.pose.frame();
         let (hx, hy) = (self.half_x, self.half_y);
         [
             Vec2::new(hx, hy),
@@ -269,16 +279,44 @@ impl Rect {
             Vec2::new(-hx, -hy),
             Vec2::new(hx, -hy),
         ]
-        .map(|c| self.pose.to_world(c))
+        .map(|c| frame_of.to_world(c))
     }
 
     /// Whether a segment touches the rectangle.
     pub fn touches_segment(&self, s: &Segment) -> bool {
-        if self.contains(s.a) || self.contains(s.b) {
+        self.touches_segment_in(&self.pose.frame(), &self.corners(), s)
+    }
+
+    /// [`Rect::touches_segment`] with the frame and the corners at hand.
+    fn touches_segment_in(&self, frame: &Frame, c: &[Vec2; 4], s: &Segment) -> bool {
+        if self.contains_in(frame, s.a) || self.contains_in(frame, s.b) {
             return true;
         }
-        let c = self.corners();
         (0..4).any(|i| Segment::new(c[i], c[(i + 1) % 4]).intersects(s))
+    }
+
+    /// Whether any of `segments` touches the rectangle, as
+    /// [`Rect::touches_segment`] says; it is asked only of the segments
+    /// whose bounding box comes within [`BOX_SLACK_M`] of the rectangle's
+    /// (no other can touch it).
+    pub fn touches_any(&self, segments: &[Segment]) -> bool {
+        let frame = self.pose.frame();
+        let c = self.corners();
+        let slack = Vec2::repeat(BOX_SLACK_M);
+        let lo = c.iter().fold(Vec2::repeat(f64::INFINITY), |m, p| m.inf(p)) - slack;
+        let hi = c
+            .iter()
+            .fold(Vec2::repeat(f64::NEG_INFINITY), |m, p| m.sup(p))
+            + slack;
+        segments
+            .iter()
+            .filter(|s| {
+                s.a.x.max(s.b.x) >= lo.x
+                    && s.a.x.min(s.b.x) <= hi.x
+                    && s.a.y.max(s.b.y) >= lo.y
+                    && s.a.y.min(s.b.y) <= hi.y
+            })
+            .any(|s| self.touches_segment_in(&frame, &c, s))
     }
 
     /// Distance from a world-frame point to the rectangle (0 inside).
@@ -299,6 +337,42 @@ impl Rect {
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+    #[test]
+    fn touching_any_of_many_segments_is_asking_each() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let mut touching = 0;
+        for _ in 0..3000 {
+            let rect = Rect {
+                pose: Pose2::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-PI..PI),
+                ),
+                half_x: rng.gen_range(0.05..0.5),
+                half_y: rng.gen_range(0.05..0.5),
+            };
+            let mut p = || Vec2::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0));
+            let mut segments: Vec<Segment> = (0..8).map(|_| Segment::new(p(), p())).collect();
+            // A segment along a side and one ending on a corner: on the border.
+            let c = rect.corners();
+            segments.push(Segment::new(c[0], c[1]));
+            segments.push(Segment::new(c[2], c[2] + Vec2::new(1.0, 1.0)));
+            for k in 0..segments.len() {
+                let some = &segments[k..k + 1];
+                let want = some.iter().any(|s| rect.touches_segment(s));
+                assert_eq!(rect.touches_any(some), want, "{rect:?} {some:?}");
+                touching += usize::from(want);
+            }
+            assert_eq!(
+                rect.touches_any(&segments[..8]),
+                segments[..8].iter().any(|s| rect.touches_segment(s))
+            );
+        }
+        // Both answers were asked often.
+        assert!(touching > 6000 && touching < 27000, "{touching}");
+    }
 
     #[test]
     fn ray_hits_a_wall_at_the_analytic_distance() {

@@ -463,10 +463,12 @@ impl CornersLocaliser {
         let n = (sweep / step).ceil() as i64;
         let mut best: Option<Candidate> = None;
         let mut errors = Vec::with_capacity(seen.len());
+        let mut matched = Vec::with_capacity(seen.len());
         // From the centre outwards, so a tie keeps the heading nearest the prediction.
         for k in (0..=2 * n).map(|i| if i % 2 == 0 { i / 2 } else { -(i + 1) / 2 }) {
             let yaw = around.yaw + k as f64 * step;
-            let score = self.score(seen, Pose2 { p: around.p, yaw }, gate, &mut errors);
+            let at = Pose2 { p: around.p, yaw };
+            let score = self.score(seen, at, gate, &mut matched, &mut errors);
             if best.is_none_or(|b| score < b.score) {
                 best = Some(Candidate { yaw, score });
             }
@@ -521,10 +523,17 @@ impl CornersLocaliser {
 
     /// The robust variance of the errors at `pose`: squared distances from
     /// the median error, truncated at the inlier radius, unmatched corners
-    /// counting as outliers. Infinite when too few corners match.
-    fn score(&self, seen: &[Vec2], pose: Pose2, gate: f64, pairs: &mut Vec<Vec2>) -> f64 {
-        let mut m = Vec::with_capacity(seen.len());
-        self.matches(seen, pose, gate, self.cfg.min_inliers, &mut m);
+    /// counting as outliers. Infinite when too few corners match. `m` and
+    /// `pairs` are the caller's buffers, reused heading after heading.
+    fn score(
+        &self,
+        seen: &[Vec2],
+        pose: Pose2,
+        gate: f64,
+        m: &mut Vec<(Vec2, Vec2)>,
+        pairs: &mut Vec<Vec2>,
+    ) -> f64 {
+        self.matches(seen, pose, gate, self.cfg.min_inliers, m);
         if m.len() < self.cfg.min_inliers {
             return f64::INFINITY;
         }
