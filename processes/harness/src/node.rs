@@ -247,19 +247,10 @@ impl Node {
         &mut self,
         topic: &Topic<T>,
     ) -> Result<Subscriber<T>, HarnessError> {
-        self.subscribe_quiet_with_buffer(topic, topic.buffer)
-    }
-
-    /// [`Node::subscribe_quiet`] with a queue of `buffer` samples.
-    pub fn subscribe_quiet_with_buffer<T: Payload>(
-        &mut self,
-        topic: &Topic<T>,
-        buffer: usize,
-    ) -> Result<Subscriber<T>, HarnessError> {
         let (subscriber, _) = Subscriber::new(
             &self.node,
             &topic.quiet(),
-            buffer,
+            topic.buffer,
             Rc::clone(&self.counters),
         )?;
         Ok(subscriber)

@@ -107,7 +107,7 @@ impl<'a> Supervisor<'a> {
             // A tap's deep queue: the no-stall watch sees every odometry
             // sample of a fast lockstep run even when the supervisor lags (its
             // alerts are then the same in every run, as drive's judgement is).
-            odometry: node.subscribe_quiet_with_buffer(&topics::ODOMETRY, topics::TAP_BUFFER)?,
+            odometry: node.subscribe_with_buffer(&topics::ODOMETRY, topics::TAP_BUFFER)?,
             // Read on the odometry's wake-ups (every tick) and the sweeps.
             poses: node.subscribe_quiet(&topics::POSE)?,
             says: node.subscribe_quiet(&topics::MISSION_STATE)?,
