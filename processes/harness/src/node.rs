@@ -53,7 +53,8 @@ pub struct Node {
     /// None for a node that must not publish at all (a tap).
     heartbeat: Option<Publisher<Heartbeat>>,
     listeners: Vec<(String, Listener<ipc::Service>)>,
-    /// The waking subscribers' queues, polled by a lockstep wait's spin.
+    /// The waking subscribers' queues, polled by a lockstep wait's spin
+    /// (empty unless `spin_allowed`).
     pending: Vec<Rc<dyn Pending>>,
     /// Every publisher's port: on each heartbeat their history is delivered
     /// to subscribers that connected after the last sample was sent.
@@ -269,7 +270,10 @@ impl Node {
             Subscriber::new(&self.node, topic, buffer, Rc::clone(&self.counters))?;
         if let Some((listener, pending)) = listener {
             self.listeners.push((topic.name.to_owned(), listener));
-            self.pending.push(pending);
+            // Kept (and with it the port) only where a wait may spin.
+            if self.spin_allowed.is_some() {
+                self.pending.push(pending);
+            }
         }
         Ok(subscriber)
     }
