@@ -79,9 +79,9 @@ impl NearMemory {
 /// bearing's magnitude grows; `atan2f` is within a few ulp of the true
 /// bearing, so no other beam's can come out larger.
 pub(crate) fn widest_bearing(beams: &[Beam]) -> f32 {
-    // The signed squared cosine of the bearing; NaN for a NaN or (0, 0) beam
-    // (whose bearing is NaN or 0, neither of which can be the widest
-    // unless every beam's is: then the fold's start, 0, is the answer).
+    // The signed squared cosine of the bearing; NaN for a beam with a NaN,
+    // for (0, 0) and for one infinite on both axes. Those are always
+    // evaluated (below), and are left out of finding the widest.
     let key = |b: &Beam| {
         let (x, y) = (f64::from(b.x_m), f64::from(b.y_m));
         x * x.abs() / (x * x + y * y)
@@ -102,7 +102,10 @@ pub(crate) fn widest_bearing(beams: &[Beam]) -> f32 {
     let threshold = edge * edge.abs();
     beams
         .iter()
-        .filter(|b| key(b) <= threshold)
+        .filter(|b| {
+            let k = key(b);
+            k.is_nan() || k <= threshold
+        })
         .map(|b| b.y_m.atan2(b.x_m).abs())
         .fold(0.0f32, f32::max)
 }
@@ -162,6 +165,11 @@ mod tests {
                 beams.push(beam(f32::NAN, 1.0));
                 beams.push(beam(-1.0, 0.0));
                 beams.push(beam(-1.0, -0.0));
+            }
+            if case % 13 == 0 {
+                beams.push(beam(f32::INFINITY, f32::INFINITY));
+                beams.push(beam(f32::NEG_INFINITY, 1.0));
+                beams.push(beam(0.5, f32::INFINITY));
             }
             let (got, want) = (widest_bearing(&beams), widest_by_folding(&beams));
             assert_eq!(
