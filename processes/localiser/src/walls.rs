@@ -7,7 +7,7 @@
 //! false corner match does not) and to keep heading and sideways position
 //! corrected in corridors, where too few corners are in view.
 
-use pico_world::geometry::{Segment, point_in_polygon};
+use pico_world::geometry::{Bounds, Segment, point_in_polygon};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 /// Seen walls shorter than this are not used.
@@ -273,7 +273,7 @@ impl Solids {
 
     /// These segments.
     pub fn new(segments: Vec<Segment>) -> Self {
-        let boxes = segments.iter().map(Bounds::of).collect();
+        let boxes = segments.iter().map(Bounds::of_segment).collect();
         Self { segments, boxes }
     }
 
@@ -281,11 +281,11 @@ impl Solids {
     /// than the touch tolerance of `Segment::intersects`, so every touch
     /// is kept).
     fn blocks(&self, ray: &Segment) -> bool {
-        let reach = Bounds::of(ray);
+        let reach = Bounds::of_segment(ray);
         self.segments
             .iter()
             .zip(&self.boxes)
-            .any(|(w, bx)| bx.meets(&reach) && w.intersects(ray))
+            .any(|(w, bx)| bx.meets(&reach, RAY_BOX_SLACK_M) && w.intersects(ray))
     }
 
     /// The share of the scan's points (robot frame) that, seen from `pose`,
@@ -301,6 +301,9 @@ impl Solids {
 /// point on a wall, seen with noise and a pose some centimetres off, is not
 /// beyond it, m.
 const THROUGH_MARGIN_M: f64 = 0.15;
+/// How near a solid's bounding box must come to a ray's for the two to be
+/// tested, m (wider than the touch tolerance of `Segment::intersects`).
+const RAY_BOX_SLACK_M: f64 = 1e-9;
 /// Every this many of a scan's points is checked.
 const THROUGH_STEP: usize = 3;
 
@@ -322,31 +325,6 @@ fn share_blocked(beams: &[Vec2], pose: Pose2, blocked: impl Fn(&Segment) -> bool
         0.0
     } else {
         through as f64 / checked as f64
-    }
-}
-
-/// An axis-aligned box round a segment.
-#[derive(Debug, Clone, Copy)]
-struct Bounds {
-    lo: Vec2,
-    hi: Vec2,
-}
-
-impl Bounds {
-    fn of(s: &Segment) -> Self {
-        Self {
-            lo: Vec2::new(s.a.x.min(s.b.x), s.a.y.min(s.b.y)),
-            hi: Vec2::new(s.a.x.max(s.b.x), s.a.y.max(s.b.y)),
-        }
-    }
-
-    /// Whether the boxes overlap or lie within 1 nm of each other.
-    fn meets(&self, o: &Bounds) -> bool {
-        const SLACK_M: f64 = 1e-9;
-        self.lo.x <= o.hi.x + SLACK_M
-            && o.lo.x <= self.hi.x + SLACK_M
-            && self.lo.y <= o.hi.y + SLACK_M
-            && o.lo.y <= self.hi.y + SLACK_M
     }
 }
 

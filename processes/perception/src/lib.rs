@@ -56,7 +56,8 @@ pub fn condition_scan(raw: &RawScan, cfg: &PerceptionConfig, out: &mut Condition
 
 /// [`condition_scan`] for a stream of scans: each beam's direction (the sine
 /// and cosine of its angle) is computed once for as long as the scans' angle
-/// start, increment and beam count stay the same, which they do on one laser.
+/// start and increment stay the same, which they do on one laser; a longer
+/// scan adds the directions of its further beams.
 #[derive(Debug, Clone, Default)]
 pub struct ScanConditioner {
     /// The bits of the angle start and increment the directions are for.

@@ -242,6 +242,45 @@ pub fn polygon_distance(polygon: &[Vec2], s: &Segment) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// An axis-aligned box: for a cheap test before an exact one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// The smallest x and y.
+    pub lo: Vec2,
+    /// The largest x and y.
+    pub hi: Vec2,
+}
+
+impl Bounds {
+    /// The box round a segment.
+    pub fn of_segment(s: &Segment) -> Self {
+        Self {
+            lo: Vec2::new(s.a.x.min(s.b.x), s.a.y.min(s.b.y)),
+            hi: Vec2::new(s.a.x.max(s.b.x), s.a.y.max(s.b.y)),
+        }
+    }
+
+    /// The box round some points (an empty box for none).
+    pub fn of_points(points: &[Vec2]) -> Self {
+        Self {
+            lo: points
+                .iter()
+                .fold(Vec2::repeat(f64::INFINITY), |m, p| m.inf(p)),
+            hi: points
+                .iter()
+                .fold(Vec2::repeat(f64::NEG_INFINITY), |m, p| m.sup(p)),
+        }
+    }
+
+    /// Whether the boxes overlap or lie within `slack` of each other.
+    pub fn meets(&self, o: &Bounds, slack: f64) -> bool {
+        self.lo.x <= o.hi.x + slack
+            && o.lo.x <= self.hi.x + slack
+            && self.lo.y <= o.hi.y + slack
+            && o.lo.y <= self.hi.y + slack
+    }
+}
+
 /// How far beyond a rectangle's bounding box [`Rect::touches_any`] still
 /// asks a segment, m: far more than rounding can move a point across a side.
 pub const BOX_SLACK_M: f64 = 1e-6;
@@ -302,20 +341,10 @@ impl Rect {
     pub fn touches_any(&self, segments: &[Segment]) -> bool {
         let frame = self.pose.frame();
         let c = self.corners();
-        let slack = Vec2::repeat(BOX_SLACK_M);
-        let lo = c.iter().fold(Vec2::repeat(f64::INFINITY), |m, p| m.inf(p)) - slack;
-        let hi = c
-            .iter()
-            .fold(Vec2::repeat(f64::NEG_INFINITY), |m, p| m.sup(p))
-            + slack;
+        let reach = Bounds::of_points(&c);
         segments
             .iter()
-            .filter(|s| {
-                s.a.x.max(s.b.x) >= lo.x
-                    && s.a.x.min(s.b.x) <= hi.x
-                    && s.a.y.max(s.b.y) >= lo.y
-                    && s.a.y.min(s.b.y) <= hi.y
-            })
+            .filter(|s| Bounds::of_segment(s).meets(&reach, BOX_SLACK_M))
             .any(|s| self.touches_segment_in(&frame, &c, s))
     }
 

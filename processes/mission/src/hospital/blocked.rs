@@ -191,11 +191,11 @@ impl HospitalMission {
     ) -> Option<Obstruction> {
         let (along, _) = self.blocked_ahead(pose, scan, goal)?;
         let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
-        let to_world = frame.frame();
+        let placed = frame.frame();
         let seen = scan
             .beams()
             .iter()
-            .map(|b| to_world.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
+            .map(|b| placed.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
             .collect();
         Some(Obstruction {
             frame,
