@@ -31,6 +31,8 @@ const PERIOD: Duration = Duration::from_millis(50);
 /// How often at most a wake for inputs also sweeps every concern: a lockstep
 /// run wakes the supervisor every tick, thousands of times a second.
 const SWEEP: Duration = Duration::from_millis(10);
+/// How often the supervisor looks for a starting worker's first heartbeat.
+const START_POLL: Duration = Duration::from_millis(1);
 
 /// A control request whose reply waits for a swap.
 type Pending =
@@ -121,10 +123,13 @@ impl<'a> Supervisor<'a> {
         };
         #[allow(clippy::disallowed_methods)] // the supervisor owns wall-clock supervision
         let now0 = Instant::now();
-        let workers = launch
-            .set
-            .workers
-            .iter()
+        // The base starts last, once every worker is up, and stops first: its
+        // first tick then reaches every stage as it is published, instead of
+        // from the history a late subscriber gets on the next heartbeat.
+        let (others, base): (Vec<_>, Vec<_>) = launch.set.workers.iter().partition(|w| !w.base);
+        let workers = others
+            .into_iter()
+            .chain(base)
             .map(|spec| Worker {
                 path: worker_path(launch, spec),
                 spec: spec.clone(),
@@ -213,8 +218,15 @@ impl<'a> Supervisor<'a> {
                 _ => None,
             })
             .min();
+        // While the set starts, look for the next worker's first heartbeat
+        // often: heartbeats wake no one, and each worker waits for the one before.
+        let period = if self.next_to_start < self.workers.len() {
+            START_POLL
+        } else {
+            PERIOD
+        };
         Ok(Flow::WaitAtMost(
-            next_restart.map_or(PERIOD, |d| d.min(PERIOD)),
+            next_restart.map_or(period, |d| d.min(period)),
         ))
     }
 
