@@ -200,7 +200,11 @@ fn a_lockstep_hospital_run_is_repeatable() {
 fn a_ring_that_spins_runs_the_same_as_one_that_blocks() {
     // `--spin-us` changes how the stages wait, never what they see: the
     // gating is the stages' own, on ticks.
-    let blocking = run_scenario("hospital-2019-final.toml", &["--seed", "4"]).report;
+    let blocking = run_scenario(
+        "hospital-2019-final.toml",
+        &["--seed", "4", "--spin-us", "0"],
+    )
+    .report;
     let spinning = run_scenario(
         "hospital-2019-final.toml",
         &["--seed", "4", "--spin-us", "2000"],

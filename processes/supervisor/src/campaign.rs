@@ -188,6 +188,9 @@ fn run_one(req: &CampaignRequest, dir: &Path, seed: u64) -> RunLine {
         .arg("run")
         .arg(&req.scenario)
         .args(["--seed", &seed.to_string(), "--instance", &instance])
+        // Runs side by side share the cores: a spinning stage would take
+        // turns with another run's work (BENCHMARKS.md).
+        .args(["--spin-us", "0"])
         .arg("--report")
         .arg(&report)
         .arg("--picture")

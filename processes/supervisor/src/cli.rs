@@ -32,17 +32,14 @@ pub enum Cmd {
         realtime: bool,
         /// Lockstep only: each stage and the simulator poll for their next
         /// input for up to US microseconds, yielding the CPU between polls,
-        /// before they block. Faster for one run on an otherwise idle
-        /// machine; slower when runs share the cores (see BENCHMARKS.md).
-        /// Reports are the same either way.
-        #[arg(
-            long,
-            value_name = "US",
-            default_value_t = 0,
-            conflicts_with = "realtime"
-        )]
+        /// before they block; 0 blocks at once. Default: 3000 on a machine
+        /// with more than one CPU (a lockstep ring is a chain, so one run
+        /// leaves a CPU free), else 0. Faster for one run; slower when runs
+        /// share the cores, so `pico campaign` never spins (see
+        /// BENCHMARKS.md). Reports are the same either way.
+        #[arg(long, value_name = "US", conflicts_with = "realtime")]
         #[arg(value_parser = clap::value_parser!(u64).range(0..=pico_harness::MAX_SPIN_US))]
-        spin_us: u64,
+        spin_us: Option<u64>,
         /// Where to write the report JSON.
         #[arg(long)]
         report: Option<PathBuf>,

@@ -39,13 +39,31 @@ pub struct RunRequest {
     pub record: Option<PathBuf>,
     /// The point map, in place of the scenario's.
     pub pointmap: Option<PathBuf>,
-    /// The lockstep ring's spin, µs (0: none).
-    pub spin_us: u64,
+    /// The lockstep ring's spin, µs (0: none; None: [`default_spin_us`]).
+    pub spin_us: Option<u64>,
     /// Where `config/` is.
     pub config_dir: PathBuf,
     /// Where the worker binaries are.
     pub bin_dir: PathBuf,
 }
+
+/// How long a lockstep run's stages spin before they block when `--spin-us`
+/// is not given: [`DEFAULT_SPIN_US`] where the machine has more than one CPU.
+/// The ring is a chain, one stage working at a time, so a run on its own
+/// leaves a CPU for the next stage to poll on; on one CPU the poll would only
+/// take turns with the work.
+pub fn default_spin_us() -> u64 {
+    match std::thread::available_parallelism() {
+        Ok(n) if n.get() > 1 => DEFAULT_SPIN_US,
+        _ => 0,
+    }
+}
+
+/// The default lockstep spin, µs: well over a tick's trip round the ring
+/// (a fraction of a millisecond), so that a stage's next input comes while it
+/// polls, and short beside a heartbeat, so that a ring that stopped is soon
+/// waited for in the kernel.
+pub const DEFAULT_SPIN_US: u64 = 3000;
 
 /// Why `pico run` or `pico up` could not even start (exit status 2).
 #[derive(Debug, thiserror::Error)]
@@ -287,7 +305,11 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
             seed: Some(scenario.seed),
         },
         watch_standstill: true,
-        spin_us: req.spin_us,
+        spin_us: if req.realtime {
+            0
+        } else {
+            req.spin_us.unwrap_or_else(default_spin_us)
+        },
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
     Ok(Prepared {
