@@ -289,9 +289,10 @@ impl Node {
     ///
     /// `on_wake` is called once at the start, then after every wake-up: when an
     /// input was notified, when the time it asked for ran out, and at least once
-    /// per heartbeat period. It never spins: between calls the process blocks in
-    /// the kernel. Heartbeats are sent on their period whatever `on_wake` does,
-    /// as long as it returns.
+    /// per heartbeat period. Between calls the process blocks in the kernel,
+    /// after polling its inputs for a while first if the node spins
+    /// ([`Node::spin_in_lockstep`]). Heartbeats are sent on their period
+    /// whatever `on_wake` does, as long as it returns.
     #[allow(clippy::disallowed_methods)] // the harness owns the wall clock
     pub fn run<E, F>(&mut self, mut on_wake: F) -> Result<StopReason, E>
     where

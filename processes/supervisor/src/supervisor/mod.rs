@@ -220,11 +220,7 @@ impl<'a> Supervisor<'a> {
             .min();
         // While the set starts, look for the next worker's first heartbeat
         // often: heartbeats wake no one, and each worker waits for the one before.
-        let period = if self.next_to_start < self.workers.len() {
-            START_POLL
-        } else {
-            PERIOD
-        };
+        let period = if self.starting() { START_POLL } else { PERIOD };
         Ok(Flow::WaitAtMost(
             next_restart.map_or(period, |d| d.min(period)),
         ))
@@ -307,9 +303,14 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
+    /// Whether a worker of the set is still to start (or to send its first heartbeat).
+    fn starting(&self) -> bool {
+        self.next_to_start < self.workers.len()
+    }
+
     /// Starts the set in order, each worker once the one before is ready.
     fn start_in_order(&mut self, now: Instant) {
-        while self.next_to_start < self.workers.len() {
+        while self.starting() {
             let w = &mut self.workers[self.next_to_start];
             if w.child.is_none() {
                 // A worker that failed while the set starts waits out its backoff.
@@ -335,7 +336,7 @@ impl<'a> Supervisor<'a> {
             }
             break;
         }
-        if self.next_to_start == self.workers.len() && !self.announced_up {
+        if !self.starting() && !self.announced_up {
             self.announced_up = true;
             tracing::info!(set = %self.launch.set.name, instance = %self.launch.instance, workers = self.workers.len(), "the set is up");
         }
