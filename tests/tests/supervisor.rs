@@ -181,3 +181,43 @@ fn the_perception_chain_runs_as_processes_and_keeps_up_with_the_base() {
     }
     stop(&instance, up);
 }
+
+#[test]
+fn the_base_starts_last_once_every_other_worker_is_up() {
+    // The supervisor logs each start at debug level (its workers stay at
+    // `warn`); the order of those lines is the order of the starts.
+    let instance = fresh_instance("sv-order");
+    let dir = std::env::temp_dir().join(format!("pico-sv-order-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let report = dir.join("report.json");
+    let out = std::process::Command::new(pico_tests::bin("pico"))
+        .arg("--config-dir")
+        .arg(pico_tests::workspace().join("config"))
+        .arg("run")
+        .arg(pico_tests::scenario_path("escape-2019.toml"))
+        .args([
+            "--instance",
+            &instance,
+            "--report",
+            report.to_str().unwrap(),
+        ])
+        .env("RUST_LOG", "debug")
+        .env_remove("PICO_LOG")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let started: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(" started worker="))
+        .filter_map(|l| l.split("worker=").nth(1)?.split_whitespace().next())
+        .collect();
+    let up = err.lines().position(|l| l.contains("the set is up"));
+    let base = err.lines().position(|l| l.contains(" started worker=sim"));
+    assert_eq!(started.last(), Some(&"sim"), "{err}");
+    assert!(started.len() > 2, "the escape set's workers started: {err}");
+    assert!(
+        base < up && base.is_some(),
+        "the set is up only with its base: {err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

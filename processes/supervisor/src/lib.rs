@@ -1,18 +1,18 @@
 //! The `pico` command and its supervisor.
 //!
 //! The supervisor makes a process set one robot: it starts the workers of a set
-//! in order inside their instance (the base last), waits for each one's first
-//! heartbeat, then watches. A crash is seen at once (it is the parent; SIGCHLD
-//! wakes it) and answered with a restart after an exponential backoff; more
-//! than N restarts in T seconds (Erlang/OTP's restart intensity) stops the set.
-//! A heartbeat older than its deadline means the worker hangs: it is killed and
-//! restarted. The no-stall rule is watched in sim time from the base's
-//! odometry: an alert at the warning threshold, then escalation (restart a
-//! worker whose outputs went stale; drive, by the same rule on the same
-//! odometry, performs a recovery motion). One [`supervise`] call runs one set;
-//! the supervisor's concerns are methods of one type, one each. `pico status`,
-//! `pico stop` and `pico restart` reach the running supervisor over an iceoryx2
-//! request-response service of its instance.
+//! together inside their instance, the base once every other worker has sent
+//! its first heartbeat, then watches. A crash is seen at once (it is the
+//! parent; SIGCHLD wakes it) and answered with a restart after an exponential
+//! backoff; more than N restarts in T seconds (Erlang/OTP's restart intensity)
+//! stops the set. A heartbeat older than its deadline means the worker hangs:
+//! it is killed and restarted. The no-stall rule is watched in sim time from
+//! the base's odometry: an alert at the warning threshold, then escalation
+//! (restart a worker whose outputs went stale; drive, by the same rule on the
+//! same odometry, performs a recovery motion). One [`supervise`] call runs one
+//! set; the supervisor's concerns are methods of one type, one each. `pico
+//! status`, `pico stop` and `pico restart` reach the running supervisor over an
+//! iceoryx2 request-response service of its instance.
 
 pub mod about;
 pub mod campaign;

@@ -1,5 +1,5 @@
 //! The supervisor of one running set: what it knows and one method per
-//! concern — heartbeats, the start in order, exits and restarts, a restarted
+//! concern — heartbeats, the set's start, exits and restarts, a restarted
 //! base, hangs, the no-stall rule, swaps, chaos, the mission's messages and
 //! control requests. [`Supervisor::wake`] runs them in that order at every
 //! wake-up of the supervisor's node.
@@ -125,7 +125,8 @@ impl<'a> Supervisor<'a> {
         let now0 = Instant::now();
         // The base starts last, once every worker is up, and stops first: its
         // first tick then reaches every stage as it is published, instead of
-        // from the history a late subscriber gets on the next heartbeat.
+        // from the history a late subscriber gets on the next heartbeat. (The
+        // others start together: none publishes before the base's first tick.)
         let (others, base): (Vec<_>, Vec<_>) = launch.set.workers.iter().partition(|w| !w.base);
         let workers = others
             .into_iter()
@@ -189,7 +190,7 @@ impl<'a> Supervisor<'a> {
         }
         self.next_sweep = now + SWEEP;
         self.heartbeats(now)?;
-        self.start_in_order(now);
+        self.start_set(now);
         if self.cause.is_none() {
             self.exits(now);
         }
@@ -218,8 +219,8 @@ impl<'a> Supervisor<'a> {
                 _ => None,
             })
             .min();
-        // While the set starts, look for the next worker's first heartbeat
-        // often: heartbeats wake no one, and each worker waits for the one before.
+        // While the set starts, look for the workers' first heartbeats often:
+        // heartbeats wake no one, and the base waits for every other worker.
         let period = if self.starting() { START_POLL } else { PERIOD };
         Ok(Flow::WaitAtMost(
             next_restart.map_or(period, |d| d.min(period)),
@@ -308,33 +309,49 @@ impl<'a> Supervisor<'a> {
         self.next_to_start < self.workers.len()
     }
 
-    /// Starts the set in order, each worker once the one before is ready.
-    fn start_in_order(&mut self, now: Instant) {
-        while self.starting() {
-            let w = &mut self.workers[self.next_to_start];
-            if w.child.is_none() {
+    /// Starts the set: every worker but the base at once, then the base,
+    /// once all of them have sent their first heartbeat.
+    fn start_set(&mut self, now: Instant) {
+        loop {
+            for i in self.next_to_start..self.workers.len() {
+                let w = &mut self.workers[i];
+                if w.child.is_some() || (w.spec.base && i > self.next_to_start) {
+                    continue;
+                }
                 // A worker that failed while the set starts waits out its backoff.
                 if let Phase::Waiting(at) = w.phase
                     && now < at
                 {
-                    break;
+                    continue;
                 }
                 if let Err(e) = spawn(self.launch, w, now) {
                     self.cause = Some(StopCause::StartFailed(e));
                     return;
                 }
             }
-            if w.beat.is_some() {
+            let before = self.next_to_start;
+            while self
+                .workers
+                .get(self.next_to_start)
+                .is_some_and(|w| w.beat.is_some())
+            {
                 self.next_to_start += 1;
-                continue;
             }
-            if now.saturating_duration_since(w.started) > self.ready_timeout {
-                self.cause = Some(StopCause::StartFailed(format!(
-                    "`{}` sent no heartbeat within {} ms",
-                    w.spec.name, self.sup.ready_timeout_ms
-                )));
+            // Only the base waits for the others: once they are up, start it now.
+            if self.next_to_start == before || !self.starting() {
+                break;
             }
-            break;
+        }
+        let late = self.workers[self.next_to_start..].iter().find(|w| {
+            w.child.is_some()
+                && w.beat.is_none()
+                && now.saturating_duration_since(w.started) > self.ready_timeout
+        });
+        if let Some(w) = late {
+            self.cause = Some(StopCause::StartFailed(format!(
+                "`{}` sent no heartbeat within {} ms",
+                w.spec.name, self.sup.ready_timeout_ms
+            )));
         }
         if !self.starting() && !self.announced_up {
             self.announced_up = true;
@@ -415,7 +432,7 @@ impl<'a> Supervisor<'a> {
     }
 
     /// A restarted base starts its world, and its ticks, afresh: every
-    /// worker that keeps the base's ticks starts afresh too, in order.
+    /// worker that keeps the base's ticks starts afresh too, the base again last.
     fn restart_set(&mut self, why: &str, now: Instant) {
         let text =
             format!("{why}: restarting the whole set, since every worker follows the base's ticks");
