@@ -22,12 +22,13 @@
 use crate::walls::{self, WallFit};
 use nearest::CornerIndex;
 use pico_ipc_types::LocaliserStatus;
-use pico_world::geometry::{Segment, rotate};
+use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 mod config;
 mod nearest;
 mod start;
+mod sweep;
 pub use config::CornersConfig;
 
 /// Odometry steps below these between two scans are PICO standing still
@@ -50,13 +51,6 @@ pub fn map_corners(map: &Map) -> Vec<Vec2> {
         }
     }
     out
-}
-
-/// What one heading of the sweep scored.
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    yaw: f64,
-    score: f64,
 }
 
 /// A corrected pose from one scan, before the plausibility check.
@@ -452,182 +446,12 @@ impl CornersLocaliser {
             }
         }
     }
-
-    /// The seed's two steps from `around`: the heading of lowest error
-    /// variance within ±`sweep`, then the position from the consistent errors.
-    fn locate(&self, seen: &[Vec2], around: Pose2, sweep: f64, gate: f64) -> Option<Fix> {
-        if seen.len() < self.cfg.min_inliers {
-            return None;
-        }
-        let step = self.cfg.step_rad;
-        let n = (sweep / step).ceil() as i64;
-        let mut best: Option<Candidate> = None;
-        let mut errors = Vec::with_capacity(seen.len());
-        let mut matched = Vec::with_capacity(seen.len());
-        // From the centre outwards, so a tie keeps the heading nearest the prediction.
-        for k in (0..=2 * n).map(|i| if i % 2 == 0 { i / 2 } else { -(i + 1) / 2 }) {
-            let yaw = around.yaw + k as f64 * step;
-            let at = Pose2 { p: around.p, yaw };
-            let score = self.score(seen, at, gate, &mut matched, &mut errors);
-            if best.is_none_or(|b| score < b.score) {
-                best = Some(Candidate { yaw, score });
-            }
-        }
-        let best = best?;
-        if !best.score.is_finite() {
-            return None;
-        }
-        let pose = Pose2 {
-            p: around.p,
-            yaw: best.yaw,
-        };
-        // The consistent pairs (world point, map corner) at the winning heading.
-        let pairs = self.inlier_pairs(seen, pose, gate);
-        if pairs.len() < self.cfg.min_inliers {
-            return None;
-        }
-        let refined = fit(&pairs, pose);
-        Some(Fix {
-            pose: Pose2 {
-                p: refined.p,
-                yaw: wrap_angle(refined.yaw),
-            },
-            inliers: pairs.len(),
-            used: seen.len(),
-        })
-    }
-
-    /// The nearest map corner of each seen corner put into the map from
-    /// `pose`, and the error to it, for matches within `gate`. Stops early,
-    /// with fewer, once fewer than `need` could match.
-    fn matches(
-        &self,
-        seen: &[Vec2],
-        pose: Pose2,
-        gate: f64,
-        need: usize,
-        out: &mut Vec<(Vec2, Vec2)>,
-    ) {
-        out.clear();
-        let frame = pose.frame();
-        for (i, &c) in seen.iter().enumerate() {
-            if out.len() + (seen.len() - i) < need {
-                return;
-            }
-            let w = frame.to_world(c);
-            if let Some(m) = self.corners.nearest_within(w, gate) {
-                out.push((w, m));
-            }
-        }
-    }
-
-    /// The robust variance of the errors at `pose`: squared distances from
-    /// the median error, truncated at the inlier radius, unmatched corners
-    /// counting as outliers. Infinite when too few corners match. `m` and
-    /// `pairs` are the caller's buffers, reused heading after heading.
-    fn score(
-        &self,
-        seen: &[Vec2],
-        pose: Pose2,
-        gate: f64,
-        m: &mut Vec<(Vec2, Vec2)>,
-        pairs: &mut Vec<Vec2>,
-    ) -> f64 {
-        self.matches(seen, pose, gate, self.cfg.min_inliers, m);
-        if m.len() < self.cfg.min_inliers {
-            return f64::INFINITY;
-        }
-        pairs.clear();
-        pairs.extend(m.iter().map(|&(w, c)| c - w));
-        let med = median_vec(pairs);
-        let cap = self.cfg.inlier_m * self.cfg.inlier_m;
-        let inliers = pairs
-            .iter()
-            .filter(|e| (**e - med).dot(&(**e - med)) < cap)
-            .count();
-        if inliers < self.cfg.min_inliers {
-            return f64::INFINITY;
-        }
-        let sum: f64 = pairs
-            .iter()
-            .map(|e| (*e - med).dot(&(*e - med)).min(cap))
-            .sum();
-        (sum + (seen.len() - m.len()) as f64 * cap) / seen.len() as f64
-    }
-
-    fn inlier_pairs(&self, seen: &[Vec2], pose: Pose2, gate: f64) -> Vec<(Vec2, Vec2)> {
-        let mut m = Vec::new();
-        self.matches(seen, pose, gate, 0, &mut m);
-        let errors: Vec<Vec2> = m.iter().map(|&(w, c)| c - w).collect();
-        if errors.is_empty() {
-            return m;
-        }
-        let med = median_vec(&errors);
-        let cap = self.cfg.inlier_m * self.cfg.inlier_m;
-        // Back to the robot frame of `pose` for the fit.
-        let frame = pose.frame();
-        m.into_iter()
-            .filter(|&(w, c)| ((c - w) - med).dot(&((c - w) - med)) < cap)
-            .map(|(w, c)| (frame.to_local(w), c))
-            .collect()
-    }
 }
 
 /// Whether at least `share` of the long walls seen lie on map walls (always
 /// true when fewer than two long walls are seen).
 fn walls_agree(wf: &WallFit, share: f64) -> bool {
     wf.long < 2 || wf.matched as f64 >= share * wf.long as f64
-}
-
-/// The component-wise median of `v` (not empty).
-fn median_vec(v: &[Vec2]) -> Vec2 {
-    let med = |mut xs: Vec<f64>| {
-        xs.sort_by(f64::total_cmp);
-        let n = xs.len();
-        if n % 2 == 1 {
-            xs[n / 2]
-        } else {
-            0.5 * (xs[n / 2 - 1] + xs[n / 2])
-        }
-    };
-    Vec2::new(
-        med(v.iter().map(|p| p.x).collect()),
-        med(v.iter().map(|p| p.y).collect()),
-    )
-}
-
-/// The pose that best maps the robot-frame points onto their map corners in
-/// the least-squares sense (2-D Procrustes); `fallback` when degenerate.
-fn fit(pairs: &[(Vec2, Vec2)], fallback: Pose2) -> Pose2 {
-    let n = pairs.len() as f64;
-    let (ls, ms) = pairs
-        .iter()
-        .fold((Vec2::default(), Vec2::default()), |(a, b), &(l, m)| {
-            (a + l, b + m)
-        });
-    let (lc, mc) = (ls * (1.0 / n), ms * (1.0 / n));
-    let (mut sxx, mut sxy) = (0.0, 0.0);
-    for &(l, m) in pairs {
-        let (a, b) = (l - lc, m - mc);
-        sxx += a.dot(&b);
-        sxy += a.perp(&b);
-    }
-    if sxx.hypot(sxy) < 1e-9 {
-        return fallback;
-    }
-    let yaw = sxy.atan2(sxx);
-    // Keep the sweep's answer if the fit wanders off it (few, near-collinear corners).
-    if wrap_angle(yaw - fallback.yaw).abs() > 0.05 {
-        let p = mc - rotate(lc, fallback.yaw);
-        return Pose2 {
-            p,
-            yaw: fallback.yaw,
-        };
-    }
-    Pose2 {
-        p: mc - rotate(lc, yaw),
-        yaw,
-    }
 }
 
 #[cfg(test)]
