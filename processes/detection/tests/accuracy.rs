@@ -35,7 +35,7 @@ struct Tally {
 }
 
 fn noisy(
-    lidar: &Lidar,
+    lidar: &mut Lidar,
     pose: Pose2,
     solids: &[Segment],
     rng: &mut impl Rng,
@@ -242,7 +242,7 @@ fn pct(v: &[f64], p: f64) -> f64 {
 
 #[test]
 fn detection_meets_its_accuracy_targets_in_the_hospital_and_escape_rooms() {
-    let lidar = Lidar::new();
+    let mut lidar = Lidar::new();
     let mut detector = Detector::new(DetectionConfig::default());
     let pcfg = PerceptionConfig::default();
     let mut cond = Box::new(ConditionedScan::new(Header::default()));
@@ -260,7 +260,7 @@ fn detection_meets_its_accuracy_targets_in_the_hospital_and_escape_rooms() {
     let (lo, hi) = map.bounds();
     for _ in 0..300 {
         let pose = free_pose(&map, &solids, lo, hi, &mut rng);
-        let (raw, exact) = noisy(&lidar, pose, &solids, &mut rng);
+        let (raw, exact) = noisy(&mut lidar, pose, &solids, &mut rng);
         condition_scan(&raw, &pcfg, &mut cond);
         detector.detect(&cond, &mut features);
         judge(pose, &exact, &solids, &features, &mut t, None);
@@ -274,7 +274,7 @@ fn detection_meets_its_accuracy_targets_in_the_hospital_and_escape_rooms() {
         let (lo, hi) = (room.start_area[0], room.start_area[2]);
         for _ in 0..10 {
             let pose = free_pose(&room.map, &solids, lo, hi, &mut rng);
-            let (raw, exact) = noisy(&lidar, pose, &solids, &mut rng);
+            let (raw, exact) = noisy(&mut lidar, pose, &solids, &mut rng);
             condition_scan(&raw, &pcfg, &mut cond);
             detector.detect(&cond, &mut features);
             judge(pose, &exact, &solids, &features, &mut t, Some(doors));

@@ -19,6 +19,7 @@ use base::{Base, Twist};
 use lidar::{BEAMS, Lidar};
 use pico_ipc_types::{Header, MAX_PEOPLE, MissionState, Odometry, Pose, RawScan, SimTruth};
 use pico_world::{NoiseModel, Pose2, Scenario, footprint};
+use rand::distributions::{Bernoulli, Distribution, Uniform};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use referee::{Call, Contact, Referee};
@@ -155,12 +156,15 @@ impl Sim {
         *out = RawScan::new(self.header());
         out.count = BEAMS as u32;
         let rng = &mut self.lidar_rng;
+        // Built once a scan, they draw what `gen_range(-r..=r)` and
+        // `gen_bool(p)` draw, number for number.
+        let noise_of = (n.range_noise_m > 0.0)
+            .then(|| Uniform::new_inclusive(-n.range_noise_m, n.range_noise_m));
+        let dust = (n.dust_rate > 0.0)
+            .then(|| n.dust_rate.min(1.0))
+            .and_then(|p| Bernoulli::new(p).ok());
         for (r, &exact) in out.ranges_m.iter_mut().zip(self.ranges.iter()) {
-            let noise = if n.range_noise_m > 0.0 {
-                rng.gen_range(-n.range_noise_m..=n.range_noise_m)
-            } else {
-                0.0
-            };
+            let noise = noise_of.as_ref().map_or(0.0, |u| u.sample(rng));
             let reading = if !exact.is_finite() || exact > n.max_return_m {
                 // No return: the real framework reports about 0.
                 if n.range_noise_m > 0.0 {
@@ -171,7 +175,9 @@ impl Sim {
             } else {
                 (exact + noise).max(0.0)
             };
-            *r = if n.dust_rate > 0.0 && rng.gen_bool(n.dust_rate.min(1.0)) {
+            *r = if let Some(d) = &dust
+                && d.sample(rng)
+            {
                 rng.gen_range(0.01..n.dust_max_m.max(0.011)) as f32
             } else {
                 reading as f32

@@ -4,6 +4,9 @@
 //! Each segment is visited once per scan: its two end points give the angular
 //! interval it covers, and only the beams inside that interval are tested, so a
 //! scan costs one ray test per beam per segment that beam can actually see.
+//! The segments are visited nearest first, and a beam that already ends
+//! nearer than a segment comes skips that segment's ray test, so a wall
+//! hidden behind another costs a comparison per beam, not a division.
 
 use pico_world::Pose2;
 use pico_world::geometry::{Segment, Vec2, ray_circle, wrap_angle};
@@ -15,11 +18,18 @@ pub const ANGLE_MIN: f64 = -2.0;
 /// Angle between beams.
 pub const ANGLE_INC: f64 = 4.0 / (BEAMS as f64 - 1.0);
 
-/// Precomputed beam directions.
+/// Precomputed beam directions, and the scan's segments in the sensor frame.
 #[derive(Debug, Clone)]
 pub struct Lidar {
     dirs: Vec<Vec2>,
+    /// Each segment in the sensor frame, with its distance from the sensor.
+    near_first: Vec<(f64, Segment)>,
 }
+
+/// How much nearer than a segment's distance from the sensor a beam's hit
+/// on it can be computed: the ray test's slack along the segment (1e-9 of
+/// its length) and rounding, both far below a micrometre.
+const HIT_SLACK_M: f64 = 1e-6;
 
 impl Default for Lidar {
     fn default() -> Self {
@@ -36,13 +46,16 @@ impl Lidar {
                 Vec2::new(a.cos(), a.sin())
             })
             .collect();
-        Self { dirs }
+        Self {
+            dirs,
+            near_first: Vec::new(),
+        }
     }
 
     /// The exact distance along each beam to the nearest solid from a sensor at
     /// `pose`; `f64::INFINITY` where nothing is hit.
     pub fn cast(
-        &self,
+        &mut self,
         pose: Pose2,
         segments: &[Segment],
         circles: &[(Vec2, f64)],
@@ -50,30 +63,6 @@ impl Lidar {
     ) {
         out.fill(f64::INFINITY);
         let frame = pose.frame();
-        for s in segments {
-            let a = frame.to_local(s.a);
-            let b = frame.to_local(s.b);
-            let local = Segment::new(a, b);
-            let (ta, tb) = (a.y.atan2(a.x), b.y.atan2(b.x));
-            let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
-            if hi - lo <= std::f64::consts::PI {
-                self.cast_interval(lo, hi, |d| local.ray_hit(Vec2::default(), d), out);
-            } else {
-                // The segment passes behind the sensor: it covers [hi, π] ∪ [−π, lo].
-                self.cast_interval(
-                    hi,
-                    std::f64::consts::PI,
-                    |d| local.ray_hit(Vec2::default(), d),
-                    out,
-                );
-                self.cast_interval(
-                    -std::f64::consts::PI,
-                    lo,
-                    |d| local.ray_hit(Vec2::default(), d),
-                    out,
-                );
-            }
-        }
         for &(centre, radius) in circles {
             let c = frame.to_local(centre);
             let dist = c.norm();
@@ -86,18 +75,45 @@ impl Lidar {
             let (lo, hi) = (wrap_angle(mid - half), wrap_angle(mid + half));
             let hit = |d: Vec2| ray_circle(Vec2::default(), d, c, radius);
             if lo <= hi {
-                self.cast_interval(lo, hi, hit, out);
+                self.cast_interval(lo, hi, f64::NEG_INFINITY, hit, out);
             } else {
-                self.cast_interval(lo, std::f64::consts::PI, hit, out);
-                self.cast_interval(-std::f64::consts::PI, hi, hit, out);
+                self.cast_interval(lo, std::f64::consts::PI, f64::NEG_INFINITY, hit, out);
+                self.cast_interval(-std::f64::consts::PI, hi, f64::NEG_INFINITY, hit, out);
             }
         }
+        // A beam's range is the least of its hits, whatever the order they
+        // are found in; nearest first lets the hidden ones be skipped.
+        let mut near_first = std::mem::take(&mut self.near_first);
+        near_first.clear();
+        near_first.extend(segments.iter().map(|s| {
+            let local = Segment::new(frame.to_local(s.a), frame.to_local(s.b));
+            (local.distance(Vec2::default()), local)
+        }));
+        near_first.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        for &(dist, local) in &near_first {
+            let (a, b) = (local.a, local.b);
+            let (ta, tb) = (a.y.atan2(a.x), b.y.atan2(b.x));
+            let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+            let nearest = dist - HIT_SLACK_M;
+            let hit = |d: Vec2| local.ray_hit(Vec2::default(), d);
+            if hi - lo <= std::f64::consts::PI {
+                self.cast_interval(lo, hi, nearest, hit, out);
+            } else {
+                // The segment passes behind the sensor: it covers [hi, π] ∪ [−π, lo].
+                self.cast_interval(hi, std::f64::consts::PI, nearest, hit, out);
+                self.cast_interval(-std::f64::consts::PI, lo, nearest, hit, out);
+            }
+        }
+        self.near_first = near_first;
     }
 
+    /// Tests the beams between the angles `lo` and `hi` against a solid no
+    /// nearer than `nearest`, keeping each beam's least range.
     fn cast_interval(
         &self,
         lo: f64,
         hi: f64,
+        nearest: f64,
         hit: impl Fn(Vec2) -> Option<f64>,
         out: &mut [f64; BEAMS],
     ) {
@@ -112,6 +128,9 @@ impl Lidar {
         }
         let range = first..=last as usize;
         for (dir, r) in self.dirs[range.clone()].iter().zip(&mut out[range]) {
+            if *r <= nearest {
+                continue;
+            }
             if let Some(t) = hit(*dir)
                 && t < *r
             {
@@ -140,7 +159,7 @@ mod tests {
 
     #[test]
     fn a_wall_ahead_reads_its_distance_over_the_cosine() {
-        let lidar = Lidar::new();
+        let mut lidar = Lidar::new();
         let mut out = [0.0; BEAMS];
         lidar.cast(
             Pose2::new(0.0, 0.0, 0.0),
@@ -161,7 +180,7 @@ mod tests {
     #[test]
     fn pose_rotation_and_translation_are_applied() {
         // Robot at (1, 1) facing +y; a wall y = 4 is 3 m straight ahead.
-        let lidar = Lidar::new();
+        let mut lidar = Lidar::new();
         let mut out = [0.0; BEAMS];
         let pose = Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2);
         lidar.cast(pose, &[wall(-5.0, 4.0, 5.0, 4.0)], &[], &mut out);
@@ -177,7 +196,7 @@ mod tests {
             wall(2.0, 0.5, 2.0, 5.0),
             wall(6.0, -5.0, 6.0, 5.0),
         ];
-        let lidar = Lidar::new();
+        let mut lidar = Lidar::new();
         let mut open = [0.0; BEAMS];
         lidar.cast(Pose2::default(), &walls, &[], &mut open);
         let ahead = beam_at(0.0);
@@ -198,7 +217,7 @@ mod tests {
 
     #[test]
     fn a_person_shadows_the_wall_behind() {
-        let lidar = Lidar::new();
+        let mut lidar = Lidar::new();
         let mut out = [0.0; BEAMS];
         lidar.cast(
             Pose2::default(),
@@ -217,7 +236,7 @@ mod tests {
     #[test]
     fn a_wall_behind_the_sensor_is_seen_only_inside_the_field_of_view() {
         // Wall x = -1 (behind): beams at ±2 rad (114.6°) see it, 0 rad does not.
-        let lidar = Lidar::new();
+        let mut lidar = Lidar::new();
         let mut out = [0.0; BEAMS];
         lidar.cast(
             Pose2::default(),
@@ -228,5 +247,62 @@ mod tests {
         assert!(out[beam_at(0.0)].is_infinite());
         assert!((out[0] - 1.0 / (-Lidar::angle(0).cos())).abs() < 1e-9);
         assert!((out[BEAMS - 1] - 1.0 / (-Lidar::angle(BEAMS - 1).cos())).abs() < 1e-9);
+    }
+
+    /// Every beam against every segment and circle, in the order given.
+    fn every_beam_against_everything(
+        pose: Pose2,
+        segments: &[Segment],
+        circles: &[(Vec2, f64)],
+    ) -> Vec<f64> {
+        let frame = pose.frame();
+        (0..BEAMS)
+            .map(|i| {
+                let a = Lidar::angle(i);
+                let d = Vec2::new(a.cos(), a.sin());
+                let mut r = f64::INFINITY;
+                for s in segments {
+                    let local = Segment::new(frame.to_local(s.a), frame.to_local(s.b));
+                    if let Some(t) = local.ray_hit(Vec2::default(), d) {
+                        r = r.min(t);
+                    }
+                }
+                for &(c, radius) in circles {
+                    let c = frame.to_local(c);
+                    if c.norm() <= radius {
+                        return 0.0;
+                    }
+                    if let Some(t) = ray_circle(Vec2::default(), d, c, radius) {
+                        r = r.min(t);
+                    }
+                }
+                r
+            })
+            .collect()
+    }
+
+    proptest::proptest! {
+        /// Skipping the hidden segments changes no range, not even in its
+        /// last bit: the cast is what testing every beam against every solid
+        /// gives.
+        #[test]
+        fn the_cast_is_every_beam_against_every_solid_bit_for_bit(
+            walls in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, -6.0..6.0f64, -6.0..6.0f64), 0..40),
+            people in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, 0.1..0.4f64), 0..4),
+            (x, y, yaw) in (-3.0..3.0f64, -3.0..3.0f64, -3.2..3.2f64),
+        ) {
+            let segments: Vec<Segment> =
+                walls.iter().map(|&(ax, ay, bx, by)| wall(ax, ay, bx, by)).collect();
+            let circles: Vec<(Vec2, f64)> =
+                people.iter().map(|&(cx, cy, r)| (Vec2::new(cx, cy), r)).collect();
+            let pose = Pose2::new(x, y, yaw);
+            let mut lidar = Lidar::new();
+            let mut out = [0.0; BEAMS];
+            lidar.cast(pose, &segments, &circles, &mut out);
+            let oracle = every_beam_against_everything(pose, &segments, &circles);
+            for (i, (got, want)) in out.iter().zip(&oracle).enumerate() {
+                proptest::prop_assert_eq!(got.to_bits(), want.to_bits(), "beam {}", i);
+            }
+        }
     }
 }
