@@ -7,7 +7,7 @@
 //! false corner match does not) and to keep heading and sideways position
 //! corrected in corridors, where too few corners are in view.
 
-use pico_world::geometry::{Bounds, Segment, point_in_polygon};
+use pico_world::geometry::{Bounds, Frame, Segment, point_in_polygon};
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 /// Seen walls shorter than this are not used.
@@ -78,7 +78,7 @@ pub fn is_free(p: Vec2, loops: &[Vec<Vec2>], blocks: &[Vec<Vec2>]) -> bool {
 /// towards free space, or `None` when both sides are free (or neither).
 /// A wall of a thick wall is seen only from its room, never through the
 /// wall from its other face.
-pub fn map_walls_facing(map: &Map) -> Vec<(Segment, Option<Vec2>)> {
+pub fn map_walls_facing(map: &Map) -> Vec<MapWall> {
     let loops = wall_loops(&map.walls);
     let blocks: Vec<Vec<Vec2>> = map
         .cabinets
@@ -91,7 +91,7 @@ pub fn map_walls_facing(map: &Map) -> Vec<(Segment, Option<Vec2>)> {
             let d = w.b - w.a;
             let len = d.norm();
             if len < 1e-9 {
-                return (w, None);
+                return MapWall::new(w, None);
             }
             let n = Vec2::new(-d.y / len, d.x / len);
             let mid = (w.a + w.b) * 0.5;
@@ -101,9 +101,44 @@ pub fn map_walls_facing(map: &Map) -> Vec<(Segment, Option<Vec2>)> {
                 (false, true) => Some(n * -1.0),
                 _ => None,
             };
-            (w, side)
+            MapWall::new(w, side)
         })
         .collect()
+}
+
+/// A map wall as the wall fit matches it: the segment, the side it can be
+/// seen from, and its length and direction, worked out once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapWall {
+    seg: Segment,
+    /// The unit normal towards the free side, `None` when both are free.
+    side: Option<Vec2>,
+    len: f64,
+    /// The unit direction from `a` to `b` (zero for a wall too short to have one).
+    u: Vec2,
+    /// The direction's angle.
+    angle: f64,
+}
+
+impl MapWall {
+    /// The wall `seg`, seen only from the side its unit normal `side`
+    /// points to (from both with `None`).
+    pub fn new(seg: Segment, side: Option<Vec2>) -> Self {
+        let wd = seg.b - seg.a;
+        let len = wd.norm();
+        let u = if len < 1e-9 {
+            Vec2::default()
+        } else {
+            wd * (1.0 / len)
+        };
+        Self {
+            seg,
+            side,
+            len,
+            u,
+            angle: wd.y.atan2(wd.x),
+        }
+    }
 }
 
 /// What a wall fit found.
@@ -121,45 +156,42 @@ pub struct WallFit {
 }
 
 /// The map wall `seg` (robot-frame ends `p`, `q`, put into the map by
-/// `pose`) lies on, if any: the one with the smallest mean distance.
+/// `pose`, whose `frame` it is) lies on, if any: the one with the smallest mean distance. The
+/// gates are tested cheapest first; a wall must pass them all.
 fn match_wall(
-    walls: &[(Segment, Option<Vec2>)],
+    walls: &[MapWall],
     pose: Pose2,
+    frame: &Frame,
     (p, q): (Vec2, Vec2),
 ) -> Option<Segment> {
-    let (a, b) = (pose.to_world(p), pose.to_world(q));
+    let (a, b) = (frame.to_world(p), frame.to_world(q));
     let d = b - a;
     let seen_angle = d.y.atan2(d.x);
     let mut best: Option<(f64, Segment)> = None;
-    for (w, side) in walls {
+    for w in walls {
+        let s = w.seg;
         // Only a face PICO stands in front of can be seen.
-        if side.is_some_and(|n| n.dot(&(pose.p - w.a)) < 0.0) {
+        if w.side.is_some_and(|n| n.dot(&(pose.p - s.a)) < 0.0) || w.len < 1e-9 {
             continue;
         }
-        let wd = w.b - w.a;
-        let len = wd.norm();
-        if len < 1e-9 {
-            continue;
-        }
-        // Directions agree modulo π.
-        let diff = wrap_angle(2.0 * (seen_angle - wd.y.atan2(wd.x))) / 2.0;
-        if diff.abs() > ANGLE_GATE_RAD {
-            continue;
-        }
-        let u = wd * (1.0 / len);
-        let n = Vec2::new(-u.y, u.x);
-        let (da, db) = (n.dot(&(a - w.a)).abs(), n.dot(&(b - w.a)).abs());
+        let n = Vec2::new(-w.u.y, w.u.x);
+        let (da, db) = (n.dot(&(a - s.a)).abs(), n.dot(&(b - s.a)).abs());
         if da > DIST_GATE_M || db > DIST_GATE_M {
             continue;
         }
-        let (ta, tb) = (u.dot(&(a - w.a)), u.dot(&(b - w.a)));
+        let (ta, tb) = (w.u.dot(&(a - s.a)), w.u.dot(&(b - s.a)));
         let (lo, hi) = (ta.min(tb), ta.max(tb));
-        if hi < -OVERLAP_SLACK_M || lo > len + OVERLAP_SLACK_M {
+        if hi < -OVERLAP_SLACK_M || lo > w.len + OVERLAP_SLACK_M {
+            continue;
+        }
+        // Directions agree modulo π.
+        let diff = wrap_angle(2.0 * (seen_angle - w.angle)) / 2.0;
+        if diff.abs() > ANGLE_GATE_RAD {
             continue;
         }
         let mean = 0.5 * (da + db);
         if best.is_none_or(|(m, _)| mean < m) {
-            best = Some((mean, *w));
+            best = Some((mean, s));
         }
     }
     best.map(|(_, w)| w)
@@ -167,7 +199,7 @@ fn match_wall(
 
 /// Fits `pose` so the seen walls (`seen`, robot frame) lie on the map's
 /// `walls`. Directions the matched walls do not constrain stay as they are.
-pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2) -> WallFit {
+pub fn fit(walls: &[MapWall], seen: &[(Vec2, Vec2)], pose: Pose2) -> WallFit {
     let long: Vec<(Vec2, Vec2)> = seen
         .iter()
         .copied()
@@ -183,7 +215,7 @@ pub fn fit(walls: &[(Segment, Option<Vec2>)], seen: &[(Vec2, Vec2)], pose: Pose2
         matched = 0;
         let frame = at.frame();
         for &(p, q) in &long {
-            let Some(w) = match_wall(walls, at, (p, q)) else {
+            let Some(w) = match_wall(walls, at, &frame, (p, q)) else {
                 continue;
             };
             matched += 1;
@@ -332,8 +364,11 @@ fn share_blocked(beams: &[Vec2], pose: Pose2, blocked: impl Fn(&Segment) -> bool
 mod tests {
     use super::*;
 
-    fn room() -> Vec<(Segment, Option<Vec2>)> {
-        room_walls().into_iter().map(|w| (w, None)).collect()
+    fn room() -> Vec<MapWall> {
+        room_walls()
+            .into_iter()
+            .map(|w| MapWall::new(w, None))
+            .collect()
     }
 
     fn room_walls() -> Vec<Segment> {

@@ -22,7 +22,6 @@
 use crate::walls::{self, WallFit};
 use nearest::CornerIndex;
 use pico_ipc_types::LocaliserStatus;
-use pico_world::geometry::Segment;
 use pico_world::{Map, Pose2, Vec2, wrap_angle};
 
 mod config;
@@ -109,7 +108,7 @@ const LOOK_AROUND_RAD: f64 = std::f64::consts::PI;
 pub struct CornersLocaliser {
     cfg: CornersConfig,
     corners: CornerIndex,
-    walls: Vec<(Segment, Option<Vec2>)>,
+    walls: Vec<walls::MapWall>,
     /// What the laser cannot see through: the map's walls and cabinets.
     solids: walls::Solids,
     /// More positions the start search tries when none is found from the

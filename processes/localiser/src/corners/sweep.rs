@@ -54,14 +54,13 @@ impl CornersLocaliser {
         let step = self.cfg.step_rad;
         let n = (sweep / step).ceil() as i64;
         let mut best: Option<Candidate> = None;
-        let mut errors = Vec::with_capacity(seen.len());
-        let mut matched = Vec::with_capacity(seen.len());
+        let mut buffers = Buffers::default();
         // From the centre outwards, so a tie keeps the heading nearest the prediction.
         for k in (0..=2 * n).map(|i| if i % 2 == 0 { i / 2 } else { -(i + 1) / 2 }) {
             let yaw = around.yaw + k as f64 * step;
             let at = Pose2 { p: around.p, yaw };
             let bound = best.map_or(f64::INFINITY, |b| b.score);
-            let score = self.score(seen, at, gate, bound, &mut matched, &mut errors);
+            let score = self.score(seen, at, gate, bound, &mut buffers);
             if best.is_none_or(|b| score < b.score) {
                 best = Some(Candidate { yaw, score });
             }
@@ -121,17 +120,21 @@ impl CornersLocaliser {
     /// the median error, truncated at the inlier radius, unmatched corners
     /// counting as outliers. Infinite when too few corners match, and when
     /// the unmatched corners alone show it would be `bound` or more (so it
-    /// could not beat a score of `bound`). `m` and `pairs` are the caller's
-    /// buffers, reused heading after heading.
+    /// could not beat a score of `bound`). `buffers` are the caller's,
+    /// reused heading after heading.
     fn score(
         &self,
         seen: &[Vec2],
         pose: Pose2,
         gate: f64,
         bound: f64,
-        m: &mut Vec<(Vec2, Vec2)>,
-        pairs: &mut Vec<Vec2>,
+        buffers: &mut Buffers,
     ) -> f64 {
+        let Buffers {
+            matched: m,
+            errors: pairs,
+            values,
+        } = buffers;
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         let unmatched = Unmatched {
             cap,
@@ -144,7 +147,7 @@ impl CornersLocaliser {
         }
         pairs.clear();
         pairs.extend(m.iter().map(|&(w, c)| c - w));
-        let med = median_vec(pairs);
+        let med = median_vec(pairs, values);
         let inliers = pairs
             .iter()
             .filter(|e| (**e - med).dot(&(**e - med)) < cap)
@@ -166,7 +169,7 @@ impl CornersLocaliser {
         if errors.is_empty() {
             return m;
         }
-        let med = median_vec(&errors);
+        let med = median_vec(&errors, &mut Vec::new());
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         // Back to the robot frame of `pose` for the fit.
         let frame = pose.frame();
@@ -177,21 +180,34 @@ impl CornersLocaliser {
     }
 }
 
-/// The component-wise median of `v` (not empty).
-fn median_vec(v: &[Vec2]) -> Vec2 {
-    let med = |mut xs: Vec<f64>| {
-        xs.sort_by(f64::total_cmp);
-        let n = xs.len();
+/// The buffers of a sweep's scores, kept from heading to heading.
+#[derive(Debug, Default)]
+struct Buffers {
+    /// Each matched corner, put into the map, and its map corner.
+    matched: Vec<(Vec2, Vec2)>,
+    /// The matches' errors.
+    errors: Vec<Vec2>,
+    /// One coordinate of the errors, for its median.
+    values: Vec<f64>,
+}
+
+/// The component-wise median of `v` (not empty); `values` is a buffer.
+/// (Values that compare equal under `total_cmp` are the same bits, so an
+/// unstable sort puts the same numbers in the middle as a stable one.)
+fn median_vec(v: &[Vec2], values: &mut Vec<f64>) -> Vec2 {
+    let mut med = |coordinate: fn(&Vec2) -> f64| {
+        values.clear();
+        values.extend(v.iter().map(coordinate));
+        values.sort_unstable_by(f64::total_cmp);
+        let n = values.len();
         if n % 2 == 1 {
-            xs[n / 2]
+            values[n / 2]
         } else {
-            0.5 * (xs[n / 2 - 1] + xs[n / 2])
+            0.5 * (values[n / 2 - 1] + values[n / 2])
         }
     };
-    Vec2::new(
-        med(v.iter().map(|p| p.x).collect()),
-        med(v.iter().map(|p| p.y).collect()),
-    )
+    let x = med(|p| p.x);
+    Vec2::new(x, med(|p| p.y))
 }
 
 /// The pose that best maps the robot-frame points onto their map corners in
@@ -245,7 +261,7 @@ mod tests {
         let loc = CornersLocaliser::new(CornersConfig::default(), &map, Vec2::new(5.0, 2.5));
         let gate = loc.cfg.wide_gate_m;
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-        let (mut m, mut e) = (Vec::new(), Vec::new());
+        let mut buffers = Buffers::default();
         let (mut cut, mut kept) = (0, 0);
         for _ in 0..400 {
             let truth = Pose2::new(rng.gen_range(1.0..9.0), rng.gen_range(1.0..6.0), 0.0);
@@ -270,7 +286,7 @@ mod tests {
                 truth.p.y + rng.gen_range(-0.3..0.3),
                 rng.gen_range(-0.4..0.4),
             );
-            let full = loc.score(&seen, at, gate, f64::INFINITY, &mut m, &mut e);
+            let full = loc.score(&seen, at, gate, f64::INFINITY, &mut buffers);
             let cap = loc.cfg.inlier_m * loc.cfg.inlier_m;
             for bound in [
                 full * 0.1,
@@ -279,7 +295,7 @@ mod tests {
                 2.0 * full,
                 rng.gen_range(0.0..cap),
             ] {
-                let bounded = loc.score(&seen, at, gate, bound, &mut m, &mut e);
+                let bounded = loc.score(&seen, at, gate, bound, &mut buffers);
                 if bounded.to_bits() == full.to_bits() {
                     kept += 1;
                 } else {
