@@ -115,6 +115,10 @@ impl Default for DetectionConfig {
     }
 }
 
+/// Up to this many missing beams, the breakpoint test's sines are kept
+/// for the scan.
+const SINES_KEPT: u32 = 16;
+
 /// A fitted part of the scan.
 #[derive(Debug, Clone, Copy)]
 struct Part {
@@ -298,15 +302,28 @@ impl Detector {
         if self.points.is_empty() {
             return out;
         }
+        // The breakpoint distance's two sines depend only on the beams
+        // between the points: worked out once a scan for the few counts that
+        // are not a break anyway.
+        let sines = |missing: u32| {
+            let dphi = missing as f32 * inc;
+            (dphi.sin(), (lambda - dphi).max(1e-3).sin())
+        };
+        let most = cfg.max_missing_beams.saturating_add(1);
+        let known: Vec<(f32, f32)> = (0..=most.min(SINES_KEPT)).map(sines).collect();
         let mut start = 0usize;
         for i in 1..self.points.len() {
             let missing = self.index[i].saturating_sub(self.index[i - 1]);
-            let dphi = missing as f32 * inc;
-            let r = self.ranges[i - 1].min(self.ranges[i]);
-            let dmax = r * dphi.sin() / (lambda - dphi).max(1e-3).sin() + cfg.breakpoint_noise_m;
-            if missing > cfg.max_missing_beams + 1
-                || self.points[i].metric_distance(&self.points[i - 1]) > dmax
-            {
+            let broken = missing > most || {
+                let (near, far) = known
+                    .get(missing as usize)
+                    .copied()
+                    .unwrap_or_else(|| sines(missing));
+                let r = self.ranges[i - 1].min(self.ranges[i]);
+                let dmax = r * near / far + cfg.breakpoint_noise_m;
+                self.points[i].metric_distance(&self.points[i - 1]) > dmax
+            };
+            if broken {
                 out.push((start, i - 1));
                 start = i;
             }
