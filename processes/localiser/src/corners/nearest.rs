@@ -62,9 +62,34 @@ impl CornerIndex {
     /// The nearest corner closer than `gate` to `w` (squared distance below
     /// `gate²`), the first in the map's order of equally near ones.
     pub(super) fn nearest_within(&self, w: Vec2, gate: f64) -> Option<Vec2> {
+        if gate > self.cell_m {
+            return self.nearest_of(0..self.corners.len() as u32, w, gate);
+        }
+        let (cx, cy) = self.cell_of(w);
+        let rows = (cy - 1).max(0)..=(cy + 1).min(self.ny - 1);
+        let columns = (cx - 1).max(0)..=(cx + 1).min(self.nx - 1);
+        let cells = rows.flat_map(|y| columns.clone().map(move |x| (y * self.nx + x) as usize));
+        self.nearest_of(cells.flat_map(|c| self.cells[c].iter().copied()), w, gate)
+    }
+
+    /// [`CornerIndex::nearest_within`] among the corners of `ring` (a
+    /// [`Rings`] entry for `w`'s distance from the ring's centre): the same
+    /// corner, since every corner within `gate` of `w` is in it.
+    pub(super) fn nearest_in_ring(&self, ring: &[u32], w: Vec2, gate: f64) -> Option<Vec2> {
+        self.nearest_of(ring.iter().copied(), w, gate)
+    }
+
+    /// The nearest of the corners `candidates` closer than `gate` to `w`,
+    /// the lowest index of equally near ones.
+    fn nearest_of(
+        &self,
+        candidates: impl IntoIterator<Item = u32>,
+        w: Vec2,
+        gate: f64,
+    ) -> Option<Vec2> {
         let limit = gate * gate;
         let mut best: Option<(f64, u32)> = None;
-        let mut consider = |i: u32| {
+        for i in candidates {
             let m = self.corners[i as usize];
             let d = (m - w).dot(&(m - w));
             let better = match best {
@@ -74,21 +99,50 @@ impl CornerIndex {
             if better {
                 best = Some((d, i));
             }
-        };
-        if gate > self.cell_m {
-            (0..self.corners.len() as u32).for_each(&mut consider);
-        } else {
-            let (cx, cy) = self.cell_of(w);
-            for y in (cy - 1).max(0)..=(cy + 1).min(self.ny - 1) {
-                for x in (cx - 1).max(0)..=(cx + 1).min(self.nx - 1) {
-                    self.cells[(y * self.nx + x) as usize]
-                        .iter()
-                        .copied()
-                        .for_each(&mut consider);
-                }
-            }
         }
         best.map(|(_, i)| self.corners[i as usize])
+    }
+}
+
+/// How much farther than the gate a ring reaches on each side: rounding in
+/// turning a point about the centre moves it by far less, m.
+const RING_SLACK_M: f64 = 1e-6;
+
+/// For each of a scan's corners, the map corners it can come within a gate
+/// of while the pose turns about one position: those whose distance from
+/// the position is within the gate of the corner's range. A heading sweep
+/// looks only at these, whatever the heading.
+#[derive(Debug, Default)]
+pub(super) struct Rings {
+    indices: Vec<u32>,
+    /// Where each corner's ring ends in `indices`.
+    ends: Vec<usize>,
+}
+
+impl Rings {
+    /// The rings of the robot-frame corners `seen` about `centre`.
+    pub(super) fn fill(&mut self, index: &CornerIndex, centre: Vec2, seen: &[Vec2], gate: f64) {
+        self.indices.clear();
+        self.ends.clear();
+        for c in seen {
+            let r = c.norm();
+            let lo = (r - gate - RING_SLACK_M).max(0.0);
+            let hi = r + gate + RING_SLACK_M;
+            let (lo2, hi2) = (lo * lo, hi * hi);
+            for (i, m) in index.corners.iter().enumerate() {
+                let d2 = (m - centre).norm_squared();
+                if (lo2..=hi2).contains(&d2) {
+                    self.indices.push(i as u32);
+                }
+            }
+            self.ends.push(self.indices.len());
+        }
+    }
+
+    /// The ring of the `k`-th corner.
+    pub(super) fn of(&self, k: usize) -> &[u32] {
+        let start = if k == 0 { 0 } else { self.ends[k - 1] };
+        &self.indices[start..self.ends[k]]
     }
 }
 
@@ -144,5 +198,46 @@ mod tests {
                 .nearest_within(Vec2::zeros(), 0.5)
                 .is_none()
         );
+    }
+
+    #[test]
+    fn a_ring_holds_every_corner_a_turning_point_can_match() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+        let mut corners: Vec<Vec2> = (0..200)
+            .map(|_| {
+                Vec2::new(
+                    f64::from(rng.gen_range(-40..200)) * 0.05,
+                    f64::from(rng.gen_range(-20..120)) * 0.05,
+                )
+            })
+            .collect();
+        corners.extend_from_within(0..20);
+        let index = CornerIndex::new(corners.clone(), 0.5);
+        let (mut rings, mut matched) = (Rings::default(), 0);
+        for _ in 0..200 {
+            let centre = Vec2::new(rng.gen_range(-1.0..9.0), rng.gen_range(-1.0..5.0));
+            let seen: Vec<Vec2> = (0..8)
+                .map(|_| Vec2::new(rng.gen_range(-5.0..5.0), rng.gen_range(-5.0..5.0)))
+                .collect();
+            for gate in [0.05, 0.25, 0.5] {
+                rings.fill(&index, centre, &seen, gate);
+                for _ in 0..50 {
+                    let frame =
+                        pico_world::Pose2::new(centre.x, centre.y, rng.gen_range(-4.0..4.0))
+                            .frame();
+                    for (k, &c) in seen.iter().enumerate() {
+                        let w = frame.to_world(c);
+                        let want = index.nearest_within(w, gate);
+                        matched += usize::from(want.is_some());
+                        assert_eq!(
+                            index.nearest_in_ring(rings.of(k), w, gate),
+                            want,
+                            "{w:?} {gate}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(matched > 1000, "{matched}");
     }
 }

@@ -1,6 +1,7 @@
 //! The corners localiser's heading sweep: each heading's matches and score,
 //! the winning heading's consistent pairs, and the pose fitted to them.
 
+use super::nearest::Rings;
 use super::{CornersLocaliser, Fix};
 use pico_world::geometry::rotate;
 use pico_world::{Pose2, Vec2, wrap_angle};
@@ -55,6 +56,9 @@ impl CornersLocaliser {
         let n = (sweep / step).ceil() as i64;
         let mut best: Option<Candidate> = None;
         let mut buffers = Buffers::default();
+        // The position stays: each corner can only ever match the map
+        // corners of its ring about it.
+        buffers.rings.fill(&self.corners, around.p, seen, gate);
         // From the centre outwards, so a tie keeps the heading nearest the prediction.
         for k in (0..=2 * n).map(|i| if i % 2 == 0 { i / 2 } else { -(i + 1) / 2 }) {
             let yaw = around.yaw + k as f64 * step;
@@ -89,17 +93,18 @@ impl CornersLocaliser {
         })
     }
 
-    /// The nearest map corner of each seen corner put into the map from
-    /// `pose`, and the error to it, for matches within `gate`. Stops early,
-    /// with fewer, once fewer than `need` could match, or once the corners
-    /// left unmatched reach `bound`. Whether it looked at every corner.
+    /// The map corner `nearest` gives each seen corner (its index, and
+    /// where `pose` puts it), and the error to it, where there is one.
+    /// Stops early, with fewer, once fewer than `need` could match, or once
+    /// the corners left unmatched reach `bound`. Whether it looked at every
+    /// corner.
     fn matches(
         &self,
         seen: &[Vec2],
         pose: Pose2,
-        gate: f64,
         need: usize,
         bound: Unmatched,
+        nearest: impl Fn(usize, Vec2) -> Option<Vec2>,
         out: &mut Vec<(Vec2, Vec2)>,
     ) -> bool {
         out.clear();
@@ -109,7 +114,7 @@ impl CornersLocaliser {
                 return false;
             }
             let w = frame.to_world(c);
-            if let Some(m) = self.corners.nearest_within(w, gate) {
+            if let Some(m) = nearest(i, w) {
                 out.push((w, m));
             }
         }
@@ -121,7 +126,7 @@ impl CornersLocaliser {
     /// counting as outliers. Infinite when too few corners match, and when
     /// the unmatched corners alone show it would be `bound` or more (so it
     /// could not beat a score of `bound`). `buffers` are the caller's,
-    /// reused heading after heading.
+    /// reused heading after heading, their rings filled for `pose`'s position.
     fn score(
         &self,
         seen: &[Vec2],
@@ -134,6 +139,7 @@ impl CornersLocaliser {
             matched: m,
             errors: pairs,
             values,
+            rings,
         } = buffers;
         let cap = self.cfg.inlier_m * self.cfg.inlier_m;
         let unmatched = Unmatched {
@@ -141,7 +147,8 @@ impl CornersLocaliser {
             n: seen.len() as f64,
             bound,
         };
-        let all = self.matches(seen, pose, gate, self.cfg.min_inliers, unmatched, m);
+        let in_ring = |i: usize, w: Vec2| self.corners.nearest_in_ring(rings.of(i), w, gate);
+        let all = self.matches(seen, pose, self.cfg.min_inliers, unmatched, in_ring, m);
         if !all || m.len() < self.cfg.min_inliers {
             return f64::INFINITY;
         }
@@ -164,7 +171,8 @@ impl CornersLocaliser {
 
     fn inlier_pairs(&self, seen: &[Vec2], pose: Pose2, gate: f64) -> Vec<(Vec2, Vec2)> {
         let mut m = Vec::new();
-        self.matches(seen, pose, gate, 0, Unmatched::NONE, &mut m);
+        let within = |_, w: Vec2| self.corners.nearest_within(w, gate);
+        self.matches(seen, pose, 0, Unmatched::NONE, within, &mut m);
         let errors: Vec<Vec2> = m.iter().map(|&(w, c)| c - w).collect();
         if errors.is_empty() {
             return m;
@@ -189,6 +197,8 @@ struct Buffers {
     errors: Vec<Vec2>,
     /// One coordinate of the errors, for its median.
     values: Vec<f64>,
+    /// The corners' rings about the sweep's position.
+    rings: Rings,
 }
 
 /// The component-wise median of `v` (not empty); `values` is a buffer.
@@ -286,6 +296,7 @@ mod tests {
                 truth.p.y + rng.gen_range(-0.3..0.3),
                 rng.gen_range(-0.4..0.4),
             );
+            buffers.rings.fill(&loc.corners, at.p, &seen, gate);
             let full = loc.score(&seen, at, gate, f64::INFINITY, &mut buffers);
             let cap = loc.cfg.inlier_m * loc.cfg.inlier_m;
             for bound in [
