@@ -165,12 +165,10 @@ mod tests {
         nearest
     }
 
-    #[test]
-    fn a_lookup_gives_what_a_scan_over_every_corner_gives() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        // Corners on a 5 cm lattice, so that exact ties and points on cell
-        // borders happen, plus duplicates.
-        let mut corners: Vec<Vec2> = (0..300)
+    /// `n` corners on a 5 cm lattice, so that exact ties and points on cell
+    /// borders happen, and 20 of them again.
+    fn lattice(rng: &mut impl Rng, n: usize) -> Vec<Vec2> {
+        let mut corners: Vec<Vec2> = (0..n)
             .map(|_| {
                 Vec2::new(
                     f64::from(rng.gen_range(-40..200)) * 0.05,
@@ -179,6 +177,13 @@ mod tests {
             })
             .collect();
         corners.extend_from_within(0..20);
+        corners
+    }
+
+    #[test]
+    fn a_lookup_gives_what_a_scan_over_every_corner_gives() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let corners = lattice(&mut rng, 300);
         let index = CornerIndex::new(corners.clone(), 0.5);
         for _ in 0..20_000 {
             let w = Vec2::new(
@@ -203,15 +208,7 @@ mod tests {
     #[test]
     fn a_ring_holds_every_corner_a_turning_point_can_match() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(8);
-        let mut corners: Vec<Vec2> = (0..200)
-            .map(|_| {
-                Vec2::new(
-                    f64::from(rng.gen_range(-40..200)) * 0.05,
-                    f64::from(rng.gen_range(-20..120)) * 0.05,
-                )
-            })
-            .collect();
-        corners.extend_from_within(0..20);
+        let corners = lattice(&mut rng, 200);
         let index = CornerIndex::new(corners.clone(), 0.5);
         let (mut rings, mut matched) = (Rings::default(), 0);
         for _ in 0..200 {
