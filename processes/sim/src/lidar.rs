@@ -5,7 +5,7 @@
 //! interval it covers, and only the beams inside that interval are tested, so a
 //! scan costs one ray test per beam per segment that beam can actually see.
 //! The segments are visited nearest first, and a beam that already ends
-//! nearer than a segment comes skips that segment's ray test, so a wall
+//! nearer than a segment's nearest point skips its ray test, so a wall
 //! hidden behind another costs a comparison per beam, not a division.
 
 use pico_world::Pose2;
