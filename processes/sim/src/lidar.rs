@@ -26,10 +26,14 @@ pub struct Lidar {
     near_first: Vec<(f64, Segment)>,
 }
 
-/// How much nearer than a segment's distance from the sensor a beam's hit
-/// on it can be computed: the ray test's slack along the segment (1e-9 of
-/// its length) and rounding, both far below a micrometre.
+/// How much nearer than a segment's distance from the sensor rounding can
+/// put a beam's hit on it, m (far more than it does).
 const HIT_SLACK_M: f64 = 1e-6;
+
+/// How far past its ends, as a share of its length, the ray test
+/// (`Segment::ray_hit`) lets a beam hit a segment: a hit can be nearer than
+/// the segment by this much of its length, whatever the map's size.
+const HIT_SLACK_PER_LENGTH: f64 = 1e-9;
 
 impl Default for Lidar {
     fn default() -> Self {
@@ -94,7 +98,7 @@ impl Lidar {
             let (a, b) = (local.a, local.b);
             let (ta, tb) = (a.y.atan2(a.x), b.y.atan2(b.x));
             let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
-            let nearest = dist - HIT_SLACK_M;
+            let nearest = dist - HIT_SLACK_M - HIT_SLACK_PER_LENGTH * (b - a).norm();
             let hit = |d: Vec2| local.ray_hit(Vec2::default(), d);
             if hi - lo <= std::f64::consts::PI {
                 self.cast_interval(lo, hi, nearest, hit, out);

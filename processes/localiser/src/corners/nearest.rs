@@ -117,6 +117,8 @@ pub(super) struct Rings {
     indices: Vec<u32>,
     /// Where each corner's ring ends in `indices`.
     ends: Vec<usize>,
+    /// Each map corner's squared distance from the centre.
+    dist2: Vec<f64>,
 }
 
 impl Rings {
@@ -124,17 +126,20 @@ impl Rings {
     pub(super) fn fill(&mut self, index: &CornerIndex, centre: Vec2, seen: &[Vec2], gate: f64) {
         self.indices.clear();
         self.ends.clear();
+        self.dist2.clear();
+        let dist2 = index.corners.iter().map(|m| (m - centre).norm_squared());
+        self.dist2.extend(dist2);
         for c in seen {
             let r = c.norm();
             let lo = (r - gate - RING_SLACK_M).max(0.0);
             let hi = r + gate + RING_SLACK_M;
-            let (lo2, hi2) = (lo * lo, hi * hi);
-            for (i, m) in index.corners.iter().enumerate() {
-                let d2 = (m - centre).norm_squared();
-                if (lo2..=hi2).contains(&d2) {
-                    self.indices.push(i as u32);
-                }
-            }
+            let ring = (lo * lo)..=(hi * hi);
+            let within = self
+                .dist2
+                .iter()
+                .enumerate()
+                .filter(|(_, d2)| ring.contains(d2));
+            self.indices.extend(within.map(|(i, _)| i as u32));
             self.ends.push(self.indices.len());
         }
     }
