@@ -1,7 +1,7 @@
 //! Commands: what the mission asks of drive, what drive asks of the base, and
 //! what the mission says.
 
-use crate::{Header, Invalid, Text, Validate, finite, impl_header, wire_enum};
+use crate::{Header, Invalid, Text, Validate, clamp, count_fits, finite, impl_header, wire_enum};
 use iceoryx2::prelude::ZeroCopySend;
 use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
@@ -18,14 +18,22 @@ wire_enum! {
         Velocity = 3,
         /// Stop at once (maximum deceleration).
         Halt = 4,
+        /// Drive through the map-frame points of `path` in order, without
+        /// stopping at them, then to (`x_m`, `y_m`), where PICO stops
+        /// (facing `yaw_rad` there when `face_at_end` is 1).
+        Follow = 5,
     }
 }
+
+/// How many route points ahead a [`DriveMode::Follow`] target carries
+/// besides its end point.
+pub const FOLLOW_POINTS: usize = 8;
 
 /// A drive target (`drive/target`), published by the mission every tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
 #[repr(C)]
-#[type_name("pico.v1.DriveTarget")]
+#[type_name("pico.v2.DriveTarget")]
 pub struct DriveTarget {
     /// Common header.
     pub header: Header,
@@ -48,9 +56,17 @@ pub struct DriveTarget {
     /// 1 to apply the potential field (obstacle repulsion), 0 to drive without it
     /// (e.g. the last centimetres to a cabinet). The footprint stop always applies.
     pub avoid: u32,
+    /// `Follow`: the map-frame points (x, y) to drive through before the end
+    /// point, next first; read them with [`DriveTarget::path`].
+    pub path: [[f32; 2]; FOLLOW_POINTS],
+    /// How many of `path` are used.
+    pub path_count: u32,
+    /// `Follow`: 1 to arrive at the end point facing `yaw_rad`, 0 to face
+    /// where PICO goes.
+    pub face_at_end: u32,
 }
 
-const _: () = assert!(core::mem::size_of::<DriveTarget>() == 80);
+const _: () = assert!(core::mem::size_of::<DriveTarget>() == 152);
 
 impl DriveTarget {
     /// A target with the given mode and zero everything else.
@@ -71,6 +87,38 @@ impl DriveTarget {
             max_speed_mps,
             ..Self::with_mode(DriveMode::GoTo)
         }
+    }
+
+    /// Drive through `path` (map frame, next first; at most
+    /// [`FOLLOW_POINTS`] are kept) without stopping, then to `end`, where
+    /// PICO stops, at up to `max_speed_mps` (0: drive's default), with the
+    /// potential field on.
+    pub fn follow(path: &[(f64, f64)], end: (f64, f64), max_speed_mps: f32) -> Self {
+        let mut t = Self {
+            x_m: end.0,
+            y_m: end.1,
+            max_speed_mps,
+            ..Self::with_mode(DriveMode::Follow)
+        };
+        for (slot, p) in t.path.iter_mut().zip(path) {
+            *slot = [p.0 as f32, p.1 as f32];
+        }
+        t.path_count = path.len().min(FOLLOW_POINTS) as u32;
+        t
+    }
+
+    /// The same target, arriving at its end point facing `yaw_rad`.
+    pub fn facing_at_end(self, yaw_rad: f64) -> Self {
+        Self {
+            yaw_rad,
+            face_at_end: 1,
+            ..self
+        }
+    }
+
+    /// The points a `Follow` target drives through before its end point.
+    pub fn path(&self) -> &[[f32; 2]] {
+        &self.path[..clamp(self.path_count, FOLLOW_POINTS)]
     }
 
     /// Rotate in place to the map-frame heading `yaw_rad`.
@@ -111,6 +159,10 @@ impl Validate for DriveTarget {
                 self.max_speed_mps as f64,
             ],
         )?;
+        count_fits("path_count", self.path_count, FOLLOW_POINTS)?;
+        if self.path().iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Invalid::NonFinite("drive target path"));
+        }
         self.mode().map(|_| ())
     }
     impl_header!();

@@ -29,7 +29,7 @@ pub mod topics;
 mod world;
 
 pub use control::{
-    BaseCommand, DriveMode, DriveTarget, MissionEvent, MissionState, arrival_sentence,
+    BaseCommand, DriveMode, DriveTarget, FOLLOW_POINTS, MissionEvent, MissionState, arrival_sentence,
     parse_arrival,
 };
 pub use features::{

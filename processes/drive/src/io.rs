@@ -26,6 +26,8 @@ pub fn stage<W: Wiring>(
     // odometry of the ticks before the one handled: in lockstep those have
     // all arrived, so the recovery motion starts at the same tick every run.
     let mut watch = StandstillWatch::new(args.standstill_warn_s, args.standstill_escalate_s);
+    let mut last_t_s: Option<f64> = None;
+    let mut said_no_way = false;
     Ok(move || {
         while let Some((tick, target)) = targets.next_tick()? {
             let (Some(scan), Some(pose)) = (scans.get(), poses.get()) else {
@@ -40,17 +42,40 @@ pub fn stage<W: Wiring>(
                 }
             }
             let t_s = scan.header.stamp_s();
-            let (mut cmd, notes) = drive.step(&target, Some(&*pose), scan.beams(), t_s, 1.0 / 30.0);
+            let dt = step_s(last_t_s, t_s);
+            last_t_s = Some(t_s);
+            let (mut cmd, notes) = drive.step(&target, Some(&*pose), scan.beams(), t_s, dt);
             if notes.refused {
                 tracing::warn!(tick, "refused a drive target with absurd values");
             }
-            tracing::debug!(tick, ?notes, target = ?target.mode(), vx = cmd.vx_mps, vy = cmd.vy_mps, wz = cmd.wz_radps, "step");
+            if notes.no_way && !said_no_way {
+                tracing::warn!(
+                    tick,
+                    "no safe recovery motion: every turn and slide would touch something; waiting for one"
+                );
+            }
+            said_no_way = notes.no_way;
+            tracing::debug!(tick, ?notes, target = ?target.mode(), tx = target.x_m, ty = target.y_m, px = pose.x_m, py = pose.y_m, pyaw = pose.yaw_rad, vx = cmd.vx_mps, vy = cmd.vy_mps, wz = cmd.wz_radps, "step");
             cmd.header = Header::at(tick, scan.header.stamp_ns);
             commands.publish(cmd)?;
         }
         Ok(())
     })
 }
+
+/// The time step of a tick at `t_s` after one at `last`: the time between
+/// the two scans, within [`MIN_STEP_S`, `MAX_STEP_S`] (a nominal 30 Hz tick
+/// for the first), so that drive's acceleration and jerk limits hold at any
+/// laser rate.
+fn step_s(last: Option<f64>, t_s: f64) -> f64 {
+    last.map_or(1.0 / 30.0, |l| (t_s - l).clamp(MIN_STEP_S, MAX_STEP_S))
+}
+
+/// The shortest step drive integrates over, s.
+const MIN_STEP_S: f64 = 0.001;
+/// The longest step drive integrates over, s: after a longer gap drive
+/// changes its speeds as if a tenth of a second had passed.
+const MAX_STEP_S: f64 = 0.1;
 
 /// Runs drive until stopped.
 pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {

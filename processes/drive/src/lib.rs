@@ -13,12 +13,17 @@
 //!   jerk caps, and a stop when something is inside the footprint margin in
 //!   the direction of motion. Targets with absurd numbers are refused and
 //!   counted, never obeyed.
-//! - the supervisor's **recovery motion**: on an escalated standstill alert, a
-//!   slow turn in place where there is clearance.
+//! - **route following** ([`follow`]): a `Follow` target's points are driven
+//!   as one motion, blending through them, translating and turning at once;
+//! - the **recovery motion** ([`recovery`]): on an escalated standstill
+//!   alert, or when the footprint stop has held every request back for
+//!   `held-recovery-s`, a turn or a slow slide that is safe now.
 
 pub mod field;
+pub mod follow;
 pub mod io;
 pub mod memory;
+pub mod recovery;
 pub mod scurve;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
@@ -72,6 +77,30 @@ pub struct DriveConfig {
     pub recovery_s: f64,
     /// Recovery: the turn needs this clearance around the footprint, m.
     pub recovery_clearance_m: f32,
+    /// Recovery: speed of a slide, m/s.
+    pub recovery_mps: f64,
+    /// Held back by the footprint stop this long while asked to move, drive
+    /// starts a recovery motion itself, s.
+    pub held_recovery_s: f64,
+    /// Route following: how far along the route PICO aims, m.
+    pub lookahead_m: f64,
+    /// Route following: the room a cut corner keeps from what is seen, m.
+    pub follow_clearance_m: f32,
+    /// Route following: below this room beside the footprint PICO slows, m.
+    pub slow_within_m: f32,
+    /// Route following: the share of the top speed kept with no room beside
+    /// the footprint.
+    pub slow_share: f64,
+    /// Route following: top speed of a motion outside the laser's view, m/s.
+    pub blind_mps: f64,
+    /// Route following: a motion farther off the heading than this is
+    /// outside the laser's view (which covers ±2 rad), rad.
+    pub view_rad: f64,
+    /// Route following: speed through a corner that turns back on itself, m/s.
+    pub hairpin_mps: f64,
+    /// Route following: within this of the end PICO turns to the heading
+    /// asked for there, m.
+    pub face_within_m: f64,
 }
 
 impl pico_harness::config::Bounded for DriveConfig {
@@ -98,6 +127,16 @@ impl pico_harness::config::Bounded for DriveConfig {
             range("recovery-turn-radps", 0.0, 1.2),
             range("recovery-s", 0.0, 30.0),
             range("recovery-clearance-m", 0.0, 2.0),
+            range("recovery-mps", 0.0, 0.5),
+            range("held-recovery-s", 0.1, 25.0),
+            range("lookahead-m", 0.05, 3.0),
+            range("follow-clearance-m", 0.0, 1.0),
+            range("slow-within-m", 0.01, 2.0),
+            range("slow-share", 0.05, 1.0),
+            range("blind-mps", 0.0, 0.5),
+            range("view-rad", 0.0, 3.15),
+            range("hairpin-mps", 0.0, 0.5),
+            range("face-within-m", 0.0, 5.0),
         ]
     }
 }
@@ -125,6 +164,33 @@ impl Default for DriveConfig {
             recovery_turn_radps: 0.4,
             recovery_s: 3.0,
             recovery_clearance_m: 0.1,
+            recovery_mps: 0.08,
+            held_recovery_s: 5.0,
+            lookahead_m: 0.6,
+            follow_clearance_m: 0.05,
+            slow_within_m: 0.2,
+            slow_share: 0.45,
+            blind_mps: 0.1,
+            view_rad: 1.75,
+            hairpin_mps: 0.12,
+            face_within_m: 0.6,
+        }
+    }
+}
+
+impl DriveConfig {
+    /// The parameters route following uses.
+    pub fn follow_limits(&self) -> follow::FollowLimits {
+        follow::FollowLimits {
+            lookahead_m: self.lookahead_m,
+            clearance_m: self.follow_clearance_m,
+            slow_within_m: self.slow_within_m,
+            slow_share: self.slow_share,
+            blind_mps: self.blind_mps,
+            view_rad: self.view_rad,
+            hairpin_mps: self.hairpin_mps,
+            goal_tolerance_m: self.goal_tolerance_m,
+            face_within_m: self.face_within_m,
         }
     }
 }
@@ -142,8 +208,10 @@ pub struct StepNotes {
     pub refused: bool,
     /// The footprint stop cut the translation.
     pub stopped: bool,
-    /// A recovery turn is under way.
+    /// A recovery motion is under way.
     pub recovering: bool,
+    /// A recovery motion is due and none is safe.
+    pub no_way: bool,
     /// A GoTo or Face goal is reached.
     pub arrived: bool,
 }
@@ -157,8 +225,18 @@ pub struct Drive {
     wz: SCurve,
     /// Targets refused so far.
     pub refused: u64,
-    recovery_until_s: Option<f64>,
+    /// The recovery motion under way, and until when.
+    recovery: Option<(f64, recovery::Motion)>,
     recovery_pending: bool,
+    /// Since when the footprint stop (or the base) has held back every
+    /// request.
+    held_since_s: Option<f64>,
+    /// Where PICO was lately (map frame), newest last: the way it came.
+    trail: std::collections::VecDeque<Vec2>,
+    /// The pose and the command of the tick before.
+    last: Option<(Pose2, (f64, f64, f64))>,
+    /// The recovery motion the base last refused (not chosen again).
+    refused_motion: Option<recovery::Motion>,
     /// Points near the footprint the laser no longer sees.
     memory: memory::NearMemory,
 }
@@ -174,21 +252,158 @@ impl Drive {
             wz: SCurve::new(w, cfg.max_alpha_radps2, cfg.max_jerk_radps3),
             cfg,
             refused: 0,
-            recovery_until_s: None,
+            recovery: None,
             recovery_pending: false,
+            held_since_s: None,
+            trail: std::collections::VecDeque::new(),
+            last: None,
+            refused_motion: None,
             memory: memory::NearMemory::default(),
         }
     }
 
-    /// The supervisor escalated a standstill: turn in place where clear.
+    /// The supervisor escalated a standstill: a recovery motion, as soon as
+    /// one is safe.
     pub fn request_recovery(&mut self) {
         self.recovery_pending = true;
+    }
+
+    /// Starts, keeps or ends the recovery motion at `t_s`; the request it
+    /// makes, if one is under way.
+    fn recover(
+        &mut self,
+        beams: &[Beam],
+        t_s: f64,
+        notes: &mut StepNotes,
+    ) -> Option<(f64, f64, f64)> {
+        let lim = recovery::RecoveryLimits {
+            turn_radps: self.cfg.recovery_turn_radps,
+            slide_mps: self.cfg.recovery_mps,
+            clearance_m: self.cfg.recovery_clearance_m,
+            view_rad: self.cfg.view_rad,
+        };
+        let came_from = self.came_from();
+        let margin = self.cfg.stop_margin_m;
+        let refused = self.refused_motion;
+        let turn_ok =
+            |w: f64| refused != Some(recovery::Motion::Turn(w)) && !turn_blocked(margin, beams, w);
+        let slide_ok = |vx: f64, vy: f64| {
+            refused != Some(recovery::Motion::Slide(vx, vy)) && !blocks(margin, beams, vx, vy)
+        };
+        if let Some((until, m)) = self.recovery {
+            if t_s >= until {
+                self.recovery = None;
+            } else if !recovery::still_ok(m, turn_ok, slide_ok) {
+                self.recovery =
+                    recovery::choose(&lim, beams, came_from, turn_ok, slide_ok).map(|m| (until, m));
+                notes.no_way = self.recovery.is_none();
+            }
+        }
+        if self.recovery_pending {
+            match recovery::choose(&lim, beams, came_from, turn_ok, slide_ok) {
+                Some(m) => {
+                    self.recovery = Some((t_s + self.cfg.recovery_s, m));
+                    self.recovery_pending = false;
+                    tracing::info!(?m, "recovery motion");
+                }
+                None => notes.no_way = true,
+            }
+        }
+        let (_, m) = self.recovery?;
+        notes.recovering = true;
+        Some(match m {
+            recovery::Motion::Turn(w) => (0.0, 0.0, w),
+            recovery::Motion::Slide(vx, vy) => (vx, vy, 0.0),
+        })
+    }
+
+    /// The robot-frame direction back to where PICO was [`TRAIL_BACK_M`]
+    /// ago, if it has come that far.
+    fn came_from(&self) -> Option<(f64, f64)> {
+        let (pose, _) = self.last?;
+        let back = self
+            .trail
+            .iter()
+            .rev()
+            .find(|p| p.metric_distance(&pose.p) >= TRAIL_BACK_M)?;
+        let l = pose.to_local(*back);
+        let n = l.norm();
+        (n > 1e-6).then(|| (l.x / n, l.y / n))
+    }
+
+    /// Remembers where PICO is; whether the base refused the last command
+    /// (it asked for motion and PICO did not move at all: a contact the
+    /// laser does not see, behind it).
+    fn observe_pose(&mut self, pose: Option<&Pose>) -> bool {
+        let Some(p) = pose else {
+            self.last = None;
+            return false;
+        };
+        let now = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
+        let refused = self.last.is_some_and(|(before, (vx, vy, w))| {
+            let asked = vx.hypot(vy) > 0.02 || w.abs() > 0.05;
+            asked
+                && before.p.metric_distance(&now.p) < 1e-3
+                && wrap_angle(now.yaw - before.yaw).abs() < 2e-3
+        });
+        if self
+            .trail
+            .back()
+            .is_none_or(|q| q.metric_distance(&now.p) > TRAIL_SPACING_M)
+        {
+            self.trail.push_back(now.p);
+            if self.trail.len() > TRAIL_LEN {
+                self.trail.pop_front();
+            }
+        }
+        let cmd = self.last.map_or((0.0, 0.0, 0.0), |(_, c)| c);
+        self.last = Some((now, cmd));
+        refused
+    }
+
+    /// Watches for the footprint stop, or the base, holding back every
+    /// request (`asked`) while nothing comes out (`sent`): past
+    /// `held-recovery-s`, a recovery.
+    fn watch_held(
+        &mut self,
+        asked: (f64, f64, f64),
+        sent: (f64, f64, f64),
+        (stopped, refused): (bool, bool),
+        t_s: f64,
+    ) {
+        // Held: the translation asked for is cut to nothing (a heading
+        // correction may still come out), or a turn asked for alone is, or
+        // the base did not move for what was sent.
+        let (asked_v, sent_v) = (asked.0.hypot(asked.1), sent.0.hypot(sent.1));
+        let translation_held = asked_v > 0.02 && sent_v < 1e-3;
+        let turn_held = asked_v <= 0.02 && asked.2.abs() > 0.05 && sent.2.abs() < 1e-3;
+        let wanted = asked_v > 0.02 || asked.2.abs() > 0.05;
+        let held = (stopped && (translation_held || turn_held)) || (wanted && refused);
+        if !held || self.recovery.is_some() {
+            self.held_since_s = None;
+            return;
+        }
+        let since = *self.held_since_s.get_or_insert(t_s);
+        if t_s - since >= self.cfg.held_recovery_s {
+            tracing::info!(
+                "held back for {:.1} s ({}): recovery motion",
+                t_s - since,
+                if refused {
+                    "the base does not move"
+                } else {
+                    "the footprint stop"
+                }
+            );
+            self.held_since_s = None;
+            self.recovery_pending = true;
+        }
     }
 
     fn desired(
         &self,
         target: &DriveTarget,
         pose: Option<&Pose>,
+        beams: &[Beam],
         notes: &mut StepNotes,
     ) -> (f64, f64, f64) {
         let cfg = &self.cfg;
@@ -230,6 +445,28 @@ impl Drive {
                     (cfg.heading_gain * bearing).clamp(-cfg.max_turn_radps, cfg.max_turn_radps),
                 )
             }
+            Ok(DriveMode::Follow) => {
+                let Some(pose) = pose else {
+                    return (0.0, 0.0, 0.0);
+                };
+                let points: Vec<Vec2> = target
+                    .path()
+                    .iter()
+                    .map(|p| Vec2::new(f64::from(p[0]), f64::from(p[1])))
+                    .chain([Vec2::new(target.x_m, target.y_m)])
+                    .collect();
+                let r = follow::follow(
+                    &cfg.follow_limits(),
+                    &Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad),
+                    &points,
+                    (target.face_at_end != 0).then_some(target.yaw_rad),
+                    beams,
+                    cap,
+                    (&self.vx, &self.wz),
+                );
+                notes.arrived = r.arrived;
+                (r.vx, r.vy, r.wz)
+            }
             Ok(DriveMode::Face) => {
                 let Some(pose) = pose else {
                     return (0.0, 0.0, 0.0);
@@ -256,6 +493,14 @@ impl Drive {
     ) -> (BaseCommand, StepNotes) {
         let cfg = self.cfg.clone();
         let mut notes = StepNotes::default();
+        let refused = self.observe_pose(pose);
+        if refused && let Some((_, m)) = self.recovery.take() {
+            // The base did not move for the recovery motion: something the
+            // laser does not see is in its way; another one.
+            tracing::info!(?m, "the base refused the recovery motion; choosing another");
+            self.refused_motion = Some(m);
+            self.recovery_pending = true;
+        }
         // The stops below judge what the laser sees and what it saw near
         // the footprint that is now behind it.
         let hidden =
@@ -268,6 +513,8 @@ impl Drive {
         };
         let beams = &*beams;
         let sane = [target.x_m, target.y_m].iter().all(|v| v.abs() < 1e4)
+            && (target.path_count as usize) <= pico_ipc_types::FOLLOW_POINTS
+            && target.path().iter().flatten().all(|v| v.abs() < 1e4)
             && [
                 target.vx_mps,
                 target.vy_mps,
@@ -284,25 +531,14 @@ impl Drive {
             notes.refused = true;
             DriveTarget::with_mode(DriveMode::Halt)
         };
-        let halt = target.mode() == Ok(DriveMode::Halt);
-        let (mut dx, mut dy, mut dw) = self.desired(&target, pose, &mut notes);
-        if self.recovery_pending {
-            let clear = beams
-                .iter()
-                .all(|b| field::footprint_distance(b.x_m, b.y_m) > cfg.recovery_clearance_m);
-            if clear {
-                self.recovery_until_s = Some(t_s + cfg.recovery_s);
-                self.recovery_pending = false;
-            }
+        let (mut dx, mut dy, mut dw) = self.desired(&target, pose, beams, &mut notes);
+        if let Some(r) = self.recover(beams, t_s, &mut notes) {
+            (dx, dy, dw) = r;
         }
-        if let Some(until) = self.recovery_until_s {
-            if t_s < until {
-                notes.recovering = true;
-                (dx, dy, dw) = (0.0, 0.0, cfg.recovery_turn_radps);
-            } else {
-                self.recovery_until_s = None;
-            }
-        }
+        // A recovery motion moves PICO even where the mission halts it: the
+        // 30-second rule holds whatever the mission asks.
+        let halt = target.mode() == Ok(DriveMode::Halt) && !notes.recovering;
+        let asked = (dx, dy, dw);
         let speed = dx.hypot(dy);
         if target.avoid != 0 && speed > 1e-3 {
             // The field steers PICO sideways, away from what is near; it does
@@ -393,6 +629,12 @@ impl Drive {
         } else {
             vw
         };
+        if !halt {
+            self.watch_held(asked, (vx, vy, vw), (notes.stopped, refused), t_s);
+        }
+        if let Some((p, _)) = self.last {
+            self.last = Some((p, (vx, vy, vw)));
+        }
         let cmd = BaseCommand {
             vx_mps: vx,
             vy_mps: vy,
@@ -408,56 +650,75 @@ impl Drive {
     /// bring the footprint closer than the stop margin to anything seen, and
     /// closer than it is now.
     fn turn_blocked(&self, beams: &[Beam], wz: f64) -> bool {
-        let angle = (wz.abs() * 0.3).max(0.05).copysign(wz) as f32;
-        // Only points within the margin can matter (a turn keeps a point's
-        // distance from the centre): minima over them decide as over all.
-        let near = field::within(beams, self.cfg.stop_margin_m);
-        let now = near
-            .clone()
-            .map(|b| field::footprint_distance(b.x_m, b.y_m))
-            .fold(f32::INFINITY, f32::min);
-        let turned = (1..=4)
-            .flat_map(|k| {
-                let (s, c) = (angle * k as f32 / 4.0).sin_cos();
-                // A point seen from a footprint turned by `a` is the point turned by `-a`.
-                near.clone().map(move |b| {
-                    field::footprint_distance(c * b.x_m + s * b.y_m, -s * b.x_m + c * b.y_m)
-                })
-            })
-            .fold(f32::INFINITY, f32::min);
-        turned < self.cfg.stop_margin_m && turned < now - 1e-3
+        turn_blocked(self.cfg.stop_margin_m, beams, wz)
     }
 
     /// Whether moving at (vx, vy) would bring the footprint closer than the
     /// stop margin to anything seen.
     fn blocks(&self, beams: &[Beam], vx: f64, vy: f64) -> bool {
-        let v = vx.hypot(vy);
-        if v <= 1e-6 {
-            return false;
-        }
-        let (ux, uy) = ((vx / v) as f32, (vy / v) as f32);
-        let horizon = 0.02 + v as f32 * 0.3;
-        // Only points within the margin plus the sweep can matter (the
-        // footprint distance changes by at most the distance moved).
-        let margin = self.cfg.stop_margin_m;
-        let now = field::within(beams, margin)
-            .map(|b| field::footprint_distance(b.x_m, b.y_m))
-            .fold(f32::INFINITY, f32::min);
-        let swept = field::within(beams, margin + horizon)
-            .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
-            .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
-            .fold(f32::INFINITY, f32::min);
-        // Closer than `HOLD_OFF_M` to something, the slide the sweep above
-        // allows may not head towards it: past a round thing or a corner it
-        // would creep in a millimetre a tick, into a person.
-        let towards = now < HOLD_OFF_M
-            && field::within(beams, HOLD_OFF_M).any(|b| {
-                let (nx, ny) = field::away_from_footprint(b.x_m, b.y_m);
-                nx * ux + ny * uy > SLIDE_TOWARDS
-            });
-        towards || (swept < self.cfg.stop_margin_m && swept < now - 1e-3)
+        blocks(self.cfg.stop_margin_m, beams, vx, vy)
     }
 }
+
+/// Whether turning at `wz` for the next 0.3 s (at least 0.05 rad) would
+/// bring the footprint closer than `margin` to anything seen, and closer
+/// than it is now.
+fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
+    let angle = (wz.abs() * 0.3).max(0.05).copysign(wz) as f32;
+    // Only points within the margin can matter (a turn keeps a point's
+    // distance from the centre): minima over them decide as over all.
+    let near = field::within(beams, margin);
+    let now = near
+        .clone()
+        .map(|b| field::footprint_distance(b.x_m, b.y_m))
+        .fold(f32::INFINITY, f32::min);
+    let turned = (1..=4)
+        .flat_map(|k| {
+            let (s, c) = (angle * k as f32 / 4.0).sin_cos();
+            // A point seen from a footprint turned by `a` is the point turned by `-a`.
+            near.clone().map(move |b| {
+                field::footprint_distance(c * b.x_m + s * b.y_m, -s * b.x_m + c * b.y_m)
+            })
+        })
+        .fold(f32::INFINITY, f32::min);
+    turned < margin && turned < now - 1e-3
+}
+
+/// Whether moving at (vx, vy) would bring the footprint closer than
+/// `margin` to anything seen.
+fn blocks(margin: f32, beams: &[Beam], vx: f64, vy: f64) -> bool {
+    let v = vx.hypot(vy);
+    if v <= 1e-6 {
+        return false;
+    }
+    let (ux, uy) = ((vx / v) as f32, (vy / v) as f32);
+    let horizon = 0.02 + v as f32 * 0.3;
+    // Only points within the margin plus the sweep can matter (the
+    // footprint distance changes by at most the distance moved).
+    let now = field::within(beams, margin)
+        .map(|b| field::footprint_distance(b.x_m, b.y_m))
+        .fold(f32::INFINITY, f32::min);
+    let swept = field::within(beams, margin + horizon)
+        .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
+        .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
+        .fold(f32::INFINITY, f32::min);
+    // Closer than `HOLD_OFF_M` to something, the slide the sweep above
+    // allows may not head towards it: past a round thing or a corner it
+    // would creep in a millimetre a tick, into a person.
+    let towards = now < HOLD_OFF_M
+        && field::within(beams, HOLD_OFF_M).any(|b| {
+            let (nx, ny) = field::away_from_footprint(b.x_m, b.y_m);
+            nx * ux + ny * uy > SLIDE_TOWARDS
+        });
+    towards || (swept < margin && swept < now - 1e-3)
+}
+
+/// How far back along its own trail PICO looks for the way it came, m.
+const TRAIL_BACK_M: f64 = 0.15;
+/// The trail keeps positions this far apart, m.
+const TRAIL_SPACING_M: f64 = 0.03;
+/// How many positions the trail keeps.
+const TRAIL_LEN: usize = 32;
 
 /// How close the slide along something may bring the footprint to it, m.
 const HOLD_OFF_M: f32 = 0.005;

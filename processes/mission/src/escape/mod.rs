@@ -352,6 +352,8 @@ impl EscapeMission {
                     );
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {
+                    // One motion to the point in front of the doorway,
+                    // turning to face it on the way.
                     DriveTarget::go_to(a.0, a.1, 0.5)
                 }
             }

@@ -2,7 +2,7 @@
 //! it ([`super::detour`]), telling a closed door, and reporting the way
 //! blocked when there is no passage.
 
-use super::{HospitalMission, State, detour, go_to};
+use super::{HospitalMission, State, detour};
 use crate::scan::obstructed;
 use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, MAX_BLOCKED, Pose};
 use pico_world::{Pose2, Vec2};
@@ -94,10 +94,10 @@ impl HospitalMission {
                 } else {
                     format!("going round what blocks the way to point {id}, on its {side}")
                 };
-                self.detour = target.clone();
+                self.detour = target;
                 self.start_leg(now);
                 self.chart.go(self.resume, &why, now);
-                return go_to(target[0], self.cfg.cruise_mps, true);
+                return self.follow(&self.detour);
             }
             if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
                 // Blocked right where the route starts, or again: replanning
@@ -144,10 +144,16 @@ impl HospitalMission {
         id: usize,
         now: f64,
     ) -> Option<DriveTarget> {
-        while self
-            .detour
-            .first()
-            .is_some_and(|d| here.metric_distance(d) < self.cfg.waypoint_tolerance_m)
+        // A point of the way round is passed as a route point is (drive
+        // blends through it), the leg's point being the one after the last.
+        let leg = self.leg_goal().map(|(_, g)| g);
+        while let Some(&d) = self.detour.first()
+            && super::passed(
+                here,
+                d,
+                self.detour.get(1).copied().or(leg),
+                self.cfg.pass_radius_m,
+            )
         {
             self.detour.remove(0);
             self.start_leg(now);
@@ -169,7 +175,7 @@ impl HospitalMission {
                 now,
             )
         } else {
-            go_to(d, self.cfg.cruise_mps, true)
+            self.follow(&self.detour)
         })
     }
 

@@ -10,10 +10,8 @@ pub struct HospitalConfig {
     pub localise_wait_s: f64,
     /// Turn rate while localising, rad/s.
     pub localise_turn_radps: f32,
-    /// A path point closer than this is reached, m.
-    pub waypoint_tolerance_m: f64,
-    /// A next point farther off the heading than this is turned to first, rad.
-    pub rotate_first_rad: f64,
+    /// A route point this close is passed (drive blends through it), m.
+    pub pass_radius_m: f64,
     /// Cruising speed between points, m/s.
     pub cruise_mps: f32,
     /// PICO stops this far in front of a cabinet's front (its region is 0.4 m deep), m.
@@ -47,8 +45,7 @@ impl pico_harness::config::Bounded for HospitalConfig {
         vec![
             range("localise-wait-s", 0.0, 60.0),
             range("localise-turn-radps", 0.0, 1.2),
-            range("waypoint-tolerance-m", 0.01, 2.0),
-            range("rotate-first-rad", 0.0, 3.15),
+            range("pass-radius-m", 0.01, 2.0),
             range("cruise-mps", 0.01, 0.5),
             range("stand-off-m", 0.0, 2.0),
             range("pre-stand-m", 0.0, 5.0),
@@ -70,9 +67,8 @@ impl Default for HospitalConfig {
         Self {
             localise_wait_s: 1.0,
             localise_turn_radps: 0.5,
-            waypoint_tolerance_m: 0.12,
-            rotate_first_rad: 0.5,
-            cruise_mps: 0.45,
+            pass_radius_m: 0.35,
+            cruise_mps: 0.5,
             stand_off_m: 0.27,
             pre_stand_m: 0.6,
             approach_mps: 0.15,

@@ -1,8 +1,11 @@
 //! The hospital state chart, the seed's: **Localise** at the start (turning
 //! in place if the localiser needs more to see), then for every cabinet in
-//! order **Plan** a route on the point map, **Rotate** towards the next point
-//! and **Drive** to it with the potential field on; at the cabinet
-//! **Approach** the point on its axis in front of it, **FaceCabinet**,
+//! order **Plan** a route on the point map and **Drive** it with the
+//! potential field on, as one motion: drive is given the route's next points
+//! and blends through them, translating and turning at once, and a point
+//! counts as passed once PICO is within `pass-radius-m` of it or on the way
+//! beyond it; at the cabinet **Approach** the point on its axis in front of
+//! it, arriving facing the cabinet, **FaceCabinet** (what turning is left),
 //! **Dock** straight into the front region, **Announce** ("I arrived at
 //! cabinet N", with a snapshot) and **BackOff**. A way found blocked (a
 //! closed door, an obstacle on a path) is **Wait**ed on briefly (a person
@@ -15,8 +18,8 @@
 use crate::chart::Chart;
 use crate::scan::most_open_bearing;
 use pico_ipc_types::{
-    ConditionedScan, DriveMode, DriveTarget, LocaliserStatus, MAX_BLOCKED, MissionEvent,
-    MissionGoal, MissionState, Pose, Route, RouteStatus,
+    ConditionedScan, DriveMode, DriveTarget, FOLLOW_POINTS, LocaliserStatus, MAX_BLOCKED,
+    MissionEvent, MissionGoal, MissionState, Pose, Route, RouteStatus,
 };
 use pico_world::{Map, PointMap, Segment, Vec2, wrap_angle};
 
@@ -33,9 +36,7 @@ pub enum State {
     Localise,
     /// Asking the planner for a route to the next cabinet.
     Plan,
-    /// Turning towards the next point.
-    Rotate,
-    /// Driving to the next point.
+    /// Driving the route through its next points.
     Drive,
     /// The way ahead is blocked; waiting briefly before reporting it.
     Wait,
@@ -317,19 +318,6 @@ impl HospitalMission {
                 }
             }
             State::Plan => self.on_plan(route, pose, now),
-            State::Rotate => {
-                let Some((_, wp)) = self.waypoint() else {
-                    self.plan("the route ended", now);
-                    return self.output(DriveTarget::with_mode(DriveMode::Idle), None);
-                };
-                let d = wp - here;
-                let bearing = d.y.atan2(d.x);
-                if wrap_angle(bearing - pose.yaw_rad).abs() < 0.1 {
-                    self.start_leg(now);
-                    self.chart.go(State::Drive, "facing the next point", now);
-                }
-                DriveTarget::face(bearing)
-            }
             State::Drive => self.on_drive(pose, scan, here, now),
             State::Wait => self.on_wait(pose, scan, here, now),
             State::Approach => {
@@ -352,7 +340,7 @@ impl HospitalMission {
                 } else if self.blocked_ahead(pose, scan, stand.pre).is_some() {
                     self.wait(State::Approach, "the way to the cabinet is blocked", now)
                 } else {
-                    go_to(stand.pre, self.cfg.cruise_mps, true)
+                    self.follow(&[])
                 }
             }
             State::FaceCabinet => {
@@ -467,8 +455,8 @@ impl HospitalMission {
                 self.next = 0;
                 // Already at the first point (or backed off from the cabinet
                 // it serves): on to the second.
-                if let Some(&(id, p)) = self.route.first()
-                    && (here.metric_distance(&p) < 2.0 * self.cfg.waypoint_tolerance_m
+                if let Some(&(id, _)) = self.route.first()
+                    && (self.passed(here, 0)
                         || (self.at_point == Some(id) && self.cabinet_points.contains(&id)))
                     && self.route.len() > 1
                 {
@@ -482,7 +470,7 @@ impl HospitalMission {
                     ids.join("-"),
                     r.length_m
                 );
-                self.next_leg(pose, &why, now);
+                self.next_leg(&why, now);
                 DriveTarget::with_mode(DriveMode::Idle)
             }
             _ => {
@@ -511,20 +499,48 @@ impl HospitalMission {
     }
 
     /// Starts the leg to the current waypoint: the cabinet's approach for the
-    /// last one, else rotate (if far off the heading) and drive.
-    fn next_leg(&mut self, pose: &Pose, why: &str, now: f64) {
+    /// last one, else drive on (turning on the way is drive's).
+    fn next_leg(&mut self, why: &str, now: f64) {
         self.start_leg(now);
         if self.next + 1 >= self.route.len() {
             self.chart.go(State::Approach, why, now);
-            return;
-        }
-        let (_, wp) = self.route[self.next];
-        let bearing = (wp.y - pose.y_m).atan2(wp.x - pose.x_m);
-        if wrap_angle(bearing - pose.yaw_rad).abs() > self.cfg.rotate_first_rad {
-            self.chart.go(State::Rotate, why, now);
         } else {
             self.chart.go(State::Drive, why, now);
         }
+    }
+
+    /// Whether PICO at `here` has passed the route's point `at`: within
+    /// `pass-radius-m` of it, or beyond it on the way to the point after it
+    /// and within that distance of that way.
+    fn passed(&self, here: Vec2, at: usize) -> bool {
+        self.route.get(at).is_some_and(|&(_, p)| {
+            passed(here, p, self.route.get(at + 1).map(|&(_, q)| q), self.cfg.pass_radius_m)
+        })
+    }
+
+    /// The drive target along the route from the current waypoint: through
+    /// `first` (a way round something), then the route's points up to the
+    /// cabinet's, and to the point in front of the cabinet, arriving facing
+    /// it. Drive is given at most [`FOLLOW_POINTS`] points and the end.
+    fn follow(&self, first: &[Vec2]) -> DriveTarget {
+        let stand = self.stands[self.visiting];
+        let last = self.route.len().saturating_sub(1);
+        let path: Vec<(f64, f64)> = first
+            .iter()
+            .copied()
+            .chain(self.route.iter().take(last).skip(self.next).map(|&(_, p)| p))
+            .map(|p| (p.x, p.y))
+            .collect();
+        let target = if path.len() > FOLLOW_POINTS {
+            // The end beyond the window is not reached before the window
+            // moves on: it is only where drive would stop.
+            let end = path[FOLLOW_POINTS];
+            DriveTarget::follow(&path[..FOLLOW_POINTS], end, self.cfg.cruise_mps)
+        } else {
+            DriveTarget::follow(&path, (stand.pre.x, stand.pre.y), self.cfg.cruise_mps)
+                .facing_at_end(stand.facing)
+        };
+        DriveTarget { avoid: 1, ..target }
     }
 
     fn on_drive(
@@ -542,15 +558,16 @@ impl HospitalMission {
             return t;
         }
         let dist = here.metric_distance(&wp);
-        if dist < self.cfg.waypoint_tolerance_m {
+        if self.passed(here, self.next) {
             // A leg driven to its end may be gone round again another time.
             if let Some(from) = self.at_point {
                 self.detoured.retain(|p| *p != [from as u32, id as u32]);
             }
             self.at_point = Some(id);
             self.next += 1;
-            self.next_leg(pose, &format!("reached point {id}"), now);
-            return go_to(wp, self.cfg.cruise_mps, true);
+            tracing::debug!("passed point {id}");
+            self.next_leg(&format!("passed point {id}"), now);
+            return self.follow(&[]);
         }
         if let Some((along, across)) = self.blocked_ahead(pose, scan, wp) {
             let why = format!(
@@ -565,7 +582,7 @@ impl HospitalMission {
                 now,
             );
         }
-        go_to(wp, self.cfg.cruise_mps, true)
+        self.follow(&[])
     }
 
     /// The supervisor's no-stall watch says PICO has stood still for
@@ -599,6 +616,26 @@ impl HospitalMission {
                 .total_cmp(&self.points[b].metric_distance(&p))
         })
     }
+}
+
+/// Whether PICO at `here` has passed the point `p` on a way that goes on to
+/// `q`: within `radius` of it, or beyond it on the way to `q` and within
+/// `radius` of that way.
+fn passed(here: Vec2, p: Vec2, q: Option<Vec2>, radius: f64) -> bool {
+    if here.metric_distance(&p) < radius {
+        return true;
+    }
+    let Some(q) = q else {
+        return false;
+    };
+    let way = q - p;
+    let len = way.norm();
+    if len < 1e-6 {
+        return false;
+    }
+    let along = (here - p).dot(&way) / len;
+    let across = (here - p).perp(&way).abs() / len;
+    along > 0.0 && along < len && across < radius
 }
 
 /// The point-map paths (backups too) that cross `door`.

@@ -364,8 +364,11 @@ fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_i
     let mut way = vec![Vec2::new(p.x_m, p.y_m)];
     way.extend(&m.detour);
     way.push(Vec2::new(2.0, 1.6));
-    assert_eq!(out.target.mode(), Ok(DriveMode::GoTo));
-    assert!((Vec2::new(out.target.x_m, out.target.y_m) - way[1]).norm() < 1e-6);
+    // Drive is given the way round first, then the route on from 17.
+    assert_eq!(out.target.mode(), Ok(DriveMode::Follow));
+    let first = out.target.path()[0];
+    let first = Vec2::new(f64::from(first[0]), f64::from(first[1]));
+    assert!((first - way[1]).norm() < 1e-5, "{first:?} {way:?}");
     for w in way.windows(2).skip(1) {
         for k in 0..=20 {
             let q = w[0] + (w[1] - w[0]) * (f64::from(k) / 20.0);

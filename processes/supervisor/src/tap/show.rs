@@ -82,7 +82,8 @@ impl Show for MissionGoal {
 impl Show for DriveTarget {
     fn show(&self) -> Value {
         json!({"header": header(&self.header), "mode": self.mode().map(|m| m.name()).unwrap_or("?"), "x_m": self.x_m, "y_m": self.y_m,
-               "yaw_rad": self.yaw_rad, "v": [self.vx_mps, self.vy_mps, self.wz_radps], "avoid": self.avoid == 1})
+               "yaw_rad": self.yaw_rad, "v": [self.vx_mps, self.vy_mps, self.wz_radps], "avoid": self.avoid == 1,
+               "path": self.path(), "face_at_end": self.face_at_end == 1})
     }
 }
 impl Show for BaseCommand {
