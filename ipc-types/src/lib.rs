@@ -29,14 +29,14 @@ pub mod topics;
 mod world;
 
 pub use control::{
-    BaseCommand, DriveMode, DriveTarget, FOLLOW_POINTS, MissionEvent, MissionState, arrival_sentence,
-    parse_arrival,
+    BaseCommand, DriveMode, DriveTarget, FOLLOW_POINTS, MissionEvent, MissionState,
+    arrival_sentence, parse_arrival,
 };
 pub use features::{
     Corner, CornerKind, Features, Gap, MAX_CORNERS, MAX_GAPS, MAX_SEGMENTS, Segment,
 };
 pub use header::Header;
-pub use perception::{Beam, ConditionedOdometry, ConditionedScan};
+pub use perception::{Beam, ConditionedOdometry, ConditionedScan, MAX_TRACKS, Track, Tracks};
 pub use sensors::{Odometry, RawScan, SCAN_BEAMS};
 pub use supervision::{CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest};
 pub use system::{

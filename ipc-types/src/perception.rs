@@ -155,3 +155,102 @@ mod tests {
         assert_eq!(scan.validate(), Err(Invalid::NonFinite("beam")));
     }
 }
+
+/// How many moving-object tracks a [`Tracks`] sample carries.
+pub const MAX_TRACKS: usize = 16;
+
+/// One tracked object the laser sees (a person, a box that moves): where it
+/// is and how it moves, in the robot frame of the scan it was last seen in.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[repr(C)]
+#[type_name("pico.v1.Track")]
+pub struct Track {
+    /// Centre x in the robot frame, m.
+    pub x_m: f32,
+    /// Centre y in the robot frame, m.
+    pub y_m: f32,
+    /// Velocity over the ground along the robot's x axis, m/s.
+    pub vx_mps: f32,
+    /// Velocity over the ground along the robot's y axis, m/s.
+    pub vy_mps: f32,
+    /// Radius of the circle that holds what is seen of it, m.
+    pub radius_m: f32,
+    /// How many scans it has been seen in.
+    pub age: u32,
+    /// 1 when it has been seen moving (it went some way: a person, also
+    /// while standing now), else 0; the velocity says whether it goes on.
+    pub moving: u32,
+    /// Its id, the same from scan to scan.
+    pub id: u32,
+}
+
+/// The objects the laser sees that are small enough to be people and
+/// boxes, tracked from scan to scan (`perception/tracks`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(ZeroCopySend, FromBytes, IntoBytes, Immutable, KnownLayout)]
+#[repr(C)]
+#[type_name("pico.v1.Tracks")]
+pub struct Tracks {
+    /// Common header (the scan's tick).
+    pub header: Header,
+    /// Number of valid entries in `tracks`.
+    pub count: u32,
+    /// Explicit padding (zero).
+    pub _pad: u32,
+    /// The tracks, `count` of them, moving ones first.
+    pub tracks: [Track; MAX_TRACKS],
+}
+
+const _: () = assert!(core::mem::size_of::<Tracks>() == 32 + 8 + 32 * MAX_TRACKS);
+
+impl Tracks {
+    /// No tracks.
+    pub const fn new(header: Header) -> Self {
+        Self {
+            header,
+            count: 0,
+            _pad: 0,
+            tracks: [Track {
+                x_m: 0.0,
+                y_m: 0.0,
+                vx_mps: 0.0,
+                vy_mps: 0.0,
+                radius_m: 0.0,
+                age: 0,
+                moving: 0,
+                id: 0,
+            }; MAX_TRACKS],
+        }
+    }
+
+    /// The valid tracks.
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks[..clamp(self.count, MAX_TRACKS)]
+    }
+
+    /// The ones seen moving.
+    pub fn moving(&self) -> impl Iterator<Item = &Track> {
+        self.tracks().iter().filter(|t| t.moving != 0)
+    }
+}
+
+impl Validate for Tracks {
+    fn validate(&self) -> Result<(), Invalid> {
+        count_fits("count", self.count, MAX_TRACKS)?;
+        for t in self.tracks() {
+            finite(
+                "track",
+                &[
+                    t.x_m as f64,
+                    t.y_m as f64,
+                    t.vx_mps as f64,
+                    t.vy_mps as f64,
+                    t.radius_m as f64,
+                ],
+            )?;
+        }
+        Ok(())
+    }
+    impl_header!();
+}

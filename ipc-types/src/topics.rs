@@ -97,6 +97,8 @@ pub const REFEREE: Topic<RefereeEvent> = Topic::new("sim/referee").buffer(32);
 pub const PERCEPTION_SCAN: Topic<ConditionedScan> = Topic::new("perception/scan");
 /// Conditioned odometry.
 pub const PERCEPTION_ODOMETRY: Topic<ConditionedOdometry> = Topic::new("perception/odometry");
+/// Tracked objects small enough to be people and boxes, per scan.
+pub const TRACKS: Topic<Tracks> = Topic::new("perception/tracks");
 /// Walls, corners and gaps.
 pub const FEATURES: Topic<Features> = Topic::new("detection/features");
 /// The localiser's pose.

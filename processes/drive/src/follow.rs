@@ -18,14 +18,19 @@
 //!   speed (lower the sharper the corner), the speed from which it can stop
 //!   short of what it sees in the way, a share of the top speed that grows
 //!   with the room beside the footprint, and a slow speed when the motion
-//!   points outside the laser's view.
+//!   points outside the laser's view;
+//! - and, of those speeds, the fastest whose straight motion over the next
+//!   [`HORIZON_S`] keeps clear of where every **moving** thing the tracker
+//!   follows will be (a velocity obstacle along the route's direction):
+//!   behind a person going the same way PICO goes at their pace, before one
+//!   coming towards it or crossing it stops and lets them pass.
 //!
 //! What it returns is a request: drive's S-curves, potential field and
 //! footprint stop apply to it as to every other.
 
 use crate::field::{self, HALF_DEPTH_M, HALF_WIDTH_M};
 use crate::scurve::SCurve;
-use pico_ipc_types::Beam;
+use pico_ipc_types::{Beam, Track};
 use pico_world::{Pose2, Vec2, wrap_angle};
 
 /// What route following needs of drive's parameters.
@@ -119,7 +124,7 @@ pub fn follow(
     pose: &Pose2,
     points: &[Vec2],
     end_yaw: Option<f64>,
-    beams: &[Beam],
+    (beams, movers): (&[Beam], &[Track]),
     cap: f64,
     (vx, wz): (&SCurve, &SCurve),
 ) -> Request {
@@ -143,6 +148,7 @@ pub fn follow(
     let dist = carrot.norm().max(1e-9);
     let (ux, uy) = (carrot.x / dist, carrot.y / dist);
     let speed = speed(lim, &line, remaining, (ux, uy), beams, cap, vx);
+    let speed = clear_of_movers(speed, (ux, uy), movers);
     // Face where PICO goes; over the last stretch, the heading asked for
     // (unless the way there is outside the laser's view and more than a
     // short correction: then PICO turns to look where it goes).
@@ -243,6 +249,49 @@ fn speed(
     v
 }
 
+/// How far ahead a moving thing's motion is foreseen, s.
+pub const HORIZON_S: f64 = 2.0;
+/// How close PICO's centre may come to a moving thing's edge, m: half the
+/// footprint's diagonal and a margin.
+const MOVER_ROOM_M: f64 = 0.27 + 0.15;
+/// Moving things slower than this are standing (they are in the scan and
+/// the footprint stop sees them), m/s.
+const STANDING_MPS: f64 = 0.08;
+
+/// The fastest of `speed` and the shares below it at which PICO, going
+/// along (ux, uy), keeps clear of every moving thing over [`HORIZON_S`]:
+/// a motion that would bring PICO nearer than [`MOVER_ROOM_M`] to one (and
+/// nearer than it is now) is refused. Things standing or moving away do not
+/// hold PICO back.
+pub fn clear_of_movers(speed: f64, (ux, uy): (f64, f64), movers: &[Track]) -> f64 {
+    const SHARES: [f64; 8] = [1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1, 0.0];
+    let moving: Vec<&Track> = movers
+        .iter()
+        .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= STANDING_MPS)
+        .collect();
+    if moving.is_empty() {
+        return speed;
+    }
+    let clear = |v: f64| {
+        moving.iter().all(|t| {
+            let (px, py) = (f64::from(t.x_m), f64::from(t.y_m));
+            let (tx, ty) = (f64::from(t.vx_mps), f64::from(t.vy_mps));
+            let room = MOVER_ROOM_M + f64::from(t.radius_m);
+            let now = px.hypot(py);
+            (1..=10).all(|k| {
+                let s = HORIZON_S * f64::from(k) / 10.0;
+                let d = (px + tx * s - ux * v * s).hypot(py + ty * s - uy * v * s);
+                d >= room || d >= now - 0.02
+            })
+        })
+    };
+    SHARES
+        .iter()
+        .map(|f| speed * f)
+        .find(|&v| clear(v))
+        .unwrap_or(0.0)
+}
+
 /// The speed PICO creeps at towards something in its way, m/s.
 const CREEP_MPS: f64 = 0.06;
 
@@ -318,19 +367,19 @@ mod tests {
             &Pose2::new(0.9, 0.0, 0.0),
             &pts,
             None,
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
         assert!(r.vx > 0.45, "through the point at speed: {r:?}");
-        let r = follow(&lim(), &pose, &pts[1..], None, &[], 0.5, (&vx, &wz));
+        let r = follow(&lim(), &pose, &pts[1..], None, (&[], &[]), 0.5, (&vx, &wz));
         assert!(r.vx > 0.45, "{r:?}");
         let r = follow(
             &lim(),
             &Pose2::new(1.99, 0.0, 0.0),
             &pts,
             None,
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
@@ -342,7 +391,7 @@ mod tests {
         let (vx, wz) = axes();
         let at = Pose2::new(0.8, 0.0, 0.0);
         let right_angle = [Vec2::new(1.0, 0.0), Vec2::new(1.0, 2.0)];
-        let r = follow(&lim(), &at, &right_angle, None, &[], 0.5, (&vx, &wz));
+        let r = follow(&lim(), &at, &right_angle, None, (&[], &[]), 0.5, (&vx, &wz));
         assert!(r.vy > 0.05, "the carrot is past the corner: {r:?}");
         let hairpin = [Vec2::new(1.0, 0.0), Vec2::new(-1.0, 0.05)];
         let s = follow(
@@ -350,7 +399,7 @@ mod tests {
             &Pose2::new(0.9, 0.0, 0.0),
             &hairpin,
             None,
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
@@ -360,7 +409,7 @@ mod tests {
             &Pose2::new(0.9, 0.0, 0.0),
             &straight,
             None,
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
@@ -389,7 +438,7 @@ mod tests {
             &Pose2::new(0.6, 0.0, 0.0),
             &pts,
             None,
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
@@ -398,7 +447,7 @@ mod tests {
             &Pose2::new(0.6, 0.0, 0.0),
             &pts,
             None,
-            &wall,
+            (&wall, &[]),
             0.5,
             (&vx, &wz),
         );
@@ -415,20 +464,20 @@ mod tests {
         let at = Pose2::new(0.0, 0.0, 0.0);
         // A point to the left: PICO slides left at once and turns to it.
         let left = [Vec2::new(0.0, 2.0)];
-        let r = follow(&lim(), &at, &left, None, &[], 0.5, (&vx, &wz));
+        let r = follow(&lim(), &at, &left, None, (&[], &[]), 0.5, (&vx, &wz));
         assert!(r.vy > 0.3 && r.vx.abs() < 1e-6 && r.wz > 0.5, "{r:?}");
         // A point straight behind lies outside the laser's ±2 rad: PICO
         // turns towards it without translating blind, even when asked to
         // face the other way there.
         let behind = [Vec2::new(-2.0, 0.01)];
-        let r = follow(&lim(), &at, &behind, None, &[], 0.5, (&vx, &wz));
+        let r = follow(&lim(), &at, &behind, None, (&[], &[]), 0.5, (&vx, &wz));
         assert!(r.vx.hypot(r.vy) < 1e-9 && r.wz.abs() > 0.5, "{r:?}");
         let r = follow(
             &lim(),
             &at,
             &[Vec2::new(-0.5, 0.01)],
             Some(0.0),
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
@@ -439,11 +488,44 @@ mod tests {
             &at,
             &[Vec2::new(-0.2, 0.0)],
             Some(0.0),
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );
         assert!(r.vx < 0.0 && r.vx.abs() <= lim().blind_mps + 1e-9, "{r:?}");
+    }
+
+    fn person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
+        Track {
+            x_m: x,
+            y_m: y,
+            vx_mps: vx,
+            vy_mps: vy,
+            radius_m: 0.2,
+            age: 30,
+            moving: 1,
+            id: 1,
+        }
+    }
+
+    #[test]
+    fn behind_a_person_going_the_same_way_pico_goes_at_their_pace() {
+        // A person 1 m ahead walking on at 0.3 m/s: PICO may not go at 0.5
+        // m/s, but it may follow at their pace.
+        let ahead = [person(1.0, 0.0, 0.3, 0.0)];
+        let v = clear_of_movers(0.5, (1.0, 0.0), &ahead);
+        assert!(v < 0.45 && v >= 0.2, "{v}");
+        // The same person coming towards PICO: it stops and lets them pass.
+        let towards = [person(1.2, 0.0, -0.3, 0.0)];
+        assert_eq!(clear_of_movers(0.5, (1.0, 0.0), &towards), 0.0);
+        // Walking away sideways, or standing: no reason to slow.
+        let away = [person(1.0, 0.6, 0.0, 0.3)];
+        assert_eq!(clear_of_movers(0.5, (1.0, 0.0), &away), 0.5);
+        let standing = [person(1.0, 0.0, 0.0, 0.0)];
+        assert_eq!(clear_of_movers(0.5, (1.0, 0.0), &standing), 0.5);
+        // Crossing PICO's way ahead: it waits for them to cross.
+        let crossing = [person(1.0, -0.8, 0.0, 0.4)];
+        assert!(clear_of_movers(0.5, (1.0, 0.0), &crossing) < 0.2);
     }
 
     #[test]
@@ -454,7 +536,7 @@ mod tests {
             &Pose2::new(0.0, 0.0, 0.0),
             &[Vec2::new(0.3, 0.0)],
             Some(1.5),
-            &[],
+            (&[], &[]),
             0.5,
             (&vx, &wz),
         );

@@ -19,6 +19,7 @@ pub fn stage<W: Wiring>(
     let mut live = LiveGeneration::new();
     let poses = targets.latest_keeping(w, &topics::POSE, Wake::Quiet, move |p| live.follow(p))?;
     let scans = targets.latest(w, &topics::PERCEPTION_SCAN, Wake::Quiet)?;
+    let tracks = targets.latest(w, &topics::TRACKS, Wake::Quiet)?;
     let odometry = targets.in_order(w, &topics::ODOMETRY, Need::Nothing)?;
     let mut commands = w.publisher(&topics::BASE_COMMAND)?;
     let mut drive = Drive::new(cfg.clone());
@@ -42,6 +43,11 @@ pub fn stage<W: Wiring>(
                 }
             }
             let t_s = scan.header.stamp_s();
+            // The tracks of the same scan (perception sends both at once).
+            match tracks.get() {
+                Some(t) if t.header.tick == scan.header.tick => drive.see_tracks(t.tracks()),
+                _ => drive.see_tracks(&[]),
+            }
             let dt = step_s(last_t_s, t_s);
             last_t_s = Some(t_s);
             let (mut cmd, notes) = drive.step(&target, Some(&*pose), scan.beams(), t_s, dt);

@@ -26,7 +26,7 @@ pub mod memory;
 pub mod recovery;
 pub mod scurve;
 
-use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose};
+use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
 use pico_world::{Pose2, Vec2, wrap_angle};
 use scurve::SCurve;
 use serde::Deserialize;
@@ -237,6 +237,8 @@ pub struct Drive {
     last: Option<(Pose2, (f64, f64, f64))>,
     /// The recovery motion the base last refused (not chosen again).
     refused_motion: Option<recovery::Motion>,
+    /// The moving things the tracker follows, robot frame.
+    movers: Vec<Track>,
     /// Points near the footprint the laser no longer sees.
     memory: memory::NearMemory,
 }
@@ -258,8 +260,16 @@ impl Drive {
             trail: std::collections::VecDeque::new(),
             last: None,
             refused_motion: None,
+            movers: Vec::new(),
             memory: memory::NearMemory::default(),
         }
+    }
+
+    /// The tracks of this tick's scan: route following keeps clear of where
+    /// the moving ones go.
+    pub fn see_tracks(&mut self, tracks: &[Track]) {
+        self.movers.clear();
+        self.movers.extend(tracks.iter().filter(|t| t.moving != 0));
     }
 
     /// The supervisor escalated a standstill: a recovery motion, as soon as
@@ -460,7 +470,7 @@ impl Drive {
                     &Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad),
                     &points,
                     (target.face_at_end != 0).then_some(target.yaw_rad),
-                    beams,
+                    (beams, &self.movers),
                     cap,
                     (&self.vx, &self.wz),
                 );
@@ -626,6 +636,15 @@ impl Drive {
                 }
             }
             0.0
+        } else if vw != 0.0
+            && (vx != 0.0 || vy != 0.0)
+            && turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
+        {
+            // Each alone is safe, together they are not (a corner swung into
+            // a wall while sliding along it): the translation goes on.
+            notes.stopped = true;
+            self.wz.halt();
+            0.0
         } else {
             vw
         };
@@ -682,6 +701,32 @@ fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
         })
         .fold(f32::INFINITY, f32::min);
     turned < margin && turned < now - 1e-3
+}
+
+/// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
+/// would bring the footprint closer than `margin` to anything seen, and
+/// closer than it is now.
+fn turns_into(margin: f32, beams: &[Beam], (vx, vy, wz): (f64, f64, f64)) -> bool {
+    let reach = margin + (vx.hypot(vy) * 0.3) as f32;
+    let near: Vec<&Beam> = field::within(beams, reach).collect();
+    let now = near
+        .iter()
+        .map(|b| field::footprint_distance(b.x_m, b.y_m))
+        .fold(f32::INFINITY, f32::min);
+    let moved = (1..=4)
+        .flat_map(|k| {
+            let t = 0.3 * f64::from(k) / 4.0;
+            let (s, c) = ((wz * t) as f32).sin_cos();
+            let (dx, dy) = ((vx * t) as f32, (vy * t) as f32);
+            // A point seen from the footprint moved by (dx, dy) and turned
+            // by `a` is the point less the move, turned by `-a`.
+            near.iter().map(move |b| {
+                let (x, y) = (b.x_m - dx, b.y_m - dy);
+                field::footprint_distance(c * x + s * y, -s * x + c * y)
+            })
+        })
+        .fold(f32::INFINITY, f32::min);
+    moved < margin && moved < now - 1e-3
 }
 
 /// Whether moving at (vx, vy) would bring the footprint closer than

@@ -12,8 +12,10 @@ use pico_world::{Pose2, Vec2};
 const KEEP_S: f64 = 10.0;
 /// Remembered points are kept at least this far apart, m.
 const SPACING_M: f64 = 0.015;
-/// Points within this of the footprint are remembered, m.
-const REACH_M: f32 = 0.05;
+/// Points within this of the footprint are remembered, m: as far as a
+/// corner reaches beyond the footprint's sides when it turns (half the
+/// diagonal, 0.27 m, less half the depth, 0.175 m) and a margin.
+const REACH_M: f32 = 0.12;
 /// A remembered point is forgotten only once it is this far inside the
 /// laser's view and not seen (at the view's edge a beam may just miss it),
 /// rad.

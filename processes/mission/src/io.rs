@@ -124,6 +124,7 @@ pub fn hospital_stage<'s, W: Wiring>(
     let mut live = LiveGeneration::new();
     let mut poses = Stage::newest(w, &topics::POSE)?.keeping(move |p| live.follow(p));
     let scans = poses.latest(w, &topics::PERCEPTION_SCAN, Wake::Quiet)?;
+    let tracks = poses.latest(w, &topics::TRACKS, Wake::Quiet)?;
     // The planner is kept off the critical path of a tick: tick k uses the
     // route of tick k-1 (already there, as it answered pose k-1), while the
     // planner works on pose k beside the mission. Keeping the last routes
@@ -151,6 +152,13 @@ pub fn hospital_stage<'s, W: Wiring>(
                 if a.kind() == Ok(AlertKind::Standstill) {
                     mission.alerted(&p, &s, a.standstill_s, t_s);
                 }
+            }
+            match tracks.get() {
+                Some(t) if t.header.tick == s.header.tick => {
+                    tracing::debug!(tick, tracks = ?t.tracks(), "tracks");
+                    mission.see_tracks(t.tracks());
+                }
+                _ => mission.see_tracks(&[]),
             }
             let out = mission.step(&p, &s, route.as_ref(), t_s);
             let header = Header::at(tick, s.header.stamp_ns);

@@ -1,6 +1,6 @@
 //! Reading distances off the conditioned scan in given directions.
 
-use pico_ipc_types::ConditionedScan;
+use pico_ipc_types::{Beam, ConditionedScan};
 
 /// The shortest range seen within `half` rad of `angle` (robot frame), or
 /// `f32::INFINITY` when nothing returns there.
@@ -53,6 +53,17 @@ pub fn point_towards(scan: &ConditionedScan, angle: f32) -> Option<(f32, f32)> {
 /// `half_width_m` of the line.
 pub fn obstructed(
     scan: &ConditionedScan,
+    goal: (f32, f32),
+    from_m: f32,
+    look_m: f32,
+    half_width_m: f32,
+) -> Option<(f32, f32)> {
+    obstructed_among(scan.beams().iter(), goal, from_m, look_m, half_width_m)
+}
+
+/// [`obstructed`] among some of a scan's points.
+pub fn obstructed_among<'a>(
+    beams: impl Iterator<Item = &'a Beam>,
     (gx, gy): (f32, f32),
     from_m: f32,
     look_m: f32,
@@ -64,8 +75,7 @@ pub fn obstructed(
     }
     let (ux, uy) = (gx / dist, gy / dist);
     let reach = look_m.min(dist - 0.05);
-    scan.beams()
-        .iter()
+    beams
         .map(|b| (b.x_m * ux + b.y_m * uy, (b.y_m * ux - b.x_m * uy).abs()))
         .filter(|&(along, across)| along > from_m && along < reach && across < half_width_m)
         .min_by(|a, b| a.0.total_cmp(&b.0))

@@ -1,6 +1,7 @@
 //! `pico-perception` as a process: scan and odometry of tick k in, the
-//! conditioned pair of tick k out.
+//! conditioned pair of tick k and the tracks seen in it out.
 
+use crate::tracker::Tracker;
 use crate::{OdometryConditioner, PerceptionConfig, ScanConditioner};
 use pico_harness::stage::{Stage, Wake};
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
@@ -16,6 +17,8 @@ pub fn stage<W: Wiring>(
     let odometry = scans.latest(w, &topics::ODOMETRY, Wake::Quiet)?;
     let mut scan_out = w.publisher(&topics::PERCEPTION_SCAN)?;
     let mut odo_out = w.publisher(&topics::PERCEPTION_ODOMETRY)?;
+    let mut tracks_out = w.publisher(&topics::TRACKS)?;
+    let mut tracker = Tracker::default();
     let mut odo = OdometryConditioner::new();
     let cfg = cfg.clone();
     let mut conditioner = ScanConditioner::default();
@@ -29,7 +32,15 @@ pub fn stage<W: Wiring>(
             odo_out.publish(co)?;
             let mut conditioned = scan_out.loan()?;
             conditioner.condition(&scan, &cfg, &mut conditioned);
+            let odom = pico_world::Pose2::new(o.x_m, o.y_m, o.yaw_rad);
+            let tracks = tracker.update(
+                odom,
+                conditioned.beams(),
+                scan.header.stamp_s(),
+                scan.header,
+            );
             conditioned.send()?;
+            tracks_out.publish(tracks)?;
         }
         Ok(())
     })

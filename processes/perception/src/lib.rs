@@ -9,9 +9,13 @@
 //! - [`OdometryConditioner`]: unwraps the heading and gives the motion since
 //!   the previous tick in the previous robot frame.
 //!
-//! Both are pure; [`io`] runs them as the `pico-perception` process.
+//! - [`tracker`]: follows what the laser sees that is small enough to be a
+//!   person from scan to scan, with its velocity (`perception/tracks`).
+//!
+//! All are pure; [`io`] runs them as the `pico-perception` process.
 
 pub mod io;
+pub mod tracker;
 
 use pico_ipc_types::{Beam, ConditionedOdometry, ConditionedScan, Odometry, RawScan};
 use pico_world::Pose2;

@@ -3,8 +3,8 @@
 //! blocked when there is no passage.
 
 use super::{HospitalMission, State, detour};
-use crate::scan::obstructed;
-use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, MAX_BLOCKED, Pose};
+use crate::scan::obstructed_among;
+use pico_ipc_types::{Beam, ConditionedScan, DriveMode, DriveTarget, MAX_BLOCKED, Pose, Track};
 use pico_world::{Pose2, Vec2};
 
 /// How many times one leg is gone round before it is reported blocked (each
@@ -98,6 +98,11 @@ impl HospitalMission {
                 self.start_leg(now);
                 self.chart.go(self.resume, &why, now);
                 return self.follow(&self.detour);
+            }
+            if self.person_in_the_way(pose, scan, goal) {
+                // A person who has stopped (for PICO, perhaps): not a blocked
+                // way. PICO waits on; they walk on, or it gets itself out.
+                return DriveTarget::with_mode(DriveMode::Halt);
             }
             if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
                 // Blocked right where the route starts, or again: replanning
@@ -258,6 +263,10 @@ impl HospitalMission {
         }
     }
 
+    /// What blocks the straight way to `wp`, if anything (distance ahead,
+    /// distance off the line): people walking on are not in the way (drive
+    /// keeps clear of them and follows or lets them pass), people standing
+    /// and everything else are.
     pub(super) fn blocked_ahead(
         &self,
         pose: &Pose,
@@ -265,12 +274,53 @@ impl HospitalMission {
         wp: Vec2,
     ) -> Option<(f32, f32)> {
         let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(wp);
-        obstructed(
-            scan,
+        let walking: Vec<&Track> = self
+            .people
+            .iter()
+            .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= WALKING_MPS)
+            .collect();
+        obstructed_among(
+            scan.beams()
+                .iter()
+                .filter(|b| !walking.iter().any(|t| of_person(t, b))),
             (local.x as f32, local.y as f32),
             0.1,
             self.cfg.blocked_look_m,
             self.cfg.blocked_half_width_m,
         )
     }
+
+    /// Whether what blocks the way to `goal` is a person (one seen walking,
+    /// standing now): the way is not reported blocked for them.
+    pub(super) fn person_in_the_way(
+        &self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        goal: Vec2,
+    ) -> bool {
+        let Some((along, across)) = self.blocked_ahead(pose, scan, goal) else {
+            return false;
+        };
+        let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(goal);
+        let u = local.normalize();
+        let (ux, uy) = (u.x as f32, u.y as f32);
+        // The point that blocks, back in the robot frame (on either side).
+        [1.0f32, -1.0].iter().any(|side| {
+            let b = Beam {
+                x_m: ux * along - uy * across * side,
+                y_m: uy * along + ux * across * side,
+                range_m: 0.0,
+                index: 0,
+            };
+            self.people.iter().any(|t| of_person(t, &b))
+        })
+    }
+}
+
+/// A person going slower than this stands (and is in the way), m/s.
+const WALKING_MPS: f64 = 0.08;
+
+/// Whether the point `b` (robot frame) is part of the person `t`.
+fn of_person(t: &Track, b: &Beam) -> bool {
+    (b.x_m - t.x_m).hypot(b.y_m - t.y_m) <= t.radius_m + 0.15
 }

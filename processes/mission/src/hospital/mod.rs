@@ -19,7 +19,7 @@ use crate::chart::Chart;
 use crate::scan::most_open_bearing;
 use pico_ipc_types::{
     ConditionedScan, DriveMode, DriveTarget, FOLLOW_POINTS, LocaliserStatus, MAX_BLOCKED,
-    MissionEvent, MissionGoal, MissionState, Pose, Route, RouteStatus,
+    MissionEvent, MissionGoal, MissionState, Pose, Route, RouteStatus, Track,
 };
 use pico_world::{Map, PointMap, Segment, Vec2, wrap_angle};
 
@@ -128,6 +128,9 @@ pub struct HospitalMission {
     /// The legs a detour was tried on and not yet driven to their end:
     /// blocked again, they are reported.
     detoured: Vec<[u32; 2]>,
+    /// The people the tracker follows (tracks seen moving), robot frame of
+    /// this tick's scan.
+    people: Vec<Track>,
 }
 
 /// Why the chart cannot start.
@@ -205,7 +208,15 @@ impl HospitalMission {
                 .map(|d| (*d, paths_through(pm, d)))
                 .collect(),
             closed: Vec::new(),
+            people: Vec::new(),
         })
+    }
+
+    /// The tracks of this tick's scan: people walking on do not block a
+    /// way, and a way is never reported blocked for a person.
+    pub fn see_tracks(&mut self, tracks: &[Track]) {
+        self.people.clear();
+        self.people.extend(tracks.iter().filter(|t| t.moving != 0));
     }
 
     /// Goes on after a restart: the cabinets of the order already announced
@@ -514,7 +525,12 @@ impl HospitalMission {
     /// and within that distance of that way.
     fn passed(&self, here: Vec2, at: usize) -> bool {
         self.route.get(at).is_some_and(|&(_, p)| {
-            passed(here, p, self.route.get(at + 1).map(|&(_, q)| q), self.cfg.pass_radius_m)
+            passed(
+                here,
+                p,
+                self.route.get(at + 1).map(|&(_, q)| q),
+                self.cfg.pass_radius_m,
+            )
         })
     }
 
@@ -528,7 +544,13 @@ impl HospitalMission {
         let path: Vec<(f64, f64)> = first
             .iter()
             .copied()
-            .chain(self.route.iter().take(last).skip(self.next).map(|&(_, p)| p))
+            .chain(
+                self.route
+                    .iter()
+                    .take(last)
+                    .skip(self.next)
+                    .map(|&(_, p)| p),
+            )
             .map(|p| (p.x, p.y))
             .collect();
         let target = if path.len() > FOLLOW_POINTS {

@@ -36,6 +36,7 @@ macro_rules! for_each_topic {
         $f!(topics::REFEREE);
         $f!(topics::PERCEPTION_SCAN);
         $f!(topics::PERCEPTION_ODOMETRY);
+        $f!(topics::TRACKS);
         $f!(topics::FEATURES);
         $f!(topics::POSE);
         $f!(topics::INITIAL_POSE);

@@ -37,6 +37,17 @@ impl Show for ConditionedOdometry {
                "dx_m": self.dx_m, "dy_m": self.dy_m, "dyaw_rad": self.dyaw_rad})
     }
 }
+impl Show for Tracks {
+    fn show(&self) -> Value {
+        let tracks: Vec<Value> = self
+            .tracks()
+            .iter()
+            .map(|t| json!({"id": t.id, "x_m": t.x_m, "y_m": t.y_m, "v_mps": [t.vx_mps, t.vy_mps],
+                            "radius_m": t.radius_m, "age": t.age, "moving": t.moving == 1}))
+            .collect();
+        json!({"header": header(&self.header), "tracks": tracks})
+    }
+}
 impl Show for Features {
     fn show(&self) -> Value {
         let seg: Vec<Value> = self
