@@ -65,8 +65,8 @@ impl pico_harness::config::Bounded for HospitalConfig {
 impl Default for HospitalConfig {
     fn default() -> Self {
         Self {
-            localise_wait_s: 1.0,
-            localise_turn_radps: 0.5,
+            localise_wait_s: 0.5,
+            localise_turn_radps: 1.0,
             pass_radius_m: 0.35,
             cruise_mps: 0.5,
             stand_off_m: 0.27,
@@ -77,7 +77,7 @@ impl Default for HospitalConfig {
             back_off_m: 0.25,
             blocked_look_m: 0.6,
             blocked_half_width_m: 0.22,
-            blocked_wait_s: 4.0,
+            blocked_wait_s: 2.0,
             no_progress_s: 8.0,
             unstick_after_s: 12.0,
         }
