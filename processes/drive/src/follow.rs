@@ -128,7 +128,7 @@ pub fn follow(
     cap: f64,
     (vx, wz): (&SCurve, &SCurve),
 ) -> Request {
-    let line = Polyline::new(pose, points);
+    let line = Polyline::new(pose, ahead(pose.p, points, lim.lookahead_m / 2.0));
     let remaining = line.length();
     let end = line.nodes.last().copied().unwrap_or_else(Vec2::zeros);
     let heading_to = |yaw: f64| {
@@ -164,6 +164,33 @@ pub fn follow(
         wz: turn,
         arrived: false,
     }
+}
+
+/// The points still ahead of PICO at `here`: the leading ones it has
+/// passed (within `radius` of one, or beyond it on the way to the next and
+/// within `radius` of that way) are left out, so that PICO does not turn
+/// back for a point the mission has not yet seen it pass. The end stays.
+fn ahead(here: Vec2, points: &[Vec2], radius: f64) -> &[Vec2] {
+    let passed = |k: usize| {
+        let (p, q) = (points[k], points[k + 1]);
+        let way = q - p;
+        let len = way.norm();
+        if here.metric_distance(&p) < radius {
+            return true;
+        }
+        if len < 1e-9 {
+            return false;
+        }
+        let along = (here - p).dot(&way) / len;
+        let across = (here - p).perp(&way).abs() / len;
+        along > 0.0 && along < len && across < radius
+    };
+    // The last point passed: everything up to it is behind PICO.
+    let from = (0..points.len().saturating_sub(1))
+        .rev()
+        .find(|&k| passed(k))
+        .map_or(0, |k| k + 1);
+    &points[from..]
 }
 
 /// The point PICO aims at: `lookahead` along the route, pulled back towards

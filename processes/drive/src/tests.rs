@@ -190,3 +190,66 @@ fn turning_never_sweeps_a_rear_corner_into_what_the_laser_saw_a_moment_ago() {
     }
     assert!(out_of_view, "the post never left the laser's view");
 }
+
+/// Drives `route` (map frame, the last point the end) with drive's own
+/// commands integrated as the base would, from `start`; returns the speed
+/// of every tick and where PICO ended.
+fn drive_route(start: Pose2, route: &[(f64, f64)]) -> (Vec<f64>, Pose2) {
+    let mut d = Drive::new(DriveConfig::default());
+    let (path, end) = route.split_at(route.len() - 1);
+    let t = DriveTarget::follow(path, end[0], 0.5);
+    let mut at = start;
+    let dt = 1.0 / 30.0;
+    let mut speeds = Vec::new();
+    for tick in 0..3000 {
+        let pose = Pose::new(
+            at.p.x,
+            at.p.y,
+            at.yaw,
+            pico_ipc_types::LocaliserStatus::Tracking,
+        );
+        let (cmd, notes) = d.step(&t, Some(&pose), &[], f64::from(tick) * dt, dt);
+        if notes.arrived && cmd.vx_mps.hypot(cmd.vy_mps) < 1e-6 {
+            break;
+        }
+        let step = Pose2::new(cmd.vx_mps * dt, cmd.vy_mps * dt, cmd.wz_radps * dt);
+        at = at * step;
+        speeds.push(cmd.vx_mps.hypot(cmd.vy_mps));
+    }
+    (speeds, at)
+}
+
+#[test]
+fn a_route_of_five_points_is_driven_as_one_motion_without_stopping_at_them() {
+    // Five points with turns of 45-90 degrees, 1-2 m apart; PICO starts at
+    // the first facing away from the second (it turns as it goes).
+    let route = [
+        (0.0, 0.0),
+        (1.5, 0.0),
+        (2.5, 1.0),
+        (2.5, 2.5),
+        (1.0, 3.0),
+        (0.0, 3.5),
+    ];
+    let (speeds, end) = drive_route(Pose2::new(0.0, 0.0, 2.0), &route[1..]);
+    assert!(
+        end.p.metric_distance(&Vec2::new(0.0, 3.5)) < 0.06,
+        "ended at {end:?}"
+    );
+    // Once under way (above 0.3 m/s), never below 0.15 m/s until the last
+    // stretch to the end: no stop at any point of the route.
+    let going = speeds.iter().position(|&v| v > 0.3).expect("under way");
+    let last = speeds.len() - 1 - speeds.iter().rev().position(|&v| v > 0.3).expect("fast");
+    let slowest = speeds[going..=last]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        slowest > 0.15,
+        "slowed to {slowest} m/s between the first and the last point"
+    );
+    // And quicker than stopping and turning at every point would be: the
+    // route is 6.9 m long; at 0.5 m/s that is 13.8 s.
+    let took = speeds.len() as f64 / 30.0;
+    assert!(took < 19.0, "took {took} s");
+}

@@ -105,7 +105,10 @@ fn a_blocked_way_is_waited_on_then_reported_and_the_route_asked_again() {
         t += 1.0 / 30.0;
         m.step(&p, &door, Some(&r), t);
     }
-    assert!((t - 0.2 - 4.0).abs() < 0.1, "reported after {t} s");
+    assert!(
+        (t - 0.2 - HospitalConfig::default().blocked_wait_s).abs() < 0.1,
+        "reported after {t} s"
+    );
     assert_eq!(m.chart.state(), State::Plan);
     assert_eq!(m.blocked(), &[[14, 15]]);
     assert!(m.goal.request > before);

@@ -53,6 +53,11 @@ pub const CHANNELS: &[(&str, &str, Option<&str>)] = &[
         "foxglove.SceneUpdate",
         Some("detection/features"),
     ),
+    (
+        "/perception/tracks",
+        "foxglove.SceneUpdate",
+        Some("perception/tracks"),
+    ),
     ("/world/route", "foxglove.SceneUpdate", Some("world/route")),
     (
         "/drive/target",
@@ -79,6 +84,7 @@ pub struct Channels {
     pose: Channel<PoseInFrame>,
     tf: Channel<FrameTransforms>,
     features: Channel<SceneUpdate>,
+    tracks: Channel<SceneUpdate>,
     route: Channel<SceneUpdate>,
     target: Channel<PoseInFrame>,
     mission: Channel<Log>,
@@ -109,6 +115,7 @@ impl Channels {
             pose: channel(ctx, "/world/pose"),
             tf: channel(ctx, "/tf"),
             features: channel(ctx, "/detection/features"),
+            tracks: channel(ctx, "/perception/tracks"),
             route: channel(ctx, "/world/route"),
             target: channel(ctx, "/drive/target"),
             mission: channel(ctx, "/mission/log"),
@@ -177,6 +184,7 @@ impl Channels {
                 Self::log(n, &self.tf, &tf, ns)
             }
             Seen::Features(f) => Self::log(n, &self.features, &features(&f, at), ns),
+            Seen::Tracks(t) => Self::log(n, &self.tracks, &tracks(&t, at), ns),
             Seen::Route(r) => Self::log(n, &self.route, &route(&r, at), ns),
             Seen::Target(t) => {
                 let m = pose_in(MAP_FRAME, at, Pose2::new(t.x_m, t.y_m, t.yaw_rad));
@@ -328,6 +336,7 @@ const DETECTED: Color = rgba(1.0, 0.9, 0.1, 1.0);
 const GAP: Color = rgba(0.2, 1.0, 1.0, 1.0);
 const ROUTE: Color = rgba(0.8, 0.3, 1.0, 1.0);
 const PERSON: Color = rgba(1.0, 0.4, 0.7, 0.9);
+const TRACK: Color = rgba(0.6, 0.6, 0.6, 0.6);
 
 fn point(v: Vec2) -> Point3 {
     Point3 {
@@ -436,6 +445,26 @@ fn people(t: &SimTruth, at: Option<Timestamp>) -> SceneUpdate {
             bottom_scale: 1.0,
             top_scale: 1.0,
             color: Some(PERSON),
+        });
+    }
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![e],
+    }
+}
+
+/// The tracked things as cylinders in the robot frame: the moving ones in
+/// the people's colour, the others grey.
+fn tracks(t: &Tracks, at: Option<Timestamp>) -> SceneUpdate {
+    let mut e = entity("tracks", ROBOT_FRAME, at);
+    for k in t.tracks() {
+        let d = f64::from(k.radius_m.max(0.05)) * 2.0;
+        e.cylinders.push(CylinderPrimitive {
+            pose: Some(foxpose(Pose2::new(f64::from(k.x_m), f64::from(k.y_m), 0.0))),
+            size: Some(Vector3 { x: d, y: d, z: 0.3 }),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: Some(if k.moving != 0 { PERSON } else { TRACK }),
         });
     }
     SceneUpdate {

@@ -19,6 +19,8 @@ pub enum Seen {
     Conditioned(Box<ConditionedScan>),
     /// `detection/features`: walls, corners and gaps in the robot frame.
     Features(Box<Features>),
+    /// `perception/tracks`: what the tracker follows, in the robot frame.
+    Tracks(Box<Tracks>),
     /// `world/pose`: the localiser's estimate.
     Pose(Pose),
     /// `world/route`: the planner's route.
@@ -42,6 +44,7 @@ impl Seen {
             Seen::Truth(t) => &t.header,
             Seen::Conditioned(c) => &c.header,
             Seen::Features(f) => &f.header,
+            Seen::Tracks(t) => &t.header,
             Seen::Pose(p) => &p.header,
             Seen::Route(r) => &r.header,
             Seen::Target(t) => &t.header,
@@ -67,6 +70,7 @@ pub fn seen(service: &str, bytes: &[u8]) -> Option<Seen> {
         s if s == topics::TRUTH.name => Seen::Truth(read(bytes)?),
         s if s == topics::PERCEPTION_SCAN.name => Seen::Conditioned(Box::new(read(bytes)?)),
         s if s == topics::FEATURES.name => Seen::Features(Box::new(read(bytes)?)),
+        s if s == topics::TRACKS.name => Seen::Tracks(Box::new(read(bytes)?)),
         s if s == topics::POSE.name => Seen::Pose(read(bytes)?),
         s if s == topics::ROUTE.name => Seen::Route(Box::new(read(bytes)?)),
         s if s == topics::DRIVE_TARGET.name => Seen::Target(read(bytes)?),

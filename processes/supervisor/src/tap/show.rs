@@ -42,8 +42,10 @@ impl Show for Tracks {
         let tracks: Vec<Value> = self
             .tracks()
             .iter()
-            .map(|t| json!({"id": t.id, "x_m": t.x_m, "y_m": t.y_m, "v_mps": [t.vx_mps, t.vy_mps],
-                            "radius_m": t.radius_m, "age": t.age, "moving": t.moving == 1}))
+            .map(|t| {
+                json!({"id": t.id, "x_m": t.x_m, "y_m": t.y_m, "v_mps": [t.vx_mps, t.vy_mps],
+                            "radius_m": t.radius_m, "age": t.age, "moving": t.moving == 1})
+            })
             .collect();
         json!({"header": header(&self.header), "tracks": tracks})
     }

@@ -33,6 +33,8 @@ pub struct ViewState {
     pub scan: Option<Box<ConditionedScan>>,
     /// Walls, corners and gaps.
     pub features: Option<Box<Features>>,
+    /// What the tracker follows.
+    pub tracks: Option<Box<Tracks>>,
     /// The planner's route.
     pub route: Option<Route>,
     /// The mission's drive target.
@@ -65,6 +67,7 @@ impl ViewState {
             }
             Some(Seen::Conditioned(c)) => self.scan = Some(c),
             Some(Seen::Features(f)) => self.features = Some(f),
+            Some(Seen::Tracks(t)) => self.tracks = Some(t),
             Some(Seen::Route(r)) => self.route = Some(*r),
             Some(Seen::Target(t)) => self.target = Some(t),
             Some(Seen::Mission(m)) => {
@@ -234,8 +237,28 @@ fn picture(frame: &mut Frame, area: Rect, state: &ViewState, map: Option<&Map>, 
                     });
                 }
             }
+            // What the tracker follows: moving things yellow, with where
+            // they will be in a second.
+            for k in state.tracks.iter().flat_map(|t| t.moving()) {
+                let (x, y) = (f64::from(k.x_m), f64::from(k.y_m));
+                let at = to_map(robot, x, y);
+                let ahead = to_map(robot, x + f64::from(k.vx_mps), y + f64::from(k.vy_mps));
+                ctx.draw(&Circle {
+                    x: at.0,
+                    y: at.1,
+                    radius: f64::from(k.radius_m).max(0.1),
+                    color: Color::Yellow,
+                });
+                ctx.draw(&Line {
+                    x1: at.0,
+                    y1: at.1,
+                    x2: ahead.0,
+                    y2: ahead.1,
+                    color: Color::Yellow,
+                });
+            }
             if let Some(t) = &state.target
-                && t.mode() == Ok(DriveMode::GoTo)
+                && matches!(t.mode(), Ok(DriveMode::GoTo | DriveMode::Follow))
             {
                 ctx.print(
                     t.x_m,
@@ -424,6 +447,7 @@ pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(),
         topics::POSE.name,
         topics::PERCEPTION_SCAN.name,
         topics::FEATURES.name,
+        topics::TRACKS.name,
         topics::ROUTE.name,
         topics::DRIVE_TARGET.name,
         topics::MISSION_STATE.name,
