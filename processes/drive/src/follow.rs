@@ -541,7 +541,7 @@ mod tests {
         // m/s, but it may follow at their pace.
         let ahead = [person(1.0, 0.0, 0.3, 0.0)];
         let v = clear_of_movers(0.5, (1.0, 0.0), &ahead);
-        assert!(v < 0.45 && v >= 0.2, "{v}");
+        assert!((0.2..0.45).contains(&v), "{v}");
         // The same person coming towards PICO: it stops and lets them pass.
         let towards = [person(1.2, 0.0, -0.3, 0.0)];
         assert_eq!(clear_of_movers(0.5, (1.0, 0.0), &towards), 0.0);
