@@ -352,8 +352,10 @@ impl EscapeMission {
                     );
                     DriveTarget::with_mode(DriveMode::Idle)
                 } else {
-                    // One motion to the point in front of the doorway,
-                    // turning to face it on the way.
+                    // Turned towards first, then straight at it: a `Follow`
+                    // that translates while it turns reaches the point in
+                    // front of a narrow doorway less reliably (BENCHMARKS.md,
+                    // issue 31).
                     DriveTarget::go_to(a.0, a.1, 0.5)
                 }
             }
