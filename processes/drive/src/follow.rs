@@ -171,20 +171,7 @@ pub fn follow(
 /// within `radius` of that way) are left out, so that PICO does not turn
 /// back for a point the mission has not yet seen it pass. The end stays.
 fn ahead(here: Vec2, points: &[Vec2], radius: f64) -> &[Vec2] {
-    let passed = |k: usize| {
-        let (p, q) = (points[k], points[k + 1]);
-        let way = q - p;
-        let len = way.norm();
-        if here.metric_distance(&p) < radius {
-            return true;
-        }
-        if len < 1e-9 {
-            return false;
-        }
-        let along = (here - p).dot(&way) / len;
-        let across = (here - p).perp(&way).abs() / len;
-        along > 0.0 && along < len && across < radius
-    };
+    let passed = |k: usize| pico_world::passed(here, points[k], Some(points[k + 1]), radius);
     // The last point passed: everything up to it is behind PICO.
     let from = (0..points.len().saturating_sub(1))
         .rev()

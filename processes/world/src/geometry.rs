@@ -76,6 +76,27 @@ impl Pose2 {
     }
 }
 
+/// Whether a robot at `here`, going along a route through `p` and on to
+/// `q`, has passed `p`: within `radius` of it, or beyond it on the way to
+/// `q` (not past `q`) and within `radius` of that way. The mission moves on
+/// to a route's next point, and drive leaves a point behind, by this rule.
+pub fn passed(here: Vec2, p: Vec2, q: Option<Vec2>, radius: f64) -> bool {
+    if here.metric_distance(&p) < radius {
+        return true;
+    }
+    let Some(q) = q else {
+        return false;
+    };
+    let way = q - p;
+    let len = way.norm();
+    if len < 1e-9 {
+        return false;
+    }
+    let along = (here - p).dot(&way) / len;
+    let across = (here - p).perp(&way).abs() / len;
+    along > 0.0 && along < len && across < radius
+}
+
 /// A pose's frame as a rigid transform, ready to move points ([`Pose2::frame`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame(Isometry2<f64>);

@@ -20,7 +20,7 @@ pub mod standstill;
 pub mod svg;
 
 pub use files::{MAX_INPUT_BYTES, read_text};
-pub use geometry::{Pose2, Rect, Segment, Vec2, wrap_angle};
+pub use geometry::{Pose2, Rect, Segment, Vec2, passed, wrap_angle};
 pub use map::{Cabinet, Map};
 pub use noise::NoiseModel;
 pub use pointmap::PointMap;

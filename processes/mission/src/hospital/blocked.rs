@@ -153,7 +153,7 @@ impl HospitalMission {
         // blends through it), the leg's point being the one after the last.
         let leg = self.leg_goal().map(|(_, g)| g);
         while let Some(&d) = self.detour.first()
-            && super::passed(
+            && pico_world::passed(
                 here,
                 d,
                 self.detour.get(1).copied().or(leg),

@@ -525,7 +525,7 @@ impl HospitalMission {
     /// and within that distance of that way.
     fn passed(&self, here: Vec2, at: usize) -> bool {
         self.route.get(at).is_some_and(|&(_, p)| {
-            passed(
+            pico_world::passed(
                 here,
                 p,
                 self.route.get(at + 1).map(|&(_, q)| q),
@@ -638,26 +638,6 @@ impl HospitalMission {
                 .total_cmp(&self.points[b].metric_distance(&p))
         })
     }
-}
-
-/// Whether PICO at `here` has passed the point `p` on a way that goes on to
-/// `q`: within `radius` of it, or beyond it on the way to `q` and within
-/// `radius` of that way.
-fn passed(here: Vec2, p: Vec2, q: Option<Vec2>, radius: f64) -> bool {
-    if here.metric_distance(&p) < radius {
-        return true;
-    }
-    let Some(q) = q else {
-        return false;
-    };
-    let way = q - p;
-    let len = way.norm();
-    if len < 1e-6 {
-        return false;
-    }
-    let along = (here - p).dot(&way) / len;
-    let across = (here - p).perp(&way).abs() / len;
-    along > 0.0 && along < len && across < radius
 }
 
 /// The point-map paths (backups too) that cross `door`.
