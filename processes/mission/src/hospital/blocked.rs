@@ -94,6 +94,7 @@ impl HospitalMission {
                 } else {
                     format!("going round what blocks the way to point {id}, on its {side}")
                 };
+                tracing::debug!(way = ?target, "the way round");
                 self.detour = target;
                 self.start_leg(now);
                 self.chart.go(self.resume, &why, now);
