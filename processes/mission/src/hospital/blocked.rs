@@ -12,6 +12,9 @@ use pico_world::{Pose2, Vec2};
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
 
+/// A point of a way round counts as passed this close to it, m.
+const DETOUR_PASS_M: f64 = 0.12;
+
 /// Whether two paths join the same two points, either way round.
 pub(super) fn same_path(a: [u32; 2], b: [u32; 2]) -> bool {
     a == b || a == [b[1], b[0]]
@@ -150,39 +153,39 @@ impl HospitalMission {
         id: usize,
         now: f64,
     ) -> Option<DriveTarget> {
-        // A point of the way round is passed as a route point is (drive
-        // blends through it), the leg's point being the one after the last.
+        // A point of the way round is passed by the route points' rule, but
+        // close to it: the way round hugs what blocks the leg, and passed
+        // early, the straight way on to its next point cuts that corner.
         let leg = self.leg_goal().map(|(_, g)| g);
         while let Some(&d) = self.detour.first()
-            && pico_world::passed(
-                here,
-                d,
-                self.detour.get(1).copied().or(leg),
-                self.cfg.pass_radius_m,
-            )
+            && pico_world::passed(here, d, self.detour.get(1).copied().or(leg), DETOUR_PASS_M)
         {
             self.detour.remove(0);
             self.start_leg(now);
         }
         let &d = self.detour.first()?;
         let leg = self.chart.state();
-        Some(if self.blocked_ahead(pose, scan, d).is_some() {
-            self.detour.clear();
-            self.wait(
+        Some(
+            if let Some((along, across)) = self.blocked_ahead(pose, scan, d) {
+                self.detour.clear();
+                self.wait(
                 leg,
-                &format!("the way round to point {id} is blocked too"),
+                &format!(
+                    "the way round to point {id} is blocked too ({along:.2} m ahead, {across:.2} m off the line)"
+                ),
                 now,
             )
-        } else if self.stuck(here.metric_distance(&d), now) {
-            self.detour.clear();
-            self.wait(
-                leg,
-                &format!("no progress on the way round to point {id}"),
-                now,
-            )
-        } else {
-            self.follow(&self.detour)
-        })
+            } else if self.stuck(here.metric_distance(&d), now) {
+                self.detour.clear();
+                self.wait(
+                    leg,
+                    &format!("no progress on the way round to point {id}"),
+                    now,
+                )
+            } else {
+                self.follow(&self.detour)
+            },
+        )
     }
 
     /// Enters Wait from the leg state `from`.
