@@ -292,6 +292,9 @@ impl Drive {
             clearance_m: self.cfg.recovery_clearance_m,
             view_rad: self.cfg.view_rad,
         };
+        if !self.recovery_pending && self.recovery.is_none() {
+            return None;
+        }
         let came_from = self.came_from();
         let margin = self.cfg.stop_margin_m;
         let refused = self.refused_motion;
@@ -683,24 +686,9 @@ impl Drive {
 /// bring the footprint closer than `margin` to anything seen, and closer
 /// than it is now.
 fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
-    let angle = (wz.abs() * 0.3).max(0.05).copysign(wz) as f32;
-    // Only points within the margin can matter (a turn keeps a point's
-    // distance from the centre): minima over them decide as over all.
-    let near = field::within(beams, margin);
-    let now = near
-        .clone()
-        .map(|b| field::footprint_distance(b.x_m, b.y_m))
-        .fold(f32::INFINITY, f32::min);
-    let turned = (1..=4)
-        .flat_map(|k| {
-            let (s, c) = (angle * k as f32 / 4.0).sin_cos();
-            // A point seen from a footprint turned by `a` is the point turned by `-a`.
-            near.clone().map(move |b| {
-                field::footprint_distance(c * b.x_m + s * b.y_m, -s * b.x_m + c * b.y_m)
-            })
-        })
-        .fold(f32::INFINITY, f32::min);
-    turned < margin && turned < now - 1e-3
+    // The turn in place is the combined motion with no translation.
+    let angle = (wz.abs() * 0.3).max(0.05).copysign(wz);
+    turns_into(margin, beams, (0.0, 0.0, angle / 0.3))
 }
 
 /// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
