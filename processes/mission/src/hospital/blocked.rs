@@ -99,6 +99,7 @@ impl HospitalMission {
                 };
                 tracing::debug!(way = ?target, "the way round");
                 self.detour = target;
+                self.detour_from = o.frame.p;
                 self.start_leg(now);
                 self.chart.go(self.resume, &why, now);
                 return self.follow(&self.detour);
@@ -160,13 +161,13 @@ impl HospitalMission {
         while let Some(&d) = self.detour.first()
             && pico_world::passed(here, d, self.detour.get(1).copied().or(leg), DETOUR_PASS_M)
         {
-            self.detour.remove(0);
+            self.detour_from = self.detour.remove(0);
             self.start_leg(now);
         }
         let &d = self.detour.first()?;
         let leg = self.chart.state();
         Some(
-            if let Some((along, across)) = self.blocked_ahead(pose, scan, d) {
+            if let Some((along, across)) = self.stretch_blocked(pose, scan, d) {
                 self.detour.clear();
                 self.wait(
                 leg,
@@ -278,20 +279,48 @@ impl HospitalMission {
         wp: Vec2,
     ) -> Option<(f32, f32)> {
         let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(wp);
-        let walking: Vec<&Track> = self
-            .people
-            .iter()
-            .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= WALKING_MPS)
-            .collect();
         obstructed_among(
-            scan.beams()
-                .iter()
-                .filter(|b| !walking.iter().any(|t| of_person(t, b))),
+            scan.beams().iter().filter(|b| !self.walking_person(b)),
             (local.x as f32, local.y as f32),
             0.1,
             self.cfg.blocked_look_m,
             self.cfg.blocked_half_width_m,
         )
+    }
+
+    /// What blocks the way round's current stretch, from where it starts to
+    /// `d`, ahead of PICO (distance ahead of PICO along it, distance off
+    /// it): the stretch was planned clear, and PICO, blending, drifts a
+    /// little off it; judged from where PICO stands, the straight way to
+    /// `d` would graze what the stretch goes round.
+    fn stretch_blocked(&self, pose: &Pose, scan: &ConditionedScan, d: Vec2) -> Option<(f32, f32)> {
+        let from = self.detour_from;
+        let way = d - from;
+        let len = way.norm();
+        if len < 1e-6 {
+            return self.blocked_ahead(pose, scan, d);
+        }
+        let u = way / len;
+        let at = (Vec2::new(pose.x_m, pose.y_m) - from).dot(&u);
+        let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).frame();
+        let half = f64::from(self.cfg.blocked_half_width_m);
+        let reach = f64::from(self.cfg.blocked_look_m).min(len - at - 0.05);
+        scan.beams()
+            .iter()
+            .filter(|b| !self.walking_person(b))
+            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))) - from)
+            .map(|p| (p.dot(&u) - at, p.perp(&u).abs()))
+            .filter(|&(ahead, off)| ahead > 0.1 && ahead < reach && off < half)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(ahead, off)| (ahead as f32, off as f32))
+    }
+
+    /// Whether the point `b` (robot frame) is part of a person walking on.
+    fn walking_person(&self, b: &Beam) -> bool {
+        self.people
+            .iter()
+            .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= WALKING_MPS)
+            .any(|t| of_person(t, b))
     }
 
     /// Whether what blocks the way to `goal` is a person (one seen walking,

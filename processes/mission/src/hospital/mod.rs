@@ -119,6 +119,9 @@ pub struct HospitalMission {
     /// The points of a detour under way, next first (Drive goes through
     /// them before the leg's point).
     detour: Vec<Vec2>,
+    /// Where the way round's current stretch starts (where it was planned
+    /// from, then each of its points as it is passed).
+    detour_from: Vec2,
     /// The map's doors, each with the point-map paths (backups too) that
     /// go through it.
     doors: Vec<(Segment, Vec<[u32; 2]>)>,
@@ -201,6 +204,7 @@ impl HospitalMission {
                 .chain(map.cabinets.iter().flat_map(|c| c.sides))
                 .collect(),
             detour: Vec::new(),
+            detour_from: Vec2::zeros(),
             detoured: Vec::new(),
             doors: map
                 .doors
