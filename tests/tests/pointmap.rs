@@ -115,7 +115,7 @@ fn a_hospital_scenario_without_a_point_map_plans_on_one_built_from_its_map() {
     let run = run_scenario(scenario.to_str().unwrap(), &["--seed", "2"]);
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     assert!(
-        run.dir.join("pointmap.json").exists(),
+        run.dir.join("report.pointmap.json").exists(),
         "written beside the report"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -152,9 +152,20 @@ pub fn follow(
     // Face where PICO goes; over the last stretch, the heading asked for
     // (unless the way there is outside the laser's view and more than a
     // short correction: then PICO turns to look where it goes).
-    let blind = uy.atan2(ux).abs() > lim.view_rad && remaining > BLIND_REACH_M;
+    let motion = uy.atan2(ux);
+    let blind = motion.abs() > lim.view_rad && remaining > BLIND_REACH_M;
     let turn = match end_yaw {
-        Some(y) if remaining < lim.face_within_m && !blind => heading_to(wrap_angle(y - pose.yaw)),
+        // Over the last stretch PICO turns to the end's heading as far as
+        // the laser keeps looking where it goes (the rest at the end).
+        Some(y) if remaining < lim.face_within_m && !blind => {
+            let want = wrap_angle(y - pose.yaw);
+            let r = if remaining <= BLIND_REACH_M {
+                want
+            } else {
+                in_view(want, motion, lim.view_rad)
+            };
+            wz.approach_speed(r).clamp(-wz.v_max, wz.v_max)
+        }
         _ if remaining < 2.0 * lim.goal_tolerance_m + 0.1 => 0.0,
         _ => heading_to(uy.atan2(ux)),
     };
@@ -164,6 +175,23 @@ pub fn follow(
         wz: turn,
         arrived: false,
     }
+}
+
+/// Of a rotation `want` (rad), the part that keeps a motion at bearing
+/// `motion` (robot frame) within `view` of the heading: `want` itself (or
+/// the same heading the long way round) when it does, else as far towards
+/// it as the view allows.
+fn in_view(want: f64, motion: f64, view: f64) -> f64 {
+    let (lo, hi) = (motion - view, motion + view);
+    [
+        want,
+        want - std::f64::consts::TAU,
+        want + std::f64::consts::TAU,
+    ]
+    .into_iter()
+    .map(|r| (r.clamp(lo, hi), (r.clamp(lo, hi) - r).abs()))
+    .min_by(|a, b| a.1.total_cmp(&b.1))
+    .map_or(0.0, |(r, _)| r)
 }
 
 /// The points still ahead of PICO at `here`: the leading ones it has

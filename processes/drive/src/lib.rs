@@ -173,7 +173,7 @@ impl Default for DriveConfig {
             blind_mps: 0.1,
             view_rad: 1.75,
             hairpin_mps: 0.12,
-            face_within_m: 0.6,
+            face_within_m: 1.0,
         }
     }
 }

@@ -209,10 +209,14 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         base_args.push(abs(t).display().to_string());
     }
     // A hospital scenario without a point map plans on one built from its
-    // map, written beside the report for the planner and the mission.
+    // map, written beside the report for the planner and the mission, named
+    // after it (the runs of a campaign share one folder and run at once).
     let mut scenario = scenario;
     if let Some(built) = scenario.built_pointmap.take() {
-        let file = report_path.with_file_name("pointmap.json");
+        let stem = report_path
+            .file_stem()
+            .map_or_else(|| "report".into(), |s| s.to_string_lossy());
+        let file = report_path.with_file_name(format!("{stem}.pointmap.json"));
         write_built_pointmap(&built, &file, "built by pico from the map")?;
         scenario.pointmap = Some(file);
     }

@@ -3,7 +3,6 @@
 //! blocked when there is no passage.
 
 use super::{HospitalMission, State, detour};
-use crate::scan::obstructed_among;
 use pico_ipc_types::{Beam, ConditionedScan, DriveMode, DriveTarget, MAX_BLOCKED, Pose, Track};
 use pico_world::{Pose2, Vec2};
 
@@ -12,8 +11,14 @@ use pico_world::{Pose2, Vec2};
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
 
-/// A point of a way round counts as passed this close to it, m.
-const DETOUR_PASS_M: f64 = 0.12;
+/// A route blocked is planned again from the blocked leg's first point only
+/// while PICO is this close to it, m.
+const REPLAN_FROM_M: f64 = 0.6;
+
+/// A point of a way round counts as passed this close to it, m (closer
+/// than a route point: the way round hugs what blocks the leg, and passed
+/// early, the straight way on to its next point cuts that corner).
+pub(super) const DETOUR_PASS_M: f64 = 0.12;
 
 /// Whether two paths join the same two points, either way round.
 pub(super) fn same_path(a: [u32; 2], b: [u32; 2]) -> bool {
@@ -65,7 +70,7 @@ impl HospitalMission {
         } else {
             self.clear_since_s = None;
         }
-        if self.chart.in_state_s(now) > self.cfg.blocked_wait_s {
+        if self.chart.in_state_s(now) > self.patience(pose, scan, goal) {
             let from = self
                 .at_point
                 .or_else(|| self.nearest_point(here))
@@ -136,7 +141,11 @@ impl HospitalMission {
                 self.chart
                     .say(&format!("the door on path {from}-{id} is closed"));
             }
-            self.at_point = Some(from);
+            // The new route starts at the leg's first point if PICO is
+            // still near it, else (it has driven a way round) at the point
+            // nearest to it.
+            self.at_point =
+                (here.metric_distance(&self.points[from]) < REPLAN_FROM_M).then_some(from);
             self.plan(&format!("path {from}-{id} is blocked"), now);
         }
         DriveTarget::with_mode(DriveMode::Halt)
@@ -154,16 +163,6 @@ impl HospitalMission {
         id: usize,
         now: f64,
     ) -> Option<DriveTarget> {
-        // A point of the way round is passed by the route points' rule, but
-        // close to it: the way round hugs what blocks the leg, and passed
-        // early, the straight way on to its next point cuts that corner.
-        let leg = self.leg_goal().map(|(_, g)| g);
-        while let Some(&d) = self.detour.first()
-            && pico_world::passed(here, d, self.detour.get(1).copied().or(leg), DETOUR_PASS_M)
-        {
-            self.detour_from = self.detour.remove(0);
-            self.start_leg(now);
-        }
         let &d = self.detour.first()?;
         let leg = self.chart.state();
         Some(
@@ -208,9 +207,14 @@ impl HospitalMission {
         let (along, _) = self.blocked_ahead(pose, scan, goal)?;
         let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad);
         let placed = frame.frame();
+        // People seen walking are not gone round: they move on, and drive
+        // keeps clear of them (following, or letting them pass first). A
+        // way round planned round one would find a passage they walk in
+        // closed.
         let seen = scan
             .beams()
             .iter()
+            .filter(|b| !self.people.iter().any(|t| of_person(t, b)))
             .map(|b| placed.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
             .collect();
         Some(Obstruction {
@@ -268,51 +272,90 @@ impl HospitalMission {
         }
     }
 
-    /// What blocks the straight way to `wp`, if anything (distance ahead,
-    /// distance off the line): people walking on are not in the way (drive
-    /// keeps clear of them and follows or lets them pass), people standing
-    /// and everything else are.
+    /// What blocks the current leg's stretch of the route, from the route
+    /// point before `wp` (or where the route was taken up) to `wp`, ahead of
+    /// PICO ([`Self::blocked_along`]).
     pub(super) fn blocked_ahead(
         &self,
         pose: &Pose,
         scan: &ConditionedScan,
         wp: Vec2,
     ) -> Option<(f32, f32)> {
-        let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(wp);
-        obstructed_among(
-            scan.beams().iter().filter(|b| !self.walking_person(b)),
-            (local.x as f32, local.y as f32),
-            0.1,
-            self.cfg.blocked_look_m,
-            self.cfg.blocked_half_width_m,
-        )
+        self.blocked_along(pose, scan, self.leg_from(), wp)
     }
 
     /// What blocks the way round's current stretch, from where it starts to
-    /// `d`, ahead of PICO (distance ahead of PICO along it, distance off
-    /// it): the stretch was planned clear, and PICO, blending, drifts a
-    /// little off it; judged from where PICO stands, the straight way to
-    /// `d` would graze what the stretch goes round.
+    /// `d`, ahead of PICO.
     fn stretch_blocked(&self, pose: &Pose, scan: &ConditionedScan, d: Vec2) -> Option<(f32, f32)> {
-        let from = self.detour_from;
-        let way = d - from;
+        self.blocked_along(pose, scan, self.detour_from, d)
+    }
+
+    /// What blocks the planned stretch from `from` to `to`, ahead of PICO
+    /// (distance ahead of PICO along it, distance off it), if anything. The
+    /// stretch was planned clear of the map's walls, and PICO, blending
+    /// through corners, drives a little off it: judged from where PICO
+    /// stands, the straight way to `to` would graze a doorway's jamb or what
+    /// a way round goes round. What the map explains (a wall, a cabinet) is
+    /// never in the way, nor is a person walking on (drive keeps clear of
+    /// them, following or letting them pass); a person standing and
+    /// everything else are.
+    pub(super) fn blocked_along(
+        &self,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        from: Vec2,
+        to: Vec2,
+    ) -> Option<(f32, f32)> {
+        self.in_the_way(pose, scan, from, to)
+            .filter(|(_, b)| !self.walking_person(b))
+            .map(|(at, _)| at)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// Every point the laser sees on the planned stretch from `from` to
+    /// `to`, ahead of PICO and not the map's: (distance ahead of PICO along
+    /// the stretch, distance off it) and the beam.
+    fn in_the_way<'a>(
+        &'a self,
+        pose: &Pose,
+        scan: &'a ConditionedScan,
+        from: Vec2,
+        to: Vec2,
+    ) -> impl Iterator<Item = ((f32, f32), &'a Beam)> + 'a {
+        let here = Vec2::new(pose.x_m, pose.y_m);
+        let (from, way) = if (to - from).norm() < 1e-6 {
+            (here, to - here)
+        } else {
+            (from, to - from)
+        };
         let len = way.norm();
-        if len < 1e-6 {
-            return self.blocked_ahead(pose, scan, d);
-        }
-        let u = way / len;
-        let at = (Vec2::new(pose.x_m, pose.y_m) - from).dot(&u);
+        let u = if len < 1e-6 { Vec2::zeros() } else { way / len };
+        let at = (here - from).dot(&u);
         let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).frame();
         let half = f64::from(self.cfg.blocked_half_width_m);
         let reach = f64::from(self.cfg.blocked_look_m).min(len - at - 0.05);
-        scan.beams()
-            .iter()
-            .filter(|b| !self.walking_person(b))
-            .map(|b| frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))) - from)
-            .map(|p| (p.dot(&u) - at, p.perp(&u).abs()))
-            .filter(|&(ahead, off)| ahead > 0.1 && ahead < reach && off < half)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(ahead, off)| (ahead as f32, off as f32))
+        scan.beams().iter().filter_map(move |b| {
+            let w = frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m)));
+            let p = w - from;
+            let (ahead, off) = (p.dot(&u) - at, p.perp(&u).abs());
+            (ahead > 0.1 && ahead < reach && off < half && !self.on_the_map(w))
+                .then_some(((ahead as f32, off as f32), b))
+        })
+    }
+
+    /// Whether the map explains a point the laser sees (map frame): it lies
+    /// on a wall or a cabinet's side.
+    fn on_the_map(&self, p: Vec2) -> bool {
+        self.walls.iter().any(|w| w.distance(p) < ON_THE_MAP_M)
+    }
+
+    /// Where the current leg's stretch starts: the route point before the
+    /// one driven to, or where PICO took the route up.
+    pub(super) fn leg_from(&self) -> Vec2 {
+        self.next
+            .checked_sub(1)
+            .and_then(|k| self.route.get(k))
+            .map_or(self.route_from, |&(_, p)| p)
     }
 
     /// Whether the point `b` (robot frame) is part of a person walking on.
@@ -323,32 +366,55 @@ impl HospitalMission {
             .any(|t| of_person(t, b))
     }
 
-    /// Whether what blocks the way to `goal` is a person (one seen walking,
-    /// standing now): the way is not reported blocked for them.
+    /// How long a way blocked is waited on before PICO goes round or
+    /// reports it: `blocked-wait-s` (a person may walk on), none for what
+    /// will not move: a closed door of the map, or something the tracker
+    /// has seen standing for [`STANDING_TICKS`] and never moving.
+    fn patience(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> f64 {
+        let first = self
+            .in_the_way(pose, scan, self.leg_from(), goal)
+            .min_by(|a, b| a.0.0.total_cmp(&b.0.0));
+        let Some((_, b)) = first else {
+            return self.cfg.blocked_wait_s;
+        };
+        let standing = self
+            .tracks
+            .iter()
+            .any(|t| t.moving == 0 && t.age >= STANDING_TICKS && of_person(t, b));
+        let door = || {
+            self.obstruction(pose, scan, goal)
+                .is_some_and(|o| self.closed_door(&o, goal).is_some())
+        };
+        // Once every way has been tried again, something PICO took for
+        // standing may have moved: it waits as for a person.
+        if self.tried_all == 0 && (standing || door()) {
+            0.0
+        } else {
+            self.cfg.blocked_wait_s
+        }
+    }
+
+    /// Whether what blocks the way to `goal` first is a person (one seen
+    /// walking, standing now): the way is not reported blocked for them.
     pub(super) fn person_in_the_way(
         &self,
         pose: &Pose,
         scan: &ConditionedScan,
         goal: Vec2,
     ) -> bool {
-        let Some((along, across)) = self.blocked_ahead(pose, scan, goal) else {
-            return false;
-        };
-        let local = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).to_local(goal);
-        let u = local.normalize();
-        let (ux, uy) = (u.x as f32, u.y as f32);
-        // The point that blocks, back in the robot frame (on either side).
-        [1.0f32, -1.0].iter().any(|side| {
-            let b = Beam {
-                x_m: ux * along - uy * across * side,
-                y_m: uy * along + ux * across * side,
-                range_m: 0.0,
-                index: 0,
-            };
-            self.people.iter().any(|t| of_person(t, &b))
-        })
+        self.in_the_way(pose, scan, self.leg_from(), goal)
+            .min_by(|a, b| a.0.0.total_cmp(&b.0.0))
+            .is_some_and(|(_, b)| self.people.iter().any(|t| of_person(t, b)))
     }
 }
+
+/// A point the laser sees this close to a wall or a cabinet's side is the
+/// map's, m (the pose is good to a few centimetres while tracking).
+const ON_THE_MAP_M: f64 = 0.06;
+
+/// A track seen this many scans and never moving stands where it is (a box,
+/// a person standing from the start): the way it blocks is not waited on.
+const STANDING_TICKS: u32 = 30;
 
 /// A person going slower than this stands (and is in the way), m/s.
 const WALKING_MPS: f64 = 0.08;

@@ -71,7 +71,7 @@ impl Default for HospitalConfig {
             cruise_mps: 0.5,
             stand_off_m: 0.27,
             pre_stand_m: 0.6,
-            approach_mps: 0.15,
+            approach_mps: 0.25,
             face_tolerance_rad: 0.04,
             announce_s: 1.0,
             back_off_m: 0.25,

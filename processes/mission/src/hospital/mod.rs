@@ -100,6 +100,9 @@ pub struct HospitalMission {
     request: u64,
     goal: MissionGoal,
     route: Vec<(usize, Vec2)>,
+    /// Where PICO stood when it took the route up (the first leg's
+    /// stretch starts there).
+    route_from: Vec2,
     next: usize,
     best_dist: f64,
     best_at_s: f64,
@@ -134,6 +137,11 @@ pub struct HospitalMission {
     /// The people the tracker follows (tracks seen moving), robot frame of
     /// this tick's scan.
     people: Vec<Track>,
+    /// Every track of this tick's scan.
+    tracks: Vec<Track>,
+    /// How often every blocked way has been tried again on the way to the
+    /// cabinet being visited.
+    tried_all: u32,
 }
 
 /// Why the chart cannot start.
@@ -187,6 +195,7 @@ impl HospitalMission {
             request: 0,
             goal: MissionGoal::new(Default::default()),
             route: Vec::new(),
+            route_from: Vec2::zeros(),
             next: 0,
             best_dist: f64::INFINITY,
             best_at_s: 0.0,
@@ -213,6 +222,8 @@ impl HospitalMission {
                 .collect(),
             closed: Vec::new(),
             people: Vec::new(),
+            tracks: Vec::new(),
+            tried_all: 0,
         })
     }
 
@@ -221,6 +232,8 @@ impl HospitalMission {
     pub fn see_tracks(&mut self, tracks: &[Track]) {
         self.people.clear();
         self.people.extend(tracks.iter().filter(|t| t.moving != 0));
+        self.tracks.clear();
+        self.tracks.extend_from_slice(tracks);
     }
 
     /// Goes on after a restart: the cabinets of the order already announced
@@ -339,6 +352,7 @@ impl HospitalMission {
                 // To the point in front of the cabinet, on its axis (round
                 // what stood in the way first, if anything did).
                 let id = self.waypoint().map_or(0, |(id, _)| id);
+                self.catch_up(here, now);
                 if let Some(t) = self.follow_detour(pose, scan, here, id, now) {
                     return self.output(t, None);
                 }
@@ -373,6 +387,7 @@ impl HospitalMission {
                 if self.chart.in_state_s(now) >= self.cfg.announce_s {
                     self.back_from = here;
                     self.visiting += 1;
+                    self.tried_all = 0;
                     self.visited_last = true;
                     self.chart.go(State::BackOff, "announced the arrival", now);
                 }
@@ -467,6 +482,7 @@ impl HospitalMission {
                     .iter()
                     .map(|p| (p.id as usize, Vec2::new(p.x_m.into(), p.y_m.into())))
                     .collect();
+                self.route_from = here;
                 self.next = 0;
                 // Already at the first point (or backed off from the cabinet
                 // it serves): on to the second.
@@ -504,6 +520,7 @@ impl HospitalMission {
                     self.blocked
                         .retain(|p| closed.iter().any(|c| blocked::same_path(*c, *p)));
                     self.detoured.clear();
+                    self.tried_all += 1;
                     self.request_route(self.at_point);
                     self.chart
                         .say("every way is blocked; trying them all again");
@@ -536,6 +553,51 @@ impl HospitalMission {
                 self.cfg.pass_radius_m,
             )
         })
+    }
+
+    /// Catches up with what PICO has passed of the way ahead (the way
+    /// round first, then the route's points up to the cabinet's), as drive
+    /// does: the last point passed and everything before it are behind
+    /// PICO, also a point it blended past farther off than the pass radius
+    /// (following a person, cutting a corner the laser showed room for).
+    /// The last route point passed, if any.
+    fn catch_up(&mut self, here: Vec2, now: f64) -> Option<usize> {
+        let last = self.route.len().saturating_sub(1);
+        let route = self.next.min(last)..last;
+        let ahead: Vec<(Vec2, f64)> = self
+            .detour
+            .iter()
+            .map(|&d| (d, blocked::DETOUR_PASS_M))
+            .chain(route.map(|k| (self.route[k].1, self.cfg.pass_radius_m)))
+            .collect();
+        let end = if self.next >= last {
+            Some(self.stands[self.visiting].pre)
+        } else {
+            self.route.get(last).map(|&(_, p)| p)
+        };
+        let passed = (0..ahead.len()).rev().find(|&k| {
+            let then = ahead.get(k + 1).map(|&(q, _)| q).or(end);
+            pico_world::passed(here, ahead[k].0, then, ahead[k].1)
+        })?;
+        let ways = self.detour.len().min(passed + 1);
+        if ways > 0 {
+            self.detour_from = self.detour[ways - 1];
+            self.detour.drain(..ways);
+        }
+        self.start_leg(now);
+        let mut passed_id = None;
+        for _ in ways..=passed {
+            let id = self.route[self.next].0;
+            // A leg driven to its end may be gone round again another time.
+            if let Some(from) = self.at_point {
+                self.detoured.retain(|p| *p != [from as u32, id as u32]);
+            }
+            self.at_point = Some(id);
+            self.next += 1;
+            tracing::debug!("passed point {id}");
+            passed_id = Some(id);
+        }
+        passed_id
     }
 
     /// The drive target along the route from the current waypoint: through
@@ -576,6 +638,10 @@ impl HospitalMission {
         here: Vec2,
         now: f64,
     ) -> DriveTarget {
+        if let Some(id) = self.catch_up(here, now) {
+            self.next_leg(&format!("passed point {id}"), now);
+            return self.follow(&[]);
+        }
         let Some((id, wp)) = self.waypoint() else {
             self.plan("the route ended", now);
             return DriveTarget::with_mode(DriveMode::Idle);
@@ -584,17 +650,6 @@ impl HospitalMission {
             return t;
         }
         let dist = here.metric_distance(&wp);
-        if self.passed(here, self.next) {
-            // A leg driven to its end may be gone round again another time.
-            if let Some(from) = self.at_point {
-                self.detoured.retain(|p| *p != [from as u32, id as u32]);
-            }
-            self.at_point = Some(id);
-            self.next += 1;
-            tracing::debug!("passed point {id}");
-            self.next_leg(&format!("passed point {id}"), now);
-            return self.follow(&[]);
-        }
         if let Some((along, across)) = self.blocked_ahead(pose, scan, wp) {
             let why = format!(
                 "the way to point {id} is blocked ({along:.2} m ahead, {across:.2} m off the line)"
