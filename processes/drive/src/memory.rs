@@ -14,8 +14,10 @@ const KEEP_S: f64 = 10.0;
 const SPACING_M: f64 = 0.015;
 /// Points within this of the footprint are remembered, m: as far as a
 /// corner reaches beyond the footprint's sides when it turns (half the
-/// diagonal, 0.27 m, less half the depth, 0.175 m) and a margin.
-const REACH_M: f32 = 0.12;
+/// diagonal, 0.27 m, less half the depth, 0.175 m), and as far again as
+/// PICO may slide towards a point after it went out of view before turning
+/// (backing out of a passage, sliding along a box).
+const REACH_M: f32 = 0.3;
 /// A remembered point is forgotten only once it is this far inside the
 /// laser's view and not seen (at the view's edge a beam may just miss it),
 /// rad.

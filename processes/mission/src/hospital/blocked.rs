@@ -11,6 +11,9 @@ use pico_world::{Pose2, Vec2};
 /// what the first found behind the obstruction).
 const DETOURS_PER_LEG: usize = 3;
 
+/// The room a way round keeps beside PICO's sides, m.
+const DETOUR_MARGIN_M: f64 = 0.035;
+
 /// A route blocked is planned again from the blocked leg's first point only
 /// while PICO is this close to it, m.
 const REPLAN_FROM_M: f64 = 0.6;
@@ -241,15 +244,17 @@ impl HospitalMission {
     }
 
     /// A way round an obstruction on the way to `goal` ([`detour::plan`]):
-    /// clear of every point the laser sees and every wall and cabinet by the
-    /// blocked-way half width plus 5 cm.
+    /// clear of every point the laser sees and every wall and cabinet by
+    /// half PICO's width and [`DETOUR_MARGIN_M`]. (Drive turns PICO to look
+    /// where it goes, so that its width is what a passage must hold; its
+    /// diagonal only where it turns, which drive checks against the laser.)
     pub(super) fn plan_detour(&self, o: &Obstruction, goal: Vec2) -> Option<Vec<Vec2>> {
         detour::plan(
             o.frame.p,
             goal,
             &o.seen,
             &self.walls,
-            f64::from(self.cfg.blocked_half_width_m) + 0.05,
+            pico_world::FOOTPRINT_WIDTH_M / 2.0 + DETOUR_MARGIN_M,
         )
     }
 
