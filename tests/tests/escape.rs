@@ -77,3 +77,47 @@ fn pico_escapes_3_by_3_m_rooms_with_the_doorway_near_a_corner() {
         assert_escaped(&r, &format!("escape-small seed {seed}"));
     }
 }
+
+#[test]
+fn in_rooms_with_the_narrowest_doorways_the_rules_allow_pico_never_stands_still_30_s() {
+    // The property over generated rooms: doorways from the narrowest the
+    // rules allow (0.5 m, 9 cm wider than PICO) to 0.56 m, rooms of every
+    // size; whatever happens, PICO is never still for 30 s, never bumps, and
+    // gets out.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("escape-narrowest.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"escape-narrowest\"\nchallenge = \"escape\"\ntime_limit_s = 300\nseed = 1\n\n\
+         [generate]\nwidth = [3.0, 6.0]\ndepth = [3.0, 6.0]\ncorridor_width = [0.5, 0.56]\n\
+         corridor_length = [3.8, 5.0]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("runs.jsonl");
+    let runs = 40;
+    let (code, stdout, stderr) = pico(&[
+        "campaign",
+        scenario.to_str().unwrap(),
+        "--runs",
+        &runs.to_string(),
+        "--jobs",
+        "2",
+        "--seed",
+        "1001",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&out)
+        .unwrap_or_else(|_| panic!("no results: {stdout}{stderr}"))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), runs, "{stdout}{stderr}");
+    for l in &lines {
+        let what = format!("escape-narrowest seed {}: {l}", l["seed"]);
+        assert!(l["max_standstill_s"].as_f64().unwrap() < 30.0, "{what}");
+        assert_eq!(l["bumps"], 0, "{what}");
+        assert_eq!(l["outcome"], "success", "{what}");
+    }
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+}

@@ -258,3 +258,94 @@ fn a_box_that_wakes_moves_only_once_pico_comes_within_its_radius() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scenario on the 2019 map going to cabinet 1 with the door 14-15
+/// closed (so through the hallway), with `extra` obstacles and people, in a
+/// temporary folder; the run's report and its ground-truth trace.
+fn hallway_run(name: &str, extra: &str, seed: u32) -> (RunOutput, Vec<serde_json::Value>) {
+    let dir = tempfile::tempdir().unwrap();
+    let maps = pico_tests::workspace().join("maps");
+    let scenario = dir.path().join(format!("{name}.toml"));
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = {name:?}\nchallenge = \"hospital\"\nmap = {:?}\npointmap = {:?}\n\
+             cabinets = [1]\ntime_limit_s = 300\nseed = 1\n\n[start]\nyaw = \"random\"\n\n\
+             [[doors]]\nindex = 0\nclosed = true\n\n{extra}",
+            maps.join("hospital-2019.json").display().to_string(),
+            maps.join("hospital-2019.points.json").display().to_string(),
+        ),
+    )
+    .unwrap();
+    let trace = dir.path().join("trace.jsonl");
+    let s = seed.to_string();
+    let run = run_scenario(
+        scenario.to_str().unwrap(),
+        &["--seed", &s, "--trace", trace.to_str().unwrap()],
+    );
+    let trace = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (run, trace)
+}
+
+/// (PICO's x, y, its speed over the tick before, the person's x, y and
+/// their y-velocity) at every tick of a trace.
+fn moments(trace: &[serde_json::Value]) -> Vec<[f64; 6]> {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    trace
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (&w[0], &w[1]);
+            let dt = f(&b["t_s"]) - f(&a["t_s"]);
+            let (x, y) = (f(&b["x_m"]), f(&b["y_m"]));
+            let v = (x - f(&a["x_m"])).hypot(y - f(&a["y_m"])) / dt;
+            let (p, q) = (&a["people"][0], &b["people"][0]);
+            [x, y, v, f(&q[0]), f(&q[1]), (f(&q[1]) - f(&p[1])) / dt]
+        })
+        .collect()
+}
+
+#[test]
+fn pico_follows_a_person_along_a_passage_without_reporting_the_way_blocked() {
+    // Two boxes leave a 0.7 m wide, 1 m long passage on the hallway's path
+    // (19-18); a person walks up and down it. PICO, going south through the
+    // hallway, comes up behind the person walking south in the passage.
+    let extra = "[[obstacles]]\npolygon = [[2.7, 2.6], [3.15, 2.6], [3.15, 3.6], [2.7, 3.6]]\n\n\
+                 [[obstacles]]\npolygon = [[3.85, 2.6], [4.3, 2.6], [4.3, 3.6], [3.85, 3.6]]\n\n\
+                 [[people]]\nradius = 0.2\nspeed = 0.3\npath = [[3.5, 5.2], [3.5, 0.6]]\n";
+    for seed in [1, 4] {
+        let (run, trace) = hallway_run("follow-in-a-passage", extra, seed);
+        let what = format!("follow-in-a-passage seed {seed}");
+        assert_success(&run, &what);
+        // Behind the person, both going south in the passage, within 1.4 m.
+        let following = moments(&trace)
+            .iter()
+            .filter(|&&[x, y, v, px, py, pvy]| {
+                (3.1..3.9).contains(&x)
+                    && (2.2..4.2).contains(&y)
+                    && (0.0..1.4).contains(&(y - py))
+                    && (x - px).abs() < 0.4
+                    && v > 0.05
+                    && pvy < 0.0
+            })
+            .count();
+        assert!(
+            following >= 30,
+            "{what}: PICO followed for {following} ticks\n{}",
+            run.stdout
+        );
+        // Only the closed door was reported blocked.
+        let blocked: Vec<&str> = run
+            .stdout
+            .lines()
+            .filter(|l| l.contains(" is blocked") && l.contains("path "))
+            .collect();
+        assert!(
+            blocked.iter().all(|l| l.contains("path 14-15")),
+            "{what}: {blocked:?}"
+        );
+    }
+}

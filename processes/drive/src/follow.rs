@@ -149,6 +149,13 @@ pub fn follow(
     let (ux, uy) = (carrot.x / dist, carrot.y / dist);
     let speed = speed(lim, &line, remaining, (ux, uy), beams, cap, vx);
     let speed = clear_of_movers(speed, (ux, uy), movers);
+    // Held up by someone coming towards it whom standing still would not
+    // let by (a passage, PICO on their line): PICO steps aside.
+    let (mx, my) = if speed > 0.0 {
+        (speed * ux, speed * uy)
+    } else {
+        step_aside((ux, uy), beams, movers).unwrap_or((0.0, 0.0))
+    };
     // Face where PICO goes; over the last stretch, the heading asked for
     // (unless the way there is outside the laser's view and more than a
     // short correction: then PICO turns to look where it goes).
@@ -170,8 +177,8 @@ pub fn follow(
         _ => heading_to(uy.atan2(ux)),
     };
     Request {
-        vx: speed * ux,
-        vy: speed * uy,
+        vx: mx,
+        vy: my,
         wz: turn,
         arrived: false,
     }
@@ -307,31 +314,80 @@ const STANDING_MPS: f64 = 0.08;
 /// hold PICO back.
 pub fn clear_of_movers(speed: f64, (ux, uy): (f64, f64), movers: &[Track]) -> f64 {
     const SHARES: [f64; 8] = [1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1, 0.0];
-    let moving: Vec<&Track> = movers
-        .iter()
-        .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= STANDING_MPS)
-        .collect();
+    let moving = walking(movers);
     if moving.is_empty() {
         return speed;
     }
-    let clear = |v: f64| {
-        moving.iter().all(|t| {
-            let (px, py) = (f64::from(t.x_m), f64::from(t.y_m));
-            let (tx, ty) = (f64::from(t.vx_mps), f64::from(t.vy_mps));
-            let room = MOVER_ROOM_M + f64::from(t.radius_m);
-            let now = px.hypot(py);
-            (1..=10).all(|k| {
-                let s = HORIZON_S * f64::from(k) / 10.0;
-                let d = (px + tx * s - ux * v * s).hypot(py + ty * s - uy * v * s);
-                d >= room || d >= now - 0.02
-            })
-        })
-    };
     SHARES
         .iter()
         .map(|f| speed * f)
-        .find(|&v| clear(v))
+        .find(|&v| keeps_clear(&moving, (ux * v, uy * v)))
         .unwrap_or(0.0)
+}
+
+/// The things of `movers` going at least [`STANDING_MPS`].
+fn walking(movers: &[Track]) -> Vec<&Track> {
+    movers
+        .iter()
+        .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= STANDING_MPS)
+        .collect()
+}
+
+/// Whether PICO moving at (vx, vy) over [`HORIZON_S`] keeps clear of every
+/// thing in `moving`: never nearer than [`MOVER_ROOM_M`] to one's edge, or
+/// at least not nearer than it is now.
+fn keeps_clear(moving: &[&Track], (vx, vy): (f64, f64)) -> bool {
+    moving.iter().all(|t| {
+        let (px, py) = (f64::from(t.x_m), f64::from(t.y_m));
+        let (tx, ty) = (f64::from(t.vx_mps), f64::from(t.vy_mps));
+        let room = MOVER_ROOM_M + f64::from(t.radius_m);
+        let now = px.hypot(py);
+        (1..=10).all(|k| {
+            let s = HORIZON_S * f64::from(k) / 10.0;
+            let d = (px + tx * s - vx * s).hypot(py + ty * s - vy * s);
+            d >= room || d >= now - 0.02
+        })
+    })
+}
+
+/// How fast PICO steps aside, fastest first, m/s.
+const ASIDE_MPS: [f64; 3] = [0.3, 0.2, 0.12];
+/// A way aside needs this much room before the footprint touches
+/// anything, m.
+const ASIDE_ROOM_M: f32 = 0.15;
+
+/// When standing still would not keep PICO clear of someone coming towards
+/// it (it stands on their way), a motion across its own way (square to it,
+/// or 30° forward of square; the side away from them first) that does, with
+/// room for it; `None` when standing is safe or nothing is.
+pub fn step_aside((ux, uy): (f64, f64), beams: &[Beam], movers: &[Track]) -> Option<(f64, f64)> {
+    let moving = walking(movers);
+    if keeps_clear(&moving, (0.0, 0.0)) {
+        return None;
+    }
+    // Away from the nearest of them first.
+    let nearest = moving
+        .iter()
+        .min_by(|a, b| a.x_m.hypot(a.y_m).total_cmp(&b.x_m.hypot(b.y_m)))?;
+    // Which side of PICO's way they are on (left positive).
+    let side = f64::from(nearest.y_m) * ux - f64::from(nearest.x_m) * uy;
+    let mut ways: Vec<(f64, f64)> = [90.0f64, -90.0, 60.0, -60.0]
+        .iter()
+        .map(|deg| {
+            let (s, c) = deg.to_radians().sin_cos();
+            (c * ux - s * uy, s * ux + c * uy)
+        })
+        .collect();
+    // The side away from them first, square before slanted (a stable sort).
+    ways.sort_by_key(|&(x, y)| (y * ux - x * uy) * side > 0.0);
+    ways.into_iter()
+        .filter(|&(x, y)| free_along(beams, x as f32, y as f32) > ASIDE_ROOM_M)
+        .find_map(|(x, y)| {
+            ASIDE_MPS
+                .iter()
+                .map(|v| (x * v, y * v))
+                .find(|&w| keeps_clear(&moving, w))
+        })
 }
 
 /// The speed PICO creeps at towards something in its way, m/s.
@@ -583,5 +639,58 @@ mod tests {
             (&vx, &wz),
         );
         assert!(r.wz > 0.3 && r.vx > 0.0, "{r:?}");
+    }
+
+    #[test]
+    fn pico_on_the_way_of_someone_coming_towards_it_steps_aside_and_stands_when_it_may() {
+        let person = |x: f32, y: f32, vx: f32| Track {
+            x_m: x,
+            y_m: y,
+            vx_mps: vx,
+            vy_mps: 0.0,
+            radius_m: 0.2,
+            age: 60,
+            moving: 1,
+            id: 1,
+        };
+        // Coming straight at PICO along its way: standing would not do.
+        let coming = [person(1.2, 0.05, -0.3)];
+        let (x, y) = step_aside((1.0, 0.0), &[], &coming).expect("a way aside");
+        assert!(
+            y.abs() > 0.1 && x.abs() < y.abs(),
+            "across its way: {x} {y}"
+        );
+        // Away from the side they are on (a little to the left): right.
+        assert!(y < 0.0, "{y}");
+        // A wall close on the right: to the left instead.
+        let wall: Vec<Beam> = (0..20)
+            .map(|i| {
+                let x = -0.5 + 0.05 * i as f32;
+                Beam {
+                    x_m: x,
+                    y_m: -0.25,
+                    range_m: x.hypot(0.25),
+                    index: i,
+                }
+            })
+            .collect();
+        let (_, y) = step_aside((1.0, 0.0), &wall, &coming).expect("a way aside");
+        assert!(y > 0.0, "{y}");
+        // Walking past beside PICO's way, or away: standing is safe.
+        assert_eq!(step_aside((1.0, 0.0), &[], &[person(1.2, 0.9, -0.3)]), None);
+        assert_eq!(step_aside((1.0, 0.0), &[], &[person(1.2, 0.0, 0.3)]), None);
+        // And the request: someone coming at PICO in its way makes it move
+        // across its way, not on.
+        let (vx, wz) = axes();
+        let r = follow(
+            &lim(),
+            &Pose2::new(0.0, 0.0, 0.0),
+            &[Vec2::new(3.0, 0.0)],
+            None,
+            (&[], &coming),
+            0.5,
+            (&vx, &wz),
+        );
+        assert!(r.vx.abs() < 0.05 && r.vy.abs() > 0.1, "{r:?}");
     }
 }

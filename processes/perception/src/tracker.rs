@@ -8,7 +8,9 @@
 //!   points pushed away from the sensor by a quarter of its extent (the laser
 //!   sees the near side of a round thing). A cluster whose edge is hidden
 //!   behind something nearer is left out: what is seen of it is not its
-//!   shape (the shadow of a person walking past a wall is no thing).
+//!   shape (the shadow of a person walking past a wall is no thing), unless
+//!   it bulges towards the sensor like a round thing ([`ROUND_M`]: a person
+//!   seen past the corner of a box).
 //! - **Association**: nearest neighbour within [`GATE_M`] of a track's
 //!   predicted position and within [`SHAPE_GATE_M`] of its size, closest
 //!   pairs first, each cluster and track once.
@@ -154,12 +156,15 @@ pub fn clusters(beams: &[Beam]) -> Vec<Cluster> {
         if part.len() < MIN_POINTS {
             continue;
         }
-        // Partly hidden behind something nearer: what is seen of it is not
-        // its shape (the shadow of a person walking past a wall is no thing).
+        // Partly hidden behind something nearer, a straight piece is not a
+        // thing (the shadow of a person walking past a wall is no thing); a
+        // round one is (a person seen past the corner of a box).
         let hidden = |edge: &Beam, next: Option<&Beam>| {
             next.is_some_and(|n| n.range_m < edge.range_m - JOIN_M)
         };
-        if hidden(&part[0], before) || hidden(&part[part.len() - 1], after) {
+        if (hidden(&part[0], before) || hidden(&part[part.len() - 1], after))
+            && bulge(part) < ROUND_M
+        {
             continue;
         }
         let (first, last) = (&part[0], &part[part.len() - 1]);
@@ -180,6 +185,31 @@ pub fn clusters(beams: &[Beam]) -> Vec<Cluster> {
     }
     out
 }
+
+/// How far the points of a cluster bulge towards the sensor from the chord
+/// between its first and last point, m (a round thing's arc does; a piece
+/// of wall does not).
+fn bulge(part: &[Beam]) -> f32 {
+    let (a, b) = (&part[0], &part[part.len() - 1]);
+    let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
+    let len = dx.hypot(dy);
+    if len < 1e-6 {
+        return 0.0;
+    }
+    // The chord's normal towards the sensor (the origin).
+    let (mut nx, mut ny) = (-dy / len, dx / len);
+    if nx * -a.x_m + ny * -a.y_m < 0.0 {
+        (nx, ny) = (-nx, -ny);
+    }
+    part.iter()
+        .map(|p| (p.x_m - a.x_m) * nx + (p.y_m - a.y_m) * ny)
+        .fold(0.0, f32::max)
+}
+
+/// A partly hidden cluster that bulges this much is a round thing, m (half
+/// a person of 0.2 m radius seen bulges about 3 cm; the laser's noise is
+/// about 1 cm).
+pub const ROUND_M: f32 = 0.02;
 
 /// The tracker's state.
 #[derive(Debug, Clone, Default)]
@@ -397,5 +427,59 @@ mod tests {
             let out = tracker.update(pose, &scan(pose, &walls, &[]), t, Header::default());
             assert_eq!(out.moving().count(), 0, "tick {k}: {:?}", out.tracks());
         }
+    }
+
+    #[test]
+    fn a_person_seen_past_the_corner_of_a_nearer_box_is_tracked_and_its_shadow_on_a_wall_is_not() {
+        // A 0.6 m passage between a wall (x = -0.3) and a box (x 0.3 to
+        // 1.3) 0.5 m ahead; a person walks up the passage towards PICO, seen
+        // past the box's corner (one edge hidden behind it).
+        let walls = [
+            (Vec2::new(-0.3, 0.0), Vec2::new(-0.3, -4.0)),
+            (Vec2::new(0.3, -0.5), Vec2::new(1.3, -0.5)),
+            (Vec2::new(0.3, -0.5), Vec2::new(0.3, -1.2)),
+        ];
+        let pose = Pose2::new(0.35, 0.0, -std::f64::consts::FRAC_PI_2);
+        let mut tracker = Tracker::default();
+        let mut tracked = 0;
+        for k in 0..90 {
+            let t = f64::from(k) / 30.0;
+            let person = Vec2::new(0.0, -3.0 + 0.3 * t);
+            let out = tracker.update(
+                pose,
+                &scan(pose, &walls, &[(person, 0.2)]),
+                t,
+                Header::default(),
+            );
+            if k > 45 {
+                let moving: Vec<&Track> = out.moving().collect();
+                assert!(moving.len() <= 1, "tick {k}: {:?}", out.tracks());
+                tracked += moving.len();
+            }
+        }
+        assert!(
+            tracked >= 40,
+            "the person was tracked {tracked} of 44 ticks"
+        );
+        // A straight piece of wall partly hidden is never a thing.
+        let piece: Vec<Beam> = (0..8)
+            .map(|i| {
+                let y = -0.2 + 0.05 * i as f32;
+                Beam {
+                    x_m: 2.0,
+                    y_m: y,
+                    range_m: 2.0f32.hypot(y),
+                    index: i + 1,
+                }
+            })
+            .collect();
+        let near = Beam {
+            x_m: 1.0,
+            y_m: -0.25,
+            range_m: 1.0f32.hypot(0.25),
+            index: 0,
+        };
+        let beams: Vec<Beam> = std::iter::once(near).chain(piece).collect();
+        assert!(clusters(&beams).is_empty(), "{:?}", clusters(&beams));
     }
 }

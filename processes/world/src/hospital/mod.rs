@@ -1,6 +1,8 @@
 //! Hospitals drawn from a seed: on a given map and point map, the cabinets
 //! to visit and their order, closed doors, static obstacles (boxes and
-//! cylinders, on the paths too) and walking people. Every cabinet drawn stays
+//! cylinders, on the paths too) and walking people ([`people`]: along
+//! PICO's line, across a doorway, or beside an obstacle on PICO's line,
+//! through the passage it leaves). Every cabinet drawn stays
 //! reachable from the start area for a disk as wide as the narrowest passage
 //! the rules leave ([`PASSAGE_M`]); each obstacle either leaves such a passage
 //! beside it or is recorded as closing the ways it stands on.
@@ -16,7 +18,7 @@ use serde::{Deserialize, Serialize};
 /// The narrowest passage that counts as a way past an obstacle, m.
 pub const PASSAGE_M: f64 = 0.6;
 /// Obstacles keep this far from the point map's points (PICO's waypoints).
-const POINT_CLEARANCE_M: f64 = 0.45;
+pub(super) const POINT_CLEARANCE_M: f64 = 0.45;
 /// ... from a doorway of the map (an obstacle there is a closed door).
 const DOOR_CLEARANCE_M: f64 = 0.4;
 /// ... from a cabinet's approach: the strip its front sweeps
@@ -28,7 +30,7 @@ const APPROACH_DEPTH_M: f64 = 1.0;
 /// ... from the start area.
 const START_CLEARANCE_M: f64 = 0.3;
 /// ... from a walking person's path (so that nobody walks through a box).
-const PERSON_CLEARANCE_M: f64 = 0.5;
+pub(super) const PERSON_CLEARANCE_M: f64 = 0.5;
 /// ... from each other.
 const OBSTACLE_GAP_M: f64 = 0.1;
 /// A way is passable beside an obstacle when its ends connect within this
@@ -37,7 +39,10 @@ const BAND_M: f64 = 1.2;
 /// Whole worlds drawn for a seed before giving up.
 const MAX_ATTEMPTS: u32 = 500;
 /// Places tried for one obstacle in one world.
-const MAX_PLACEMENTS: u32 = 200;
+pub(super) const MAX_PLACEMENTS: u32 = 200;
+
+mod people;
+pub use people::Walk;
 
 /// The ranges a generated hospital is drawn from (`[generate]` of a
 /// hospital scenario; counts are inclusive).
@@ -59,6 +64,9 @@ pub struct HospitalSpec {
     /// How many cabinets to visit (each once, in a drawn order).
     #[serde(default = "default_cabinets")]
     pub cabinets: [u32; 2],
+    /// The ways people may walk ([`Walk`]), each person's drawn from them.
+    #[serde(default = "people::all_walks")]
+    pub walks: Vec<Walk>,
 }
 
 fn default_obstacles() -> [u32; 2] {
@@ -85,6 +93,7 @@ impl Default for HospitalSpec {
             closed_doors: default_closed_doors(),
             people: default_people(),
             cabinets: default_cabinets(),
+            walks: people::all_walks(),
         }
     }
 }
@@ -104,6 +113,11 @@ impl HospitalSpec {
                     "`{name}` = [{lo}, {hi}]: expected an ordered range within [{min}, {max}] (for this map)"
                 ));
             }
+        }
+        if self.walks.is_empty() {
+            return Err(
+                "`walks` = []: expected one or more of \"along\", \"across\", \"beside\"".into(),
+            );
         }
         let [lo, hi] = self.obstacle_size;
         if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo >= 0.1 && hi <= 1.5) {
@@ -151,6 +165,17 @@ pub struct DrawnPerson {
     pub speed_mps: f64,
     /// The person's radius.
     pub radius_m: f64,
+    /// How they walk.
+    #[serde(default)]
+    pub walk: Walk,
+}
+
+impl DrawnPerson {
+    /// The path walked, as a segment.
+    pub fn segment(&self) -> Segment {
+        let [a, b] = self.path.map(|[x, y]| Vec2::new(x, y));
+        Segment::new(a, b)
+    }
 }
 
 /// What was drawn for a seed (the report's `drawn`).
@@ -179,6 +204,9 @@ impl Drawn {
             .collect()
     }
 }
+
+/// An obstacle as drawn: its shape, centre, size and outline.
+type Obstacle = (Shape, Vec2, [f64; 2], Vec<Vec2>);
 
 fn v(p: Vec2) -> [f64; 2] {
     [p.x, p.y]
@@ -238,6 +266,88 @@ pub fn generate(
     ))
 }
 
+/// The rules every obstacle and every person's path keep to, on one map.
+struct Rules<'a> {
+    spec: &'a HospitalSpec,
+    map: &'a Map,
+    pm: &'a PointMap,
+    base: &'a Grid,
+    inside: &'a [bool],
+    solids: Vec<Segment>,
+    approaches: Vec<Vec<Vec2>>,
+    start_area: &'a [Vec2],
+    start_edges: Vec<Segment>,
+}
+
+impl Rules<'_> {
+    fn near_start(&self, s: &Segment, r: f64) -> bool {
+        crate::geometry::point_in_polygon(s.a, self.start_area)
+            || self.start_edges.iter().any(|e| e.distance_to(s) < r)
+    }
+
+    /// The point-map paths a person may walk along: between two plain
+    /// points, in a room or a hallway; not through a doorway (one pacing
+    /// through a doorway for ever is a door that never opens), nor in front
+    /// of a cabinet (nor would a box stand there).
+    fn walkable(&self) -> Vec<Segment> {
+        let pm = self.pm;
+        pm.paths()
+            .into_iter()
+            .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
+            .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
+            .filter(|s| s.length() >= 1.0 && self.person_may_walk(s))
+            .filter(|s| self.map.doors.iter().all(|d| d.distance_to(s) > 0.5))
+            .collect()
+    }
+
+    /// Whether a person may walk up and down `s`: clear of the walls and
+    /// cabinets, of the start area and of every cabinet's approach.
+    fn person_may_walk(&self, s: &Segment) -> bool {
+        !self.near_start(s, 0.6)
+            && self
+                .solids
+                .iter()
+                .all(|w| w.distance_to(s) >= people::WALL_ROOM_M)
+            && self
+                .approaches
+                .iter()
+                .all(|a| polygon_distance(a, s) >= PERSON_CLEARANCE_M)
+    }
+
+    /// Whether an obstacle `poly` (centred at `centre`) may stand here: in
+    /// the building, clear of the walls, the point map's points, the doors,
+    /// the start area and the cabinets' approaches.
+    fn obstacle_fits(&self, poly: &[Vec2], centre: Vec2) -> bool {
+        poly.iter()
+            .all(|&p| self.base.cell(p).is_some_and(|i| self.inside[i]))
+            && self.solids.iter().all(|w| polygon_distance(poly, w) > 0.02)
+            && self
+                .pm
+                .points
+                .iter()
+                .all(|&p| polygon_distance(poly, &Segment::new(p, p)) >= POINT_CLEARANCE_M)
+            && self
+                .map
+                .doors
+                .iter()
+                .all(|d| polygon_distance(poly, d) >= DOOR_CLEARANCE_M)
+            && !self
+                .start_edges
+                .iter()
+                .any(|e| polygon_distance(poly, e) < START_CLEARANCE_M)
+            && !crate::geometry::point_in_polygon(centre, self.start_area)
+            && self.approaches.iter().all(|a| {
+                !crate::geometry::point_in_polygon(centre, a)
+                    && polygon_edges(a).all(|e| polygon_distance(poly, &e) >= APPROACH_CLEARANCE_M)
+            })
+    }
+
+    /// Whether two obstacles stand [`OBSTACLE_GAP_M`] apart.
+    fn apart(&self, poly: &[Vec2], other: &Obstacle) -> bool {
+        polygon_edges(&other.3).all(|e| polygon_distance(poly, &e) >= OBSTACLE_GAP_M)
+    }
+}
+
 fn attempt(
     spec: &HospitalSpec,
     map: &Map,
@@ -256,71 +366,35 @@ fn attempt(
     doors.truncate(count(rng, spec.closed_doors));
     doors.sort_unstable();
     let closed: Vec<Segment> = doors.iter().map(|&d| map.doors[d]).collect();
+    let open: Vec<Segment> = (0..map.doors.len())
+        .filter(|d| !doors.contains(d))
+        .map(|d| map.doors[d])
+        .collect();
 
-    let solids = fixed_solids(map);
-    let approaches = approaches(map);
-    let start_edges: Vec<Segment> = polygon_edges(start_area).collect();
-    let near_start = |s: &Segment, r: f64| {
-        crate::geometry::point_in_polygon(s.a, start_area)
-            || start_edges.iter().any(|e| e.distance_to(s) < r)
+    let rules = Rules {
+        spec,
+        map,
+        pm,
+        base,
+        inside,
+        solids: fixed_solids(map),
+        approaches: approaches(map),
+        start_area,
+        start_edges: polygon_edges(start_area).collect(),
     };
-    // People walk paths between two plain points, in a room or a hallway:
-    // not through a doorway (one pacing through a doorway for ever is a door
-    // that never opens), nor in front of a cabinet (nor would a box stand
-    // there).
-    let mut walkable: Vec<Segment> = pm
-        .paths()
-        .into_iter()
-        .filter(|&(a, b)| pm.cabinet[a].is_none() && pm.cabinet[b].is_none())
-        .map(|(a, b)| Segment::new(pm.points[a], pm.points[b]))
-        .filter(|s| s.length() >= 1.0 && !near_start(s, 0.6))
-        .filter(|s| map.doors.iter().all(|d| d.distance_to(s) > 0.5))
-        .filter(|s| {
-            approaches
-                .iter()
-                .all(|a| polygon_distance(a, s) >= PERSON_CLEARANCE_M)
-        })
-        .collect();
-    walkable.shuffle(rng);
-    walkable.truncate(count(rng, spec.people));
-    let people: Vec<DrawnPerson> = walkable
-        .iter()
-        .map(|s| DrawnPerson {
-            path: [v(s.a), v(s.b)],
-            speed_mps: rng.gen_range(0.2..=0.4),
-            radius_m: 0.2,
-        })
-        .collect();
-
-    let mut polygons: Vec<(Shape, Vec2, [f64; 2], Vec<Vec2>)> = Vec::new();
-    for _ in 0..count(rng, spec.obstacles) {
+    let obstacles = count(rng, spec.obstacles);
+    let drawn = people::draw(&rules, &open, obstacles, rng);
+    let people = drawn.people;
+    let walked: Vec<Segment> = people.iter().map(DrawnPerson::segment).collect();
+    let mut polygons: Vec<Obstacle> = drawn.obstacles;
+    while polygons.len() < obstacles {
         let placed = (0..MAX_PLACEMENTS).find_map(|_| {
             let o = draw_obstacle(spec, map, rng);
-            let ok = o.3.iter().all(|&p| base.cell(p).is_some_and(|i| inside[i]))
-                && solids.iter().all(|w| polygon_distance(&o.3, w) > 0.02)
-                && pm
-                    .points
-                    .iter()
-                    .all(|&p| polygon_distance(&o.3, &Segment::new(p, p)) >= POINT_CLEARANCE_M)
-                && map
-                    .doors
-                    .iter()
-                    .all(|d| polygon_distance(&o.3, d) >= DOOR_CLEARANCE_M)
-                && !start_edges
-                    .iter()
-                    .any(|e| polygon_distance(&o.3, e) < START_CLEARANCE_M)
-                && !crate::geometry::point_in_polygon(o.1, start_area)
-                && approaches.iter().all(|a| {
-                    !crate::geometry::point_in_polygon(o.1, a)
-                        && polygon_edges(a)
-                            .all(|e| polygon_distance(&o.3, &e) >= APPROACH_CLEARANCE_M)
-                })
-                && walkable
+            let ok = rules.obstacle_fits(&o.3, o.1)
+                && walked
                     .iter()
                     .all(|s| polygon_distance(&o.3, s) >= PERSON_CLEARANCE_M)
-                && polygons.iter().all(|(_, _, _, q)| {
-                    polygon_edges(q).all(|e| polygon_distance(&o.3, &e) >= OBSTACLE_GAP_M)
-                });
+                && polygons.iter().all(|q| rules.apart(&o.3, q));
             ok.then_some(o)
         });
         polygons.push(placed?);

@@ -141,3 +141,66 @@ fn ranges_that_do_not_fit_the_map_are_refused() {
     };
     assert!(spec.validate(&map).unwrap_err().contains("obstacle_size"));
 }
+
+#[test]
+fn people_walk_along_paths_across_open_doorways_and_beside_obstacles_on_paths() {
+    let (map, pm) = hospital();
+    let spec = HospitalSpec::default();
+    let paths: Vec<Segment> = pm
+        .paths()
+        .iter()
+        .map(|&(a, b)| Segment::new(pm.points[a], pm.points[b]))
+        .collect();
+    let mut seen = [0; 3];
+    for seed in 0..120 {
+        let d = generate(&spec, &map, &pm, &map.start_area, seed).unwrap();
+        for p in &d.people {
+            let s = p.segment();
+            match p.walk {
+                Walk::Along => {
+                    seen[0] += 1;
+                    assert!(
+                        paths
+                            .iter()
+                            .any(|q| q.distance(s.a) < 1e-9 && q.distance(s.b) < 1e-9),
+                        "seed {seed}: along no path: {p:?}"
+                    );
+                }
+                Walk::Across => {
+                    seen[1] += 1;
+                    let door = map
+                        .doors
+                        .iter()
+                        .position(|door| door.intersects(&s))
+                        .unwrap_or_else(|| panic!("seed {seed}: through no doorway: {p:?}"));
+                    assert!(
+                        !d.closed_doors.contains(&door),
+                        "seed {seed}: a closed door"
+                    );
+                }
+                Walk::Beside => {
+                    seen[2] += 1;
+                    // An obstacle stands on a path, and the person walks
+                    // past it through the passage beside it.
+                    let by = d
+                        .obstacles
+                        .iter()
+                        .map(polygon)
+                        .find(|poly| {
+                            let gap = polygon_distance(poly, &s);
+                            (0.05..=p.radius_m + 0.15).contains(&gap)
+                        })
+                        .unwrap_or_else(|| panic!("seed {seed}: beside no obstacle: {p:?}"));
+                    assert!(
+                        paths.iter().any(|q| polygon_distance(&by, q) < 1e-9),
+                        "seed {seed}: the obstacle stands off every path"
+                    );
+                    for w in fixed_solids(&map) {
+                        assert!(w.distance_to(&s) >= 0.3, "seed {seed}: no passage");
+                    }
+                }
+            }
+        }
+    }
+    assert!(seen.iter().all(|&n| n >= 10), "walks drawn: {seen:?}");
+}
