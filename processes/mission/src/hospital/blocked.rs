@@ -286,13 +286,16 @@ impl HospitalMission {
         scan: &ConditionedScan,
         wp: Vec2,
     ) -> Option<(f32, f32)> {
-        self.blocked_along(pose, scan, self.leg_from(), wp)
+        let half = f64::from(self.cfg.blocked_half_width_m);
+        self.blocked_along(pose, scan, (self.leg_from(), wp), half)
     }
 
     /// What blocks the way round's current stretch, from where it starts to
-    /// `d`, ahead of PICO.
+    /// `d`, ahead of PICO: within half PICO's width of it (the way round was
+    /// planned [`DETOUR_MARGIN_M`] wider, on a grid of 5 cm cells).
     fn stretch_blocked(&self, pose: &Pose, scan: &ConditionedScan, d: Vec2) -> Option<(f32, f32)> {
-        self.blocked_along(pose, scan, self.detour_from, d)
+        let half = pico_world::FOOTPRINT_WIDTH_M / 2.0;
+        self.blocked_along(pose, scan, (self.detour_from, d), half)
     }
 
     /// What blocks the planned stretch from `from` to `to`, ahead of PICO
@@ -308,24 +311,24 @@ impl HospitalMission {
         &self,
         pose: &Pose,
         scan: &ConditionedScan,
-        from: Vec2,
-        to: Vec2,
+        (from, to): (Vec2, Vec2),
+        half: f64,
     ) -> Option<(f32, f32)> {
-        self.in_the_way(pose, scan, from, to)
+        self.in_the_way(pose, scan, (from, to), half)
             .filter(|(_, b)| !self.walking_person(b))
             .map(|(at, _)| at)
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
-    /// Every point the laser sees on the planned stretch from `from` to
-    /// `to`, ahead of PICO and not the map's: (distance ahead of PICO along
-    /// the stretch, distance off it) and the beam.
+    /// Every point the laser sees within `half` of the planned stretch from
+    /// `from` to `to`, ahead of PICO and not the map's: (distance ahead of
+    /// PICO along the stretch, distance off it) and the beam.
     fn in_the_way<'a>(
         &'a self,
         pose: &Pose,
         scan: &'a ConditionedScan,
-        from: Vec2,
-        to: Vec2,
+        (from, to): (Vec2, Vec2),
+        half: f64,
     ) -> impl Iterator<Item = ((f32, f32), &'a Beam)> + 'a {
         let here = Vec2::new(pose.x_m, pose.y_m);
         let (from, way) = if (to - from).norm() < 1e-6 {
@@ -337,7 +340,6 @@ impl HospitalMission {
         let u = if len < 1e-6 { Vec2::zeros() } else { way / len };
         let at = (here - from).dot(&u);
         let frame = Pose2::new(pose.x_m, pose.y_m, pose.yaw_rad).frame();
-        let half = f64::from(self.cfg.blocked_half_width_m);
         let reach = f64::from(self.cfg.blocked_look_m).min(len - at - 0.05);
         scan.beams().iter().filter_map(move |b| {
             let w = frame.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m)));
@@ -377,7 +379,12 @@ impl HospitalMission {
     /// has seen standing for [`STANDING_TICKS`] and never moving.
     fn patience(&self, pose: &Pose, scan: &ConditionedScan, goal: Vec2) -> f64 {
         let first = self
-            .in_the_way(pose, scan, self.leg_from(), goal)
+            .in_the_way(
+                pose,
+                scan,
+                (self.leg_from(), goal),
+                f64::from(self.cfg.blocked_half_width_m),
+            )
             .min_by(|a, b| a.0.0.total_cmp(&b.0.0));
         let Some((_, b)) = first else {
             return self.cfg.blocked_wait_s;
@@ -407,7 +414,8 @@ impl HospitalMission {
         scan: &ConditionedScan,
         goal: Vec2,
     ) -> bool {
-        self.in_the_way(pose, scan, self.leg_from(), goal)
+        let half = f64::from(self.cfg.blocked_half_width_m);
+        self.in_the_way(pose, scan, (self.leg_from(), goal), half)
             .min_by(|a, b| a.0.0.total_cmp(&b.0.0))
             .is_some_and(|(_, b)| self.people.iter().any(|t| of_person(t, b)))
     }
