@@ -217,7 +217,7 @@ impl HospitalMission {
         let seen = scan
             .beams()
             .iter()
-            .filter(|b| !self.people.iter().any(|t| of_person(t, b)))
+            .filter(|b| !self.people().any(|t| of_person(t, b)))
             .map(|b| placed.to_world(Vec2::new(f64::from(b.x_m), f64::from(b.y_m))))
             .collect();
         Some(Obstruction {
@@ -367,8 +367,7 @@ impl HospitalMission {
 
     /// Whether the point `b` (robot frame) is part of a person walking on.
     fn walking_person(&self, b: &Beam) -> bool {
-        self.people
-            .iter()
+        self.people()
             .filter(|t| f64::from(t.vx_mps).hypot(f64::from(t.vy_mps)) >= WALKING_MPS)
             .any(|t| of_person(t, b))
     }
@@ -417,7 +416,7 @@ impl HospitalMission {
         let half = f64::from(self.cfg.blocked_half_width_m);
         self.in_the_way(pose, scan, (self.leg_from(), goal), half)
             .min_by(|a, b| a.0.0.total_cmp(&b.0.0))
-            .is_some_and(|(_, b)| self.people.iter().any(|t| of_person(t, b)))
+            .is_some_and(|(_, b)| self.people().any(|t| of_person(t, b)))
     }
 }
 

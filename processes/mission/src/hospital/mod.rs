@@ -134,9 +134,6 @@ pub struct HospitalMission {
     /// The legs a detour was tried on and not yet driven to their end:
     /// blocked again, they are reported.
     detoured: Vec<[u32; 2]>,
-    /// The people the tracker follows (tracks seen moving), robot frame of
-    /// this tick's scan.
-    people: Vec<Track>,
     /// Every track of this tick's scan.
     tracks: Vec<Track>,
     /// How often every blocked way has been tried again on the way to the
@@ -221,7 +218,6 @@ impl HospitalMission {
                 .map(|d| (*d, paths_through(pm, d)))
                 .collect(),
             closed: Vec::new(),
-            people: Vec::new(),
             tracks: Vec::new(),
             tried_all: 0,
         })
@@ -230,8 +226,6 @@ impl HospitalMission {
     /// The tracks of this tick's scan: people walking on do not block a
     /// way, and a way is never reported blocked for a person.
     pub fn see_tracks(&mut self, tracks: &[Track]) {
-        self.people.clear();
-        self.people.extend(tracks.iter().filter(|t| t.moving != 0));
         self.tracks.clear();
         self.tracks.extend_from_slice(tracks);
     }
@@ -245,6 +239,12 @@ impl HospitalMission {
             .take_while(|c| visited.contains(c))
             .count()
             .min(self.cabinets.len() - 1);
+    }
+
+    /// The people the tracker follows: its tracks seen moving (robot frame
+    /// of this tick's scan).
+    fn people(&self) -> impl Iterator<Item = &Track> {
+        self.tracks.iter().filter(|t| t.moving != 0)
     }
 
     /// The paths reported blocked so far.
