@@ -151,3 +151,58 @@ fn bad_campaign_arguments_are_refused() {
     let (code, _, err) = pico(&["campaign", "/nonexistent.toml", "--runs", "1"]);
     assert_eq!(code, Some(2), "{err}");
 }
+
+#[test]
+fn resume_mends_a_cut_off_last_line_and_counts_a_seed_run_twice_once() {
+    let path = out("mended");
+    campaign(&path, &["--runs", "2"]);
+    let whole = std::fs::read_to_string(&path).unwrap();
+    let first = whole.lines().next().unwrap();
+    // Seed 1 twice, then a line cut off mid-write (as by a killed campaign).
+    let cut = format!("{first}\n{whole}{}", &first[..first.len() / 2]);
+    std::fs::write(&path, cut).unwrap();
+    let stdout = campaign(&path, &["--runs", "3", "--resume"]);
+    assert!(
+        stdout.contains("campaign escape-random: 3 runs"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("| 3/3 = 100.0 %"), "{stdout}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.ends_with('\n') && text.lines().all(|l| l.ends_with('}')),
+        "the cut-off line is gone: {text}"
+    );
+    let seeds: Vec<u64> = lines(&path)
+        .iter()
+        .map(|l| l["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds.iter().filter(|&&s| s == 3).count(), 1, "{seeds:?}");
+}
+
+#[test]
+fn two_campaigns_on_one_results_file_do_not_interleave() {
+    let path = out("locked");
+    let sc = scenario();
+    let p = path.to_str().unwrap().to_owned();
+    let mut first = std::process::Command::new(pico_tests::bin("pico"))
+        .arg("--config-dir")
+        .arg(workspace().join("config"))
+        .args(["campaign", &sc, "--runs", "6", "--jobs", "1", "--out", &p])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // The first holds the file once it has run its checks and opened it.
+    while !path.exists() {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (code, stdout, stderr) = pico(&["campaign", &sc, "--runs", "2", "--out", &p]);
+    assert!(first.wait().unwrap().success());
+    assert_eq!(code, Some(2), "{stdout}{stderr}");
+    assert!(
+        stderr.contains("another campaign is writing it"),
+        "{stderr}"
+    );
+    let seeds: Vec<u64> = by_seed(&lines(&path)).iter().map(|r| r.0).collect();
+    assert_eq!(seeds, vec![1, 2, 3, 4, 5, 6]);
+}

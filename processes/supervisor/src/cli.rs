@@ -81,43 +81,10 @@ pub enum Cmd {
         check: bool,
     },
     /// Many runs of a scenario with different seeds, in parallel instances;
-    /// one JSON line per run, a summary table at the end.
-    Campaign {
-        /// The scenario file.
-        scenario: PathBuf,
-        /// How many runs.
-        #[arg(long, default_value_t = 100)]
-        #[arg(value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-        runs: u64,
-        /// Runs at a time (default: the number of cores).
-        #[arg(long)]
-        #[arg(value_parser = parse_jobs)]
-        jobs: Option<usize>,
-        /// The first seed (runs use seed, seed + 1, …).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// The results file (default `out/campaign/<scenario>.jsonl`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Finish an interrupted campaign: skip the seeds the results file has.
-        #[arg(long)]
-        resume: bool,
-        /// Only the I-th of K deterministic slices (`I/K`), to spread a campaign over machines.
-        #[arg(long, value_parser = parse_shard)]
-        shard: Option<(u64, u64)>,
-        /// Faults to inject in every run (see `pico run --chaos`).
-        #[arg(long)]
-        chaos: Option<String>,
-        /// The localiser variant.
-        #[arg(long)]
-        localiser: Option<String>,
-        /// The process set.
-        #[arg(long)]
-        set: Option<String>,
-        /// The point map, in place of the scenario's (see `pico run --pointmap`).
-        #[arg(long, value_name = "FILE")]
-        pointmap: Option<PathBuf>,
-    },
+    /// one JSON line per run, a summary table at the end. With `--slurm`, the
+    /// same campaign as a Slurm array job (`status`, `resume` and `merge`
+    /// follow it).
+    Campaign(CampaignArgs),
     /// Build a point map for an EMC map: a point in front of every cabinet,
     /// one each side of every doorway, points through the rooms and
     /// hallways, straight paths where PICO's footprint clears the walls.
@@ -363,4 +330,110 @@ fn parse_shard(s: &str) -> Result<(u64, u64), String> {
         return Err(format!("`{s}`: expected 1 <= I <= K"));
     }
     Ok((i, k))
+}
+
+/// `pico campaign`: run one, or follow one submitted to Slurm.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct CampaignArgs {
+    /// Follow a campaign submitted with `--slurm`.
+    #[command(subcommand)]
+    pub on: Option<CampaignCmd>,
+    /// The scenario file.
+    #[arg(required = true)]
+    pub scenario: Option<PathBuf>,
+    /// How many runs.
+    #[arg(long, default_value_t = 100)]
+    #[arg(value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub runs: u64,
+    /// Runs at a time (default: the number of cores).
+    #[arg(long)]
+    #[arg(value_parser = parse_jobs)]
+    pub jobs: Option<usize>,
+    /// The first seed (runs use seed, seed + 1, …).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The results file (default `out/campaign/<scenario>.jsonl`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Finish an interrupted campaign: skip the seeds the results file has.
+    #[arg(long, conflicts_with = "slurm")]
+    pub resume: bool,
+    /// Only the I-th of K deterministic slices (`I/K`), to spread a campaign over machines.
+    #[arg(long, value_parser = parse_shard, conflicts_with = "slurm")]
+    pub shard: Option<(u64, u64)>,
+    /// Faults to inject in every run (see `pico run --chaos`).
+    #[arg(long)]
+    pub chaos: Option<String>,
+    /// The localiser variant.
+    #[arg(long)]
+    pub localiser: Option<String>,
+    /// The process set.
+    #[arg(long)]
+    pub set: Option<String>,
+    /// The point map, in place of the scenario's (see `pico run --pointmap`).
+    #[arg(long, value_name = "FILE")]
+    pub pointmap: Option<PathBuf>,
+    /// Submit the campaign to Slurm as an array job (its folder: `<out>.slurm/`).
+    #[arg(long)]
+    pub slurm: bool,
+    /// Slurm: tasks in the array (default: one per 200 runs).
+    #[arg(long, requires = "slurm")]
+    #[arg(value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub tasks: Option<u64>,
+    /// Slurm: the partition.
+    #[arg(long, requires = "slurm")]
+    pub partition: Option<String>,
+    /// Slurm: each task's time limit (`MM`, `HH:MM:SS`, `D-HH`, …).
+    #[arg(long, requires = "slurm")]
+    pub time: Option<String>,
+    /// Slurm: CPUs per task; each task runs that many runs at a time.
+    #[arg(long, requires = "slurm", default_value_t = 1)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub cpus_per_task: u32,
+    /// Slurm: the account to charge.
+    #[arg(long, requires = "slurm")]
+    pub account: Option<String>,
+    /// Slurm: one more `sbatch` option, as given (repeatable: `--slurm-opt=--qos=low`).
+    #[arg(long, requires = "slurm", allow_hyphen_values = true)]
+    pub slurm_opt: Vec<String>,
+    /// Slurm: copy the binaries, the configuration and the inputs into DIR
+    /// (a folder every node sees) and run them from there.
+    #[arg(long, value_name = "DIR", requires = "slurm")]
+    pub stage: Option<PathBuf>,
+    /// Slurm: wait for the tasks, then merge into `--out` and print the
+    /// summary, as a local campaign does.
+    #[arg(long, requires = "slurm")]
+    pub wait: bool,
+}
+
+/// What to do with a campaign submitted to Slurm.
+#[derive(Debug, clap::Subcommand)]
+pub enum CampaignCmd {
+    /// Progress, each task's Slurm state and the summary so far.
+    Status {
+        /// The campaign's folder (`<out>.slurm`).
+        folder: PathBuf,
+        /// Keep watching until no task is queued or running.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Resubmit the tasks whose seeds are not all done; each runs only its
+    /// missing seeds.
+    Resume {
+        /// The campaign's folder.
+        folder: PathBuf,
+        /// Wait for them, then merge into the campaign's results file.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Write the campaign's one results file from its shards and print the
+    /// summary.
+    Merge {
+        /// The campaign's folder.
+        folder: PathBuf,
+        /// Where (default: the `--out` it was submitted with).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }

@@ -3,11 +3,11 @@
 
 use crate::cli::{Cli, Cmd};
 use pico_ipc_types::ControlKind;
-use pico_supervisor::{campaign, client, run};
+use pico_supervisor::{client, run};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-fn bin_dir() -> PathBuf {
+pub(crate) fn bin_dir() -> PathBuf {
     std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(PathBuf::from))
@@ -29,7 +29,7 @@ fn config_dir(cli: &Option<PathBuf>) -> PathBuf {
 /// What a command-line tool says when it fails: `error: …`, once and
 /// plainly, on stderr (the set's own logs keep the log format).
 #[allow(clippy::print_stderr)]
-fn error(e: &dyn std::fmt::Display) {
+pub(crate) fn error(e: &dyn std::fmt::Display) {
     eprintln!("error: {e}");
 }
 
@@ -47,7 +47,7 @@ fn with_causes(e: &anyhow::Error) -> String {
     text
 }
 
-fn fail(e: &anyhow::Error) -> ExitCode {
+pub(crate) fn fail(e: &anyhow::Error) -> ExitCode {
     let bad = e.downcast_ref::<run::BadInput>().is_some();
     error(&with_causes(e));
     ExitCode::from(if bad { 2 } else { 1 })
@@ -137,85 +137,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(&e),
         },
-        Cmd::Campaign {
-            scenario,
-            runs,
-            jobs,
-            seed,
-            out,
-            resume,
-            shard,
-            chaos,
-            localiser,
-            set,
-            pointmap,
-        } => {
-            let name = scenario
-                .file_stem()
-                .map_or("campaign".into(), |s| s.to_string_lossy().into_owned());
-            let mut run_args = Vec::new();
-            for (flag, v) in [
-                ("--chaos", chaos.clone()),
-                ("--localiser", localiser.clone()),
-                ("--set", set.clone()),
-                (
-                    "--pointmap",
-                    pointmap
-                        .as_ref()
-                        .map(|p| std::path::absolute(p).unwrap_or(p.clone()))
-                        .map(|p| p.display().to_string()),
-                ),
-            ] {
-                if let Some(v) = v {
-                    run_args.extend([flag.to_owned(), v]);
-                }
-            }
-            let req = campaign::CampaignRequest {
-                out: out
-                    .unwrap_or_else(|| PathBuf::from("out/campaign").join(format!("{name}.jsonl"))),
-                scenario: std::path::absolute(&scenario).unwrap_or(scenario),
-                runs,
-                jobs: jobs
-                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get())),
-                seed,
-                resume,
-                shard,
-                run_args,
-                pico: bin_dir().join("pico"),
-                config_dir: std::path::absolute(&config).unwrap_or(config),
-            };
-            // Every input, checked once before any run starts.
-            let first = run::RunRequest {
-                scenario: req.scenario.clone(),
-                set,
-                seed: Some(seed),
-                localiser,
-                chaos,
-                config_dir: req.config_dir.clone(),
-                bin_dir: bin_dir(),
-                ..run::RunRequest::default()
-            };
-            if let Err(e) = run::check(&first) {
-                return fail(&e);
-            }
-            match campaign::run(&req) {
-                Ok(lines) => {
-                    print!("{}", campaign::summary(&name, &lines));
-                    println!("results: {}", req.out.display());
-                    let errors = lines.iter().filter(|l| l.outcome == "error").count();
-                    if errors > 0 {
-                        error(&format!(
-                            "{errors} of {} runs failed to run (outcome `error`); see their logs beside {}",
-                            lines.len(),
-                            req.out.display()
-                        ));
-                        return ExitCode::FAILURE;
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => fail(&e.into()),
-            }
-        }
+        Cmd::Campaign(args) => crate::campaign_cmd::campaign(args, config),
         Cmd::Swap {
             worker,
             variant,

@@ -2,6 +2,7 @@
 use clap::Parser;
 use std::process::ExitCode;
 
+mod campaign_cmd;
 mod cli;
 mod commands;
 

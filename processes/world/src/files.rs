@@ -29,7 +29,8 @@ pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
         return Err(too_long(limit));
     }
     let mut text = String::new();
-    file.take(limit + 1).read_to_string(&mut text)?;
+    file.take(limit.saturating_add(1))
+        .read_to_string(&mut text)?;
     if text.len() as u64 > limit {
         return Err(too_long(limit));
     }

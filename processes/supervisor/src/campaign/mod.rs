@@ -2,12 +2,20 @@
 //! parallel instances, each a real `pico run` (the whole set under its own
 //! supervisor, lockstep). One JSON line per run is appended to the results
 //! file as it finishes, so an interrupted campaign keeps what it did and
-//! `--resume` finishes it; the picture of every failed run is kept.
+//! `--resume` finishes it; the picture of every failed run is kept. Every line
+//! names the build that ran it and the scenario and flags it ran with, so that
+//! shards run elsewhere ([`slurm`]) are merged only when they belong together
+//! ([`merge`]).
+
+pub mod merge;
+pub mod slurm;
+pub mod stage;
 
 use pico_world::report::{Report, met_the_mission};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
-use std::io::{BufRead, Write};
+use std::io::Write;
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::Mutex;
@@ -67,6 +75,15 @@ pub struct RunLine {
     pub chaos: u64,
     /// The kept picture (failed runs).
     pub picture: Option<String>,
+    /// Where PICO ended: x, y (m), yaw (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<[f64; 3]>,
+    /// The build that ran it ([`build_id`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub build: Option<String>,
+    /// The scenario and the flags it ran with ([`flags`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flags: Option<String>,
 }
 
 impl RunLine {
@@ -85,6 +102,8 @@ impl RunLine {
             swaps: r.swaps.len() as u64,
             chaos: r.chaos.len() as u64,
             picture,
+            end: Some(r.end),
+            ..Self::default()
         }
     }
 
@@ -104,6 +123,53 @@ impl RunLine {
     }
 }
 
+/// The build of the binaries in `bin_dir`: pico's version and a CRC-32 of
+/// every `pico` and `pico-*` executable there (name and contents), so that two
+/// builds of one version differ.
+pub fn build_id(bin_dir: &Path) -> Result<String, CampaignError> {
+    use std::io::Read;
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |source| CampaignError::Io { path, source }
+    };
+    let names = stage::binaries(bin_dir).map_err(io(bin_dir))?;
+    let mut crc = crc32fast::Hasher::new();
+    let mut buf = vec![0u8; 1 << 16];
+    for path in &names {
+        crc.update(path.file_name().map_or(&[][..], |n| n.as_encoded_bytes()));
+        let mut f = std::fs::File::open(path).map_err(io(path))?;
+        loop {
+            let n = f.read(&mut buf).map_err(io(path))?;
+            if n == 0 {
+                break;
+            }
+            crc.update(&buf[..n]);
+        }
+    }
+    Ok(format!(
+        "{}+{:08x}",
+        env!("CARGO_PKG_VERSION"),
+        crc.finalize()
+    ))
+}
+
+/// What a run's line says it ran: the scenario's file name and the `pico run`
+/// flags, a file given as a flag by its name only (so a staged copy matches).
+pub fn flags(scenario: &Path, run_args: &[String]) -> String {
+    let name = |p: &str| {
+        Path::new(p)
+            .file_name()
+            .map_or(p.to_owned(), |n| n.to_string_lossy().into_owned())
+    };
+    let mut words = vec![name(&scenario.to_string_lossy())];
+    let mut file_next = false;
+    for a in run_args {
+        words.push(if file_next { name(a) } else { a.clone() });
+        file_next = a == "--pointmap";
+    }
+    words.join(" ")
+}
+
 /// Why a campaign could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum CampaignError {
@@ -116,6 +182,12 @@ pub enum CampaignError {
         line: usize,
         /// What is wrong.
         why: String,
+    },
+    /// Another campaign holds the results file.
+    #[error("{}: another campaign is writing it", path.display())]
+    Busy {
+        /// The file.
+        path: PathBuf,
     },
     /// Writing the results failed.
     #[error("{}: {source}", path.display())]
@@ -136,11 +208,22 @@ pub fn seeds(first: u64, runs: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
         .collect()
 }
 
-/// Reads a results file; a missing file is empty.
+/// The longest results file read: about three million runs' lines.
+pub const MAX_RESULTS_BYTES: u64 = 1 << 30;
+
+/// Reads a results file; a missing file is empty. A last line cut off
+/// mid-write (no newline at its end, not JSON) is left out: the run it would
+/// have recorded had not finished writing, and runs again on `--resume`.
 pub fn read_results(path: &Path) -> Result<Vec<RunLine>, CampaignError> {
-    let file = match std::fs::File::open(path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+    Ok(read_mended(path)?.0)
+}
+
+/// The lines of a results file and the byte length of its whole lines (less
+/// than the file's when its last line was cut off).
+fn read_mended(path: &Path) -> Result<(Vec<RunLine>, u64), CampaignError> {
+    let text = match pico_world::read_text(path, MAX_RESULTS_BYTES) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
         Err(source) => {
             return Err(CampaignError::Io {
                 path: path.to_owned(),
@@ -149,23 +232,41 @@ pub fn read_results(path: &Path) -> Result<Vec<RunLine>, CampaignError> {
         }
     };
     let mut out = Vec::new();
-    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(|source| CampaignError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+    let mut whole = 0u64;
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let cut_off = !line.ends_with('\n');
         if line.trim().is_empty() {
+            whole += line.len() as u64;
             continue;
         }
-        out.push(
-            serde_json::from_str(&line).map_err(|e| CampaignError::BadResults {
-                path: path.to_owned(),
-                line: i + 1,
-                why: e.to_string(),
-            })?,
-        );
+        match serde_json::from_str(line) {
+            Ok(l) => out.push(l),
+            Err(_) if cut_off => {
+                tracing::warn!(
+                    "{}: line {} was cut off mid-write; left out",
+                    path.display(),
+                    i + 1
+                );
+                break;
+            }
+            Err(e) => {
+                return Err(CampaignError::BadResults {
+                    path: path.to_owned(),
+                    line: i + 1,
+                    why: e.to_string(),
+                });
+            }
+        }
+        whole += line.len() as u64;
     }
-    Ok(out)
+    Ok((out, whole))
+}
+
+/// Each seed's first line only (a seed run twice, by a rerun shard say,
+/// counts once), in the order given.
+pub fn once_per_seed(lines: Vec<RunLine>) -> Vec<RunLine> {
+    let mut seen = BTreeSet::new();
+    lines.into_iter().filter(|l| seen.insert(l.seed)).collect()
 }
 
 /// Runs one seed: `pico run` in its own instance; its report becomes the line.
@@ -232,17 +333,8 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
         }
     };
     let wanted = seeds(req.seed, req.runs, req.shard);
-    let done = if req.resume {
-        read_results(&req.out)?
-    } else {
-        Vec::new()
-    };
-    let have: BTreeSet<u64> = done.iter().map(|l| l.seed).collect();
-    let todo: Vec<u64> = wanted
-        .iter()
-        .copied()
-        .filter(|s| !have.contains(s))
-        .collect();
+    let build = build_id(req.pico.parent().unwrap_or(Path::new(".")))?;
+    let flags = flags(&req.scenario, &req.run_args);
     if let Some(parent) = req.out.parent() {
         std::fs::create_dir_all(parent).map_err(io(parent))?;
     }
@@ -251,11 +343,24 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
     let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
         .open(&req.out)
         .map_err(io(&req.out))?;
-    if !req.resume {
-        file.set_len(0).map_err(io(&req.out))?;
-    }
+    lock(&file, &req.out)?;
+    let (done, whole) = if req.resume {
+        read_mended(&req.out)?
+    } else {
+        (Vec::new(), 0)
+    };
+    // Resuming mends a cut-off last line; a fresh campaign starts empty.
+    file.set_len(whole).map_err(io(&req.out))?;
+    let done = once_per_seed(done);
+    let have: BTreeSet<u64> = done.iter().map(|l| l.seed).collect();
+    let todo: Vec<u64> = wanted
+        .iter()
+        .copied()
+        .filter(|s| !have.contains(s))
+        .collect();
     let results = Mutex::new((file, Vec::<RunLine>::new()));
     let next = AtomicUsize::new(0);
     let total = todo.len();
@@ -267,7 +372,11 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&seed) = todo.get(i) else { break };
-                    let line = run_one(req, &dir, seed);
+                    let line = RunLine {
+                        build: Some(build.clone()),
+                        flags: Some(flags.clone()),
+                        ..run_one(req, &dir, seed)
+                    };
                     let Ok(mut guard) = results.lock() else { break };
                     let (file, lines) = &mut *guard;
                     let text = serde_json::to_string(&line).unwrap_or_default();
@@ -296,9 +405,31 @@ pub fn run(req: &CampaignRequest) -> Result<Vec<RunLine>, CampaignError> {
     if let Ok((_, lines)) = results.into_inner() {
         all.extend(lines);
     }
+    let wanted: BTreeSet<u64> = wanted.into_iter().collect();
     all.retain(|l| wanted.contains(&l.seed));
     all.sort_by_key(|l| l.seed);
     Ok(all)
+}
+
+/// Holds an exclusive lock on the results file while the campaign writes it:
+/// a second campaign on the same file is refused instead of interleaving.
+fn lock(file: &std::fs::File, path: &Path) -> Result<(), CampaignError> {
+    use std::os::fd::AsRawFd;
+    // SAFETY: flock(2) on a descriptor this function borrows; it touches no memory.
+    let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    if r == 0 {
+        return Ok(());
+    }
+    let e = std::io::Error::last_os_error();
+    if e.kind() == std::io::ErrorKind::WouldBlock {
+        return Err(CampaignError::Busy {
+            path: path.to_owned(),
+        });
+    }
+    Err(CampaignError::Io {
+        path: path.to_owned(),
+        source: e,
+    })
 }
 
 /// The progress of the campaign on stderr: a bar redrawn in place on a
