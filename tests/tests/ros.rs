@@ -281,6 +281,49 @@ fn status(instance: &str) -> String {
     pico(&["status", "--instance", instance]).1
 }
 
+/// The next sample of `service` in `instance`, as JSON (`pico tap echo`).
+fn echo_one(instance: &str, service: &str) -> serde_json::Value {
+    let (code, out, err) = pico(&[
+        "tap",
+        "echo",
+        service,
+        "--json",
+        "--count",
+        "1",
+        "--instance",
+        instance,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    serde_json::from_str::<serde_json::Value>(out.lines().next().unwrap()).unwrap()["sample"]
+        .clone()
+}
+
+/// Waits until the robot set's bridge runs as a process other than `old`
+/// and says it is running; returns its pid.
+fn bridge_back(instance: &str, old: Option<u32>) -> u32 {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(30) {
+        let s = status(instance);
+        let pid = pico_tests::worker_pid(&s, "base");
+        let running = s
+            .lines()
+            .any(|l| l.starts_with("base") && l.contains("running"));
+        if let Some(pid) = pid.filter(|&p| running && Some(p) != old) {
+            return pid;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    panic!("the bridge did not come back: {}", status(instance));
+}
+
+/// How far the robot set's pose is from the simulator's truth, m.
+fn pose_error(robot: &str, sim: &str) -> f64 {
+    let pose = echo_one(robot, "world/pose");
+    let truth = echo_one(sim, "sim/truth");
+    let d = |k: &str| pose[k].as_f64().unwrap() - truth[k].as_f64().unwrap();
+    d("x_m").hypot(d("y_m"))
+}
+
 #[test]
 fn the_open_hospital_through_a_real_ros_master_and_rostopic_sees_the_twists() {
     let core = Roscore::start();
@@ -460,6 +503,64 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
 }
 
 #[test]
+fn a_killed_bridge_or_a_master_restart_keeps_pico_s_place_and_the_mission_carries_on() {
+    let mut core = Roscore::start();
+    let mut pair = Pair::start(&core, "hospital-2019-open.toml", &["0", "1"]);
+    let (r, w) = (pair.r.name().to_owned(), pair._w.name().to_owned());
+    pair.sim
+        .line_where(Duration::from_secs(120), |l| {
+            l.contains("cabinet 0 visited")
+        })
+        .expect("PICO reaches cabinet 0");
+    let s = status(&r);
+    let pid = |s: &str, w: &str| pico_tests::worker_pid(s, w).expect(w);
+    let (base, localiser, mission) = (pid(&s, "base"), pid(&s, "localiser"), pid(&s, "mission"));
+    // SAFETY: kill with a pid and a valid signal.
+    unsafe { libc::kill(base as i32, libc::SIGKILL) };
+    let base = bridge_back(&r, Some(base));
+    let e = pose_error(&r, &w);
+    assert!(
+        e < 0.1,
+        "after the bridge's restart PICO is placed {e:.3} m off"
+    );
+    // The master goes away and comes back.
+    core.stop();
+    std::thread::sleep(Duration::from_secs(2));
+    core.restart();
+    bridge_back(&r, None);
+    let e = pose_error(&r, &w);
+    assert!(
+        e < 0.1,
+        "after the master's restart PICO is placed {e:.3} m off"
+    );
+    let s = status(&r);
+    assert_eq!(
+        pid(&s, "base"),
+        base,
+        "the bridge lived through the master's restart"
+    );
+    assert_eq!(
+        (pid(&s, "localiser"), pid(&s, "mission")),
+        (localiser, mission),
+        "the rest of the robot set kept running"
+    );
+    let rep = pair.report();
+    assert_eq!(rep["bumps"], 0);
+    assert_eq!(
+        rep["cabinets_visited"],
+        serde_json::json!([0, 1]),
+        "{rep:#}"
+    );
+    let said = rep["mission_log"].to_string();
+    assert_eq!(
+        said.matches("I am PICO").count(),
+        1,
+        "the mission started over: {said}"
+    );
+    pair.stop();
+}
+
+#[test]
 fn a_wider_laser_published_with_rostopic_reaches_perception() {
     let core = Roscore::start();
     let r = fresh_instance("rosp");
@@ -518,21 +619,7 @@ fn a_wider_laser_published_with_rostopic_reaches_perception() {
             .unwrap()
     })
     .collect();
-    let echo = |service: &str| -> serde_json::Value {
-        let (code, out, err) = pico(&[
-            "tap",
-            "echo",
-            service,
-            "--json",
-            "--count",
-            "1",
-            "--instance",
-            &r,
-        ]);
-        assert_eq!(code, Some(0), "{err}");
-        serde_json::from_str::<serde_json::Value>(out.lines().next().unwrap()).unwrap()["sample"]
-            .clone()
-    };
+    let echo = |service: &str| echo_one(&r, service);
     let raw = echo("sensors/scan");
     assert_eq!(raw["beams"], 541, "{raw}");
     assert!(

@@ -4,6 +4,7 @@
 //! [`run`] wires it to the set's ports and the robot's ROS topics.
 
 use crate::RunError;
+use crate::clock::RobotClock;
 use crate::convert::{self, ScanFit};
 use crate::link::{Event, Kind, Link, Message, Wiring};
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs};
@@ -27,6 +28,15 @@ struct Heard {
     odometry: Odometry,
 }
 
+/// Where a restarted bridge goes on from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Resume {
+    /// The first tick.
+    pub tick: u64,
+    /// Its time, ns.
+    pub ns: u64,
+}
+
 /// What the bridge has to do after an input.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
@@ -42,8 +52,10 @@ pub struct Bridge {
     profile: Profile,
     /// The next scan's tick.
     tick: u64,
-    /// The first scan's time (its stamp or its arrival), the tick clock's zero.
-    first: Option<(Option<u64>, Instant)>,
+    /// The ticks' times.
+    clock: RobotClock,
+    /// Odometry messages refused (no rotation in their orientation).
+    refused_odometry: u64,
     odometry: VecDeque<Heard>,
     /// When drive's last command was passed on.
     last_command: Option<Instant>,
@@ -60,10 +72,18 @@ pub struct Bridge {
 impl Bridge {
     /// A bridge for the robot of `profile`, not yet connected.
     pub fn new(profile: Profile) -> Self {
+        Self::resuming(profile, Resume::default())
+    }
+
+    /// A bridge that goes on where a bridge before it stopped: its first
+    /// tick is `from.tick` at `from.ns` (a restarted bridge of a robot set,
+    /// whose other workers keep running and keep the ticks they have seen).
+    pub fn resuming(profile: Profile, from: Resume) -> Self {
         Self {
             profile,
-            tick: 0,
-            first: None,
+            tick: from.tick,
+            clock: RobotClock::new(from.ns),
+            refused_odometry: 0,
             odometry: VecDeque::with_capacity(ODOMETRY_KEPT),
             last_command: None,
             last_zero: None,
@@ -79,15 +99,27 @@ impl Bridge {
         self.master_up
     }
 
-    /// Keeps an odometry message for the scans to come.
+    /// Keeps an odometry message for the scans to come; one whose
+    /// orientation is no rotation (zero, or not finite) is refused with a
+    /// warning now and then.
     pub fn on_odometry(&mut self, msg: &nav_msgs::Odometry, now: Instant) {
+        let Some(odometry) = convert::odometry_of(msg) else {
+            if self.refused_odometry.is_power_of_two() || self.refused_odometry == 0 {
+                tracing::warn!(
+                    refused = self.refused_odometry + 1,
+                    "an odometry message whose orientation is no rotation (zero or not finite): refused"
+                );
+            }
+            self.refused_odometry += 1;
+            return;
+        };
         if self.odometry.len() == ODOMETRY_KEPT {
             self.odometry.pop_front();
         }
         self.odometry.push_back(Heard {
             stamp_ns: convert::stamp_ns(&msg.header.stamp),
             at: now,
-            odometry: convert::odometry_of(msg),
+            odometry,
         });
     }
 
@@ -102,11 +134,9 @@ impl Bridge {
         out: &mut RawScan,
     ) -> (Option<Odometry>, Option<ScanFit>) {
         let stamp = convert::stamp_ns(&msg.header.stamp);
-        let (first_stamp, first_at) = *self.first.get_or_insert((stamp, now));
-        let stamp_ns = match (stamp, first_stamp) {
-            (Some(s), Some(f)) => s.saturating_sub(f),
-            _ => now.saturating_duration_since(first_at).as_nanos() as u64,
-        };
+        let (stamp_ns, refused) = self.clock.time_of(stamp, now);
+        // A refused stamp cannot pick the odometry either: arrival does.
+        let stamp = stamp.filter(|_| refused.is_none());
         let fit = convert::scan_into(msg, &self.profile.laser, out);
         out.header = Header::at(self.tick, stamp_ns);
         let odometry = self.odometry_at(stamp, now).map(|mut o| {
@@ -206,7 +236,12 @@ impl Bridge {
 
 /// Runs the bridge until stopped; on every way out it sends the robot zero
 /// velocity and waits (briefly) for it to be written.
-pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReason, RunError> {
+pub fn run(
+    args: &NodeArgs,
+    profile: Profile,
+    master: String,
+    from: Resume,
+) -> Result<StopReason, RunError> {
     if args.clock == ClockMode::Lockstep && !args.check {
         return Err(RunError::Lockstep);
     }
@@ -232,7 +267,13 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
     };
     tracing::info!(robot = %profile.name, %master, laser = %profile.topics.laser, command = %profile.topics.command, "the bridge starts");
     let link = Link::start(wiring, node.waker()?)?;
-    let mut bridge = Bridge::new(profile);
+    if from != Resume::default() {
+        tracing::info!(
+            tick = from.tick,
+            "a restarted bridge: the ticks go on from where the last one stopped"
+        );
+    }
+    let mut bridge = Bridge::resuming(profile, from);
     let mut warned_odometry = false;
     let result = node.run(|wake| -> Result<Flow, RunError> {
         let now = wake.now;
@@ -464,9 +505,12 @@ mod tests {
         assert_eq!(o.x_m, 6.0);
         assert_eq!((o.header.tick, o.header.stamp_ns), (1, 33_000_000));
         assert_eq!(out.header, o.header);
-        // A scan older than every odometry kept: the oldest.
+        // A scan stamped back in time: refused, so its time and its
+        // odometry are those of its arrival.
         let (o, _) = b.on_scan(&laser(base - 1), ms(t0, 60), &mut out);
-        assert_eq!(o.unwrap().x_m, 0.0);
+        let o = o.unwrap();
+        assert_eq!(o.x_m, 9.0);
+        assert_eq!((o.header.tick, o.header.stamp_ns), (2, 60_000_000));
     }
 
     #[test]

@@ -94,20 +94,31 @@ pub fn scan_into(scan: &sensor_msgs::LaserScan, mount: &Mount, out: &mut RawScan
     }
 }
 
-/// The yaw of a unit quaternion (rotation about z), rad.
-pub fn yaw_of(q: &geometry_msgs::Quaternion) -> f64 {
-    (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+/// The yaw of a quaternion (rotation about z), rad, normalised first (a
+/// scaled quaternion is the same rotation); `None` for no rotation (zero or
+/// not finite).
+pub fn yaw_of(q: &geometry_msgs::Quaternion) -> Option<f64> {
+    let n = (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z).sqrt();
+    if !n.is_finite() || n < 1e-6 {
+        return None;
+    }
+    let (w, x, y, z) = (q.w / n, q.x / n, q.y / n, q.z / n);
+    Some((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)))
 }
 
-/// The set's odometry from the robot's (pose in its odometry frame).
-pub fn odometry_of(msg: &nav_msgs::Odometry) -> Odometry {
+/// The set's odometry from the robot's (pose in its odometry frame); `None`
+/// when the position is not finite or the orientation is no rotation.
+pub fn odometry_of(msg: &nav_msgs::Odometry) -> Option<Odometry> {
     let p = &msg.pose.pose;
-    Odometry {
+    if !(p.position.x.is_finite() && p.position.y.is_finite()) {
+        return None;
+    }
+    Some(Odometry {
         x_m: p.position.x,
         y_m: p.position.y,
-        yaw_rad: yaw_of(&p.orientation),
+        yaw_rad: yaw_of(&p.orientation)?,
         ..Default::default()
-    }
+    })
 }
 
 /// The robot's Twist for a command of drive, each component clamped to
@@ -315,11 +326,30 @@ mod tests {
             ..Default::default()
         };
         let msg = ros_odometry_of(&o, 1_700_000_000_123_456_789, 7);
-        let back = odometry_of(&msg);
+        let back = odometry_of(&msg).unwrap();
         assert!((back.x_m - 1.5).abs() < 1e-12 && (back.y_m + 2.0).abs() < 1e-12);
         assert!((back.yaw_rad - 2.5).abs() < 1e-12);
         assert_eq!(stamp_ns(&msg.header.stamp), Some(1_700_000_000_123_456_789));
         assert_eq!(stamp_ns(&Time::default()), None);
+    }
+
+    #[test]
+    fn a_quaternion_is_normalised_and_one_that_is_no_rotation_refused() {
+        let o = Odometry {
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            ..Default::default()
+        };
+        let mut msg = ros_odometry_of(&o, 1, 0);
+        let q = &mut msg.pose.pose.orientation;
+        (q.z, q.w) = (q.z * 2.0, q.w * 2.0);
+        let yaw = odometry_of(&msg).unwrap().yaw_rad;
+        assert!((yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{yaw}");
+        let q = &mut msg.pose.pose.orientation;
+        (q.z, q.w) = (0.0, 0.0);
+        assert!(odometry_of(&msg).is_none());
+        let q = &mut msg.pose.pose.orientation;
+        (q.z, q.w) = (f64::NAN, 1.0);
+        assert!(odometry_of(&msg).is_none());
     }
 
     #[test]

@@ -18,6 +18,7 @@
 
 pub mod bridge;
 pub mod cli;
+pub mod clock;
 pub mod convert;
 pub mod link;
 pub mod profile;

@@ -419,11 +419,17 @@ impl<'a> Supervisor<'a> {
                 Duration::from_millis(sup.backoff_max_ms),
                 w.intensity.in_window().saturating_sub(1),
             );
-            tracing::warn!(worker = %name, ?delay, "{how}; restarting");
             w.phase = Phase::Waiting(now + delay);
             w.restarts += 1;
-            if w.spec.base {
+            if w.spec.base && self.launch.set.robot {
+                // A robot's world does not start again with its bridge: the
+                // rest of the set keeps its pose, its mission and its ticks.
+                tracing::warn!(worker = %name, ?delay, "{how}; restarting the bridge alone: the rest of the robot set keeps running");
+            } else if w.spec.base {
+                tracing::warn!(worker = %name, ?delay, "{how}; restarting");
                 base_restart = Some(format!("the base `{name}` {how}"));
+            } else {
+                tracing::warn!(worker = %name, ?delay, "{how}; restarting");
             }
         }
         if let Some(why) = base_restart {
@@ -501,7 +507,11 @@ impl<'a> Supervisor<'a> {
             if let (None, Phase::Waiting(at)) = (&w.child, &w.phase)
                 && now >= *at
             {
-                w.seed_args = restart_args(&w.spec, &self.view, &self.arrived);
+                w.seed_args = if w.spec.base && self.launch.set.robot {
+                    Some(resume_args(&w.spec.args, self.last_header))
+                } else {
+                    restart_args(&w.spec, &self.view, &self.arrived)
+                };
                 if let Err(e) = spawn(self.launch, w, now) {
                     tracing::error!("{e}");
                     w.phase = Phase::Waiting(now + Duration::from_millis(self.sup.backoff_max_ms));
@@ -524,6 +534,20 @@ fn spawn(launch: &Launch, w: &mut Worker, now: Instant) -> Result<(), String> {
     w.beat = None;
     w.injected = false;
     Ok(())
+}
+
+/// A restarted bridge's arguments: its ticks and their time go on from the
+/// last odometry the set had (one nominal 30 Hz tick later), so that every
+/// worker still running sees them move on.
+fn resume_args(args: &[String], last: Header) -> Vec<String> {
+    let mut args = args.to_vec();
+    args.extend([
+        "--from-tick".into(),
+        (last.tick + 1).to_string(),
+        "--from-ns".into(),
+        (last.stamp_ns + 1_000_000_000 / 30).to_string(),
+    ]);
+    args
 }
 
 /// The worker whose restarts get `--visited` with the cabinets announced.

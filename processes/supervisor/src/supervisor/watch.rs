@@ -135,7 +135,13 @@ impl Supervisor<'_> {
                 .find(|w| w.spec.base)
                 .and_then(Worker::pid)
             {
-                let msg = format!("restarting the base (pid {pid}), which restarts the set");
+                let msg = if self.launch.set.robot {
+                    format!(
+                        "restarting the bridge (pid {pid}); the rest of the robot set keeps running"
+                    )
+                } else {
+                    format!("restarting the base (pid {pid}), which restarts the set")
+                };
                 tracing::warn!("{msg}");
                 self.note(&msg, false);
                 send(libc::SIGKILL, pid);
