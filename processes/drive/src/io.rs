@@ -29,6 +29,7 @@ pub fn stage<W: Wiring>(
     let mut watch = StandstillWatch::new(args.standstill_warn_s, args.standstill_escalate_s);
     let mut last_t_s: Option<f64> = None;
     let mut said_no_way = false;
+    let mut blind = false;
     Ok(move || {
         while let Some((tick, target)) = targets.next_tick()? {
             let (Some(scan), Some(pose)) = (scans.get(), poses.get()) else {
@@ -50,6 +51,24 @@ pub fn stage<W: Wiring>(
             }
             let dt = step_s(last_t_s, t_s);
             last_t_s = Some(t_s);
+            if !Drive::can_see(scan.beams()) {
+                if !blind {
+                    tracing::warn!(
+                        tick,
+                        points = scan.beams().len(),
+                        "PICO cannot see: too few usable laser points; stopped until it sees again"
+                    );
+                }
+                blind = true;
+                let mut cmd = drive.stop_blind();
+                cmd.header = Header::at(tick, scan.header.stamp_ns);
+                commands.publish(cmd)?;
+                continue;
+            }
+            if blind {
+                tracing::info!(tick, "PICO sees again");
+                blind = false;
+            }
             let (mut cmd, notes) = drive.step(&target, Some(&*pose), scan.beams(), t_s, dt);
             if notes.refused {
                 tracing::warn!(tick, "refused a drive target with absurd values");

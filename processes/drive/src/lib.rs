@@ -243,6 +243,11 @@ pub struct Drive {
     memory: memory::NearMemory,
 }
 
+/// The fewest usable laser points a scan must have for PICO to drive on
+/// it: a room or a corridor anywhere within the laser's range gives
+/// hundreds.
+pub const MIN_SEEN_POINTS: usize = 20;
+
 impl Drive {
     /// Drive at rest.
     pub fn new(cfg: DriveConfig) -> Self {
@@ -270,6 +275,25 @@ impl Drive {
     pub fn see_tracks(&mut self, tracks: &[Track]) {
         self.movers.clear();
         self.movers.extend(tracks.iter().filter(|t| t.moving != 0));
+    }
+
+    /// Whether a scan of `seen` usable points lets PICO see its way: fewer
+    /// than [`MIN_SEEN_POINTS`] (an all-NaN laser, one blinded or broken) is
+    /// no view of the footprint's way, and every stop above would judge the
+    /// way free.
+    pub fn can_see(seen: &[Beam]) -> bool {
+        seen.len() >= MIN_SEEN_POINTS
+    }
+
+    /// PICO cannot see: zero velocity now, and the S-curves at rest, so that
+    /// it starts again from a standstill once it sees. Any recovery motion
+    /// under way is called off (it would be blind too).
+    pub fn stop_blind(&mut self) -> BaseCommand {
+        for s in [&mut self.vx, &mut self.vy, &mut self.wz] {
+            (s.v, s.a) = (0.0, 0.0);
+        }
+        self.recovery = None;
+        BaseCommand::default()
     }
 
     /// The supervisor escalated a standstill: a recovery motion, as soon as

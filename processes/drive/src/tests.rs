@@ -253,3 +253,61 @@ fn a_route_of_five_points_is_driven_as_one_motion_without_stopping_at_them() {
     let took = speeds.len() as f64 / 30.0;
     assert!(took < 19.0, "took {took} s");
 }
+
+/// The forward speeds drive commands over `secs` s of scans every `dt` s,
+/// asked for 0.5 m/s in open space.
+fn speeds_at(dt: f64, secs: f64) -> Vec<f64> {
+    let mut d = Drive::new(DriveConfig::default());
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 0.5;
+    t.avoid = 0;
+    (0..(secs / dt).round() as usize)
+        .map(|k| d.step(&t, None, &[], k as f64 * dt, dt).0.vx_mps)
+        .collect()
+}
+
+#[test]
+fn the_acceleration_limit_holds_at_any_laser_rate() {
+    let cfg = DriveConfig::default();
+    let mut reached = Vec::new();
+    for dt in [1.0 / 1000.0, 1.0 / 40.0, 1.0 / 30.0] {
+        let v = speeds_at(dt, 2.0);
+        for w in v.windows(2) {
+            // Off a standstill the speed is lifted to the static-friction
+            // minimum at once: the limit holds from there on.
+            if w[0] >= cfg.min_speed_x_mps {
+                let a = (w[1] - w[0]) / dt;
+                assert!(a <= cfg.max_accel_mps2 + 1e-6, "{a} m/s² at {dt} s steps");
+            }
+        }
+        reached.push(v.iter().position(|&s| s >= 0.45).unwrap() as f64 * dt);
+    }
+    // The same motion in time, whatever the rate.
+    assert!((reached[0] - reached[2]).abs() < 0.1, "{reached:?}");
+}
+
+#[test]
+fn a_blind_scan_stops_pico_and_it_starts_again_from_rest() {
+    assert!(!Drive::can_see(&[]));
+    let few: Vec<Beam> = (0..MIN_SEEN_POINTS as u32 - 1)
+        .map(|i| Beam {
+            x_m: 2.0,
+            y_m: i as f32 * 0.01,
+            range_m: 2.0,
+            index: i,
+        })
+        .collect();
+    assert!(!Drive::can_see(&few));
+    let mut d = Drive::new(DriveConfig::default());
+    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
+    t.vx_mps = 0.5;
+    t.avoid = 0;
+    let dt = 1.0 / 30.0;
+    for k in 0..60 {
+        d.step(&t, None, &[], k as f64 * dt, dt);
+    }
+    let c = d.stop_blind();
+    assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (0.0, 0.0, 0.0));
+    let (c, _) = d.step(&t, None, &[], 2.0, dt);
+    assert!(c.vx_mps < 0.1, "after a blind stop drive starts from rest: {}", c.vx_mps);
+}
