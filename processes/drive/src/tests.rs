@@ -309,5 +309,9 @@ fn a_blind_scan_stops_pico_and_it_starts_again_from_rest() {
     let c = d.stop_blind();
     assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (0.0, 0.0, 0.0));
     let (c, _) = d.step(&t, None, &[], 2.0, dt);
-    assert!(c.vx_mps < 0.1, "after a blind stop drive starts from rest: {}", c.vx_mps);
+    assert!(
+        c.vx_mps < 0.1,
+        "after a blind stop drive starts from rest: {}",
+        c.vx_mps
+    );
 }

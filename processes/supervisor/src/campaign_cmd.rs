@@ -101,7 +101,7 @@ fn submit(req: &campaign::CampaignRequest, opts: &SlurmOptions, wait: bool) -> E
         Err(e) => return slurm_failed(&e),
     };
     let job = m.submissions.last().map_or("", |s| s.job.as_str());
-    println!(
+    pico_supervisor::say!(
         "submitted {}: job {job}, {} tasks for {} runs; watch it with `pico campaign status {}`",
         m.name,
         m.tasks,
@@ -123,7 +123,7 @@ fn follow(on: CampaignCmd) -> ExitCode {
             }
             match Status::of(&folder) {
                 Ok(st) => {
-                    print!("{}", st.render(&folder));
+                    pico_supervisor::say_raw!("{}", st.render(&folder));
                     ExitCode::SUCCESS
                 }
                 Err(e) => slurm_failed(&e),
@@ -131,7 +131,7 @@ fn follow(on: CampaignCmd) -> ExitCode {
         }
         CampaignCmd::Resume { folder, wait } => match slurm::resume(&folder) {
             Ok(None) => {
-                println!("every seed has its run: nothing to resume");
+                pico_supervisor::say!("every seed has its run: nothing to resume");
                 if wait {
                     wait_and_merge(&folder, None)
                 } else {
@@ -140,7 +140,7 @@ fn follow(on: CampaignCmd) -> ExitCode {
             }
             Ok(Some(sub)) => {
                 let tasks: Vec<String> = sub.tasks.iter().map(u64::to_string).collect();
-                println!(
+                pico_supervisor::say!(
                     "resubmitted task(s) {} as job {}; each runs only its missing seeds",
                     tasks.join(", "),
                     sub.job
@@ -229,7 +229,7 @@ fn merge_into(folder: &Path, out: Option<PathBuf>) -> ExitCode {
         return campaign_failed(&e);
     }
     if merged.duplicates > 0 {
-        println!(
+        pico_supervisor::say!(
             "{} line(s) of seeds already merged were left out (a task ran them twice)",
             merged.duplicates
         );
@@ -249,8 +249,8 @@ fn merge_into(folder: &Path, out: Option<PathBuf>) -> ExitCode {
 
 /// Prints a finished campaign's summary; fails when runs could not run.
 fn finished(name: &str, lines: &[RunLine], out: &Path) -> ExitCode {
-    print!("{}", campaign::summary(name, lines));
-    println!("results: {}", out.display());
+    pico_supervisor::say_raw!("{}", campaign::summary(name, lines));
+    pico_supervisor::say!("results: {}", out.display());
     let errors = lines.iter().filter(|l| l.outcome == "error").count();
     if errors > 0 {
         error(&format!(

@@ -97,7 +97,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             if check {
                 return match run::check(&req) {
                     Ok(()) => {
-                        println!("every input of {} is valid", req.scenario.display());
+                        pico_supervisor::say!("every input of {} is valid", req.scenario.display());
                         ExitCode::SUCCESS
                     }
                     Err(e) => fail(&e),
@@ -110,7 +110,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         }
         Cmd::Up(req) => match run::up(&req, &config, &bin_dir()) {
             Ok(outcome) => {
-                println!("the set stopped: {:?}", outcome.cause);
+                pico_supervisor::say!("the set stopped: {:?}", outcome.cause);
                 match outcome.cause {
                     pico_supervisor::supervise::StopCause::Intensity(_)
                     | pico_supervisor::supervise::StopCause::StartFailed(_)
@@ -144,7 +144,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             instance,
         } => match client::swap(instance.as_deref(), &worker, &variant) {
             Ok(text) => {
-                println!("{}", text.trim_end());
+                pico_supervisor::say!("{}", text.trim_end());
                 ExitCode::SUCCESS
             }
             Err(e) => fail(&e.into()),
@@ -155,7 +155,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
 fn control(instance: Option<&str>, kind: ControlKind, name: &str) -> ExitCode {
     match client::control(instance, kind, name) {
         Ok(text) => {
-            println!("{}", text.trim_end());
+            pico_supervisor::say!("{}", text.trim_end());
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -214,8 +214,8 @@ fn plan(
     match pico_world::plan::plan(&pm, from, to, &blocked) {
         Some(p) => {
             let route: Vec<String> = p.points.iter().map(usize::to_string).collect();
-            println!("{}", route.join("-"));
-            println!(
+            pico_supervisor::say!("{}", route.join("-"));
+            pico_supervisor::say!(
                 "length {:.2}{}",
                 p.length,
                 if p.uses_backup {
@@ -227,7 +227,7 @@ fn plan(
             ExitCode::SUCCESS
         }
         None => {
-            println!("no route from {from} to {to}");
+            pico_supervisor::say!("no route from {from} to {to}");
             ExitCode::FAILURE
         }
     }
@@ -263,14 +263,14 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 hold_lockstep,
             };
             tap::record::record(instance, &req).map(|s| {
-                println!(
+                pico_supervisor::say!(
                     "recorded {} samples ({:.1} MB) into {}",
                     s.records,
                     s.bytes as f64 / 1e6,
                     req.file.display()
                 );
                 for (service, n) in &s.lost {
-                    println!("lost {n} samples of {service} (the recorder fell behind)");
+                    pico_supervisor::say!("lost {n} samples of {service} (the recorder fell behind)");
                 }
                 // A recording with gaps is not what was asked for.
                 if s.lost.is_empty() {
@@ -285,9 +285,9 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         }
         TapCmd::Export { file, mcap } => tap::mcap::export(&file, &mcap).map(|e| {
             if let Some(at) = e.truncated_at {
-                println!("notice: {} ends inside a record at byte {at}; exported the whole records before it", file.display());
+                pico_supervisor::say!("notice: {} ends inside a record at byte {at}; exported the whole records before it", file.display());
             }
-            println!(
+            pico_supervisor::say!(
                 "exported {} samples as {} messages ({:.1} MB) into {}",
                 e.samples,
                 e.messages.values().sum::<u64>(),
@@ -301,9 +301,9 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 .map(|()| ExitCode::SUCCESS)
         }
         TapCmd::Info { file } => tap::replay::info(&file).map(|info| {
-            print!("{info}");
+            pico_supervisor::say_raw!("{info}");
             if let Some(n) = tap::replay::truncation_notice(&file, &info) {
-                println!("notice: {n}");
+                pico_supervisor::say!("notice: {n}");
             }
             ExitCode::SUCCESS
         }),
@@ -327,7 +327,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 bin_dir: bin_dir(),
             };
             tap::replay::replay(&req).map(|r| {
-                print!("{}", r.report);
+                pico_supervisor::say_raw!("{}", r.report);
                 let verdict = if r.report.compared.values().all(|c| c.recorded == 0) {
                     "the recording holds none of the set's outputs: nothing to compare"
                 } else if r.equal {
@@ -335,7 +335,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 } else {
                     "the replayed outputs differ from the recorded ones"
                 };
-                println!("{verdict}; comparison: {}", r.report_path.display());
+                pico_supervisor::say!("{verdict}; comparison: {}", r.report_path.display());
                 ExitCode::from(if r.equal { 0 } else { 1 })
             })
         }

@@ -14,6 +14,27 @@
 //! status`, `pico stop` and `pico restart` reach the running supervisor over an
 //! iceoryx2 request-response service of its instance.
 
+/// `println!` that ignores a closed stdout (`pico run … | head` ends
+/// quietly, the run unharmed, instead of panicking on a broken pipe).
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+/// `print!` that ignores a closed stdout (see [`say!`]).
+#[macro_export]
+macro_rules! say_raw {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
+        let _ = write!(out, $($t)*);
+        let _ = out.flush();
+    }};
+}
+
 pub mod about;
 pub mod campaign;
 pub mod chaos;

@@ -124,7 +124,7 @@ pub fn check(req: &RunRequest) -> Result<(), anyhow::Error> {
 /// Runs one challenge under the supervisor and returns its outcome.
 pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
     let prepared = prepare(req)?;
-    println!("{}", prepared.banner);
+    crate::say!("{}", prepared.banner);
     // Only now that everything checked out: the output folders.
     for p in [&prepared.report_path, &prepared.picture_path] {
         if let Some(dir) = p.parent() {
@@ -368,14 +368,18 @@ fn finish(outcome: Outcome, prepared: Prepared) -> Result<RunResult, anyhow::Err
     }
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)? + "\n")
         .map_err(|e| anyhow::anyhow!("cannot write the report {}: {e}", report_path.display()))?;
-    println!(
+    crate::say!(
         "outcome: {} — {} (sim {:.1} s, {} bumps, longest standstill {:.1} s)",
-        report.outcome, report.reason, report.sim_time_s, report.bumps, report.max_standstill_s,
+        report.outcome,
+        report.reason,
+        report.sim_time_s,
+        report.bumps,
+        report.max_standstill_s,
     );
-    println!("report: {}", report_path.display());
-    println!("picture: {}", picture_path.display());
+    crate::say!("report: {}", report_path.display());
+    crate::say!("picture: {}", picture_path.display());
     for failed in &outcome.observers_failed {
-        println!("recording: INCOMPLETE — {failed}");
+        crate::say!("recording: INCOMPLETE — {failed}");
     }
     let complete = outcome.observers_failed.is_empty();
     Ok(RunResult {
@@ -598,18 +602,30 @@ pub fn pointmap(map: &Path, out: Option<&Path>) -> Result<(), anyhow::Error> {
     );
     let text = serde_json::to_string_pretty(&pm.to_json(&comment))? + "\n";
     match out {
-        None => print!("{text}"),
+        None => crate::say_raw!("{text}"),
         Some(file) => {
-            if file.exists() {
-                return Err(BadInput::Other(format!(
-                    "--out {}: the file exists; pico pointmap never overwrites one",
-                    file.display()
-                ))
-                .into());
+            // A new file only: never over one, never through a link (a
+            // dangling one included: O_EXCL does not follow it).
+            let created = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(file);
+            let mut f = match created {
+                Ok(f) => f,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    return Err(BadInput::Other(format!(
+                        "--out {}: a file or a link is there; pico pointmap never writes over one or through one",
+                        file.display()
+                    ))
+                    .into());
+                }
+                Err(e) => return Err(anyhow::anyhow!("cannot write {}: {e}", file.display())),
+            };
+            if let Err(e) = std::io::Write::write_all(&mut f, text.as_bytes()) {
+                let _ = std::fs::remove_file(file);
+                return Err(anyhow::anyhow!("cannot write {}: {e}", file.display()));
             }
-            std::fs::write(file, text)
-                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
-            println!("point map: {} ({} points)", file.display(), pm.points.len());
+            crate::say!("point map: {} ({} points)", file.display(), pm.points.len());
         }
     }
     Ok(())

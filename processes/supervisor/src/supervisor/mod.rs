@@ -276,7 +276,7 @@ impl<'a> Supervisor<'a> {
             .alerts
             .push(format!("tick {}: {text}", self.base_tick));
         if print && self.launch.print_mission {
-            println!("[supervisor] {text}");
+            crate::say!("[supervisor] {text}");
         }
     }
 

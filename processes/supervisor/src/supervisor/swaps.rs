@@ -127,7 +127,7 @@ fn finish_swap(
         tracing::warn!("{text}");
     }
     if launch.print_mission {
-        println!("[supervisor] {text}");
+        crate::say!("[supervisor] {text}");
     }
     if let Some(req) = reply_to {
         let _ = req.send_copy(ControlReply::new(ok, &text));

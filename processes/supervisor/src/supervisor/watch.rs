@@ -33,7 +33,7 @@ impl Supervisor<'_> {
                 );
                 tracing::warn!(tick = self.base_tick, "chaos: {text}");
                 if self.launch.print_mission {
-                    println!("[supervisor] chaos: {text}");
+                    crate::say!("[supervisor] chaos: {text}");
                 }
                 self.logs
                     .chaos

@@ -59,7 +59,7 @@ pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> 
             TapError::BadInput(format!("cannot serve on {}:{}: {e}", req.bind, req.port))
         })?;
     let port = server.port();
-    println!(
+    crate::say!(
         "pico tap foxglove: serving instance `{}` on ws://{}:{port} (open it in Foxglove or Lichtblick)",
         instance.name(),
         req.bind

@@ -245,7 +245,26 @@ fn read_full<R: Read>(input: &mut R, buf: &mut [u8]) -> std::io::Result<usize> {
 impl Reader<std::io::BufReader<std::fs::File>> {
     /// Opens the recording at `path` and reads its header.
     pub fn open(path: &Path) -> Result<Self, RecordingError> {
-        let file = std::fs::File::open(path).map_err(|e| RecordingError::io(path, e))?;
+        use std::os::unix::fs::OpenOptionsExt;
+        // O_NONBLOCK: a FIFO with no writer is refused at once, not waited on.
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)
+            .map_err(|e| RecordingError::io(path, e))?;
+        let regular = file
+            .metadata()
+            .map_err(|e| RecordingError::io(path, e))?
+            .is_file();
+        if !regular {
+            return Err(RecordingError::io(
+                path,
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    "not a regular file (a FIFO, device or directory is not read)",
+                ),
+            ));
+        }
         Self::new(std::io::BufReader::with_capacity(1 << 16, file), path)
     }
 }

@@ -247,7 +247,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
     if let Some(s) = req.speed {
         base_args.extend(["--speed".into(), s.to_string()]);
     }
-    println!(
+    crate::say!(
         "pico tap replay: {} ({} records{}) through set `{}` in instance `{}`, {}",
         req.file.display(),
         info.records,
