@@ -130,6 +130,10 @@ pub const RECORDER_LAG_TICKS: u64 = 64;
 /// Supervisor alerts.
 pub const ALERT: Topic<SupervisorAlert> = Topic::new("supervisor/alert").buffer(16);
 
+/// The name the supervisor's heartbeats carry on [`HEARTBEAT`]: workers
+/// watch for it (a supervisor that falls silent leaves the robot unwatched).
+pub const SUPERVISOR_NAME: &str = "pico-supervisor";
+
 /// Publisher roles carried in [`Header::source`].
 pub mod roles {
     /// A role not listed here (tests, tools).

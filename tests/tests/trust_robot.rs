@@ -86,3 +86,127 @@ fn tap_info_export_and_replay_refuse_a_fifo_at_once() {
     }
     assert!(!mcap.exists());
 }
+
+/// Where PICO truly is in the run of `instance` (`pico tap echo sim/truth`).
+fn truth(instance: &str) -> (f64, f64) {
+    let (code, out, err) = pico(&[
+        "tap",
+        "echo",
+        "sim/truth",
+        "--json",
+        "--count",
+        "1",
+        "--instance",
+        instance,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+    (
+        v["sample"]["x_m"].as_f64().unwrap(),
+        v["sample"]["y_m"].as_f64().unwrap(),
+    )
+}
+
+/// The processes whose parent is `pid`, with their states (`/proc`).
+fn children_states(pid: u32) -> Vec<(u32, char)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid …: comm may hold spaces, so split after ')'.
+        let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+        let mut f = rest.split_whitespace();
+        let state = f.next().and_then(|s| s.chars().next()).unwrap_or('?');
+        if f.next().and_then(|s| s.parse::<u32>().ok()) == Some(pid) {
+            out.push((p, state));
+        }
+    }
+    out
+}
+
+#[test]
+#[allow(clippy::disallowed_methods)] // real time: the waits are wall time
+fn a_stopped_supervisor_stops_pico_and_ctrl_z_stops_the_whole_set() {
+    use std::time::Duration;
+    let dir = tempfile::tempdir().unwrap();
+    let instance = format!("sstop{}", std::process::id());
+    let report = dir.path().join("report.json");
+    let log = dir.path().join("run.log");
+    let mut run = Command::new(bin("pico"))
+        .arg("--config-dir")
+        .arg(workspace().join("config"))
+        .arg("run")
+        .arg(workspace().join("config/scenarios/hospital-2019-open.toml"))
+        .args(["--cabinets", "0", "--realtime", "--instance", &instance])
+        .arg("--report")
+        .arg(&report)
+        .env("PICO_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let pid = run.id();
+    let signal = |s: i32| {
+        // SAFETY: kill with a pid and a valid signal.
+        unsafe { libc::kill(pid as i32, s) };
+    };
+    // Under way: PICO has left its start.
+    let start = loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if children_states(pid).len() >= 7 {
+            break truth(&instance);
+        }
+    };
+    loop {
+        let now = truth(&instance);
+        if (now.0 - start.0).hypot(now.1 - start.1) > 0.3 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // SIGSTOP the supervisor: within its timeout (1 s) drive stops PICO and
+    // says why; the base decelerates it (1 m/s², 0.5 s from top speed).
+    signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(1800));
+    let a = truth(&instance);
+    std::thread::sleep(Duration::from_millis(700));
+    let b = truth(&instance);
+    assert!(
+        (a.0 - b.0).hypot(a.1 - b.1) < 0.005,
+        "PICO moved on unsupervised: {a:?} → {b:?}"
+    );
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        said.contains("the supervisor has been silent for 1.") && said.contains("PICO stopped"),
+        "{said}"
+    );
+    signal(libc::SIGCONT);
+    // Ctrl-Z (SIGTSTP): every worker stops with the supervisor; SIGCONT
+    // (`fg`) resumes them all.
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(libc::SIGTSTP);
+    std::thread::sleep(Duration::from_millis(800));
+    let states = children_states(pid);
+    assert!(
+        states.len() >= 7 && states.iter().all(|s| s.1 == 'T'),
+        "{states:?}"
+    );
+    signal(libc::SIGCONT);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(children_states(pid).iter().all(|s| s.1 != 'T'));
+    let status = run.wait().unwrap();
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(rep["outcome"], "success", "{status:?} {rep}");
+    assert_eq!(rep["bumps"], 0);
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(said.contains("the supervisor beats again"), "{said}");
+    assert!(
+        !said.contains("hangs"),
+        "no worker was taken for hung: {said}"
+    );
+}

@@ -3,6 +3,7 @@
 
 use crate::{Drive, DriveConfig};
 use pico_harness::stage::{Need, Stage, Wake};
+use pico_harness::watchdog::SupervisorWatch;
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
 use pico_ipc_types::{Header, LiveGeneration, topics};
 use pico_world::standstill::{Stall, StandstillWatch};
@@ -22,6 +23,8 @@ pub fn stage<W: Wiring>(
     let tracks = targets.latest(w, &topics::TRACKS, Wake::Quiet)?;
     let odometry = targets.in_order(w, &topics::ODOMETRY, Need::Nothing)?;
     let mut commands = w.publisher(&topics::BASE_COMMAND)?;
+    let mut supervisor = SupervisorWatch::new(w, args)?;
+    let mut unsupervised = false;
     let mut drive = Drive::new(cfg.clone());
     // The no-stall rule, judged as the supervisor judges it, on the base's
     // odometry of the ticks before the one handled: in lockstep those have
@@ -51,6 +54,25 @@ pub fn stage<W: Wiring>(
             }
             let dt = step_s(last_t_s, t_s);
             last_t_s = Some(t_s);
+            // Nobody watches the robot while the supervisor is silent: stop.
+            if let Some(silent) = supervisor.silent_for()? {
+                if !unsupervised {
+                    tracing::error!(
+                        tick,
+                        "the supervisor has been silent for {:.1} s (stopped or hung): PICO stopped until it is back",
+                        silent.as_secs_f64()
+                    );
+                }
+                unsupervised = true;
+                let mut cmd = drive.stop_now();
+                cmd.header = Header::at(tick, scan.header.stamp_ns);
+                commands.publish(cmd)?;
+                continue;
+            }
+            if unsupervised {
+                tracing::warn!(tick, "the supervisor beats again: PICO drives on");
+                unsupervised = false;
+            }
             if !Drive::can_see(scan.beams()) {
                 if !blind {
                     tracing::warn!(
@@ -60,7 +82,7 @@ pub fn stage<W: Wiring>(
                     );
                 }
                 blind = true;
-                let mut cmd = drive.stop_blind();
+                let mut cmd = drive.stop_now();
                 cmd.header = Header::at(tick, scan.header.stamp_ns);
                 commands.publish(cmd)?;
                 continue;

@@ -288,7 +288,7 @@ impl Drive {
     /// PICO cannot see: zero velocity now, and the S-curves at rest, so that
     /// it starts again from a standstill once it sees. Any recovery motion
     /// under way is called off (it would be blind too).
-    pub fn stop_blind(&mut self) -> BaseCommand {
+    pub fn stop_now(&mut self) -> BaseCommand {
         for s in [&mut self.vx, &mut self.vy, &mut self.wz] {
             (s.v, s.a) = (0.0, 0.0);
         }

@@ -306,7 +306,7 @@ fn a_blind_scan_stops_pico_and_it_starts_again_from_rest() {
     for k in 0..60 {
         d.step(&t, None, &[], k as f64 * dt, dt);
     }
-    let c = d.stop_blind();
+    let c = d.stop_now();
     assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (0.0, 0.0, 0.0));
     let (c, _) = d.step(&t, None, &[], 2.0, dt);
     assert!(

@@ -54,6 +54,7 @@ mod ports;
 pub mod private;
 mod signals;
 pub mod stage;
+pub mod watchdog;
 
 pub use args::{ClockMode, MAX_SPIN_US, NodeArgs, ProcessArgs};
 pub use error::HarnessError;

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The node name of a supervisor; clients find running sets by it.
-pub const SUPERVISOR_NODE: &str = "pico-supervisor";
+pub const SUPERVISOR_NODE: &str = topics::SUPERVISOR_NAME;
 
 /// What to start and how.
 #[derive(Debug, Clone)]

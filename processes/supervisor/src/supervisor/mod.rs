@@ -5,6 +5,7 @@
 //! wake-up of the supervisor's node.
 
 mod control;
+mod suspend;
 mod swaps;
 mod watch;
 
@@ -87,6 +88,8 @@ pub(crate) struct Supervisor<'a> {
     next_sweep: Instant,
     cause: Option<StopCause>,
     logs: Logs,
+    /// Ctrl-Z asked the set to stop (real time only).
+    suspend: Option<suspend::SuspendRequest>,
 }
 
 impl<'a> Supervisor<'a> {
@@ -174,6 +177,11 @@ impl<'a> Supervisor<'a> {
             next_sweep: now0,
             cause: None,
             logs: Logs::default(),
+            suspend: if launch.clock == pico_harness::ClockMode::Realtime {
+                Some(suspend::SuspendRequest::install().map_err(SuperviseError::Signals)?)
+            } else {
+                None
+            },
         })
     }
 
@@ -189,6 +197,7 @@ impl<'a> Supervisor<'a> {
             return Ok(Flow::WaitAtMost(self.next_sweep - now));
         }
         self.next_sweep = now + SWEEP;
+        self.suspend_if_asked();
         self.heartbeats(now)?;
         self.start_set(now);
         if self.cause.is_none() {
