@@ -5,7 +5,7 @@ when, and prints JSON. With --only-handshake it reports the HTTP status of
 the handshake instead (an unsupported subprotocol is refused).
 
 Usage: python foxglove_client.py URL TOPIC... [--count N] [--seconds S]
-       [--subprotocol P] [--only-handshake]
+       [--subprotocol P] [--only-handshake [--origin O]]
 """
 
 import argparse
@@ -18,9 +18,11 @@ import time
 import websockets
 
 
-async def handshake(url, subprotocol):
+async def handshake(url, subprotocol, origin=None):
     try:
-        async with websockets.connect(url, subprotocols=[subprotocol], open_timeout=10):
+        async with websockets.connect(
+            url, subprotocols=[subprotocol], open_timeout=10, origin=origin
+        ):
             return {"status": 101}
     except websockets.exceptions.InvalidStatus as e:
         return {"status": e.response.status_code}
@@ -88,9 +90,10 @@ def main():
     p.add_argument("--seconds", type=float, default=30.0)
     p.add_argument("--subprotocol", default="foxglove.sdk.v1")
     p.add_argument("--only-handshake", action="store_true")
+    p.add_argument("--origin", default=None, help="the Origin header to send")
     a = p.parse_args()
     if a.only_handshake:
-        out = asyncio.run(handshake(a.url, a.subprotocol))
+        out = asyncio.run(handshake(a.url, a.subprotocol, a.origin))
     else:
         out = asyncio.run(follow(a.url, a.topics, a.count, a.seconds, a.subprotocol))
     json.dump(out, sys.stdout)

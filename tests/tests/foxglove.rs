@@ -351,6 +351,25 @@ fn a_live_viewer_gets_the_scan_and_the_pose_at_the_robots_rate() {
         ],
     );
     assert_eq!(old["status"], 400, "{old}");
+    // A page elsewhere may not read the robot (cross-site WebSocket); a
+    // loopback page may.
+    let handshake = |origin: &str| {
+        python_json(
+            "foxglove_client.py",
+            &[
+                &url,
+                "--only-handshake",
+                "--subprotocol",
+                "foxglove.sdk.v1",
+                "--origin",
+                origin,
+            ],
+        )
+    };
+    let evil = handshake("http://evil.example");
+    assert_eq!(evil["status"], 403, "{evil}");
+    let local = handshake("http://localhost:3000");
+    assert_eq!(local["status"], 101, "{local}");
     server.signal(libc::SIGINT);
     assert!(server.wait(Duration::from_secs(10)).unwrap().success());
     stop(&instance, set);

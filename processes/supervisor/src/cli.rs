@@ -226,6 +226,11 @@ pub enum TapCmd {
         /// The address to serve on; another than 127.0.0.1 lets other machines see the robot.
         #[arg(long, default_value = "127.0.0.1")]
         bind: String,
+        /// A web page origin allowed to connect besides loopback pages
+        /// (repeatable: `--allow-origin https://app.foxglove.dev`); other
+        /// pages' connections are refused with 403.
+        #[arg(long, value_name = "ORIGIN")]
+        allow_origin: Vec<String>,
     },
     /// Replay a recording through perception, detection and the localiser in
     /// a fresh instance and compare their outputs with the recorded ones

@@ -296,8 +296,17 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
             );
             ExitCode::SUCCESS
         }),
-        TapCmd::Foxglove { port, bind } => {
-            tap::live::serve(instance, &tap::live::LiveRequest { bind, port })
+        TapCmd::Foxglove {
+            port,
+            bind,
+            allow_origin,
+        } => {
+            let req = tap::live::LiveRequest {
+                bind,
+                port,
+                allow_origins: allow_origin,
+            };
+            tap::live::serve(instance, &req)
                 .map(|()| ExitCode::SUCCESS)
         }
         TapCmd::Info { file } => tap::replay::info(&file).map(|info| {

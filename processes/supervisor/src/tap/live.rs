@@ -17,6 +17,8 @@ pub struct LiveRequest {
     pub bind: String,
     /// The port (0: any free one, printed).
     pub port: u16,
+    /// Web page origins allowed besides loopback pages ([`super::guard`]).
+    pub allow_origins: Vec<String>,
 }
 
 struct Live {
@@ -49,16 +51,31 @@ pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> 
             "serving on an address other machines may reach: anyone who can connect sees the robot"
         );
     }
+    // The door on the address asked for; the server behind it on loopback.
+    let door = std::net::TcpListener::bind((req.bind.as_str(), req.port)).map_err(|e| {
+        TapError::BadInput(format!("cannot serve on {}:{}: {e}", req.bind, req.port))
+    })?;
+    let port = door
+        .local_addr()
+        .map_err(|e| TapError::BadInput(format!("cannot serve on {}: {e}", req.bind)))?
+        .port();
     let ctx: Arc<Context> = Context::new();
     let server = WebSocketServer::new()
         .name(format!("pico {}", instance.name()))
-        .bind(req.bind.clone(), req.port)
+        .bind("127.0.0.1", 0)
         .context(&ctx)
         .start_blocking()
-        .map_err(|e| {
-            TapError::BadInput(format!("cannot serve on {}:{}: {e}", req.bind, req.port))
-        })?;
-    let port = server.port();
+        .map_err(|e| TapError::BadInput(format!("cannot start the live server: {e}")))?;
+    let inner = std::net::SocketAddr::from(([127, 0, 0, 1], server.port()));
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let allowed = super::guard::Allowed {
+        origins: req.allow_origins.clone(),
+        bind: req.bind.clone(),
+    };
+    let guard = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || super::guard::serve(door, inner, allowed, stop))
+    };
     crate::say!(
         "pico tap foxglove: serving instance `{}` on ws://{}:{port} (open it in Foxglove or Lichtblick)",
         instance.name(),
@@ -70,6 +87,8 @@ pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> 
         channels: Channels::new(&ctx, world.as_ref()),
     };
     let followed = follow(&instance, &[], None, &mut live, false);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = guard.join();
     server.stop().wait_blocking();
     followed.map(|_| ())
 }

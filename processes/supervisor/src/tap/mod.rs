@@ -7,6 +7,7 @@
 //! recorder keeps up with a lockstep run.
 
 pub mod channels;
+pub mod guard;
 pub mod live;
 pub mod mcap;
 pub mod play;
