@@ -210,3 +210,102 @@ fn a_stopped_supervisor_stops_pico_and_ctrl_z_stops_the_whole_set() {
         "no worker was taken for hung: {said}"
     );
 }
+
+/// A square room of side `side` m with its corner at `at`, a cabinet at the
+/// middle of its south wall and a start area of `start` m square at 1 m in.
+fn room(side: f64, at: f64, start: f64) -> serde_json::Value {
+    let (a, b) = (at, at + side);
+    let (c0, c1) = (at + side / 2.0 - 0.2, at + side / 2.0 + 0.2);
+    let (s0, s1) = (at + 1.0, at + 1.0 + start);
+    let p = |x: f64, y: f64| serde_json::json!({"x": x, "y": y});
+    serde_json::json!({
+        "points": [p(a, a), p(b, a), p(b, b), p(a, b),
+                   p(c0, a + 0.4), p(c0, a), p(c1, a), p(c1, a + 0.4),
+                   p(s0, s0), p(s1, s0), p(s1, s1), p(s0, s1)],
+        "walls": [[0, 1], [1, 2], [2, 3], [3, 0]],
+        "cabinets": [[[4, 7], [7, 6], [6, 5], [5, 4]]],
+        "doors": [],
+        "start_area": [[8, 9], [9, 10], [10, 11], [11, 8]]
+    })
+}
+
+#[test]
+fn maps_too_large_for_the_documented_limits_are_refused_before_the_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, map: serde_json::Value| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, map.to_string()).unwrap();
+        path
+    };
+    // ±1000 m (each coordinate within the documented range): more than the
+    // 100 m a map may span.
+    let huge = write("huge.json", room(2000.0, -1000.0, 1.0));
+    let (code, _, err) = pico(&["pointmap", huge.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("expected at most 100 m each way"), "{err}");
+    // A 100 m room: within the span, but its point map would need more than
+    // 2000 points; refused as such, not built and then refused.
+    let big = write("big.json", room(99.0, 0.0, 1.0));
+    let (code, _, err) = pico(&["pointmap", big.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("more than 2000 points"), "{err}");
+    // A start area with no place for PICO: no one-point map.
+    let nook = serde_json::json!({
+        "points": [{"x": 0, "y": 0}, {"x": 4, "y": 0}, {"x": 4, "y": 4}, {"x": 0, "y": 4},
+                   {"x": 1.8, "y": 0.4}, {"x": 1.8, "y": 0}, {"x": 2.2, "y": 0}, {"x": 2.2, "y": 0.4},
+                   {"x": 0.0, "y": 3.9}, {"x": 0.1, "y": 3.9}, {"x": 0.1, "y": 4.0}, {"x": 0.0, "y": 4.0}],
+        "walls": [[0, 1], [1, 2], [2, 3], [3, 0]],
+        "cabinets": [[[4, 7], [7, 6], [6, 5], [5, 4]]],
+        "doors": [],
+        "start_area": [[8, 9], [9, 10], [10, 11], [11, 8]]
+    });
+    let nook = write("nook.json", nook);
+    let (code, _, err) = pico(&["pointmap", nook.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("the start area has no place"), "{err}");
+}
+
+#[test]
+fn run_check_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("room.json");
+    std::fs::write(&map, room(8.0, 0.0, 1.5).to_string()).unwrap();
+    // A hospital without a point map: the check builds one to check the
+    // workers with, and leaves nothing behind.
+    let scenario = dir.path().join("room.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"room\"\nchallenge = \"hospital\"\nmap = \"{}\"\ncabinets = [0]\n",
+            map.display()
+        ),
+    )
+    .unwrap();
+    let cwd = dir.path().join("cwd");
+    std::fs::create_dir(&cwd).unwrap();
+    let instance = format!("chk{}", std::process::id());
+    let out = Command::new(bin("pico"))
+        .arg("--config-dir")
+        .arg(workspace().join("config"))
+        .arg("run")
+        .arg(&scenario)
+        .args(["--check", "--instance", &instance])
+        .current_dir(&cwd)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_dir(&cwd).unwrap().count(),
+        0,
+        "--check wrote into the folder"
+    );
+    let inst = pico_harness::Instance::new(&instance).unwrap();
+    assert!(
+        !inst.root_dir().exists(),
+        "--check made the instance's directory"
+    );
+}

@@ -118,12 +118,17 @@ struct Prepared {
 /// map, the set, every worker's configuration and input files (each worker
 /// started with `--check`) — and starts nothing (`pico run --check`).
 pub fn check(req: &RunRequest) -> Result<(), anyhow::Error> {
-    prepare(req).map(|_| ())
+    // A point map built for the check goes to a scratch folder removed
+    // afterwards: `--check` writes nothing.
+    let scratch = std::env::temp_dir().join(format!("pico-check-{}", std::process::id()));
+    let checked = prepare(req, Some(&scratch)).map(|_| ());
+    let _ = std::fs::remove_dir_all(&scratch);
+    checked
 }
 
 /// Runs one challenge under the supervisor and returns its outcome.
 pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
-    let prepared = prepare(req)?;
+    let prepared = prepare(req, None)?;
     crate::say!("{}", prepared.banner);
     // Only now that everything checked out: the output folders.
     for p in [&prepared.report_path, &prepared.picture_path] {
@@ -136,7 +141,9 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
     finish(outcome, prepared)
 }
 
-fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
+/// Everything a run needs, checked; with `scratch` (a check), files made
+/// for the workers go there, and no instance directory is made.
+fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow::Error> {
     let scenario = Scenario::load_with_pointmap(&req.scenario, req.seed, req.pointmap.as_deref())
         .map_err(BadInput::from)?;
     let n_cabinets = scenario.map.cabinets.len();
@@ -176,10 +183,7 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("run-{}", std::process::id()));
-    // The instance's directories must be the user's own (exit 2 if not).
-    Instance::new(&instance_name)
-        .and_then(|i| i.prepare().map(|()| i))
-        .map_err(BadInput::from)?;
+    let instance = Instance::new(&instance_name).map_err(BadInput::from)?;
     let out_dir = PathBuf::from("out").join(format!("{}-seed{}", scenario.name, scenario.seed));
     let report_path = abs(&req
         .report
@@ -216,7 +220,11 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         let stem = report_path
             .file_stem()
             .map_or_else(|| "report".into(), |s| s.to_string_lossy());
-        let file = report_path.with_file_name(format!("{stem}.pointmap.json"));
+        let name = format!("{stem}.pointmap.json");
+        let file = match scratch {
+            Some(dir) => dir.join(name),
+            None => report_path.with_file_name(name),
+        };
         write_built_pointmap(&built, &file, "built by pico from the map")?;
         scenario.pointmap = Some(file);
     }
@@ -316,6 +324,11 @@ fn prepare(req: &RunRequest) -> Result<Prepared, anyhow::Error> {
         },
     };
     crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
+    // Last, once every input is good: the instance's directories, which
+    // must be the user's own (exit 2 if not). A check makes none.
+    if scratch.is_none() {
+        instance.prepare().map_err(BadInput::from)?;
+    }
     Ok(Prepared {
         banner,
         scenario: scenario.name.clone(),

@@ -22,11 +22,18 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// The grid of `lo`..`hi` (plus a cell's margin) with the clearance to `solids`.
-    pub fn new(lo: Vec2, hi: Vec2, solids: &[Segment]) -> Self {
+    /// The cells of the grid of `lo`..`hi` (across, up).
+    fn size_for(lo: Vec2, hi: Vec2) -> (usize, usize) {
         let lo = lo - Vec2::new(CELL_M, CELL_M);
         let nx = (((hi.x - lo.x) / CELL_M).ceil() as usize + 2).max(1);
         let ny = (((hi.y - lo.y) / CELL_M).ceil() as usize + 2).max(1);
+        (nx, ny)
+    }
+
+    /// The grid of `lo`..`hi` (plus a cell's margin) with the clearance to `solids`.
+    pub fn new(lo: Vec2, hi: Vec2, solids: &[Segment]) -> Self {
+        let (nx, ny) = Self::size_for(lo, hi);
+        let lo = lo - Vec2::new(CELL_M, CELL_M);
         let mut g = Self {
             lo,
             nx,

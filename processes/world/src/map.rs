@@ -83,6 +83,11 @@ impl Cabinet {
 /// The farthest a map point may lie from the origin on either axis, m.
 pub const MAX_COORD_M: f64 = 1000.0;
 
+/// The most a map's walls may span on either axis, m. Every grid over a
+/// map is sized by it: the particle localiser's 2 cm likelihood field (at
+/// most 25 M cells, 100 MB), the point-map builder's 5 cm clearance grid.
+pub const MAX_SPAN_M: f64 = 100.0;
+
 /// A validated map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Map {
@@ -214,6 +219,17 @@ impl Map {
             doors,
             start_area,
         };
+        let (lo, hi) = map.bounds();
+        if hi.x - lo.x > MAX_SPAN_M || hi.y - lo.y > MAX_SPAN_M {
+            return Err(bad(
+                "walls".into(),
+                format!(
+                    "they span {:.1} m × {:.1} m: expected at most {MAX_SPAN_M} m each way (what every grid over the map is sized for)",
+                    hi.x - lo.x,
+                    hi.y - lo.y
+                ),
+            ));
+        }
         if !map.start_area.is_empty() {
             map.check_inside("start_area", &map.start_area.clone())
                 .map_err(|m| bad("start_area".into(), m))?;

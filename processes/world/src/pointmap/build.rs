@@ -31,7 +31,8 @@ const MAX_PATH_M: f64 = 3.0;
 const DETOUR_RATIO: f64 = 1.1;
 
 /// Builds the point map of `map`; an error names the cabinet PICO could not
-/// reach from the start area.
+/// reach from the start area, a start area with no room for PICO, or a map
+/// whose rooms need more than [`super::MAX_POINTS`] points.
 pub fn build(map: &Map) -> Result<PointMap, String> {
     let (lo, hi) = map.bounds();
     let solids: Vec<Segment> = map
@@ -44,7 +45,17 @@ pub fn build(map: &Map) -> Result<PointMap, String> {
     if map.start_area.is_empty() {
         return Err("the map has no start area to build the point map from".into());
     }
-    let reach = grid.reach(grid.cells_in(&map.start_area), PATH_CLEARANCE_M, |_| true);
+    let start: Vec<usize> = grid
+        .cells_in(&map.start_area)
+        .into_iter()
+        .filter(|&i| grid.clearance(i) >= PATH_CLEARANCE_M)
+        .collect();
+    if start.is_empty() {
+        return Err(format!(
+            "the start area has no place where PICO clears the walls by {PATH_CLEARANCE_M} m"
+        ));
+    }
+    let reach = grid.reach(start, PATH_CLEARANCE_M, |_| true);
     let reachable = |p: Vec2| grid.cell(p).is_some_and(|i| reach[i]);
 
     let mut points: Vec<Vec2> = Vec::new();
@@ -74,6 +85,12 @@ pub fn build(map: &Map) -> Result<PointMap, String> {
     room.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.x.total_cmp(&b.1.x)));
     for (_, p) in room {
         if points.iter().all(|q| q.metric_distance(&p) >= SPACING_M) {
+            if points.len() == super::MAX_POINTS {
+                return Err(format!(
+                    "the map's rooms need more than {} points a metre apart, the most a point map has: too large a map",
+                    super::MAX_POINTS
+                ));
+            }
             points.push(p);
             cabinet.push(None);
         }
