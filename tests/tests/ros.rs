@@ -560,6 +560,66 @@ fn a_killed_bridge_or_a_master_restart_keeps_pico_s_place_and_the_mission_carrie
     pair.stop();
 }
 
+/// `pico tap echo SERVICE --json` of `instance` into `out` until dropped.
+fn tap_into(instance: &str, service: &str, out: &Path) -> Echo {
+    Echo(
+        Command::new(pico_tests::bin("pico"))
+            .args(["tap", "echo", service, "--json", "--instance", instance])
+            .stdout(std::fs::File::create(out).unwrap())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+#[test]
+fn scans_stamped_far_in_the_future_or_the_past_change_nothing() {
+    let core = Roscore::start();
+    let mut pair = Pair::start(&core, "hospital-2019-open.toml", &["0"]);
+    let r = pair.r.name().to_owned();
+    let csv = pair.dir.path().join("cmd.csv");
+    let _echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    wait_for_driving(&csv);
+    let (alerts, states) = (
+        pair.dir.path().join("alerts.jsonl"),
+        pair.dir.path().join("states.jsonl"),
+    );
+    let taps = (
+        tap_into(&r, "supervisor/alert", &alerts),
+        tap_into(&r, "mission/state", &states),
+    );
+    // One scan from 2038, one from 1970, among the robot's own.
+    let ranges = vec!["2.0"; 1000].join(", ");
+    for secs in [2_147_483_000u64, 1] {
+        let scan = format!(
+            "{{header: {{stamp: {{secs: {secs}, nsecs: 0}}, frame_id: laser}}, angle_min: -2.0, angle_max: 2.0, angle_increment: 0.004, range_min: 0.01, range_max: 10.0, ranges: [{ranges}]}}"
+        );
+        let sent = core
+            .tool("rostopic")
+            .args(["pub", "-1", "/pico/laser", "sensor_msgs/LaserScan", &scan])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(sent.success());
+    }
+    let rep = pair.report();
+    assert_eq!(rep["bumps"], 0);
+    drop(taps);
+    let alerts = std::fs::read_to_string(&alerts).unwrap();
+    assert!(
+        !alerts.contains("escalating") && !alerts.contains("stood still"),
+        "the stamps made the watch think PICO stood still: {alerts}"
+    );
+    let states = std::fs::read_to_string(&states).unwrap();
+    assert!(
+        states.contains("cabinet 0"),
+        "the tap heard the mission: {states}"
+    );
+    assert!(!states.contains("Unstick"), "{states}");
+    pair.stop();
+}
+
 #[test]
 fn a_wider_laser_published_with_rostopic_reaches_perception() {
     let core = Roscore::start();
