@@ -560,6 +560,67 @@ fn a_killed_bridge_or_a_master_restart_keeps_pico_s_place_and_the_mission_carrie
     pair.stop();
 }
 
+/// Waits until the robot set's `base` line in `pico status` says `state`.
+fn base_says(instance: &str, state: &str, within: Duration) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < within {
+        let s = status(instance);
+        if s.lines()
+            .any(|l| l.starts_with("base") && l.contains(state))
+        {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    false
+}
+
+#[test]
+fn a_second_commander_on_the_command_topic_is_noticed_and_reported() {
+    let core = Roscore::start();
+    let pair = Pair::start(&core, "hospital-2019-open.toml", &["0", "1", "2"]);
+    let r = pair.r.name().to_owned();
+    let csv = pair.dir.path().join("cmd.csv");
+    let _echo = echo_csv(&core, "/pico/cmd_vel", &csv);
+    wait_for_driving(&csv);
+    assert!(
+        base_says(&r, "running", Duration::from_secs(5)),
+        "{}",
+        status(&r)
+    );
+    // Someone else commands the robot too.
+    let mut rival = core
+        .tool("rostopic")
+        .args([
+            "pub",
+            "-r",
+            "1",
+            "/pico/cmd_vel",
+            "geometry_msgs/Twist",
+            "{}",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(
+        base_says(&r, "degraded", Duration::from_secs(10)),
+        "a second publisher went unnoticed: {}",
+        status(&r)
+    );
+    // Stopped as a user stops it (Ctrl-C), it unregisters; a SIGKILLed node
+    // stays listed by a ROS 1 master until `rosnode cleanup`.
+    // SAFETY: kill with a pid and a valid signal.
+    unsafe { libc::kill(rival.id() as i32, libc::SIGINT) };
+    let _ = rival.wait();
+    assert!(
+        base_says(&r, "running", Duration::from_secs(10)),
+        "{}",
+        status(&r)
+    );
+    pair.stop();
+}
+
 /// `pico tap echo SERVICE --json` of `instance` into `out` until dropped.
 fn tap_into(instance: &str, service: &str, out: &Path) -> Echo {
     Echo(

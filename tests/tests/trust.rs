@@ -319,6 +319,53 @@ fn a_recording_cut_by_a_full_disk_is_reported_incomplete() {
 }
 
 #[test]
+fn an_export_onto_a_disk_that_fills_up_stops_at_once_and_leaves_no_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let recording = dir.path().join("run.picorec");
+    let report = dir.path().join("r.json");
+    let (code, out, err) = run_open(
+        "fullexp",
+        &report,
+        &["--record", recording.to_str().unwrap()],
+    );
+    assert_eq!(code, Some(0), "{out}{err}");
+    // A 128 KiB disk: the export's first few hundred samples fit, the rest not.
+    let disk = tempfile::tempdir().unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=128k", "tmpfs"])
+        .arg(disk.path())
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(mounted, "mounting a tmpfs needs root, as CI runs");
+    struct Unmount<'a>(&'a std::path::Path);
+    impl Drop for Unmount<'_> {
+        fn drop(&mut self) {
+            let _ = std::process::Command::new("umount").arg(self.0).status();
+        }
+    }
+    let _unmount = Unmount(disk.path());
+    let mcap = disk.path().join("run.mcap");
+    let (code, out, err) = pico_tests::pico(&[
+        "tap",
+        "export",
+        recording.to_str().unwrap(),
+        "--mcap",
+        mcap.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(!mcap.exists(), "a partial file was left");
+    assert!(
+        err.contains("No space left") || err.contains("space"),
+        "{err}"
+    );
+    assert!(
+        err.lines().count() < 300,
+        "{} lines:\n{err}",
+        err.lines().count()
+    );
+}
+
+#[test]
 fn a_campaign_whose_runs_fail_to_run_exits_non_zero() {
     // Every run's supervisor is killed by its own base: no run leaves a report.
     let dir = tempfile::tempdir().unwrap();

@@ -52,7 +52,7 @@ fn pointmap(dir: &Path, name: &str, change: impl Fn(&mut serde_json::Value)) -> 
 fn a_bad_point_map_is_refused_before_anything_starts_and_nothing_is_left() {
     let dir = tempfile::tempdir().unwrap();
     type Change = fn(&mut serde_json::Value);
-    let cases: [(&str, Change, &str); 8] = [
+    let cases: [(&str, Change, &str); 10] = [
         (
             "self-path",
             |pm| {
@@ -100,6 +100,32 @@ fn a_bad_point_map_is_refused_before_anything_starts_and_nothing_is_left() {
             "huge-id",
             |pm| pm["points"][2]["id"] = serde_json::json!(1u64 << 60),
             "out of range",
+        ),
+        (
+            "far-outside",
+            |pm| {
+                let p = pm["points"]
+                    .as_array_mut()
+                    .unwrap()
+                    .iter_mut()
+                    .find(|p| p.get("x").is_some())
+                    .unwrap();
+                p["x"] = 500.0.into();
+            },
+            "outside the map's walls",
+        ),
+        (
+            "unknown-cabinet",
+            |pm| {
+                let p = pm["points"]
+                    .as_array_mut()
+                    .unwrap()
+                    .iter_mut()
+                    .find(|p| p.get("x").is_some())
+                    .unwrap();
+                p["cabinet"] = 9.into();
+            },
+            "cabinet 9 is not on the map",
         ),
     ];
     for (name, change, want) in cases {

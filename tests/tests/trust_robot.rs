@@ -55,7 +55,7 @@ fn pico_pointmap_never_writes_through_a_link_even_a_dangling_one() {
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
-        err.contains("never writes over one or through one"),
+        err.contains("never overwrites a file nor writes through a link"),
         "{err}"
     );
     assert!(!target.exists() && !dir.path().join("elsewhere").exists());

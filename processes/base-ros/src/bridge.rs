@@ -201,7 +201,7 @@ impl Bridge {
                 self.last_command = None;
                 Action::None
             }
-            Event::Heard(_) => Action::None,
+            Event::Heard(_) | Event::Rivals { .. } => Action::None,
         }
     }
 
@@ -305,6 +305,16 @@ pub fn run(
                     scan.send()?;
                 }
                 Event::Heard(_) => {}
+                Event::Rivals { topic, nodes } if nodes.is_empty() => {
+                    tracing::info!(%topic, "no other node publishes on it any more");
+                    if bridge.master_up() {
+                        health.set(WorkerHealth::Running);
+                    }
+                }
+                Event::Rivals { topic, nodes } => {
+                    tracing::warn!(%topic, others = %nodes.join(", "), "another node publishes on the robot's command topic: the robot obeys it too");
+                    health.set(WorkerHealth::Degraded);
+                }
                 Event::Up => {
                     health.set(WorkerHealth::Running);
                     send(bridge.on_link(&Event::Up, now));

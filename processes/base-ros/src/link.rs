@@ -9,7 +9,6 @@
 
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs};
 use pico_harness::Waker;
-use roslibrust::GraphProvider;
 use roslibrust::ros1::{NodeHandle, Publisher};
 use std::sync::mpsc;
 use std::time::Duration;
@@ -62,6 +61,14 @@ pub enum Event {
     Up,
     /// The master cannot be reached (why); retrying.
     Down(String),
+    /// The nodes besides this one the master lists as publishing on one of
+    /// this node's topics changed (empty: none any more).
+    Rivals {
+        /// The topic.
+        topic: String,
+        /// The other nodes publishing on it.
+        nodes: Vec<String>,
+    },
 }
 
 /// What a node subscribes and advertises, and where.
@@ -310,9 +317,53 @@ async fn wire(w: &Wiring, tell: &std::sync::Arc<Tell>) -> Result<Wired, String> 
     Ok(wired)
 }
 
+/// Every topic the master knows publishers of, with those publishers
+/// (`getSystemState`, as `rosnode info` asks it); an error when the master
+/// does not answer or answers with a failure.
+async fn publishers(
+    http: &reqwest::Client,
+    master: &str,
+    caller: &str,
+) -> Result<Vec<(String, Vec<String>)>, String> {
+    let body = serde_xmlrpc::request_to_string("getSystemState", vec![caller.into()])
+        .map_err(|e| e.to_string())?;
+    let text = http
+        .post(master)
+        .body(body)
+        .send()
+        .await
+        .map_err(|e| e.to_string())?
+        .text()
+        .await
+        .map_err(|e| e.to_string())?;
+    type State = Vec<Vec<(String, Vec<String>)>>;
+    let (code, msg, state) = serde_xmlrpc::response_from_str::<(i32, String, State)>(&text)
+        .map_err(|e| e.to_string())?;
+    if code != 1 {
+        return Err(msg);
+    }
+    Ok(state.into_iter().next().unwrap_or_default())
+}
+
+/// The nodes other than `me` publishing on `topic`, by name.
+fn others_on(publishers: &[(String, Vec<String>)], topic: &str, me: &str) -> Vec<String> {
+    let name = |n: &str| n.trim_start_matches('/').to_owned();
+    let mut nodes: Vec<String> = publishers
+        .iter()
+        .filter(|(t, _)| name(t) == name(topic))
+        .flat_map(|(_, nodes)| nodes.iter())
+        .filter(|n| name(n) != name(me))
+        .cloned()
+        .collect();
+    nodes.sort();
+    nodes.dedup();
+    nodes
+}
+
 /// The link's life: connect, serve, notice the master gone, connect again.
 async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: Tell) {
     let tell = std::sync::Arc::new(tell);
+    let http = reqwest::Client::new();
     let mut backoff = BACKOFF.0;
     let mut last_down: Option<String> = None;
     loop {
@@ -343,6 +394,7 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
         backoff = BACKOFF.0;
         tracing::info!(master = %w.master, node = %w.node, "registered with the ROS master");
         tell.event(Event::Up);
+        let mut rivals: std::collections::BTreeMap<String, Vec<String>> = Default::default();
         let mut probe = tokio::time::interval(PROBE_EVERY);
         probe.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         loop {
@@ -359,9 +411,18 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
                     }
                 },
                 _ = probe.tick() => {
-                    let answer = tokio::time::timeout(MASTER_TIMEOUT, wired.node.list_topics()).await;
+                    let answer = tokio::time::timeout(MASTER_TIMEOUT, publishers(&http, &w.master, &w.node)).await;
                     let why = match answer {
-                        Ok(Ok(_)) => continue,
+                        Ok(Ok(state)) => {
+                            for (_, topic) in &w.publish {
+                                let nodes = others_on(&state, topic, &w.node);
+                                if rivals.get(topic) != Some(&nodes) {
+                                    rivals.insert(topic.clone(), nodes.clone());
+                                    tell.event(Event::Rivals { topic: topic.clone(), nodes });
+                                }
+                            }
+                            continue;
+                        }
                         Ok(Err(e)) => format!("the master at {} stopped answering: {e}", w.master),
                         Err(_) => format!("the master at {} gave no answer within {MASTER_TIMEOUT:?}", w.master),
                     };
@@ -376,5 +437,27 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
             }
         }
         drop(wired);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn other_publishers_of_a_topic_are_named_and_this_node_is_not() {
+        let state = vec![
+            (
+                "/pico/cmd_vel".to_owned(),
+                vec!["/pico_base".to_owned(), "/teleop".to_owned()],
+            ),
+            ("/pico/laser".to_owned(), vec!["/robot".to_owned()]),
+        ];
+        assert_eq!(
+            others_on(&state, "/pico/cmd_vel", "pico_base"),
+            vec!["/teleop"]
+        );
+        assert!(others_on(&state, "/pico/speak", "pico_base").is_empty());
+        assert!(others_on(&state[..1], "/pico/cmd_vel", "/teleop") == vec!["/pico_base"]);
     }
 }

@@ -112,6 +112,7 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
                 Event::Heard(_) => {}
                 Event::Up => {}
                 Event::Down(why) => tracing::warn!("{why}; retrying"),
+                Event::Rivals { .. } => {}
             }
         }
         Ok(Flow::Wait)

@@ -627,7 +627,7 @@ pub fn pointmap(map: &Path, out: Option<&Path>) -> Result<(), anyhow::Error> {
                 Ok(f) => f,
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     return Err(BadInput::Other(format!(
-                        "--out {}: a file or a link is there; pico pointmap never writes over one or through one",
+                        "--out {}: a file or a link is there; pico pointmap never overwrites a file nor writes through a link",
                         file.display()
                     ))
                     .into());

@@ -125,6 +125,9 @@ fn write_err(path: &Path, e: foxglove::FoxgloveError) -> TapError {
     )))
 }
 
+/// An export flushes its file every this many samples.
+const FLUSH_EVERY: u64 = 256;
+
 /// What an export wrote.
 #[derive(Debug, Clone, Default)]
 pub struct Exported {
@@ -157,14 +160,30 @@ pub fn export(input: &Path, output: &Path) -> Result<Exported, TapError> {
         seed: info.seed,
         set: None,
     };
-    let mut out = McapOut::new(file, output, meta)?;
-    while let Some(r) = reader.next_record() {
-        let r = r?;
-        let name = &names[usize::from(r.service)];
-        out.take(usize::from(r.service), name, r.arrival_ns, &r.payload)?;
-    }
-    let (samples, messages) = (out.samples(), out.counts().clone());
-    out.close()?;
+    // A failed export leaves no partial file, and stops at the first
+    // failed write (flushed every FLUSH_EVERY samples, so that a full disk
+    // is noticed after a few warnings, not one per message).
+    let written = (|| {
+        let mut out = McapOut::new(file, output, meta)?;
+        while let Some(r) = reader.next_record() {
+            let r = r?;
+            let name = &names[usize::from(r.service)];
+            out.take(usize::from(r.service), name, r.arrival_ns, &r.payload)?;
+            if out.samples() % FLUSH_EVERY == 0 {
+                out.flush()?;
+            }
+        }
+        let done = (out.samples(), out.counts().clone());
+        out.close()?;
+        Ok(done)
+    })();
+    let (samples, messages) = match written {
+        Ok(done) => done,
+        Err(e) => {
+            let _ = std::fs::remove_file(output);
+            return Err(e);
+        }
+    };
     Ok(Exported {
         samples,
         messages,

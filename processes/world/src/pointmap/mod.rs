@@ -113,6 +113,27 @@ impl PointMap {
                     ));
                 }
             };
+            if let Some(m) = map {
+                let (lo, hi) = m.bounds();
+                if !(lo.x..=hi.x).contains(&pos.x) || !(lo.y..=hi.y).contains(&pos.y) {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "({}, {}) lies outside the map's walls (x {} to {}, y {} to {} m)",
+                            pos.x, pos.y, lo.x, hi.x, lo.y, hi.y
+                        ),
+                    ));
+                }
+                if let Some(c) = p.cabinet.filter(|&c| c as usize >= m.cabinets.len()) {
+                    return Err(bad(
+                        format!("{field}.cabinet"),
+                        format!(
+                            "cabinet {c} is not on the map: it has cabinets 0 to {}",
+                            m.cabinets.len().saturating_sub(1)
+                        ),
+                    ));
+                }
+            }
             points[p.id] = Some(pos);
             cabinet[p.id] = p.cabinet;
         }
