@@ -355,7 +355,7 @@ fn an_export_onto_a_disk_that_fills_up_stops_at_once_and_leaves_no_partial_file(
     assert_eq!(code, Some(1), "{out}{err}");
     assert!(!mcap.exists(), "a partial file was left");
     assert!(
-        err.contains("No space left") || err.contains("space"),
+        err.contains(&format!("error: cannot write {}", mcap.display())),
         "{err}"
     );
     assert!(
