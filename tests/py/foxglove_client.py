@@ -5,7 +5,7 @@ when, and prints JSON. With --only-handshake it reports the HTTP status of
 the handshake instead (an unsupported subprotocol is refused).
 
 Usage: python foxglove_client.py URL TOPIC... [--count N] [--seconds S]
-       [--subprotocol P] [--only-handshake [--origin O]]
+       [--subprotocol P] [--only-handshake [--origin O]] [--flood N]
 """
 
 import argparse
@@ -26,6 +26,26 @@ async def handshake(url, subprotocol, origin=None):
             return {"status": 101}
     except websockets.exceptions.InvalidStatus as e:
         return {"status": e.response.status_code}
+
+
+async def flood(url, subprotocol, n):
+    """Sends one frame of `n` subscriptions to channels nobody advertised
+    and reports whether the server closed the connection within 5 s."""
+    async with websockets.connect(
+        url, subprotocols=[subprotocol], open_timeout=10, max_size=None
+    ) as ws:
+        subs = [{"id": i + 1, "channelId": 10_000_000 + i} for i in range(n)]
+        frame = json.dumps({"op": "subscribe", "subscriptions": subs})
+        try:
+            await ws.send(frame)
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                await asyncio.wait_for(ws.recv(), timeout=deadline - time.monotonic())
+        except (asyncio.TimeoutError,):
+            return {"bytes": len(frame), "closed": False}
+        except websockets.exceptions.ConnectionClosed:
+            return {"bytes": len(frame), "closed": True}
+    return {"bytes": len(frame), "closed": False}
 
 
 async def follow(url, topics, count, seconds, subprotocol):
@@ -91,8 +111,11 @@ def main():
     p.add_argument("--subprotocol", default="foxglove.sdk.v1")
     p.add_argument("--only-handshake", action="store_true")
     p.add_argument("--origin", default=None, help="the Origin header to send")
+    p.add_argument("--flood", type=int, default=0, help="send one frame of N subscriptions")
     a = p.parse_args()
-    if a.only_handshake:
+    if a.flood:
+        out = asyncio.run(flood(a.url, a.subprotocol, a.flood))
+    elif a.only_handshake:
         out = asyncio.run(handshake(a.url, a.subprotocol, a.origin))
     else:
         out = asyncio.run(follow(a.url, a.topics, a.count, a.seconds, a.subprotocol))

@@ -376,6 +376,53 @@ fn a_live_viewer_gets_the_scan_and_the_pose_at_the_robots_rate() {
 }
 
 #[test]
+fn a_viewer_that_floods_the_server_is_disconnected_and_logged_once() {
+    let instance = fresh_instance("fox-flood");
+    let set = up("hospital", &instance);
+    let log = temp_dir("flood").join("server.log");
+    let config = workspace().join("config");
+    let mut server = std::process::Command::new(pico_tests::bin("pico"))
+        .args(["--config-dir", s(&config), "tap", "foxglove", "--port", "0"])
+        .args(["--instance", &instance])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(server.stdout.take().unwrap()),
+        &mut first,
+    )
+    .unwrap();
+    let url = first
+        .split_whitespace()
+        .find(|w| w.starts_with("ws://"))
+        .unwrap()
+        .to_owned();
+    // The probe's frame: 200,000 subscriptions, 7.5 MB.
+    let got = python_json("foxglove_client.py", &[&url, "--flood", "200000"]);
+    assert_eq!(got["closed"], true, "{got}");
+    assert!(got["bytes"].as_u64().unwrap() > 5_000_000, "{got}");
+    // The server serves the next viewer as before.
+    let next = python_json("foxglove_client.py", &[&url, "/world/pose", "--count", "5"]);
+    assert!(
+        next["topics"]["/world/pose"]["count"].as_u64().unwrap() >= 5,
+        "{next}"
+    );
+    // SAFETY: kill with a pid and a valid signal.
+    unsafe { libc::kill(server.id() as i32, libc::SIGINT) };
+    let _ = server.wait();
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(said.contains("disconnected"), "{said}");
+    assert!(
+        said.lines().count() < 20,
+        "{} lines of log",
+        said.lines().count()
+    );
+    stop(&instance, set);
+}
+
+#[test]
 fn a_viewer_that_comes_and_goes_mid_run_leaves_a_lockstep_report_unchanged() {
     let dir = temp_dir("unchanged");
     let run =

@@ -113,6 +113,44 @@ pub fn judge(head: &str, allowed: &Allowed) -> Result<(), Refusal> {
     Ok(())
 }
 
+/// What a viewer may send the server within [`CLIENT_WINDOW`]: its
+/// subscriptions and requests are a few hundred bytes each; a flood (one
+/// frame of 200,000 subscriptions is 7.5 MB) would only make the server log
+/// an error per item.
+const CLIENT_BUDGET: usize = 1 << 20;
+/// The window [`CLIENT_BUDGET`] is counted over.
+const CLIENT_WINDOW: Duration = Duration::from_secs(10);
+
+/// Copies what the viewer sends to the server until either side closes;
+/// `Err(bytes)` when the viewer sends more than [`CLIENT_BUDGET`] within a
+/// window.
+fn pass_bounded(from: &mut TcpStream, to: &mut TcpStream) -> Result<(), usize> {
+    let mut buf = vec![0u8; 16 * 1024];
+    let mut sent = 0usize;
+    #[allow(clippy::disallowed_methods)] // a tool's rate limit, not robot time
+    let mut window = std::time::Instant::now();
+    loop {
+        let n = match from.read(&mut buf) {
+            Ok(0) | Err(_) => return Ok(()),
+            Ok(n) => n,
+        };
+        if window.elapsed() > CLIENT_WINDOW {
+            #[allow(clippy::disallowed_methods)]
+            {
+                window = std::time::Instant::now();
+            }
+            sent = 0;
+        }
+        sent += n;
+        if sent > CLIENT_BUDGET {
+            return Err(sent);
+        }
+        if to.write_all(&buf[..n]).is_err() {
+            return Ok(());
+        }
+    }
+}
+
 /// Reads a request head (through the blank line) from `s`.
 fn read_head(s: &mut TcpStream) -> Option<Vec<u8>> {
     s.set_read_timeout(Some(HEAD_TIMEOUT)).ok()?;
@@ -192,7 +230,10 @@ fn pass(
         return;
     };
     let up = std::thread::spawn(move || {
-        let _ = std::io::copy(&mut c2, &mut s2);
+        if let Err(sent) = pass_bounded(&mut c2, &mut s2) {
+            tracing::warn!(client = %addr, "a viewer sent {sent} bytes within {CLIENT_WINDOW:?}, more than the {CLIENT_BUDGET} a viewer's requests take: disconnected");
+            let _ = c2.shutdown(Shutdown::Both);
+        }
         let _ = s2.shutdown(Shutdown::Write);
     });
     let _ = std::io::copy(&mut server, &mut client);
