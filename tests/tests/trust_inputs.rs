@@ -156,6 +156,11 @@ fn a_bad_point_map_is_refused_before_anything_starts_and_nothing_is_left() {
             "{name}: {:?}",
             inst.shm_entries()
         );
+        assert!(
+            !inst.root_dir().exists(),
+            "{name}: an instance directory was left: {}",
+            inst.root_dir().display()
+        );
         assert!(!err.contains("restarting"), "{name}: {err}");
     }
 }

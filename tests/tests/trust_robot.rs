@@ -309,3 +309,25 @@ fn run_check_writes_nothing() {
         "--check made the instance's directory"
     );
 }
+
+#[test]
+fn a_refused_input_leaves_no_instance_directory() {
+    let instance = format!("refused{}", std::process::id());
+    let scenario = workspace().join("config/scenarios/escape-random.toml");
+    for extra in [
+        &["--localiser", "bogus"][..],
+        &["--chaos", "bogus"],
+        &["--check", "--set", "nowhere"],
+    ] {
+        let mut args = vec!["run", scenario.to_str().unwrap(), "--instance", &instance];
+        args.extend_from_slice(extra);
+        let (code, _, err) = pico(&args);
+        assert_eq!(code, Some(2), "{extra:?}: {err}");
+        let inst = pico_harness::Instance::new(&instance).unwrap();
+        assert!(
+            !inst.root_dir().exists(),
+            "{extra:?} left {}",
+            inst.root_dir().display()
+        );
+    }
+}
