@@ -560,6 +560,102 @@ fn a_killed_bridge_or_a_master_restart_keeps_pico_s_place_and_the_mission_carrie
     pair.stop();
 }
 
+#[test]
+fn scans_at_1_khz_keep_drive_within_its_limits_and_change_nothing_else() {
+    let core = Roscore::start();
+    let (w, r) = (fresh_instance("rosw"), fresh_instance("rosr"));
+    let dir = tempfile::tempdir().unwrap();
+    // The simulated PICO gives one real scan and odometry, then goes; a
+    // robot whose laser runs at 1 kHz republishes them.
+    let mut sim = world(
+        &core,
+        "hospital-2019-open.toml",
+        &["0"],
+        &w,
+        &dir.path().join("report.json"),
+    );
+    let mut fast = Command::new("/usr/bin/python3")
+        .arg(workspace().join("tests/py/ros_fast_laser.py"))
+        .args(["1000", "6"])
+        .envs(core.env())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut said = std::io::BufReader::new(fast.stdout.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut said, &mut line).unwrap();
+    assert_eq!(line.trim(), "captured");
+    sim.signal(libc::SIGINT);
+    assert!(sim.wait(Duration::from_secs(20)).is_some());
+    let up = robot(&core, &["0"], &r);
+    assert!(
+        base_says(&r, "running", Duration::from_secs(60)),
+        "{}",
+        status(&r)
+    );
+    let files: Vec<_> = ["base/command", "supervisor/alert", "mission/state"]
+        .iter()
+        .map(|s| (s, dir.path().join(format!("{}.jsonl", s.replace('/', "-")))))
+        .collect();
+    let taps: Vec<Echo> = files.iter().map(|(s, f)| tap_into(&r, s, f)).collect();
+    std::io::Write::write_all(fast.stdin.as_mut().unwrap(), b"go\n").unwrap();
+    line.clear();
+    std::io::BufRead::read_line(&mut said, &mut line).unwrap();
+    let _ = fast.wait();
+    drop(taps);
+    let rate: f64 = line.trim().strip_prefix("rate ").unwrap().parse().unwrap();
+    assert!(rate > 500.0, "the laser reached only {rate} Hz");
+    // Drive's commands, by their ticks' times: within drive's limits
+    // (0.8 m/s² and 2.5 rad/s² by default) above the static-friction lift
+    // (0.035 m/s, 0.025 rad/s), where the S-curves rule.
+    let text = std::fs::read_to_string(&files[0].1).unwrap();
+    let mut cmds: Vec<(f64, [f64; 2])> = text
+        .lines()
+        .filter_map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).ok()?;
+            let s = &v["sample"];
+            Some((
+                s["header"]["t_s"].as_f64()?,
+                [s["vx_mps"].as_f64()?, s["wz_radps"].as_f64()?],
+            ))
+        })
+        .collect();
+    cmds.sort_by(|a, b| a.0.total_cmp(&b.0));
+    cmds.dedup_by(|a, b| a.0 == b.0);
+    assert!(cmds.len() > 200, "{} commands", cmds.len());
+    let mut peak = [0.0f64; 2];
+    let mut judged = 0;
+    for p in cmds.windows(2) {
+        let dt = p[1].0 - p[0].0;
+        for (k, (lift, limit)) in [(0.035, 0.8), (0.025, 2.5)].into_iter().enumerate() {
+            let (a, b) = (p[0].1[k], p[1].1[k]);
+            if a.abs() >= lift && b.abs() >= lift && a.signum() == b.signum() {
+                let acc = (b - a).abs() / dt;
+                assert!(acc <= limit * 1.05 + 1e-6, "{acc} over {dt} s: {p:?}");
+                peak[k] = peak[k].max(acc);
+                judged += usize::from(acc > 0.0);
+            }
+        }
+    }
+    assert!(
+        judged > 100,
+        "drive hardly moved PICO: {judged} changes judged"
+    );
+    eprintln!(
+        "laser at {rate:.0} Hz: {} commands seen, peak acceleration {:.2} m/s², {:.2} rad/s²",
+        cmds.len(),
+        peak[0],
+        peak[1]
+    );
+    let alerts = std::fs::read_to_string(&files[1].1).unwrap();
+    assert!(!alerts.contains("escalating"), "{alerts}");
+    let states = std::fs::read_to_string(&files[2].1).unwrap();
+    assert!(!states.contains("Unstick"), "{states}");
+    pico_tests::stop(&r, up);
+}
+
 /// Waits until the robot set's `base` line in `pico status` says `state`.
 fn base_says(instance: &str, state: &str, within: Duration) -> bool {
     let t0 = Instant::now();

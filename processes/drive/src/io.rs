@@ -113,13 +113,20 @@ pub fn stage<W: Wiring>(
 /// The time step of a tick at `t_s` after one at `last`: the time between
 /// the two scans, within [`MIN_STEP_S`, `MAX_STEP_S`] (a nominal 30 Hz tick
 /// for the first), so that drive's acceleration and jerk limits hold at any
-/// laser rate.
+/// laser rate; none for a second target on the same scan (no time passed).
 fn step_s(last: Option<f64>, t_s: f64) -> f64 {
-    last.map_or(1.0 / 30.0, |l| (t_s - l).clamp(MIN_STEP_S, MAX_STEP_S))
+    last.map_or(1.0 / 30.0, |l| {
+        let d = t_s - l;
+        if d <= 0.0 {
+            0.0
+        } else {
+            d.clamp(MIN_STEP_S, MAX_STEP_S)
+        }
+    })
 }
 
-/// The shortest step drive integrates over, s.
-const MIN_STEP_S: f64 = 0.001;
+/// The shortest step drive integrates over, s (a 10 kHz laser).
+const MIN_STEP_S: f64 = 0.0001;
 /// The longest step drive integrates over, s: after a longer gap drive
 /// changes its speeds as if a tenth of a second had passed.
 const MAX_STEP_S: f64 = 0.1;
@@ -130,4 +137,19 @@ pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
     let step = stage(&mut node, args, cfg)?;
     node.run_stage(step)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_step_is_the_time_between_scans_and_none_for_the_same_scan_again() {
+        assert_eq!(step_s(None, 5.0), 1.0 / 30.0);
+        assert!((step_s(Some(1.0), 1.001) - 0.001).abs() < 1e-12);
+        assert_eq!(step_s(Some(1.0), 1.0), 0.0);
+        assert_eq!(step_s(Some(1.0), 0.5), 0.0);
+        assert_eq!(step_s(Some(1.0), 9.0), MAX_STEP_S);
+        assert_eq!(step_s(Some(1.0), 1.000_000_01), MIN_STEP_S);
+    }
 }
