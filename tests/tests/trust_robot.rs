@@ -331,3 +331,39 @@ fn a_refused_input_leaves_no_instance_directory() {
         );
     }
 }
+
+#[test]
+#[allow(clippy::disallowed_methods)] // real time: the waits are wall time
+fn ctrl_z_on_pico_up_stops_the_whole_set_and_fg_resumes_it() {
+    use std::time::Duration;
+    let instance = pico_tests::fresh_instance("ctrlz");
+    let up = pico_tests::up("hospital", &instance);
+    let pid = up.child.id();
+    let signal = |s: i32| {
+        // SAFETY: kill with a pid and a valid signal.
+        unsafe { libc::kill(pid as i32, s) };
+    };
+    signal(libc::SIGTSTP);
+    std::thread::sleep(Duration::from_millis(800));
+    let stopped = children_states(pid);
+    assert!(
+        stopped.len() >= 7 && stopped.iter().all(|s| s.1 == 'T'),
+        "{stopped:?}"
+    );
+    signal(libc::SIGCONT);
+    std::thread::sleep(Duration::from_millis(800));
+    let running = children_states(pid);
+    assert!(running.iter().all(|s| s.1 != 'T'), "{running:?}");
+    // Nothing was taken for hung: the same workers run on.
+    assert_eq!(
+        running.iter().map(|s| s.0).collect::<Vec<_>>(),
+        stopped.iter().map(|s| s.0).collect::<Vec<_>>()
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(
+        children_states(pid).iter().map(|s| s.0).collect::<Vec<_>>(),
+        stopped.iter().map(|s| s.0).collect::<Vec<_>>(),
+        "a worker was restarted after the resume"
+    );
+    pico_tests::stop(&instance, up);
+}
