@@ -206,6 +206,24 @@ pub fn pico(args: &[&str]) -> (Option<i32>, String, String) {
     )
 }
 
+/// The next sample of `service` in `instance`, as JSON (`pico tap echo
+/// SERVICE --json --count 1`).
+pub fn tap_sample(instance: &str, service: &str) -> serde_json::Value {
+    let (code, out, err) = pico(&[
+        "tap",
+        "echo",
+        service,
+        "--json",
+        "--count",
+        "1",
+        "--instance",
+        instance,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let line = out.lines().next().expect("a sample");
+    serde_json::from_str::<serde_json::Value>(line).expect("JSON")["sample"].clone()
+}
+
 /// The pid of `worker` in a `pico status` table, if it runs.
 pub fn worker_pid(status: &str, worker: &str) -> Option<u32> {
     status.lines().find_map(|l| {

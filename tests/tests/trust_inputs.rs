@@ -48,6 +48,16 @@ fn pointmap(dir: &Path, name: &str, change: impl Fn(&mut serde_json::Value)) -> 
     path
 }
 
+/// The first point of a point map placed by x and y (not by its cabinet).
+fn placed(pm: &mut serde_json::Value) -> &mut serde_json::Value {
+    pm["points"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|p| p.get("x").is_some())
+        .unwrap()
+}
+
 #[test]
 fn a_bad_point_map_is_refused_before_anything_starts_and_nothing_is_left() {
     let dir = tempfile::tempdir().unwrap();
@@ -103,28 +113,12 @@ fn a_bad_point_map_is_refused_before_anything_starts_and_nothing_is_left() {
         ),
         (
             "far-outside",
-            |pm| {
-                let p = pm["points"]
-                    .as_array_mut()
-                    .unwrap()
-                    .iter_mut()
-                    .find(|p| p.get("x").is_some())
-                    .unwrap();
-                p["x"] = 500.0.into();
-            },
+            |pm| placed(pm)["x"] = 500.0.into(),
             "outside the map's walls",
         ),
         (
             "unknown-cabinet",
-            |pm| {
-                let p = pm["points"]
-                    .as_array_mut()
-                    .unwrap()
-                    .iter_mut()
-                    .find(|p| p.get("x").is_some())
-                    .unwrap();
-                p["cabinet"] = 9.into();
-            },
+            |pm| placed(pm)["cabinet"] = 9.into(),
             "cabinet 9 is not on the map",
         ),
     ];

@@ -87,24 +87,10 @@ fn tap_info_export_and_replay_refuse_a_fifo_at_once() {
     assert!(!mcap.exists());
 }
 
-/// Where PICO truly is in the run of `instance` (`pico tap echo sim/truth`).
+/// Where PICO truly is in the run of `instance`.
 fn truth(instance: &str) -> (f64, f64) {
-    let (code, out, err) = pico(&[
-        "tap",
-        "echo",
-        "sim/truth",
-        "--json",
-        "--count",
-        "1",
-        "--instance",
-        instance,
-    ]);
-    assert_eq!(code, Some(0), "{err}");
-    let v: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
-    (
-        v["sample"]["x_m"].as_f64().unwrap(),
-        v["sample"]["y_m"].as_f64().unwrap(),
-    )
+    let t = pico_tests::tap_sample(instance, "sim/truth");
+    (t["x_m"].as_f64().unwrap(), t["y_m"].as_f64().unwrap())
 }
 
 /// The processes whose parent is `pid`, with their states (`/proc`).

@@ -5,7 +5,7 @@ use crate::{Drive, DriveConfig};
 use pico_harness::stage::{Need, Stage, Wake};
 use pico_harness::watchdog::SupervisorWatch;
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
-use pico_ipc_types::{Header, LiveGeneration, topics};
+use pico_ipc_types::{BaseCommand, Header, LiveGeneration, topics};
 use pico_world::standstill::{Stall, StandstillWatch};
 
 /// Declares drive's stage on `w` and returns its step: the newest target,
@@ -64,9 +64,7 @@ pub fn stage<W: Wiring>(
                     );
                 }
                 unsupervised = true;
-                let mut cmd = drive.stop_now();
-                cmd.header = Header::at(tick, scan.header.stamp_ns);
-                commands.publish(cmd)?;
+                commands.publish(stopped(&mut drive, tick, scan.header.stamp_ns))?;
                 continue;
             }
             if unsupervised {
@@ -82,9 +80,7 @@ pub fn stage<W: Wiring>(
                     );
                 }
                 blind = true;
-                let mut cmd = drive.stop_now();
-                cmd.header = Header::at(tick, scan.header.stamp_ns);
-                commands.publish(cmd)?;
+                commands.publish(stopped(&mut drive, tick, scan.header.stamp_ns))?;
                 continue;
             }
             if blind {
@@ -108,6 +104,13 @@ pub fn stage<W: Wiring>(
         }
         Ok(())
     })
+}
+
+/// Drive's command to stop at once, stamped for `tick` at `stamp_ns`.
+fn stopped(drive: &mut Drive, tick: u64, stamp_ns: u64) -> BaseCommand {
+    let mut cmd = drive.stop_now();
+    cmd.header = Header::at(tick, stamp_ns);
+    cmd
 }
 
 /// The time step of a tick at `t_s` after one at `last`: the time between
