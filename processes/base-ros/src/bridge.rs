@@ -6,7 +6,7 @@
 use crate::RunError;
 use crate::clock::RobotClock;
 use crate::convert::{self, ScanFit};
-use crate::link::{Event, Kind, Link, Message, Wiring};
+use crate::link::{Endpoint, Event, Kind, Link, Message, Wiring};
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs};
 use crate::profile::Profile;
 use pico_harness::{ClockMode, Flow, Node, NodeArgs, StopReason};
@@ -239,7 +239,7 @@ impl Bridge {
 pub fn run(
     args: &NodeArgs,
     profile: Profile,
-    master: String,
+    endpoint: Endpoint,
     from: Resume,
 ) -> Result<StopReason, RunError> {
     if args.clock == ClockMode::Lockstep && !args.check {
@@ -256,7 +256,7 @@ pub fn run(
         publish.push((Kind::Speech, profile.topics.speech.clone()));
     }
     let wiring = Wiring {
-        master: master.clone(),
+        endpoint: endpoint.clone(),
         node: profile.node.clone(),
         subscribe: vec![
             (Kind::Laser, profile.topics.laser.clone()),
@@ -265,7 +265,7 @@ pub fn run(
         publish,
         on_loss: vec![Message::Twist(convert::zero_twist())],
     };
-    tracing::info!(robot = %profile.name, %master, laser = %profile.topics.laser, command = %profile.topics.command, "the bridge starts");
+    tracing::info!(robot = %profile.name, ros = %endpoint, laser = %profile.topics.laser, command = %profile.topics.command, "the bridge starts");
     let link = Link::start(wiring, node.waker()?)?;
     if from != Resume::default() {
         tracing::info!(
@@ -321,7 +321,7 @@ pub fn run(
                 }
                 Event::Down(why) => {
                     if bridge.master_up() {
-                        tracing::error!("{why}: the robot is sent zero velocity and held until the master is back");
+                        tracing::error!("{why}: the robot is sent zero velocity and held until it is back");
                     } else {
                         tracing::warn!("{why}; retrying");
                     }
@@ -360,6 +360,8 @@ mod tests {
     fn profile() -> Profile {
         Profile {
             name: "pico".into(),
+            middleware: crate::profile::Middleware::Ros1,
+            domain_id: 0,
             master_uri: "http://localhost:11311".into(),
             node: "pico_base".into(),
             topics: Topics {

@@ -1,8 +1,10 @@
 //! The command line both binaries share: the harness options, the robot's
-//! profile and its master; and how they exit.
+//! profile and where its ROS is (a ROS 1 master, or a ROS 2 domain); and
+//! how they exit.
 
 use crate::RunError;
-use crate::profile::{self, Profile};
+use crate::link::Endpoint;
+use crate::profile::{self, Middleware, Profile};
 use pico_harness::NodeArgs;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -16,25 +18,51 @@ pub struct RobotArgs {
     /// The robot's profile (`config/robots/<name>.toml`).
     #[arg(long)]
     pub robot: PathBuf,
-    /// The ROS master (default: `ROS_MASTER_URI`, else the profile's).
+    /// The ROS master of a ROS 1 robot (default: `ROS_MASTER_URI`, else
+    /// the profile's).
     #[arg(long, env = "ROS_MASTER_URI")]
     pub master: Option<String>,
+    /// The ROS 2 domain of a ROS 2 robot (default: `ROS_DOMAIN_ID`, else
+    /// the profile's `domain-id`).
+    #[arg(long, env = "ROS_DOMAIN_ID")]
+    pub domain: Option<String>,
 }
 
 impl RobotArgs {
-    /// The profile and the master to use; an error names the file, the
-    /// key or the option.
-    pub fn resolve(&self) -> Result<(Profile, String), String> {
+    /// The profile and where its ROS is, by the profile's middleware; an
+    /// error names the file, the key or the option. (The option of the
+    /// other middleware is ignored: both variables may be set on a machine
+    /// that runs both.)
+    pub fn resolve(&self) -> Result<(Profile, Endpoint), String> {
         let p = Profile::load(&self.robot).map_err(|e| e.to_string())?;
-        let master = match &self.master {
-            Some(m) if !m.is_empty() => {
-                profile::check_master(m)
-                    .map_err(|e| format!("--master (or ROS_MASTER_URI) {e}"))?;
-                m.clone()
-            }
-            _ => p.master_uri.clone(),
+        let endpoint = match p.middleware {
+            Middleware::Ros1 => Endpoint::Ros1 {
+                master: match &self.master {
+                    Some(m) if !m.is_empty() => {
+                        profile::check_master(m)
+                            .map_err(|e| format!("--master (or ROS_MASTER_URI) {e}"))?;
+                        m.clone()
+                    }
+                    _ => p.master_uri.clone(),
+                },
+            },
+            Middleware::Ros2Dds => Endpoint::Ros2Dds {
+                domain: match self.domain.as_deref().map(str::trim) {
+                    Some(d) if !d.is_empty() => d
+                        .parse::<u16>()
+                        .map_err(|_| ())
+                        .and_then(|d| profile::check_domain(d).map(|()| d).map_err(|_| ()))
+                        .map_err(|()| {
+                            format!(
+                                "--domain (or ROS_DOMAIN_ID) is {d:?}: expected a ROS 2 domain id, 0 to {}",
+                                profile::MAX_DOMAIN
+                            )
+                        })?,
+                    _ => p.domain_id,
+                },
+            },
         };
-        Ok((p, master))
+        Ok((p, endpoint))
     }
 }
 
@@ -43,14 +71,15 @@ impl RobotArgs {
 /// only checked its input, 2 for bad input, 1 otherwise.
 pub fn main<T>(
     args: &RobotArgs,
-    run: impl FnOnce(&NodeArgs, Profile, String) -> Result<T, RunError>,
+    run: impl FnOnce(&NodeArgs, Profile, Endpoint) -> Result<T, RunError>,
 ) -> ExitCode {
-    pico_harness::logging::init();
-    let (profile, master) = match args.resolve() {
+    // RustDDS warns of every datagram over 1500 bytes (each scan is 4 kB).
+    pico_harness::logging::init_quieting(&[("rustdds", "error")]);
+    let (profile, endpoint) = match args.resolve() {
         Ok(v) => v,
         Err(e) => return bad_input(&e),
     };
-    match run(&args.node, profile, master) {
+    match run(&args.node, profile, endpoint) {
         Ok(_) | Err(RunError::Harness(pico_harness::HarnessError::Checked)) => ExitCode::SUCCESS,
         Err(e @ RunError::Lockstep) => bad_input(&e.to_string()),
         Err(e) => {

@@ -13,6 +13,13 @@ use std::time::Duration;
 pub struct Profile {
     /// The robot's name (shown in logs).
     pub name: String,
+    /// The middleware the robot's ROS speaks.
+    #[serde(default)]
+    pub middleware: Middleware,
+    /// The ROS 2 domain when `--domain` (or `ROS_DOMAIN_ID`) does not say
+    /// otherwise (ROS 2 only).
+    #[serde(default)]
+    pub domain_id: u16,
     /// The ROS master's URI when neither `--master` nor `ROS_MASTER_URI`
     /// says otherwise.
     #[serde(default = "default_master")]
@@ -30,6 +37,18 @@ pub struct Profile {
     /// Watchdog times.
     #[serde(default)]
     pub safety: Safety,
+}
+
+/// The middleware a robot's ROS speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Middleware {
+    /// ROS 1 (a master, TCPROS).
+    #[default]
+    Ros1,
+    /// ROS 2 over DDS, as its default middlewares (rmw_cyclonedds,
+    /// rmw_fastrtps) speak it.
+    Ros2Dds,
 }
 
 /// The robot's topics.
@@ -124,14 +143,15 @@ fn default_resume() -> u64 {
 
 impl config::Bounded for Profile {
     fn ranges() -> Vec<config::Range> {
-        let mut r = within(
+        let mut r = vec![range("domain-id", 0.0, f64::from(MAX_DOMAIN))];
+        r.extend(within(
             "caps",
             vec![
                 range("vx-mps", 0.0, 5.0),
                 range("vy-mps", 0.0, 5.0),
                 range("wz-radps", 0.0, 10.0),
             ],
-        );
+        ));
         r.extend(within(
             "laser",
             vec![
@@ -192,6 +212,21 @@ impl Profile {
             ));
         }
         check_master(&self.master_uri).map_err(|m| bad("master-uri", m))
+    }
+}
+
+/// The largest ROS 2 domain id: DDS maps a domain to UDP ports, and above
+/// 232 the ports run past 65535.
+pub const MAX_DOMAIN: u16 = 232;
+
+/// Whether `domain` can be a ROS 2 domain id.
+pub fn check_domain(domain: u16) -> Result<(), String> {
+    if domain <= MAX_DOMAIN {
+        Ok(())
+    } else {
+        Err(format!(
+            "is {domain}: expected a ROS 2 domain id, 0 to {MAX_DOMAIN}"
+        ))
     }
 }
 
@@ -271,6 +306,8 @@ wz-radps = 1.2
                 "master-uri",
             ),
             (PICO.replace("[caps]", "[caps]\nspeed = 1"), "speed"),
+            (format!("domain-id = 233\n{PICO}"), "domain-id"),
+            (format!("middleware = \"ros3\"\n{PICO}"), "middleware"),
         ];
         for (text, key) in cases {
             let e = parse(&text).expect_err(key).to_string();
@@ -291,9 +328,17 @@ wz-radps = 1.2
         let gaps = pico_harness::config::undocumented(&Profile::ranges());
         assert!(gaps.is_empty(), "{gaps:#?}");
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-        for name in ["pico", "hero", "rosbot"] {
-            let p = Profile::load(&dir.join("robots").join(format!("{name}.toml"))).unwrap();
-            assert_eq!(p.name, name);
+        let ros2 = Middleware::Ros2Dds;
+        for (file, name, middleware) in [
+            ("pico", "pico", Middleware::Ros1),
+            ("hero", "hero", Middleware::Ros1),
+            ("rosbot", "rosbot", Middleware::Ros1),
+            ("pico-ros2", "pico", ros2),
+            ("rosbot2", "rosbot2", ros2),
+            ("turtlebot4", "turtlebot4", ros2),
+        ] {
+            let p = Profile::load(&dir.join("robots").join(format!("{file}.toml"))).unwrap();
+            assert_eq!((p.name.as_str(), p.middleware), (name, middleware));
         }
     }
 

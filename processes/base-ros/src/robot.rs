@@ -9,7 +9,7 @@
 
 use crate::RunError;
 use crate::convert;
-use crate::link::{Event, Kind, Link, Message, Wiring};
+use crate::link::{Endpoint, Event, Kind, Link, Message, Wiring};
 use crate::profile::Profile;
 use pico_harness::{Flow, Node, NodeArgs, StopReason};
 use pico_ipc_types::{
@@ -50,7 +50,7 @@ fn wall_ns() -> u64 {
 }
 
 /// Serves the set's simulated PICO on `profile`'s topics until stopped.
-pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReason, RunError> {
+pub fn run(args: &NodeArgs, profile: Profile, endpoint: Endpoint) -> Result<StopReason, RunError> {
     let mut node = Node::new(args, topics::roles::OTHER)?;
     let mut scans = node.subscribe(&topics::SCAN)?;
     let mut odometry = node.subscribe(&topics::ODOMETRY)?;
@@ -61,7 +61,7 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
         subscribe.push((Kind::Speech, profile.topics.speech.clone()));
     }
     let wiring = Wiring {
-        master: master.clone(),
+        endpoint: endpoint.clone(),
         node: format!("{}_simulated_robot", profile.name),
         subscribe,
         publish: vec![
@@ -70,7 +70,7 @@ pub fn run(args: &NodeArgs, profile: Profile, master: String) -> Result<StopReas
         ],
         on_loss: Vec::new(),
     };
-    tracing::info!(robot = %profile.name, %master, "serving the simulated robot on ROS");
+    tracing::info!(robot = %profile.name, ros = %endpoint, "serving the simulated robot on ROS");
     let link = Link::start(wiring, node.waker()?)?;
     let mut pending = Pending::default();
     let mut seq = 0u32;

@@ -5,9 +5,21 @@ use std::sync::Once;
 /// Installs the `tracing` subscriber for a process: human-readable lines on
 /// stderr, filtered by `PICO_LOG` (or `RUST_LOG`), default `info`.
 pub fn init() {
-    let filter = std::env::var("PICO_LOG")
+    init_quieting(&[]);
+}
+
+/// [`init`], with each of `quiet`'s `(target, level)` (a library's
+/// chatter, e.g. `("rustdds", "error")`) added to the filter unless the
+/// filter the user gave names that target.
+pub fn init_quieting(quiet: &[(&str, &str)]) {
+    let mut filter = std::env::var("PICO_LOG")
         .or_else(|_| std::env::var("RUST_LOG"))
         .unwrap_or_else(|_| "info".to_owned());
+    for (target, level) in quiet {
+        if !filter.contains(target) {
+            filter.push_str(&format!(",{target}={level}"));
+        }
+    }
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
         .with_writer(std::io::stderr)

@@ -4,9 +4,9 @@ use pico_base_ros::bridge::Resume;
 use pico_base_ros::cli::RobotArgs;
 use std::process::ExitCode;
 
-/// The set's base on a real robot: the robot's ROS 1 laser and odometry in,
-/// drive's commands out as Twist, zero velocity whenever drive falls silent,
-/// the set stops or the master goes away.
+/// The set's base on a real robot: the robot's laser and odometry in over
+/// ROS 1 or ROS 2, drive's commands out as Twist, zero velocity whenever
+/// drive falls silent, the set stops or the robot's side goes away.
 #[derive(Debug, Parser)]
 #[command(name = "pico-base-ros", version)]
 struct Cli {
@@ -27,7 +27,7 @@ fn main() -> ExitCode {
         tick: cli.from_tick,
         ns: cli.from_ns,
     };
-    pico_base_ros::cli::main(&cli.args, |args, profile, master| {
-        pico_base_ros::bridge::run(args, profile, master, from)
+    pico_base_ros::cli::main(&cli.args, |args, profile, ros| {
+        pico_base_ros::bridge::run(args, profile, ros, from)
     })
 }

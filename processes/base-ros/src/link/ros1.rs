@@ -1,194 +1,17 @@
-//! The ROS side of a process: a ROS 1 node (roslibrust, on a tokio runtime
-//! in a thread of its own) that subscribes and advertises what a [`Wiring`]
-//! lists, hands what it hears to the process's harness loop (waking it), and
-//! publishes what the loop gives it. It connects to the master with backoff,
-//! watches it, and when the master goes away it first publishes the wiring's
-//! `on_loss` messages on the connections still open (the bridge's zero
-//! velocity), then registers anew once the master is back. The harness
-//! loop stays synchronous; tokio never leaves this module.
+//! The ROS 1 side of a link: a ROS 1 node (roslibrust) that registers with
+//! the master with backoff, watches it, and when the master goes away first
+//! publishes the wiring's `on_loss` messages on the connections still open
+//! (the bridge's zero velocity), then registers anew once it is back.
 
+use super::{BACKOFF, Event, Kind, Message, PROBE_EVERY, Request, Tell, WRITE_GRACE, Wiring};
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs};
-use pico_harness::Waker;
 use roslibrust::ros1::{NodeHandle, Publisher};
-use std::sync::mpsc;
 use std::time::Duration;
 use tokio::sync::mpsc as amc;
 use tokio::task::JoinHandle;
 
-/// The kinds of message a pico ROS node speaks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// `sensor_msgs/LaserScan`.
-    Laser,
-    /// `nav_msgs/Odometry`.
-    Odometry,
-    /// `geometry_msgs/Twist`.
-    Twist,
-    /// `std_msgs/String`.
-    Speech,
-}
-
-/// A message of one of the [`Kind`]s.
-#[derive(Debug, Clone)]
-pub enum Message {
-    /// A scan.
-    Laser(sensor_msgs::LaserScan),
-    /// Odometry (boxed: its covariances make it the largest by far).
-    Odometry(Box<nav_msgs::Odometry>),
-    /// A velocity command.
-    Twist(geometry_msgs::Twist),
-    /// A sentence.
-    Speech(String),
-}
-
-impl Message {
-    fn kind(&self) -> Kind {
-        match self {
-            Message::Laser(_) => Kind::Laser,
-            Message::Odometry(_) => Kind::Odometry,
-            Message::Twist(_) => Kind::Twist,
-            Message::Speech(_) => Kind::Speech,
-        }
-    }
-}
-
-/// What the link tells the loop.
-#[derive(Debug, Clone)]
-pub enum Event {
-    /// A message arrived on a subscribed topic.
-    Heard(Message),
-    /// Registered with the master; every topic wired.
-    Up,
-    /// The master cannot be reached (why); retrying.
-    Down(String),
-    /// The nodes besides this one the master lists as publishing on one of
-    /// this node's topics changed (empty: none any more).
-    Rivals {
-        /// The topic.
-        topic: String,
-        /// The other nodes publishing on it.
-        nodes: Vec<String>,
-    },
-}
-
-/// What a node subscribes and advertises, and where.
-#[derive(Debug, Clone)]
-pub struct Wiring {
-    /// The master's URI.
-    pub master: String,
-    /// The node's name.
-    pub node: String,
-    /// Topics to subscribe.
-    pub subscribe: Vec<(Kind, String)>,
-    /// Topics to advertise.
-    pub publish: Vec<(Kind, String)>,
-    /// Published on the connections still open the moment the master is
-    /// found gone.
-    pub on_loss: Vec<Message>,
-}
-
-/// Why the link could not start.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot start the ROS link: {0}")]
-pub struct LinkError(String);
-
-enum Request {
-    Send(Message),
-    /// Answer once everything sent before has been handed to the
-    /// connections (and a little time to write it has passed).
-    Flush(mpsc::Sender<()>),
-}
-
-/// A running link: the loop's handle on its ROS node.
-pub struct Link {
-    requests: amc::UnboundedSender<Request>,
-    events: mpsc::Receiver<Event>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-/// How often the master is asked whether it is still there.
-const PROBE_EVERY: Duration = Duration::from_millis(500);
 /// How long a master may take to answer.
 const MASTER_TIMEOUT: Duration = Duration::from_secs(2);
-/// Retry delays after a failed connection: from the first, doubling, to the last.
-const BACKOFF: (Duration, Duration) = (Duration::from_millis(250), Duration::from_secs(4));
-/// What a connection is given to write what was published before a flush
-/// or a shutdown.
-const WRITE_GRACE: Duration = Duration::from_millis(60);
-
-impl Link {
-    /// Starts the link's thread; `waker` wakes the loop for every event.
-    pub fn start(wiring: Wiring, waker: Waker) -> Result<Self, LinkError> {
-        let runtime = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .map_err(|e| LinkError(e.to_string()))?;
-        let (requests, rx) = amc::unbounded_channel();
-        let (tx, events) = mpsc::channel();
-        let thread = std::thread::Builder::new()
-            .name("ros".to_owned())
-            .spawn(move || {
-                runtime.block_on(serve(wiring, rx, Tell { tx, waker }));
-            })
-            .map_err(|e| LinkError(e.to_string()))?;
-        Ok(Self {
-            requests,
-            events,
-            thread: Some(thread),
-        })
-    }
-
-    /// Publishes `msg` (dropped while the master is away).
-    pub fn send(&self, msg: Message) {
-        let _ = self.requests.send(Request::Send(msg));
-    }
-
-    /// The next event, if one is waiting.
-    pub fn next_event(&self) -> Option<Event> {
-        self.events.try_recv().ok()
-    }
-
-    /// Publishes `last` (e.g. zero velocity), waits up to `wait` for it to
-    /// be written, then closes the node.
-    pub fn close(mut self, last: Option<Message>, wait: Duration) {
-        if let Some(m) = last {
-            self.send(m);
-        }
-        let (ack, done) = mpsc::channel();
-        if self.requests.send(Request::Flush(ack)).is_ok() {
-            let _ = done.recv_timeout(wait);
-        }
-        self.shutdown();
-    }
-
-    fn shutdown(&mut self) {
-        // Closing the request channel ends the thread.
-        let (dead, _) = amc::unbounded_channel();
-        drop(std::mem::replace(&mut self.requests, dead));
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-impl Drop for Link {
-    fn drop(&mut self) {
-        self.shutdown();
-    }
-}
-
-struct Tell {
-    tx: mpsc::Sender<Event>,
-    waker: Waker,
-}
-
-impl Tell {
-    fn event(&self, e: Event) {
-        if self.tx.send(e).is_ok() {
-            self.waker.wake();
-        }
-    }
-}
 
 enum Pub {
     Laser(Publisher<sensor_msgs::LaserScan>),
@@ -268,16 +91,11 @@ where
     }))
 }
 
-async fn wire(w: &Wiring, tell: &std::sync::Arc<Tell>) -> Result<Wired, String> {
-    let node = tokio::time::timeout(MASTER_TIMEOUT, NodeHandle::new(&w.master, &w.node))
+async fn wire(w: &Wiring, master: &str, tell: &std::sync::Arc<Tell>) -> Result<Wired, String> {
+    let node = tokio::time::timeout(MASTER_TIMEOUT, NodeHandle::new(master, &w.node))
         .await
-        .map_err(|_| {
-            format!(
-                "no answer from the master at {} within {MASTER_TIMEOUT:?}",
-                w.master
-            )
-        })?
-        .map_err(|e| format!("the master at {}: {e}", w.master))?;
+        .map_err(|_| format!("no answer from the master at {master} within {MASTER_TIMEOUT:?}"))?
+        .map_err(|e| format!("the master at {master}: {e}"))?;
     let mut wired = Wired {
         node,
         pubs: Vec::new(),
@@ -361,13 +179,18 @@ fn others_on(publishers: &[(String, Vec<String>)], topic: &str, me: &str) -> Vec
 }
 
 /// The link's life: connect, serve, notice the master gone, connect again.
-async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: Tell) {
+pub(super) async fn serve(
+    w: Wiring,
+    master: String,
+    mut requests: amc::UnboundedReceiver<Request>,
+    tell: Tell,
+) {
     let tell = std::sync::Arc::new(tell);
     let http = reqwest::Client::new();
     let mut backoff = BACKOFF.0;
     let mut last_down: Option<String> = None;
     loop {
-        let wired = match wire(&w, &tell).await {
+        let wired = match wire(&w, &master, &tell).await {
             Ok(wired) => wired,
             Err(why) => {
                 if last_down.as_deref() != Some(why.as_str()) {
@@ -392,7 +215,7 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
             }
         };
         backoff = BACKOFF.0;
-        tracing::info!(master = %w.master, node = %w.node, "registered with the ROS master");
+        tracing::info!(%master, node = %w.node, "registered with the ROS master");
         tell.event(Event::Up);
         let mut rivals: std::collections::BTreeMap<String, Vec<String>> = Default::default();
         let mut probe = tokio::time::interval(PROBE_EVERY);
@@ -411,7 +234,7 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
                     }
                 },
                 _ = probe.tick() => {
-                    let answer = tokio::time::timeout(MASTER_TIMEOUT, publishers(&http, &w.master, &w.node)).await;
+                    let answer = tokio::time::timeout(MASTER_TIMEOUT, publishers(&http, &master, &w.node)).await;
                     let why = match answer {
                         Ok(Ok(state)) => {
                             for (_, topic) in &w.publish {
@@ -423,8 +246,8 @@ async fn serve(w: Wiring, mut requests: amc::UnboundedReceiver<Request>, tell: T
                             }
                             continue;
                         }
-                        Ok(Err(e)) => format!("the master at {} stopped answering: {e}", w.master),
-                        Err(_) => format!("the master at {} gave no answer within {MASTER_TIMEOUT:?}", w.master),
+                        Ok(Err(e)) => format!("the master at {master} stopped answering: {e}"),
+                        Err(_) => format!("the master at {master} gave no answer within {MASTER_TIMEOUT:?}"),
                     };
                     for m in &w.on_loss {
                         wired.publish(m).await;

@@ -1,0 +1,227 @@
+//! The ROS side of a process: a ROS node (on a tokio runtime in a thread of
+//! its own) that subscribes and advertises what a [`Wiring`] lists, hands
+//! what it hears to the process's harness loop (waking it), and publishes
+//! what the loop gives it. The middleware is the wiring's [`Endpoint`]: ROS 1
+//! through a master ([`ros1`]), or ROS 2 over DDS ([`dds`]). Either way the
+//! loop hears [`Event::Up`] when the other side is there and
+//! [`Event::Down`] when it goes, and the wiring's `on_loss` messages are
+//! published the moment it goes. The harness loop stays synchronous; tokio
+//! never leaves this module.
+
+mod dds;
+mod ros1;
+pub mod ros2_msgs;
+
+use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs};
+use pico_harness::Waker;
+use std::sync::mpsc;
+use std::time::Duration;
+use tokio::sync::mpsc as amc;
+
+/// The kinds of message a pico ROS node speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `sensor_msgs/LaserScan`.
+    Laser,
+    /// `nav_msgs/Odometry`.
+    Odometry,
+    /// `geometry_msgs/Twist`.
+    Twist,
+    /// `std_msgs/String`.
+    Speech,
+}
+
+/// A message of one of the [`Kind`]s.
+#[derive(Debug, Clone)]
+pub enum Message {
+    /// A scan.
+    Laser(sensor_msgs::LaserScan),
+    /// Odometry (boxed: its covariances make it the largest by far).
+    Odometry(Box<nav_msgs::Odometry>),
+    /// A velocity command.
+    Twist(geometry_msgs::Twist),
+    /// A sentence.
+    Speech(String),
+}
+
+impl Message {
+    pub(crate) fn kind(&self) -> Kind {
+        match self {
+            Message::Laser(_) => Kind::Laser,
+            Message::Odometry(_) => Kind::Odometry,
+            Message::Twist(_) => Kind::Twist,
+            Message::Speech(_) => Kind::Speech,
+        }
+    }
+}
+
+/// What the link tells the loop.
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// A message arrived on a subscribed topic.
+    Heard(Message),
+    /// Every topic wired, and the other side there (ROS 1: registered with
+    /// the master; ROS 2: every subscribed topic has a publisher).
+    Up,
+    /// The other side cannot be reached or has gone (why); retrying.
+    Down(String),
+    /// The nodes besides this one publishing on one of this node's topics
+    /// changed (empty: none any more).
+    Rivals {
+        /// The topic.
+        topic: String,
+        /// The other nodes publishing on it.
+        nodes: Vec<String>,
+    },
+}
+
+/// Where a node's topics live: the middleware and how it is reached.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Endpoint {
+    /// ROS 1: the master's URI.
+    Ros1 {
+        /// The master's URI.
+        master: String,
+    },
+    /// ROS 2 over DDS (as rmw_cyclonedds and rmw_fastrtps speak it): the
+    /// domain.
+    Ros2Dds {
+        /// The ROS 2 domain id.
+        domain: u16,
+    },
+}
+
+impl std::fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Endpoint::Ros1 { master } => write!(f, "the ROS master at {master}"),
+            Endpoint::Ros2Dds { domain } => write!(f, "ROS 2 domain {domain} over DDS"),
+        }
+    }
+}
+
+/// What a node subscribes and advertises, and where.
+#[derive(Debug, Clone)]
+pub struct Wiring {
+    /// Where the topics are.
+    pub endpoint: Endpoint,
+    /// The node's name.
+    pub node: String,
+    /// Topics to subscribe.
+    pub subscribe: Vec<(Kind, String)>,
+    /// Topics to advertise.
+    pub publish: Vec<(Kind, String)>,
+    /// Published on the connections still open the moment the other side
+    /// is found gone.
+    pub on_loss: Vec<Message>,
+}
+
+/// Why the link could not start.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start the ROS link: {0}")]
+pub struct LinkError(String);
+
+pub(crate) enum Request {
+    Send(Message),
+    /// Answer once everything sent before has been handed to the
+    /// connections (and a little time to write it has passed).
+    Flush(mpsc::Sender<()>),
+}
+
+/// A running link: the loop's handle on its ROS node.
+pub struct Link {
+    requests: amc::UnboundedSender<Request>,
+    events: mpsc::Receiver<Event>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+/// How often the other side is asked whether it is still there.
+pub(crate) const PROBE_EVERY: Duration = Duration::from_millis(500);
+/// Retry delays after a failed connection: from the first, doubling, to the last.
+pub(crate) const BACKOFF: (Duration, Duration) =
+    (Duration::from_millis(250), Duration::from_secs(4));
+/// What a connection is given to write what was published before a flush
+/// or a shutdown.
+pub(crate) const WRITE_GRACE: Duration = Duration::from_millis(60);
+
+impl Link {
+    /// Starts the link's thread; `waker` wakes the loop for every event.
+    pub fn start(wiring: Wiring, waker: Waker) -> Result<Self, LinkError> {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(|e| LinkError(e.to_string()))?;
+        let (requests, rx) = amc::unbounded_channel();
+        let (tx, events) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("ros".to_owned())
+            .spawn(move || {
+                let tell = Tell { tx, waker };
+                match wiring.endpoint.clone() {
+                    Endpoint::Ros1 { master } => {
+                        runtime.block_on(ros1::serve(wiring, master, rx, tell));
+                    }
+                    Endpoint::Ros2Dds { domain } => {
+                        runtime.block_on(dds::serve(wiring, domain, rx, tell));
+                    }
+                }
+            })
+            .map_err(|e| LinkError(e.to_string()))?;
+        Ok(Self {
+            requests,
+            events,
+            thread: Some(thread),
+        })
+    }
+
+    /// Publishes `msg` (dropped while the other side is away).
+    pub fn send(&self, msg: Message) {
+        let _ = self.requests.send(Request::Send(msg));
+    }
+
+    /// The next event, if one is waiting.
+    pub fn next_event(&self) -> Option<Event> {
+        self.events.try_recv().ok()
+    }
+
+    /// Publishes `last` (e.g. zero velocity), waits up to `wait` for it to
+    /// be written, then closes the node.
+    pub fn close(mut self, last: Option<Message>, wait: Duration) {
+        if let Some(m) = last {
+            self.send(m);
+        }
+        let (ack, done) = mpsc::channel();
+        if self.requests.send(Request::Flush(ack)).is_ok() {
+            let _ = done.recv_timeout(wait);
+        }
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        // Closing the request channel ends the thread.
+        let (dead, _) = amc::unbounded_channel();
+        drop(std::mem::replace(&mut self.requests, dead));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+pub(crate) struct Tell {
+    tx: mpsc::Sender<Event>,
+    waker: Waker,
+}
+
+impl Tell {
+    pub(crate) fn event(&self, e: Event) {
+        if self.tx.send(e).is_ok() {
+            self.waker.wake();
+        }
+    }
+}
