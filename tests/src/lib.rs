@@ -87,6 +87,60 @@ pub fn fresh_instance(tag: &str) -> TestInstance {
     }
 }
 
+/// A private network namespace that has only `lo` (up, with multicast on and
+/// a multicast route, as DDS discovery wants), held open by a `sleep` in
+/// it: what runs inside reaches nothing beyond this machine. Needs root
+/// (CI runs as root).
+pub struct NetNs {
+    holder: Child,
+}
+
+impl NetNs {
+    /// Makes the namespace.
+    pub fn start() -> NetNs {
+        let mut holder = Command::new("unshare")
+            .args([
+                "-n",
+                "sh",
+                "-c",
+                "ip link set lo up && ip link set lo multicast on && \
+                 ip route add 224.0.0.0/4 dev lo && echo ready && exec sleep 100000",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("unshare runs (util-linux)");
+        let mut ready = String::new();
+        let _ = BufReader::new(holder.stdout.take().expect("piped stdout")).read_line(&mut ready);
+        assert_eq!(
+            ready.trim(),
+            "ready",
+            "cannot make a private network namespace (unshare -n needs root)"
+        );
+        NetNs { holder }
+    }
+
+    /// `program` to run inside the namespace.
+    pub fn command(&self, program: impl AsRef<std::ffi::OsStr>) -> Command {
+        let mut c = Command::new("nsenter");
+        c.args(["-t", &self.holder.id().to_string(), "-n", "--"])
+            .arg(program);
+        c
+    }
+
+    /// The pico binary `bin` to run inside the namespace.
+    pub fn bin(&self, bin: &str) -> Command {
+        self.command(self::bin(bin))
+    }
+}
+
+impl Drop for NetNs {
+    fn drop(&mut self) {
+        let _ = self.holder.kill();
+        let _ = self.holder.wait();
+    }
+}
+
 /// A started process whose stdout lines arrive on a channel.
 pub struct Proc {
     /// The child.
@@ -111,14 +165,22 @@ impl Proc {
     /// Starts `bin` with exactly `args` and the environment variables `env`
     /// added.
     pub fn start_env(bin: &str, args: &[&str], env: &[(&str, &str)]) -> Proc {
-        let mut child = Command::new(self::bin(bin))
-            .args(args)
-            .env("PICO_LOG", "warn")
-            .envs(env.iter().copied())
+        let mut c = Command::new(self::bin(bin));
+        c.args(args).envs(env.iter().copied());
+        Self::spawn(c)
+    }
+
+    /// Starts `command` (logging at `warn` unless it says otherwise), its
+    /// stdout captured line by line, its stderr inherited.
+    pub fn spawn(mut command: Command) -> Proc {
+        if command.get_envs().all(|(k, _)| k != "PICO_LOG") {
+            command.env("PICO_LOG", "warn");
+        }
+        let mut child = command
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {bin}: {e}"));
+            .unwrap_or_else(|e| panic!("cannot start {:?}: {e}", command.get_program()));
         let (tx, rx) = channel();
         let stdout = child.stdout.take().expect("piped stdout");
         std::thread::spawn(move || {
@@ -402,8 +464,8 @@ pub fn report_less_wall_time(p: &std::path::Path) -> pico_world::report::Report 
     r
 }
 
-/// The Python of the test tools' own environment, with the `mcap` reader and
-/// the `websockets` client: `scripts/test-deps` installs them once (from
+/// The Python of the test tools' own environment, with the `mcap` reader,
+/// the `websockets` client and Cyclone DDS: `scripts/test-deps` installs them once (from
 /// PyPI) under the target directory.
 pub fn test_python() -> PathBuf {
     let target = bin_dir().parent().map(PathBuf::from).unwrap_or_default();
