@@ -93,3 +93,57 @@ fn bad_input(message: &str) -> ExitCode {
     tracing::error!("{message}");
     ExitCode::from(2)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: RobotArgs,
+    }
+
+    fn resolve(profile: &str, extra: &[&str]) -> Result<(Profile, Endpoint), String> {
+        let robot = format!(
+            "{}/../../config/robots/{profile}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let mut argv = vec!["x", "--robot", &robot];
+        argv.extend_from_slice(extra);
+        Cli::try_parse_from(argv).unwrap().args.resolve()
+    }
+
+    #[test]
+    fn the_profile_s_middleware_picks_the_option_that_counts() {
+        let (_, e) = resolve(
+            "pico",
+            &["--master", "http://10.0.0.2:11311", "--domain", "7"],
+        )
+        .unwrap();
+        assert_eq!(
+            e,
+            Endpoint::Ros1 {
+                master: "http://10.0.0.2:11311".into()
+            }
+        );
+        let (_, e) = resolve(
+            "pico-ros2",
+            &["--master", "http://10.0.0.2:11311", "--domain", "7"],
+        )
+        .unwrap();
+        assert_eq!(e, Endpoint::Ros2Dds { domain: 7 });
+        let (_, e) = resolve("pico-ros2", &["--domain="]).unwrap();
+        assert_eq!(
+            e,
+            Endpoint::Ros2Dds { domain: 0 },
+            "an empty ROS_DOMAIN_ID is unset"
+        );
+        for bad in ["--domain=233", "--domain=-1", "--domain=zero"] {
+            let e = resolve("pico-ros2", &[bad]).unwrap_err();
+            assert!(e.contains("ROS_DOMAIN_ID") && e.contains("0 to 232"), "{e}");
+        }
+    }
+}
