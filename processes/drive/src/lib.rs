@@ -315,6 +315,7 @@ impl Drive {
             slide_mps: self.cfg.recovery_mps,
             clearance_m: self.cfg.recovery_clearance_m,
             view_rad: self.cfg.view_rad,
+            min_speed_mps: (self.cfg.min_speed_x_mps, self.cfg.min_speed_y_mps),
         };
         if !self.recovery_pending && self.recovery.is_none() {
             return None;
@@ -572,12 +573,21 @@ impl Drive {
         if let Some(r) = self.recover(beams, t_s, &mut notes) {
             (dx, dy, dw) = r;
         }
+        // A recovery slide is sent as it was judged: at its executable
+        // velocity at once (a step of at most twice the slide speed, as a
+        // start from rest past static friction is a step), not ramped axis
+        // by axis, which would turn it towards whichever
+        // axis reaches its friction first, elsewhere than was judged safe.
+        let slide = match self.recovery {
+            Some((_, recovery::Motion::Slide(x, y))) if notes.recovering => Some((x, y)),
+            _ => None,
+        };
         // A recovery motion moves PICO even where the mission halts it: the
         // 30-second rule holds whatever the mission asks.
         let halt = target.mode() == Ok(DriveMode::Halt) && !notes.recovering;
         let asked = (dx, dy, dw);
         let speed = dx.hypot(dy);
-        if target.avoid != 0 && speed > 1e-3 {
+        if target.avoid != 0 && speed > 1e-3 && slide.is_none() {
             // The field steers PICO sideways, away from what is near; it does
             // not brake (the footprint stop and the approach speeds do), so
             // walls alongside, seen only ahead, cannot hold PICO back.
@@ -612,6 +622,10 @@ impl Drive {
             self.vy.halt();
             self.wz.halt();
             (vx, vy, vw) = (0.0, 0.0, 0.0);
+        } else if let Some((sx, sy)) = slide {
+            (self.vx.v, self.vx.a, self.vy.v, self.vy.a) = (sx, 0.0, sy, 0.0);
+            (vx, vy) = (sx, sy);
+            vw = lift(self.wz.drive(0.0, dt), cfg.min_turn_radps);
         } else {
             vx = lift(self.vx.drive(dx, dt), cfg.min_speed_x_mps);
             vy = lift(self.vy.drive(dy, dt), cfg.min_speed_y_mps);

@@ -16,6 +16,11 @@
 //!
 //! When none is safe, drive says so and stays still: the supervisor's
 //! escalation and the mission's own recovery still act.
+//!
+//! A slide is judged as the base will make it: raised along its own
+//! direction until every axis it moves on clears that axis's static
+//! friction ([`executable`]). A slower component would not move the base
+//! on its axis, and the slide would go elsewhere than was judged safe.
 
 use crate::field;
 use crate::follow::free_along;
@@ -50,6 +55,39 @@ pub struct RecoveryLimits {
     pub clearance_m: f32,
     /// A slide within this of the heading is one the laser looks along, rad.
     pub view_rad: f64,
+    /// The base's static friction forward and sideways, m/s: a slower
+    /// component does not move it on that axis.
+    pub min_speed_mps: (f64, f64),
+}
+
+/// The slide `(vx, vy)` as the base can make it: raised along its own
+/// direction until each axis it moves on clears its friction, at most to
+/// twice the slide speed; an axis that would need more is left out (the
+/// base would not move on it at a slide's speed).
+pub fn executable(lim: &RecoveryLimits, vx: f64, vy: f64) -> (f64, f64) {
+    // Rounding leaves 1e-17 of a unit vector's other axis: none.
+    let mut v = [vx, vy].map(|c| if c.abs() > 1e-9 { c } else { 0.0 });
+    let min = [lim.min_speed_mps.0, lim.min_speed_mps.1];
+    let cap = 2.0 * lim.slide_mps;
+    loop {
+        let need = |i: usize| {
+            if v[i].abs() > 1e-9 && v[i].abs() < min[i] {
+                min[i] / v[i].abs()
+            } else {
+                1.0
+            }
+        };
+        let s = need(0).max(need(1));
+        if v[0].hypot(v[1]) * s <= cap + 1e-12 {
+            return (v[0] * s, v[1] * s);
+        }
+        // The axis that needs the most is left out; the rest is tried again.
+        let worst = usize::from(need(1) > need(0));
+        if v[1 - worst].abs() <= 1e-9 {
+            return (0.0, 0.0);
+        }
+        v[worst] = 0.0;
+    }
 }
 
 /// Chooses a recovery motion from `beams`; `turn_ok(w)` and `slide_ok(vx,
@@ -77,8 +115,8 @@ pub fn choose(
         .map(Motion::Turn);
     let back = came_from
         .filter(|_| lim.slide_mps > 0.0)
-        .map(|(ux, uy)| (ux * lim.slide_mps, uy * lim.slide_mps))
-        .filter(|&(vx, vy)| slide_ok(vx, vy))
+        .map(|(ux, uy)| executable(lim, ux * lim.slide_mps, uy * lim.slide_mps))
+        .filter(|&(vx, vy)| (vx, vy) != (0.0, 0.0) && slide_ok(vx, vy))
         .map(|(vx, vy)| Motion::Slide(vx, vy));
     seen_slide.or(turn).or(back)
 }
@@ -105,19 +143,22 @@ fn slide(
             (a, a.cos(), a.sin())
         })
         .filter(|&(a, _, _)| pico_world::wrap_angle(a).abs() <= lim.view_rad)
-        .filter(|&(_, ux, uy)| slide_ok(ux * lim.slide_mps, uy * lim.slide_mps))
-        .map(|(_, ux, uy)| {
+        .map(|(_, ux, uy)| executable(lim, ux * lim.slide_mps, uy * lim.slide_mps))
+        .filter(|&(vx, vy)| (vx, vy) != (0.0, 0.0) && slide_ok(vx, vy))
+        .map(|(vx, vy)| {
+            let n = vx.hypot(vy);
+            let (ux, uy) = (vx / n, vy / n);
             let room = free_along(beams, ux as f32, uy as f32).min(SLIDE_LOOK_M);
             (
                 f64::from(room) + 0.05 * (ux * away.0 + uy * away.1),
                 room,
-                ux,
-                uy,
+                vx,
+                vy,
             )
         })
         .filter(|&(_, room, _, _)| room >= SLIDE_ROOM_M)
         .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, _, ux, uy)| Motion::Slide(ux * lim.slide_mps, uy * lim.slide_mps))
+        .map(|(_, _, vx, vy)| Motion::Slide(vx, vy))
 }
 
 /// Whether `motion` is still safe.
@@ -142,6 +183,31 @@ mod tests {
             slide_mps: 0.08,
             clearance_m: 0.1,
             view_rad: 1.75,
+            min_speed_mps: (0.035, 0.055),
+        }
+    }
+
+    #[test]
+    fn a_slide_is_raised_along_its_direction_past_each_axis_s_friction() {
+        let l = lim();
+        // 22.5 degrees off the heading: the side component is below the
+        // sideways friction; both are raised, the direction kept.
+        let (vx, vy) = executable(&l, 0.0739, -0.0306);
+        assert!(vy.abs() >= 0.055 - 1e-12 && vx >= 0.035, "{vx} {vy}");
+        assert!(((vy / vx) - (-0.0306 / 0.0739)).abs() < 1e-9, "{vx} {vy}");
+        // A component too small to raise within twice the slide speed is
+        // left out: the base would not move on that axis.
+        assert_eq!(executable(&l, 0.08, 0.005), (0.08, 0.0));
+        assert_eq!(executable(&l, 0.0, -0.08), (0.0, -0.08));
+        assert_eq!(executable(&l, 0.0, 0.0), (0.0, 0.0));
+        // Every slide chosen is one the base can make.
+        let wall: Vec<Beam> = (0..30).map(|i| pt(0.22, -0.5 + i as f32 * 0.03)).collect();
+        if let Some(Motion::Slide(vx, vy)) = choose(&l, &wall, None, |_| false, |_, _| true) {
+            for (v, m) in [(vx, 0.035), (vy, 0.055)] {
+                assert!(v == 0.0 || v.abs() >= m - 1e-12, "{vx} {vy}");
+            }
+        } else {
+            panic!("no slide");
         }
     }
 
