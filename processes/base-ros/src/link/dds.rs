@@ -294,16 +294,9 @@ pub(super) async fn serve(
             Ok(wired) => break wired,
             Err(why) => {
                 tell.event(Event::Down(why));
-                let until = tokio::time::Instant::now() + backoff;
-                loop {
-                    tokio::select! {
-                        r = requests.recv() => match r {
-                            None => return,
-                            Some(Request::Flush(ack)) => { let _ = ack.send(()); }
-                            Some(Request::Send(_)) => {}
-                        },
-                        () = tokio::time::sleep_until(until) => break,
-                    }
+                // Nothing can be published meanwhile.
+                if !super::wait_out(&mut requests, backoff).await {
+                    return;
                 }
                 backoff = (backoff * 2).min(super::BACKOFF.1);
             }

@@ -213,6 +213,26 @@ impl Drop for Link {
     }
 }
 
+/// Waits `backoff` before the next try at the other side, answering the
+/// loop's requests meanwhile (a flush at once; a message is dropped);
+/// `false` when the loop has closed the link.
+pub(crate) async fn wait_out(
+    requests: &mut amc::UnboundedReceiver<Request>,
+    backoff: Duration,
+) -> bool {
+    let until = tokio::time::Instant::now() + backoff;
+    loop {
+        tokio::select! {
+            r = requests.recv() => match r {
+                None => return false,
+                Some(Request::Flush(ack)) => { let _ = ack.send(()); }
+                Some(Request::Send(_)) => {}
+            },
+            () = tokio::time::sleep_until(until) => return true,
+        }
+    }
+}
+
 pub(crate) struct Tell {
     tx: mpsc::Sender<Event>,
     waker: Waker,

@@ -197,18 +197,9 @@ pub(super) async fn serve(
                     tell.event(Event::Down(why.clone()));
                     last_down = Some(why);
                 }
-                // Wait out the backoff, answering requests (nothing can be
-                // published without a master).
-                let until = tokio::time::Instant::now() + backoff;
-                loop {
-                    tokio::select! {
-                        r = requests.recv() => match r {
-                            None => return,
-                            Some(Request::Flush(ack)) => { let _ = ack.send(()); }
-                            Some(Request::Send(_)) => {}
-                        },
-                        () = tokio::time::sleep_until(until) => break,
-                    }
+                // Nothing can be published meanwhile.
+                if !super::wait_out(&mut requests, backoff).await {
+                    return;
                 }
                 backoff = (backoff * 2).min(BACKOFF.1);
                 continue;
