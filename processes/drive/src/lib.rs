@@ -573,13 +573,19 @@ impl Drive {
         if let Some(r) = self.recover(beams, t_s, &mut notes) {
             (dx, dy, dw) = r;
         }
-        // A recovery slide is sent as it was judged: at its executable
-        // velocity at once (a step of at most twice the slide speed, as a
-        // start from rest past static friction is a step), not ramped axis
-        // by axis, which would turn it towards whichever
-        // axis reaches its friction first, elsewhere than was judged safe.
+        // A recovery slide on both axes is sent as it was judged: at its
+        // executable velocity at once (a step of at most twice the slide
+        // speed, as a start from rest past static friction is a step), not
+        // ramped axis by axis, which would bend it towards whichever axis
+        // reaches its friction first, elsewhere than was judged safe. A
+        // slide along one axis keeps its direction while it ramps, and is
+        // ramped as any motion.
         let slide = match self.recovery {
-            Some((_, recovery::Motion::Slide(x, y))) if notes.recovering => Some((x, y)),
+            Some((_, recovery::Motion::Slide(x, y)))
+                if notes.recovering && x != 0.0 && y != 0.0 =>
+            {
+                Some((x, y))
+            }
             _ => None,
         };
         // A recovery motion moves PICO even where the mission halts it: the

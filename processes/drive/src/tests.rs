@@ -317,42 +317,37 @@ fn a_blind_scan_stops_pico_and_it_starts_again_from_rest() {
 }
 
 #[test]
-fn a_recovery_slide_is_sent_from_its_first_tick_as_it_was_judged() {
-    // Walls close ahead and on the right: no turn is free, and the slide
-    // drive chooses must go out on the left.
-    let mut walls: Vec<Beam> = (0..40)
+fn a_recovery_slide_on_both_axes_is_sent_from_its_first_tick_as_judged() {
+    // A slide 22.5 degrees off the heading, raised past the sideways
+    // friction along its direction, in a room with nothing near.
+    let cfg = DriveConfig::default();
+    let lim = recovery::RecoveryLimits {
+        turn_radps: cfg.recovery_turn_radps,
+        slide_mps: cfg.recovery_mps,
+        clearance_m: cfg.recovery_clearance_m,
+        view_rad: cfg.view_rad,
+        min_speed_mps: (cfg.min_speed_x_mps, cfg.min_speed_y_mps),
+    };
+    let a = std::f64::consts::PI / 8.0;
+    let (sx, sy) =
+        recovery::executable(&lim, cfg.recovery_mps * a.cos(), cfg.recovery_mps * a.sin());
+    assert!(sy >= cfg.min_speed_y_mps - 1e-12 && sx > sy, "{sx} {sy}");
+    let far: Vec<Beam> = (0..40)
         .map(|i| Beam {
-            x_m: 0.19,
-            y_m: -0.6 + i as f32 * 0.02,
-            range_m: 0.3,
+            x_m: 2.0,
+            y_m: -1.0 + i as f32 * 0.05,
+            range_m: 2.0,
             index: i,
         })
         .collect();
-    walls.extend((0..30).map(|i| Beam {
-        x_m: -0.3 + i as f32 * 0.02,
-        y_m: -0.235,
-        range_m: 0.3,
-        index: 100 + i,
-    }));
-    let cfg = DriveConfig::default();
-    let mut d = Drive::new(cfg.clone());
-    d.request_recovery();
+    let mut d = Drive::new(cfg);
+    d.recovery = Some((10.0, recovery::Motion::Slide(sx, sy)));
     let halt = DriveTarget::with_mode(DriveMode::Halt);
-    let (c, notes) = d.step(&halt, None, &walls, 0.0, 1.0 / 30.0);
-    assert!(notes.recovering, "{notes:?}");
-    let Some((_, recovery::Motion::Slide(sx, sy))) = d.recovery else {
-        panic!("{:?}", d.recovery);
-    };
-    // Sent at once, exactly as judged, and every axis it moves on clears
-    // its static friction (ramped axis by axis, the first ticks would send
-    // nothing, then a direction nobody judged).
-    assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (sx, sy, 0.0));
-    assert!(sy > 0.0, "out on the left: {sx} {sy}");
-    for (v, min) in [(sx, cfg.min_speed_x_mps), (sy, cfg.min_speed_y_mps)] {
-        assert!(v == 0.0 || v.abs() >= min - 1e-12, "{sx} {sy}");
-    }
-    for k in 1..20 {
-        let (c, _) = d.step(&halt, None, &walls, k as f64 / 30.0, 1.0 / 30.0);
-        assert_eq!((c.vx_mps, c.vy_mps), (sx, sy), "tick {k}");
+    // Ramped axis by axis it would start with nothing, then go at 57
+    // degrees (both axes at their friction) instead of 22.5.
+    for k in 0..10 {
+        let (c, notes) = d.step(&halt, None, &far, k as f64 / 30.0, 1.0 / 30.0);
+        assert!(notes.recovering);
+        assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (sx, sy, 0.0), "tick {k}");
     }
 }
