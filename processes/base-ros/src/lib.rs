@@ -1,20 +1,21 @@
 //! PICO's base on a real robot.
 //!
 //! `pico-base-ros` is the set's base when PICO is a real robot: it turns the
-//! robot's ROS 1 topics (a `sensor_msgs/LaserScan`, a `nav_msgs/Odometry`)
-//! into the set's `sensors/scan` and `sensors/odometry`, one tick per scan,
-//! and drive's `base/command` into the robot's `geometry_msgs/Twist`,
-//! capped to the robot's profile, with zero velocity whenever drive falls
-//! silent, the set stops or the ROS master goes away. What the mission says
-//! goes to the robot's speech topic.
+//! robot's ROS 1 or ROS 2 (DDS) topics (a `sensor_msgs/LaserScan`, a
+//! `nav_msgs/Odometry`) into the set's `sensors/scan` and
+//! `sensors/odometry`, one tick per scan, and drive's `base/command` into
+//! the robot's `geometry_msgs/Twist`, capped to the robot's profile, with
+//! zero velocity whenever drive falls silent, the set stops or the robot's
+//! side (a ROS 1 master, the ROS 2 publishers) goes away. What the mission
+//! says goes to the robot's speech topic.
 //!
 //! `pico-ros-robot` is the other side, for tests and for trying a set
 //! before the robot: it serves a simulator's PICO on the same ROS topics,
 //! as the course's simulator does.
 //!
 //! The algorithms are plain functions ([`convert`], [`bridge`]); the ROS
-//! node runs on tokio inside [`link`], and the harness loop stays
-//! synchronous.
+//! node (roslibrust for ROS 1, ros2-client for ROS 2) runs on tokio inside
+//! [`link`], and the harness loop stays synchronous.
 
 pub mod bridge;
 pub mod cli;

@@ -2,7 +2,7 @@
 //! its own) that subscribes and advertises what a [`Wiring`] lists, hands
 //! what it hears to the process's harness loop (waking it), and publishes
 //! what the loop gives it. The middleware is the wiring's [`Endpoint`]: ROS 1
-//! through a master ([`ros1`]), or ROS 2 over DDS ([`dds`]). Either way the
+//! through a master (`ros1`), or ROS 2 over DDS (`dds`). Either way the
 //! loop hears [`Event::Up`] when the other side is there and
 //! [`Event::Down`] when it goes, and the wiring's `on_loss` messages are
 //! published the moment it goes. The harness loop stays synchronous; tokio
