@@ -25,11 +25,13 @@ pub mod io;
 pub mod memory;
 pub mod recovery;
 pub mod scurve;
+mod stops;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
 use pico_world::{Pose2, Vec2, wrap_angle};
 use scurve::SCurve;
 use serde::Deserialize;
+use stops::{blocks, turn_blocked, turns_into};
 
 /// Drive's parameters (`config/drive.toml`).
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -726,96 +728,12 @@ impl Drive {
     }
 }
 
-/// Whether turning at `wz` for the next 0.3 s (at least 0.05 rad) would
-/// bring the footprint closer than `margin` to anything seen, and closer
-/// than it is now.
-fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
-    // The turn in place is the combined motion with no translation.
-    let angle = (wz.abs() * 0.3).max(0.05).copysign(wz);
-    turns_into(margin, beams, (0.0, 0.0, angle / 0.3))
-}
-
-/// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
-/// would bring the footprint closer than `margin` to anything seen, and
-/// closer than it is now.
-fn turns_into(margin: f32, beams: &[Beam], (vx, vy, wz): (f64, f64, f64)) -> bool {
-    let reach = margin + (vx.hypot(vy) * 0.3) as f32;
-    let near: Vec<&Beam> = field::within(beams, reach).collect();
-    let now = near
-        .iter()
-        .map(|b| field::footprint_distance(b.x_m, b.y_m))
-        .fold(f32::INFINITY, f32::min);
-    let moved = (1..=4)
-        .flat_map(|k| {
-            let t = 0.3 * f64::from(k) / 4.0;
-            let (s, c) = ((wz * t) as f32).sin_cos();
-            let (dx, dy) = ((vx * t) as f32, (vy * t) as f32);
-            // A point seen from the footprint moved by (dx, dy) and turned
-            // by `a` is the point less the move, turned by `-a`.
-            near.iter().map(move |b| {
-                let (x, y) = (b.x_m - dx, b.y_m - dy);
-                field::footprint_distance(c * x + s * y, -s * x + c * y)
-            })
-        })
-        .fold(f32::INFINITY, f32::min);
-    moved < margin && moved < now - 1e-3
-}
-
-/// Whether moving at (vx, vy) would bring the footprint closer than
-/// `margin` to anything seen.
-fn blocks(margin: f32, beams: &[Beam], vx: f64, vy: f64) -> bool {
-    let v = vx.hypot(vy);
-    if v <= 1e-6 {
-        return false;
-    }
-    let (ux, uy) = ((vx / v) as f32, (vy / v) as f32);
-    let horizon = 0.02 + v as f32 * 0.3;
-    // Only points within the margin plus the sweep can matter (the
-    // footprint distance changes by at most the distance moved).
-    let now = field::within(beams, margin)
-        .map(|b| field::footprint_distance(b.x_m, b.y_m))
-        .fold(f32::INFINITY, f32::min);
-    let swept = field::within(beams, margin + horizon)
-        .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
-        .map(|b| footprint_distance_along(b.x_m, b.y_m, ux, uy, horizon))
-        .fold(f32::INFINITY, f32::min);
-    // Closer than `HOLD_OFF_M` to something, the slide the sweep above
-    // allows may not head towards it: past a round thing or a corner it
-    // would creep in a millimetre a tick, into a person.
-    let towards = now < HOLD_OFF_M
-        && field::within(beams, HOLD_OFF_M).any(|b| {
-            let (nx, ny) = field::away_from_footprint(b.x_m, b.y_m);
-            nx * ux + ny * uy > SLIDE_TOWARDS
-        });
-    towards || (swept < margin && swept < now - 1e-3)
-}
-
 /// How far back along its own trail PICO looks for the way it came, m.
 const TRAIL_BACK_M: f64 = 0.15;
 /// The trail keeps positions this far apart, m.
 const TRAIL_SPACING_M: f64 = 0.03;
 /// How many positions the trail keeps.
 const TRAIL_LEN: usize = 32;
-
-/// How close the slide along something may bring the footprint to it, m.
-const HOLD_OFF_M: f32 = 0.005;
-
-/// Closer than [`HOLD_OFF_M`], the most a motion may head towards a point
-/// seen (the cosine of its angle to the way from the footprint to the
-/// point): about 1°, so that sliding along a wall is not stopped by the
-/// wall's roughness.
-const SLIDE_TOWARDS: f32 = 0.02;
-
-/// Distance from the footprint swept `horizon` metres along (ux, uy) to a point.
-fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f32 {
-    // Sample the sweep: the footprint moved 0, ¼, ½, ¾, 1 of the way.
-    (0..=4)
-        .map(|k| {
-            let s = horizon * k as f32 / 4.0;
-            field::footprint_distance(x - ux * s, y - uy * s)
-        })
-        .fold(f32::INFINITY, f32::min)
-}
 
 #[cfg(test)]
 mod tests;
