@@ -29,91 +29,12 @@ from dataclasses import dataclass
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, sequence, uint8
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader, InvalidSample
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@dataclass
-class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
-    linear: Vector3
-    angular: Vector3
-
-
-@dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@dataclass
-class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
-    x: float64
-    y: float64
-    z: float64
-    w: float64
-
-
-@dataclass
-class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
-    position: Point
-    orientation: Quaternion
-
-
-@dataclass
-class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
-    pose: Pose
-    covariance: array[float64, 36]
-
-
-@dataclass
-class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
-    twist: Twist
-    covariance: array[float64, 36]
-
-
-@dataclass
-class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
-    header: Header
-    child_frame_id: str
-    pose: PoseWithCovariance
-    twist: TwistWithCovariance
-
-
-@dataclass
-class LaserScan(IdlStruct, typename="sensor_msgs::msg::dds_::LaserScan_"):
-    header: Header
-    angle_min: float32
-    angle_max: float32
-    angle_increment: float32
-    time_increment: float32
-    scan_time: float32
-    range_min: float32
-    range_max: float32
-    ranges: sequence[float32]
-    intensities: sequence[float32]
+from ros2_types import LaserScan, Odometry, Twist, Vector3, robot_messages
 
 
 # Jazzy's ros_discovery_info (a Gid is 16 bytes since Iron).
@@ -155,11 +76,6 @@ DISCOVERY = Qos(
 
 def say(**fields):
     print(json.dumps(fields), flush=True)
-
-
-def stamp():
-    t = time.time()
-    return Time(sec=int(t), nanosec=int((t % 1.0) * 1e9))
 
 
 @dataclass
@@ -232,41 +148,15 @@ def robot(dp, seconds):
     lasers = DataWriter(dp, Topic(dp, "rt/pico/laser", LaserScan, qos=SENSOR), qos=SENSOR)
     odoms = DataWriter(dp, Topic(dp, "rt/pico/odom", Odometry, qos=SENSOR), qos=SENSOR)
     twists = DataReader(dp, Topic(dp, "rt/pico/cmd_vel", Twist, qos=DEFAULT), qos=DEFAULT)
-    ranges = [0.0] * 100 + [2.0] * 981
     say(ready=True)
     end = time.time() + seconds
     next_at = time.time()
     while time.time() < end:
         if time.time() >= next_at:
             next_at += 0.05
-            t = stamp()
-            odoms.write(
-                Odometry(
-                    header=Header(stamp=t, frame_id="odom"),
-                    child_frame_id="base_link",
-                    pose=PoseWithCovariance(
-                        pose=Pose(position=Point(0.0, 0.0, 0.0), orientation=Quaternion(0.0, 0.0, 0.0, 1.0)),
-                        covariance=[0.0] * 36,
-                    ),
-                    twist=TwistWithCovariance(
-                        twist=Twist(Vector3(0.0, 0.0, 0.0), Vector3(0.0, 0.0, 0.0)), covariance=[0.0] * 36
-                    ),
-                )
-            )
-            lasers.write(
-                LaserScan(
-                    header=Header(stamp=t, frame_id="laser"),
-                    angle_min=-2.35,
-                    angle_max=2.35,
-                    angle_increment=4.7 / 1080.0,
-                    time_increment=0.0,
-                    scan_time=0.05,
-                    range_min=0.01,
-                    range_max=10.0,
-                    ranges=ranges,
-                    intensities=[],
-                )
-            )
+            laser, odom = robot_messages()
+            odoms.write(odom)
+            lasers.write(laser)
         for s in twists.take(64):
             if isinstance(s, InvalidSample):
                 continue

@@ -5,6 +5,8 @@
 // The set helpers bound their waits by wall time.
 #![allow(clippy::disallowed_methods)]
 
+pub mod ros2;
+
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -36,6 +38,11 @@ pub fn bin(name: &str) -> PathBuf {
     BUILD.call_once(|| {
         let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
             .args(["build", "--workspace", "--bins"])
+            .args(if cfg!(feature = "zenoh") {
+                &["--features", "pico-base-ros/zenoh"][..]
+            } else {
+                &[]
+            })
             .current_dir(workspace())
             .status();
         assert!(
@@ -271,19 +278,26 @@ pub fn pico(args: &[&str]) -> (Option<i32>, String, String) {
 /// The next sample of `service` in `instance`, as JSON (`pico tap echo
 /// SERVICE --json --count 1`).
 pub fn tap_sample(instance: &str, service: &str) -> serde_json::Value {
-    let (code, out, err) = pico(&[
-        "tap",
-        "echo",
-        service,
-        "--json",
-        "--count",
-        "1",
-        "--instance",
-        instance,
-    ]);
-    assert_eq!(code, Some(0), "{err}");
-    let line = out.lines().next().expect("a sample");
-    serde_json::from_str::<serde_json::Value>(line).expect("JSON")["sample"].clone()
+    let config = config();
+    let tap = Proc::start_raw(
+        "pico",
+        &[
+            "--config-dir",
+            &config,
+            "tap",
+            "echo",
+            service,
+            "--json",
+            "--count",
+            "1",
+            "--instance",
+            instance,
+        ],
+    );
+    let line = tap
+        .line(Duration::from_secs(60))
+        .unwrap_or_else(|| panic!("no sample on {service} within 60 s"));
+    serde_json::from_str::<serde_json::Value>(&line).expect("JSON")["sample"].clone()
 }
 
 /// The pid of `worker` in a `pico status` table, if it runs.

@@ -362,6 +362,8 @@ mod tests {
             name: "pico".into(),
             middleware: crate::profile::Middleware::Ros1,
             domain_id: 0,
+            zenoh_router: "tcp/localhost:7447".into(),
+            distro: crate::profile::Distro::Jazzy,
             master_uri: "http://localhost:11311".into(),
             node: "pico_base".into(),
             topics: Topics {

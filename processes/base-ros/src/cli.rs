@@ -3,7 +3,7 @@
 //! how they exit.
 
 use crate::RunError;
-use crate::link::Endpoint;
+use crate::link::{Endpoint, ZenohEndpoint};
 use crate::profile::{self, Middleware, Profile};
 use pico_harness::NodeArgs;
 use std::path::PathBuf;
@@ -47,22 +47,39 @@ impl RobotArgs {
                 },
             },
             Middleware::Ros2Dds => Endpoint::Ros2Dds {
-                domain: match self.domain.as_deref().map(str::trim) {
-                    Some(d) if !d.is_empty() => d
-                        .parse::<u16>()
-                        .map_err(|_| ())
-                        .and_then(|d| profile::check_domain(d).map(|()| d).map_err(|_| ()))
-                        .map_err(|()| {
-                            format!(
-                                "--domain (or ROS_DOMAIN_ID) is {d:?}: expected a ROS 2 domain id, 0 to {}",
-                                profile::MAX_DOMAIN
-                            )
-                        })?,
-                    _ => p.domain_id,
-                },
+                domain: self.domain(&p)?,
             },
+            Middleware::Ros2Zenoh if !crate::link::ZENOH => {
+                return Err(format!(
+                    "{}: middleware = \"ros2-zenoh\", but this pico-base-ros was built without rmw_zenoh: build it with `cargo build --release -p pico-base-ros --features zenoh`",
+                    self.robot.display()
+                ));
+            }
+            Middleware::Ros2Zenoh => Endpoint::Ros2Zenoh(ZenohEndpoint {
+                domain: self.domain(&p)?,
+                router: p.zenoh_router.clone(),
+                distro: p.distro,
+            }),
         };
         Ok((p, endpoint))
+    }
+
+    /// The ROS 2 domain: `--domain` (or `ROS_DOMAIN_ID`) when given, else
+    /// the profile's.
+    fn domain(&self, p: &Profile) -> Result<u16, String> {
+        match self.domain.as_deref().map(str::trim) {
+            Some(d) if !d.is_empty() => d
+                .parse::<u16>()
+                .ok()
+                .filter(|&d| profile::check_domain(d).is_ok())
+                .ok_or_else(|| {
+                    format!(
+                        "--domain (or ROS_DOMAIN_ID) is {d:?}: expected a ROS 2 domain id, 0 to {}",
+                        profile::MAX_DOMAIN
+                    )
+                }),
+            _ => Ok(p.domain_id),
+        }
     }
 }
 

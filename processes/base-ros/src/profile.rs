@@ -20,6 +20,13 @@ pub struct Profile {
     /// otherwise (ROS 2 only).
     #[serde(default)]
     pub domain_id: u16,
+    /// The Zenoh router of an rmw_zenoh robot (ROS 2 over Zenoh only).
+    #[serde(default = "default_router")]
+    pub zenoh_router: String,
+    /// The robot's ROS 2 distribution, where the wire differs (rmw_zenoh:
+    /// Humble has no type hashes).
+    #[serde(default)]
+    pub distro: Distro,
     /// The ROS master's URI when neither `--master` nor `ROS_MASTER_URI`
     /// says otherwise.
     #[serde(default = "default_master")]
@@ -49,6 +56,22 @@ pub enum Middleware {
     /// ROS 2 over DDS, as its default middlewares (rmw_cyclonedds,
     /// rmw_fastrtps) speak it.
     Ros2Dds,
+    /// ROS 2 over rmw_zenoh (a Zenoh router, `rmw_zenohd`); needs
+    /// pico-base-ros built with the `zenoh` feature.
+    Ros2Zenoh,
+}
+
+/// The ROS 2 distribution, where it changes what goes on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Distro {
+    /// Humble: no type hashes.
+    Humble,
+    /// Jazzy.
+    #[default]
+    Jazzy,
+    /// Kilted (these messages' type hashes are Jazzy's).
+    Kilted,
 }
 
 /// The robot's topics.
@@ -131,6 +154,9 @@ impl Safety {
 fn default_master() -> String {
     "http://localhost:11311".to_owned()
 }
+fn default_router() -> String {
+    "tcp/localhost:7447".to_owned()
+}
 fn default_node() -> String {
     "pico_base".to_owned()
 }
@@ -211,6 +237,7 @@ impl Profile {
                 ),
             ));
         }
+        check_router(&self.zenoh_router).map_err(|m| bad("zenoh-router", m))?;
         check_master(&self.master_uri).map_err(|m| bad("master-uri", m))
     }
 }
@@ -226,6 +253,22 @@ pub fn check_domain(domain: u16) -> Result<(), String> {
     } else {
         Err(format!(
             "is {domain}: expected a ROS 2 domain id, 0 to {MAX_DOMAIN}"
+        ))
+    }
+}
+
+/// Whether `locator` can be a Zenoh router's: `tcp/HOST:PORT` (the bridge
+/// speaks Zenoh over TCP).
+pub fn check_router(locator: &str) -> Result<(), String> {
+    let ok = locator
+        .strip_prefix("tcp/")
+        .and_then(|hp| hp.rsplit_once(':'))
+        .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok_and(|p| p > 0));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "is {locator:?}: expected a Zenoh router's locator, tcp/HOST:PORT (rmw_zenohd listens on tcp/localhost:7447)"
         ))
     }
 }
@@ -336,9 +379,26 @@ wz-radps = 1.2
             ("pico-ros2", "pico", ros2),
             ("rosbot2", "rosbot2", ros2),
             ("turtlebot4", "turtlebot4", ros2),
+            ("pico-ros2-zenoh", "pico", Middleware::Ros2Zenoh),
         ] {
             let p = Profile::load(&dir.join("robots").join(format!("{file}.toml"))).unwrap();
             assert_eq!((p.name.as_str(), p.middleware), (name, middleware));
+        }
+    }
+
+    #[test]
+    fn zenoh_routers() {
+        for ok in ["tcp/localhost:7447", "tcp/10.0.0.2:7447", "tcp/[::1]:7447"] {
+            assert!(check_router(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "localhost:7447",
+            "udp/localhost:7447",
+            "tcp/:7447",
+            "tcp/localhost:0",
+            "tcp/localhost",
+        ] {
+            assert!(check_router(bad).is_err(), "{bad}");
         }
     }
 

@@ -43,7 +43,7 @@ impl Pending {
 }
 
 #[allow(clippy::disallowed_methods)] // ROS stamps are the wall clock, by ROS's definition
-fn wall_ns() -> u64 {
+pub(crate) fn wall_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64)

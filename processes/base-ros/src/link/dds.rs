@@ -305,7 +305,9 @@ pub(super) async fn serve(
     tracing::info!(domain, node = %w.node, "joined the ROS 2 domain over DDS");
     // Down until every subscribed topic has a publisher.
     let mut there: Option<bool> = None;
-    let mut rivals: std::collections::BTreeMap<String, usize> = Default::default();
+    // None at first: only a change is told.
+    let mut rivals: std::collections::BTreeMap<String, usize> =
+        w.publish.iter().map(|(_, t)| (t.clone(), 0)).collect();
     let mut probe = tokio::time::interval(PROBE_EVERY / 5);
     probe.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {

@@ -2,15 +2,20 @@
 //! its own) that subscribes and advertises what a [`Wiring`] lists, hands
 //! what it hears to the process's harness loop (waking it), and publishes
 //! what the loop gives it. The middleware is the wiring's [`Endpoint`]: ROS 1
-//! through a master (`ros1`), or ROS 2 over DDS (`dds`). Either way the
+//! through a master (`ros1`), ROS 2 over DDS (`dds`), or ROS 2 over
+//! rmw_zenoh (`zenoh`, with the cargo feature of that name). Either way the
 //! loop hears [`Event::Up`] when the other side is there and
 //! [`Event::Down`] when it goes, and the wiring's `on_loss` messages are
 //! published the moment it goes. The harness loop stays synchronous; tokio
 //! never leaves this module.
 
 mod dds;
+#[cfg(feature = "zenoh")]
+mod rihs;
 mod ros1;
 pub mod ros2_msgs;
+#[cfg(feature = "zenoh")]
+mod zenoh;
 
 use crate::msgs::{geometry_msgs, nav_msgs, sensor_msgs};
 use pico_harness::Waker;
@@ -89,13 +94,34 @@ pub enum Endpoint {
         /// The ROS 2 domain id.
         domain: u16,
     },
+    /// ROS 2 over rmw_zenoh: the domain, the router, the distribution.
+    Ros2Zenoh(ZenohEndpoint),
 }
+
+/// Where rmw_zenoh's topics are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ZenohEndpoint {
+    /// The ROS 2 domain id (the first chunk of every key).
+    pub domain: u16,
+    /// The Zenoh router's locator (`tcp/localhost:7447`).
+    pub router: String,
+    /// The ROS 2 distribution (Humble's rmw_zenoh has no type hashes).
+    pub distro: crate::profile::Distro,
+}
+
+/// Whether this build speaks rmw_zenoh (the cargo feature `zenoh`).
+pub const ZENOH: bool = cfg!(feature = "zenoh");
 
 impl std::fmt::Display for Endpoint {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Endpoint::Ros1 { master } => write!(f, "the ROS master at {master}"),
             Endpoint::Ros2Dds { domain } => write!(f, "ROS 2 domain {domain} over DDS"),
+            Endpoint::Ros2Zenoh(z) => write!(
+                f,
+                "ROS 2 domain {} over rmw_zenoh (router {})",
+                z.domain, z.router
+            ),
         }
     }
 }
@@ -147,10 +173,19 @@ pub(crate) const WRITE_GRACE: Duration = Duration::from_millis(60);
 impl Link {
     /// Starts the link's thread; `waker` wakes the loop for every event.
     pub fn start(wiring: Wiring, waker: Waker) -> Result<Self, LinkError> {
-        let runtime = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-            .map_err(|e| LinkError(e.to_string()))?;
+        // Zenoh's runtime wants tokio's multi-thread scheduler (one worker
+        // is enough); the others run on this thread alone.
+        let runtime = match wiring.endpoint {
+            #[cfg(feature = "zenoh")]
+            Endpoint::Ros2Zenoh(_) => tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_all()
+                .build(),
+            _ => tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build(),
+        }
+        .map_err(|e| LinkError(e.to_string()))?;
         let (requests, rx) = amc::unbounded_channel();
         let (tx, events) = mpsc::channel();
         let thread = std::thread::Builder::new()
@@ -164,6 +199,16 @@ impl Link {
                     Endpoint::Ros2Dds { domain } => {
                         runtime.block_on(dds::serve(wiring, domain, rx, tell));
                     }
+                    #[cfg(feature = "zenoh")]
+                    Endpoint::Ros2Zenoh(z) => {
+                        runtime.block_on(zenoh::serve(wiring, z, rx, tell));
+                    }
+                    // Refused before the link starts (`cli`): this build
+                    // has no Zenoh.
+                    #[cfg(not(feature = "zenoh"))]
+                    Endpoint::Ros2Zenoh(_) => tell.event(Event::Down(
+                        "this build speaks no rmw_zenoh (cargo feature `zenoh`)".to_owned(),
+                    )),
                 }
             })
             .map_err(|e| LinkError(e.to_string()))?;
