@@ -21,6 +21,9 @@ the ones ROS 2 Jazzy publishes.
       on the laser topic with a wrong type hash), and prints a JSON line
       for each Twist it hears.
 
+  zenoh_peer.py router SECONDS
+      Only the router (for scripts/ros2-figures).
+
 Prints a `ready` line (with the type hashes) once everything is declared.
 """
 
@@ -225,11 +228,16 @@ def robot(s, seconds):
     del tokens
 
 
+def router_only(s, seconds):
+    say(ready=True, hashes=HASH)
+    time.sleep(seconds)
+
+
 def main():
     mode, seconds = sys.argv[1], float(sys.argv[2])
     s = router()
     try:
-        {"listen": listen, "robot": robot}[mode](s, seconds)
+        {"listen": listen, "robot": robot, "router": router_only}[mode](s, seconds)
     finally:
         s.close()
 

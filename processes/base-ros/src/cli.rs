@@ -46,6 +46,12 @@ impl RobotArgs {
                     _ => p.master_uri.clone(),
                 },
             },
+            Middleware::Ros2Dds if !crate::link::DDS => {
+                return Err(format!(
+                    "{}: middleware = \"ros2-dds\", but this pico-base-ros was built without ROS 2 over DDS: build it with the default features",
+                    self.robot.display()
+                ));
+            }
             Middleware::Ros2Dds => Endpoint::Ros2Dds {
                 domain: self.domain(&p)?,
             },

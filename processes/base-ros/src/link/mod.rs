@@ -9,6 +9,7 @@
 //! published the moment it goes. The harness loop stays synchronous; tokio
 //! never leaves this module.
 
+#[cfg(feature = "dds")]
 mod dds;
 #[cfg(feature = "zenoh")]
 mod rihs;
@@ -109,6 +110,9 @@ pub struct ZenohEndpoint {
     pub distro: crate::profile::Distro,
 }
 
+/// Whether this build speaks ROS 2 over DDS (the cargo feature `dds`, on by
+/// default).
+pub const DDS: bool = cfg!(feature = "dds");
 /// Whether this build speaks rmw_zenoh (the cargo feature `zenoh`).
 pub const ZENOH: bool = cfg!(feature = "zenoh");
 
@@ -196,6 +200,7 @@ impl Link {
                     Endpoint::Ros1 { master } => {
                         runtime.block_on(ros1::serve(wiring, master, rx, tell));
                     }
+                    #[cfg(feature = "dds")]
                     Endpoint::Ros2Dds { domain } => {
                         runtime.block_on(dds::serve(wiring, domain, rx, tell));
                     }
@@ -204,7 +209,11 @@ impl Link {
                         runtime.block_on(zenoh::serve(wiring, z, rx, tell));
                     }
                     // Refused before the link starts (`cli`): this build
-                    // has no Zenoh.
+                    // lacks the middleware.
+                    #[cfg(not(feature = "dds"))]
+                    Endpoint::Ros2Dds { .. } => tell.event(Event::Down(
+                        "this build speaks no ROS 2 over DDS (cargo feature `dds`)".to_owned(),
+                    )),
                     #[cfg(not(feature = "zenoh"))]
                     Endpoint::Ros2Zenoh(_) => tell.event(Event::Down(
                         "this build speaks no rmw_zenoh (cargo feature `zenoh`)".to_owned(),

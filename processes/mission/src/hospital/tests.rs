@@ -1,6 +1,6 @@
 //! Unit tests of the hospital chart, without shared memory.
 use super::*;
-use pico_ipc_types::{Beam, Header, RoutePoint};
+use pico_ipc_types::{Beam, Header, RoutePoint, RouteStatus};
 use pico_world::Pose2;
 use std::path::Path;
 
