@@ -22,9 +22,9 @@ fn main() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../config/scenarios/hospital-2019-final.toml");
     let mut scans = Vec::new();
-    for seed in 1..=4 {
+    for seed in 1..=pico_harness::bench_size(4, 1) {
         let mut sim = Sim::new(Scenario::load(&path, Some(seed)).unwrap(), None).unwrap();
-        for k in 0..500u64 {
+        for k in 0..pico_harness::bench_size(500u64, 100) {
             let mut raw = Box::new(RawScan::new(Header::default()));
             sim.scan(&mut raw);
             scans.push(raw);
@@ -44,7 +44,7 @@ fn main() {
     let mut cond = Box::new(ConditionedScan::new(Header::default()));
     let mut feats = Box::new(Features::new(Header::default()));
     let (mut tp, mut td) = (Vec::new(), Vec::new());
-    for _round in 0..3 {
+    for _round in 0..pico_harness::bench_size(3, 1) {
         for raw in &scans {
             let t0 = Instant::now();
             condition_scan(raw, &pcfg, &mut cond);

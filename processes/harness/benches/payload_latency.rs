@@ -229,8 +229,8 @@ fn main() {
         }
         return;
     }
-    let rounds = arg("--rounds", 3);
-    let samples = arg("--samples", 1000);
+    let rounds = arg("--rounds", pico_harness::bench_size(3, 1));
+    let samples = arg("--samples", pico_harness::bench_size(1000, 200));
     println!(
         "one-way latency by payload, {samples} samples per run after {WARMUP} warm-up, paced {PACE:?} after the writing; {rounds} interleaved rounds"
     );

@@ -251,13 +251,13 @@ fn main() {
         .position(|a| a == "--samples")
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
-        .unwrap_or(5000);
+        .unwrap_or(pico_harness::bench_size(5000, 500));
     let rounds = args
         .iter()
         .position(|a| a == "--rounds")
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
+        .unwrap_or(pico_harness::bench_size(3, 1));
     println!(
         "thread-CPU clock read costs {} ns (subtracted)",
         clock_overhead_ns()

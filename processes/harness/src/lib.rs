@@ -78,6 +78,16 @@ pub enum ProcessError {
     Harness(#[from] HarnessError),
 }
 
+/// Whether a bench is to run at its small size (`PICO_BENCH_QUICK` set, as
+/// `scripts/bench --quick` sets it): `quick` when so, else `full`.
+pub fn bench_size<T>(full: T, quick: T) -> T {
+    if std::env::var_os("PICO_BENCH_QUICK").is_some() {
+        quick
+    } else {
+        full
+    }
+}
+
 /// The `main` of a process with a TOML configuration: installs the logs,
 /// loads `config` (defaults when `None`), runs `run` with it and turns the
 /// outcome into the exit status — 0 when it stops cleanly, 2 for a bad

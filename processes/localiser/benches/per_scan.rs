@@ -31,12 +31,12 @@ fn main() {
     let scenario = Scenario::load(&path, Some(1)).unwrap();
     let mut scenes: Vec<Scene> = Vec::new();
     let mut detector = Detector::new(DetectionConfig::default());
-    for seed in 1..=4 {
+    for seed in 1..=pico_harness::bench_size(4, 1) {
         let mut sim = Sim::new(Scenario::load(&path, Some(seed)).unwrap(), None).unwrap();
         let mut raw = Box::new(RawScan::new(Header::default()));
         let mut cond = Box::new(ConditionedScan::new(Header::default()));
         let mut f = Box::new(Features::new(Header::default()));
-        for k in 0..300u64 {
+        for k in 0..pico_harness::bench_size(300u64, 60) {
             sim.scan(&mut raw);
             condition_scan(&raw, &PerceptionConfig::default(), &mut cond);
             detector.detect(&cond, &mut f);
@@ -74,7 +74,7 @@ fn main() {
     let (mut tracking, mut searching) = (Vec::new(), Vec::new());
     let (mut p_tracking, mut p_init) = (Vec::new(), Vec::new());
     let mut tracker = ParticlesLocaliser::new(ParticlesConfig::default(), &scenario.map, 1);
-    for _round in 0..3 {
+    for _round in 0..pico_harness::bench_size(3, 1) {
         for (truth, _, _, points) in &scenes {
             tracker.reset(truth.p, Some(truth.yaw));
             let t0 = Instant::now();

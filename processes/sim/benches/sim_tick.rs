@@ -13,8 +13,8 @@ use std::path::Path;
 use std::time::Instant;
 
 fn main() {
-    let ticks = 20_000u64;
-    let rounds = 5;
+    let ticks = pico_harness::bench_size(20_000u64, 2_000);
+    let rounds = pico_harness::bench_size(5, 1);
     println!("| scenario | round | ticks/s (whole tick) | µs per tick |");
     println!("|---|---|---|---|");
     for name in ["hospital-2019-final.toml", "escape-random.toml"] {

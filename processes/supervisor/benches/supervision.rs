@@ -115,7 +115,7 @@ fn main() {
     println!("| initial backoff | kills | median ms | p99 ms | max ms |");
     println!("|---|---|---|---|---|");
     for backoff in [20, 0] {
-        let lat = recovery(backoff, 100);
+        let lat = recovery(backoff, pico_harness::bench_size(100, 10));
         println!(
             "| {backoff} ms | {} | {:.1} | {:.1} | {:.1} |",
             lat.len(),
@@ -136,7 +136,7 @@ fn main() {
             .split_whitespace()
             .filter_map(|p| p.parse().ok())
             .collect();
-    let window = 20.0;
+    let window = pico_harness::bench_size(20.0, 3.0);
     let before: Vec<u64> = std::iter::once(sup.id())
         .chain(children.iter().copied())
         .map(cpu_ticks)
