@@ -94,6 +94,17 @@ pub fn fresh_instance(tag: &str) -> TestInstance {
     }
 }
 
+/// A test that cannot run here (it needs root, or a tool): outside CI it
+/// says so and the caller returns; under CI (`CI` set), where every test
+/// must run, it fails instead of passing without testing.
+pub fn cannot_run_here(why: &str) {
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "this test must run under CI, and cannot: {why}"
+    );
+    eprintln!("skipped: {why}");
+}
+
 /// A private network namespace that has only `lo` (up, with multicast on and
 /// a multicast route, as DDS discovery wants), held open by a `sleep` in
 /// it: what runs inside reaches nothing beyond this machine. Needs root

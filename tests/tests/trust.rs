@@ -255,7 +255,7 @@ impl FullDisk {
             .status()
             .is_ok_and(|s| s.success());
         if !mounted {
-            eprintln!("skipped: cannot mount a tmpfs here (needs root)");
+            pico_tests::cannot_run_here("cannot mount a tmpfs here (needs root)");
             return None;
         }
         // Fill it to the last byte.

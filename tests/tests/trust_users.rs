@@ -20,7 +20,7 @@ impl OtherUser {
     fn create() -> Option<Self> {
         // SAFETY: geteuid has no preconditions.
         if unsafe { libc::geteuid() } != 0 {
-            eprintln!("skipped: creating a second user needs root");
+            pico_tests::cannot_run_here("creating a second user needs root");
             return None;
         }
         let name = format!("picot{}", std::process::id() % 100_000);
@@ -28,7 +28,7 @@ impl OtherUser {
             .args(["--no-create-home", "--shell", "/usr/sbin/nologin", &name])
             .status();
         if !made.is_ok_and(|s| s.success()) {
-            eprintln!("skipped: useradd failed");
+            pico_tests::cannot_run_here("useradd failed");
             return None;
         }
         let out = Command::new("id").args(["-u", &name]).output().unwrap();

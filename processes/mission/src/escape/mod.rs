@@ -354,8 +354,8 @@ impl EscapeMission {
                 } else {
                     // Turned towards first, then straight at it: a `Follow`
                     // that translates while it turns reaches the point in
-                    // front of a narrow doorway less reliably (BENCHMARKS.md,
-                    // issue 31).
+                    // front of a narrow doorway less reliably (issue 31's
+                    // escape campaigns).
                     DriveTarget::go_to(a.0, a.1, 0.5)
                 }
             }

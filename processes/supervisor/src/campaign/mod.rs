@@ -598,8 +598,17 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("pico-campaign-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("bad.jsonl");
-        std::fs::write(&path, "{\"seed\": 1}\nnot json\n").unwrap();
+        // A good first line, so that the bad second one is the one found.
+        let good = serde_json::to_string(&RunLine {
+            seed: 1,
+            outcome: "success".into(),
+            ..RunLine::default()
+        })
+        .unwrap();
+        std::fs::write(&path, format!("{good}\n")).unwrap();
+        assert_eq!(read_results(&path).unwrap().len(), 1, "the good line reads");
+        std::fs::write(&path, format!("{good}\nnot json\n")).unwrap();
         let e = read_results(&path).unwrap_err().to_string();
-        assert!(e.contains("line 1"), "{e}");
+        assert!(e.contains("line 2"), "{e}");
     }
 }
