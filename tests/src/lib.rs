@@ -97,6 +97,7 @@ pub fn fresh_instance(tag: &str) -> TestInstance {
 /// A test that cannot run here (it needs root, or a tool): outside CI it
 /// says so and the caller returns; under CI (`CI` set), where every test
 /// must run, it fails instead of passing without testing.
+#[allow(clippy::print_stderr)] // the notice is for the person running the tests
 pub fn cannot_run_here(why: &str) {
     assert!(
         std::env::var_os("CI").is_none(),
