@@ -23,11 +23,12 @@
 use super::{
     Event, Kind, Message, PROBE_EVERY, Request, Tell, WRITE_GRACE, Wiring, ros2_msgs as m2,
 };
-use ros2_client::dds::rustdds::{DomainParticipant, RTPSEntity};
+use ros2_client::dds::rustdds::{DomainParticipant, GUID, RTPSEntity};
 use ros2_client::dds::{Context, ContextOptions, Node, Publisher, Subscription};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use serde::de::DeserializeOwned;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc as amc;
@@ -141,8 +142,8 @@ impl Wired {
         }
     }
 
-    /// How many writers of other participants discovery knows on `topic`.
-    fn others_writing(&self, topic: &str) -> usize {
+    /// The writers of other participants discovery knows on `topic`.
+    fn writers(&self, topic: &str) -> BTreeSet<GUID> {
         let (name, me) = (dds_topic(topic), self.participant.guid().prefix);
         self.participant
             .discovered_writers()
@@ -151,7 +152,13 @@ impl Wired {
                 w.publication_topic_data.topic_name == name
                     && w.writer_proxy.remote_writer_guid.prefix != me
             })
-            .count()
+            .map(|w| w.writer_proxy.remote_writer_guid)
+            .collect()
+    }
+
+    /// How many writers of other participants discovery knows on `topic`.
+    fn others_writing(&self, topic: &str) -> usize {
+        self.writers(topic).len()
     }
 
     /// The first of `topics` no other participant writes.
@@ -306,8 +313,10 @@ pub(super) async fn serve(
     // Down until every subscribed topic has a publisher.
     let mut there: Option<bool> = None;
     // None at first: only a change is told.
-    let mut rivals: std::collections::BTreeMap<String, usize> =
+    let mut rivals: BTreeMap<String, usize> =
         w.publish.iter().map(|(_, t)| (t.clone(), 0)).collect();
+    // The writers each subscribed topic had at the last look.
+    let mut last_writers: BTreeMap<String, BTreeSet<GUID>> = BTreeMap::new();
     let mut probe = tokio::time::interval(PROBE_EVERY / 5);
     probe.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
@@ -325,6 +334,26 @@ pub(super) async fn serve(
                 }
             },
             _ = probe.tick() => {
+                // A robot node restarted between two looks: its writers
+                // all replaced by new ones. It went and came back, and is
+                // held as after any return.
+                let mut replaced = None;
+                for (_, topic) in &w.subscribe {
+                    let now = wired.writers(topic);
+                    let before = last_writers.insert(topic.clone(), now.clone());
+                    if before.is_some_and(|b| !b.is_empty() && !now.is_empty() && b.is_disjoint(&now)) {
+                        replaced = Some(topic.clone());
+                    }
+                }
+                if let (Some(topic), Some(true)) = (replaced, there) {
+                    for m in &w.on_loss {
+                        wired.publish(m).await;
+                    }
+                    tokio::time::sleep(WRITE_GRACE).await;
+                    there = Some(false);
+                    tell.event(Event::Down(format!("the ROS 2 node publishing {topic} on domain {domain} was replaced (restarted)")));
+                    continue;
+                }
                 match (wired.unpublished(&w.subscribe), there) {
                     (None, Some(true)) => {}
                     (None, _) => {
