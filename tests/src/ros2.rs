@@ -401,3 +401,32 @@ pub fn robot_gone_and_back(pair: &Pair, listener: &Proc) -> f64 {
     );
     first_move
 }
+
+/// Over `mw`, while a robot set drives the simulated PICO through the open
+/// hospital: drive SIGKILLed gives a zero Twist within 0.3 s, and the
+/// simulated robot's ROS node restarted gives zero, the hold, and driving
+/// again ([`robot_gone_and_back`]). Prints both figures.
+#[allow(clippy::print_stderr)] // the figures, for `--no-capture`
+pub fn drive_killed_then_the_robot_node(mw: Middleware) {
+    let ns = NetNs::start();
+    let (listener, _) = mw.peer(&ns, "listen", 600);
+    let up = hospital_up(&["0", "1", "2"]);
+    let up: Vec<&str> = up.iter().map(String::as_str).collect();
+    let pair = Pair::start(
+        mw,
+        &ns,
+        "hospital-2019-open.toml",
+        "hospital-robot",
+        &["--cabinets", "0", "1", "2"],
+        &up,
+    );
+    let zero_after = zero_after_killing_drive(&pair, &listener);
+    eprintln!("zero Twist {zero_after:?} s after drive died");
+    assert!(
+        zero_after.is_some_and(|s| s <= 0.3),
+        "zero Twist {zero_after:?} s after drive died"
+    );
+    let back = robot_gone_and_back(&pair, &listener);
+    eprintln!("the robot's node killed: PICO moved again {back:.2} s later, zeros before");
+    pair.stop();
+}

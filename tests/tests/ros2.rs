@@ -11,7 +11,6 @@
 use pico_tests::NetNs;
 use pico_tests::ros2::{
     DDS, Pair, assert_clean_success, assert_twists_while_driving, heard, hospital_up,
-    robot_gone_and_back, zero_after_killing_drive,
 };
 use std::time::Duration;
 
@@ -105,25 +104,5 @@ fn a_cyclone_dds_robot_s_best_effort_laser_reaches_perception_and_its_leaving_an
 
 #[test]
 fn killing_drive_stops_the_robot_over_ros2_within_0_3_s_and_the_robot_gone_and_back_drives_again() {
-    let ns = NetNs::start();
-    let (listener, _) = DDS.peer(&ns, "listen", 600);
-    let up = hospital_up(&["0", "1", "2"]);
-    let up: Vec<&str> = up.iter().map(String::as_str).collect();
-    let pair = Pair::start(
-        DDS,
-        &ns,
-        "hospital-2019-open.toml",
-        "hospital-robot",
-        &["--cabinets", "0", "1", "2"],
-        &up,
-    );
-    let zero_after = zero_after_killing_drive(&pair, &listener);
-    eprintln!("zero Twist {zero_after:?} s after drive died");
-    assert!(
-        zero_after.is_some_and(|s| s <= 0.3),
-        "zero Twist {zero_after:?} s after drive died"
-    );
-    let back = robot_gone_and_back(&pair, &listener);
-    eprintln!("the robot's node killed: PICO moved again {back:.2} s later, zeros before");
-    pair.stop();
+    pico_tests::ros2::drive_killed_then_the_robot_node(DDS);
 }

@@ -21,7 +21,8 @@
 //! discovery knows writers, not nodes.
 
 use super::{
-    Event, Kind, Message, PROBE_EVERY, Request, Tell, WRITE_GRACE, Wiring, ros2_msgs as m2,
+    Change, Event, Kind, Message, PROBE_EVERY, Presence, Request, Tell, WRITE_GRACE, Wiring,
+    ros2_msgs as m2,
 };
 use ros2_client::dds::rustdds::{DomainParticipant, GUID, RTPSEntity};
 use ros2_client::dds::{Context, ContextOptions, Node, Publisher, Subscription};
@@ -311,7 +312,7 @@ pub(super) async fn serve(
     };
     tracing::info!(domain, node = %w.node, "joined the ROS 2 domain over DDS");
     // Down until every subscribed topic has a publisher.
-    let mut there: Option<bool> = None;
+    let mut presence = Presence::default();
     // None at first: only a change is told.
     let mut rivals: BTreeMap<String, usize> =
         w.publish.iter().map(|(_, t)| (t.clone(), 0)).collect();
@@ -345,34 +346,27 @@ pub(super) async fn serve(
                         replaced = Some(topic.clone());
                     }
                 }
-                if let (Some(topic), Some(true)) = (replaced, there) {
-                    for m in &w.on_loss {
-                        wired.publish(m).await;
-                    }
-                    tokio::time::sleep(WRITE_GRACE).await;
-                    there = Some(false);
-                    tell.event(Event::Down(format!("the ROS 2 node publishing {topic} on domain {domain} was replaced (restarted)")));
-                    continue;
-                }
-                match (wired.unpublished(&w.subscribe), there) {
-                    (None, Some(true)) => {}
-                    (None, _) => {
-                        there = Some(true);
-                        tell.event(Event::Up);
-                    }
-                    (Some(topic), Some(true)) => {
+                let missing = wired.unpublished(&w.subscribe).map(str::to_owned);
+                let change = match replaced {
+                    Some(topic) => presence.replaced().map(|c| (c, topic)),
+                    None => presence
+                        .see(missing.is_none())
+                        .map(|c| (c, missing.clone().unwrap_or_default())),
+                };
+                match change {
+                    Some((Change::There, _)) => tell.event(Event::Up),
+                    Some((Change::Gone, topic)) => {
                         for m in &w.on_loss {
                             wired.publish(m).await;
                         }
                         tokio::time::sleep(WRITE_GRACE).await;
-                        there = Some(false);
-                        tell.event(Event::Down(format!("no ROS 2 node publishes {topic} on domain {domain} any more")));
+                        let why = if missing.is_some() { "no ROS 2 node publishes it any more" } else { "the ROS 2 node publishing it was replaced (restarted)" };
+                        tell.event(Event::Down(format!("{topic} on domain {domain}: {why}")));
                     }
-                    (Some(topic), None) => {
-                        there = Some(false);
+                    Some((Change::NotYet, topic)) => {
                         tell.event(Event::Down(format!("no ROS 2 node publishes {topic} on domain {domain} yet")));
                     }
-                    (Some(_), Some(false)) => {}
+                    None => {}
                 }
                 for (_, topic) in &w.publish {
                     let others = wired.others_writing(topic);

@@ -287,6 +287,50 @@ pub(crate) async fn wait_out(
     }
 }
 
+/// Whether a ROS 2 link's other side is there, as last told the loop (a
+/// ROS 1 link is told by its master instead).
+#[cfg(any(feature = "dds", feature = "zenoh"))]
+#[derive(Debug, Default)]
+pub(crate) struct Presence(Option<bool>);
+
+/// A change in the other side to tell the loop.
+#[cfg(any(feature = "dds", feature = "zenoh"))]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Change {
+    /// Every subscribed topic has a publisher (again).
+    There,
+    /// A subscribed topic lost its last publisher: publish `on_loss`, then
+    /// tell the loop.
+    Gone,
+    /// Not there yet, since the link started.
+    NotYet,
+}
+
+#[cfg(any(feature = "dds", feature = "zenoh"))]
+impl Presence {
+    /// The change, if any, now that every subscribed topic has a publisher
+    /// (`all`) or not.
+    pub(crate) fn see(&mut self, all: bool) -> Option<Change> {
+        let change = match (all, self.0) {
+            (true, Some(true)) | (false, Some(false)) => return None,
+            (true, _) => Change::There,
+            (false, Some(true)) => Change::Gone,
+            (false, None) => Change::NotYet,
+        };
+        self.0 = Some(all);
+        Some(change)
+    }
+
+    /// The other side went and came back between two looks (a node
+    /// restarted in a moment): gone, if it was there.
+    pub(crate) fn replaced(&mut self) -> Option<Change> {
+        (self.0 == Some(true)).then(|| {
+            self.0 = Some(false);
+            Change::Gone
+        })
+    }
+}
+
 pub(crate) struct Tell {
     tx: mpsc::Sender<Event>,
     waker: Waker,
@@ -297,5 +341,24 @@ impl Tell {
         if self.tx.send(e).is_ok() {
             self.waker.wake();
         }
+    }
+}
+
+#[cfg(all(test, any(feature = "dds", feature = "zenoh")))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presence_tells_each_change_once() {
+        let mut p = Presence::default();
+        assert_eq!(p.see(false), Some(Change::NotYet));
+        assert_eq!(p.see(false), None);
+        assert_eq!(p.see(true), Some(Change::There));
+        assert_eq!(p.see(true), None);
+        assert_eq!(p.replaced(), Some(Change::Gone));
+        assert_eq!(p.see(true), Some(Change::There));
+        assert_eq!(p.see(false), Some(Change::Gone));
+        assert_eq!(p.replaced(), None);
+        assert_eq!(p.see(false), None);
     }
 }

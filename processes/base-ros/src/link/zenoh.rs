@@ -19,8 +19,8 @@
 
 use super::rihs;
 use super::{
-    Event, Kind, Message, PROBE_EVERY, Request, Tell, WRITE_GRACE, Wiring, ZenohEndpoint,
-    ros2_msgs as m2,
+    Change, Event, Kind, Message, PROBE_EVERY, Presence, Request, Tell, WRITE_GRACE, Wiring,
+    ZenohEndpoint, ros2_msgs as m2,
 };
 use byteorder::{BigEndian, LittleEndian};
 use serde::Serialize;
@@ -416,7 +416,7 @@ pub(super) async fn serve(
         })
         .collect();
     let mut watch = Watch {
-        there: None,
+        presence: Presence::default(),
         // None at first: only a change is told.
         rivals: w
             .publish
@@ -457,8 +457,8 @@ pub(super) async fn serve(
 
 /// What the link last told the loop of the other side.
 struct Watch {
-    /// Whether every subscribed topic had a publisher (`None`: not told yet).
-    there: Option<bool>,
+    /// Whether every subscribed topic had a publisher, as told.
+    presence: Presence,
     /// The other nodes publishing on each published topic.
     rivals: std::collections::BTreeMap<String, Vec<String>>,
 }
@@ -479,29 +479,24 @@ impl Watch {
             .find(|(t, th)| wired.graph.publishers(&wired.zid, t, Some(th)).is_empty())
             .map(|(t, _)| t.clone());
         let d = z.domain;
-        match (missing, self.there) {
-            (None, Some(true)) | (Some(_), Some(false)) => {}
-            (None, _) => {
-                self.there = Some(true);
-                tell.event(Event::Up);
-            }
-            (Some(topic), Some(true)) => {
+        match self.presence.see(missing.is_none()) {
+            Some(Change::There) => tell.event(Event::Up),
+            Some(Change::Gone) => {
                 for m in &w.on_loss {
                     wired.publish(m).await;
                 }
                 tokio::time::sleep(WRITE_GRACE).await;
-                self.there = Some(false);
                 tell.event(Event::Down(format!(
-                    "no ROS 2 node publishes {topic} on domain {d} over Zenoh any more"
+                    "no ROS 2 node publishes {} on domain {d} over Zenoh any more",
+                    missing.unwrap_or_default()
                 )));
             }
-            (Some(topic), None) => {
-                self.there = Some(false);
-                tell.event(Event::Down(format!(
-                    "no ROS 2 node publishes {topic} on domain {d} over Zenoh yet (router {})",
-                    z.router
-                )));
-            }
+            Some(Change::NotYet) => tell.event(Event::Down(format!(
+                "no ROS 2 node publishes {} on domain {d} over Zenoh yet (router {})",
+                missing.unwrap_or_default(),
+                z.router
+            ))),
+            None => {}
         }
         for (_, topic) in &w.publish {
             let others = wired.graph.publishers(&wired.zid, &absolute(topic), None);
