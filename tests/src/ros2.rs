@@ -430,3 +430,31 @@ pub fn drive_killed_then_the_robot_node(mw: Middleware) {
     eprintln!("the robot's node killed: PICO moved again {back:.2} s later, zeros before");
     pair.stop();
 }
+
+/// The open hospital (cabinet 0) through `mw`, with the peer listening:
+/// the run is a clean success and the Twists are as
+/// [`assert_twists_while_driving`] wants. Everything the peer heard, and
+/// its `ready` line.
+#[allow(clippy::print_stderr)] // the rate, for `--no-capture`
+pub fn open_hospital_heard(mw: Middleware) -> (Vec<serde_json::Value>, serde_json::Value) {
+    let ns = NetNs::start();
+    let (listener, ready) = mw.peer(&ns, "listen", 600);
+    let up = hospital_up(&["0"]);
+    let up: Vec<&str> = up.iter().map(String::as_str).collect();
+    let rep = Pair::start(
+        mw,
+        &ns,
+        "hospital-2019-open.toml",
+        "hospital-robot",
+        &["--cabinets", "0"],
+        &up,
+    )
+    .report();
+    assert_clean_success(&rep);
+    std::thread::sleep(Duration::from_millis(500));
+    listener.signal(libc::SIGINT);
+    let lines = heard(&listener, Duration::from_secs(10));
+    let hz = assert_twists_while_driving(&lines);
+    eprintln!("Twists at {hz:.1} Hz while driving");
+    (lines, ready)
+}

@@ -9,10 +9,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::disallowed_methods)]
 
 use pico_tests::NetNs;
-use pico_tests::ros2::{
-    DDS, Pair, assert_clean_success, assert_twists_while_driving, heard, hospital_up,
-};
-use std::time::Duration;
+use pico_tests::ros2::{DDS, Pair, assert_clean_success};
 
 /// The run of `scenario` through ROS 2 DDS driven by `set`; its report.
 fn judged_run(
@@ -27,23 +24,7 @@ fn judged_run(
 
 #[test]
 fn the_open_hospital_through_ros2_dds_and_cyclone_hears_the_topics_and_the_nodes() {
-    let ns = NetNs::start();
-    let (listener, _) = DDS.peer(&ns, "listen", 600);
-    let up = hospital_up(&["0"]);
-    let up: Vec<&str> = up.iter().map(String::as_str).collect();
-    let rep = judged_run(
-        &ns,
-        "hospital-2019-open.toml",
-        "hospital-robot",
-        &["--cabinets", "0"],
-        &up,
-    );
-    assert_clean_success(&rep);
-    std::thread::sleep(Duration::from_millis(500));
-    listener.signal(libc::SIGINT);
-    let lines = heard(&listener, Duration::from_secs(10));
-    let hz = assert_twists_while_driving(&lines);
-    eprintln!("Twists at {hz:.1} Hz while driving");
+    let (lines, _) = pico_tests::ros2::open_hospital_heard(DDS);
     let laser = lines
         .iter()
         .find(|v| v["topic"] == "laser")

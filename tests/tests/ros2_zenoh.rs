@@ -9,11 +9,7 @@
 // Tests time their watchdogs by the wall clock.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::disallowed_methods)]
 
-use pico_tests::NetNs;
-use pico_tests::ros2::{
-    Pair, ZENOH, assert_clean_success, assert_twists_while_driving, heard, hospital_up,
-};
-use std::time::Duration;
+use pico_tests::ros2::{ZENOH, open_hospital_heard};
 
 /// ROS 2 Jazzy's type hash of `geometry_msgs/msg/Twist`.
 const TWIST_HASH: &str = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
@@ -36,25 +32,7 @@ fn tokens_of(lines: &[serde_json::Value], node: &str) -> Vec<(String, String, St
 
 #[test]
 fn the_open_hospital_through_rmw_zenoh_and_zenoh_hears_the_keys_and_the_tokens() {
-    let ns = NetNs::start();
-    let (listener, ready) = ZENOH.peer(&ns, "listen", 600);
-    let up = hospital_up(&["0"]);
-    let up: Vec<&str> = up.iter().map(String::as_str).collect();
-    let rep = Pair::start(
-        ZENOH,
-        &ns,
-        "hospital-2019-open.toml",
-        "hospital-robot",
-        &["--cabinets", "0"],
-        &up,
-    )
-    .report();
-    assert_clean_success(&rep);
-    std::thread::sleep(Duration::from_millis(500));
-    listener.signal(libc::SIGINT);
-    let lines = heard(&listener, Duration::from_secs(10));
-    let hz = assert_twists_while_driving(&lines);
-    eprintln!("Twists at {hz:.1} Hz while driving");
+    let (lines, ready) = open_hospital_heard(ZENOH);
     // The data keys carry the standard messages' type hashes: Twist's as
     // ROS 2 publishes it, the others as the peer computed them.
     let keys: Vec<&str> = lines

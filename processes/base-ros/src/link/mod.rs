@@ -267,6 +267,33 @@ impl Drop for Link {
     }
 }
 
+/// What the loop asked of a running link.
+pub(crate) enum Asked {
+    /// Publish this.
+    Send(Message),
+    /// A flush, answered (after [`WRITE_GRACE`]).
+    Flushed,
+    /// The loop closed the link: end, after [`WRITE_GRACE`].
+    Closed,
+}
+
+/// Takes the loop's request `r` (`None`: the link is closed): a flush is
+/// answered here, once what was sent before it has had time to be written.
+pub(crate) async fn take(r: Option<Request>) -> Asked {
+    match r {
+        None => {
+            tokio::time::sleep(WRITE_GRACE).await;
+            Asked::Closed
+        }
+        Some(Request::Send(m)) => Asked::Send(m),
+        Some(Request::Flush(ack)) => {
+            tokio::time::sleep(WRITE_GRACE).await;
+            let _ = ack.send(());
+            Asked::Flushed
+        }
+    }
+}
+
 /// Waits `backoff` before the next try at the other side, answering the
 /// loop's requests meanwhile (a flush at once; a message is dropped);
 /// `false` when the loop has closed the link.

@@ -213,16 +213,10 @@ pub(super) async fn serve(
         probe.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         loop {
             tokio::select! {
-                r = requests.recv() => match r {
-                    None => {
-                        tokio::time::sleep(WRITE_GRACE).await;
-                        return;
-                    }
-                    Some(Request::Send(m)) => wired.publish(&m).await,
-                    Some(Request::Flush(ack)) => {
-                        tokio::time::sleep(WRITE_GRACE).await;
-                        let _ = ack.send(());
-                    }
+                r = requests.recv() => match super::take(r).await {
+                    super::Asked::Closed => return,
+                    super::Asked::Send(m) => wired.publish(&m).await,
+                    super::Asked::Flushed => {}
                 },
                 _ = probe.tick() => {
                     let answer = tokio::time::timeout(MASTER_TIMEOUT, publishers(&http, &master, &w.node)).await;

@@ -428,17 +428,13 @@ pub(super) async fn serve(
     probe.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         tokio::select! {
-            r = requests.recv() => match r {
-                None => {
-                    tokio::time::sleep(WRITE_GRACE).await;
+            r = requests.recv() => match super::take(r).await {
+                super::Asked::Closed => {
                     wired.close().await;
                     return;
                 }
-                Some(Request::Send(m)) => wired.publish(&m).await,
-                Some(Request::Flush(ack)) => {
-                    tokio::time::sleep(WRITE_GRACE).await;
-                    let _ = ack.send(());
-                }
+                super::Asked::Send(m) => wired.publish(&m).await,
+                super::Asked::Flushed => {}
             },
             s = wired.graph_sub.recv_async() => {
                 if let Ok(s) = s {
