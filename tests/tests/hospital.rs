@@ -349,3 +349,56 @@ fn pico_follows_a_person_along_a_passage_without_reporting_the_way_blocked() {
         );
     }
 }
+
+#[test]
+fn pico_yields_to_a_person_coming_towards_it_in_a_passage_then_passes() {
+    // A box fills the hallway's path (19-18) but for one 0.65 m passage on
+    // its east; a person walks up and down through it. PICO, going south,
+    // meets the person coming north in the passage: it keeps out of the
+    // passage (and out of their way) until they have come out of it and
+    // gone by, then goes through.
+    let extra = "[[obstacles]]\npolygon = [[2.7, 2.6], [3.65, 2.6], [3.65, 3.6], [2.7, 3.6]]\n\n\
+                 [[people]]\nradius = 0.2\nspeed = 0.3\npath = [[4.0, 0.6], [4.0, 5.2]]\n";
+    let in_passage = |y: f64| (2.6..=3.6).contains(&y);
+    for seed in [11, 16] {
+        let (run, trace) = hallway_run("yield-in-a-passage", extra, seed);
+        let what = format!("yield-in-a-passage seed {seed}");
+        assert_success(&run, &what);
+        let m = moments(&trace);
+        // They meet: the person in the passage coming north, PICO north of
+        // it, within 1.2 m of them.
+        let met = m
+            .iter()
+            .position(|&[x, y, _, px, py, pvy]| {
+                in_passage(py) && pvy > 0.1 && y > 3.6 && (x - px).hypot(y - py) < 1.2
+            })
+            .unwrap_or_else(|| panic!("{what}: PICO never met the person in the passage"));
+        // Until they are out of it, PICO stays out of it.
+        let out = met
+            + m[met..]
+                .iter()
+                .position(|&[.., py, _]| py > 3.9)
+                .unwrap_or_else(|| panic!("{what}: the person never came out of the passage"));
+        assert!(
+            m[met..out].iter().all(|&[_, y, ..]| y >= 3.6),
+            "{what}: PICO went into the passage while the person came through it"
+        );
+        // Then PICO goes through it.
+        assert!(
+            m[out..]
+                .iter()
+                .any(|&[x, y, ..]| y < 2.6 && (3.65..4.3).contains(&x)),
+            "{what}: PICO did not go through the passage"
+        );
+        // The way was never reported blocked for the person.
+        let blocked: Vec<&str> = run
+            .stdout
+            .lines()
+            .filter(|l| l.contains(" is blocked") && l.contains("path "))
+            .collect();
+        assert!(
+            blocked.iter().all(|l| l.contains("path 14-15")),
+            "{what}: {blocked:?}"
+        );
+    }
+}

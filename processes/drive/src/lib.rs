@@ -55,6 +55,8 @@ pub struct StepNotes {
     pub no_way: bool,
     /// A GoTo or Face goal is reached.
     pub arrived: bool,
+    /// Halted, PICO steps aside for someone coming towards it.
+    pub making_way: bool,
 }
 
 /// Drive's state.
@@ -78,8 +80,14 @@ pub struct Drive {
     last: Option<(Pose2, (f64, f64, f64))>,
     /// The recovery motion the base last refused (not chosen again).
     refused_motion: Option<recovery::Motion>,
-    /// The moving things the tracker follows, robot frame.
+    /// The moving things the tracker follows, robot frame, as this scan
+    /// shows them.
+    seen_movers: Vec<Track>,
+    /// The same, each standing one that waits for PICO to make way with the
+    /// walk it interrupted ([`movers::Intents`]).
     movers: Vec<Track>,
+    /// What the movers did while they walked.
+    intents: movers::Intents,
     /// Points near the footprint the laser no longer sees.
     memory: memory::NearMemory,
 }
@@ -106,7 +114,9 @@ impl Drive {
             trail: std::collections::VecDeque::new(),
             last: None,
             refused_motion: None,
+            seen_movers: Vec::new(),
             movers: Vec::new(),
+            intents: movers::Intents::default(),
             memory: memory::NearMemory::default(),
         }
     }
@@ -114,8 +124,9 @@ impl Drive {
     /// The tracks of this tick's scan: route following keeps clear of where
     /// the moving ones go.
     pub fn see_tracks(&mut self, tracks: &[Track]) {
-        self.movers.clear();
-        self.movers.extend(tracks.iter().filter(|t| t.moving != 0));
+        self.seen_movers.clear();
+        self.seen_movers
+            .extend(tracks.iter().filter(|t| t.moving != 0));
     }
 
     /// Whether a scan of `seen` usable points lets PICO see its way: fewer
@@ -382,15 +393,22 @@ impl Drive {
         }
         // The stops below judge what the laser sees and what it saw near
         // the footprint that is now behind it.
-        let hidden =
-            self.memory
-                .update(pose.map(|p| Pose2::new(p.x_m, p.y_m, p.yaw_rad)), seen, t_s);
+        let hidden = self.memory.update(
+            pose.map(|p| Pose2::new(p.x_m, p.y_m, p.yaw_rad)),
+            seen,
+            &self.seen_movers,
+            t_s,
+        );
         let beams: std::borrow::Cow<'_, [Beam]> = if hidden.is_empty() {
             std::borrow::Cow::Borrowed(seen)
         } else {
             std::borrow::Cow::Owned([seen, &hidden].concat())
         };
         let beams = &*beams;
+        self.movers = match pose {
+            Some(p) => self.intents.foresee(&self.seen_movers, p.yaw_rad, t_s),
+            None => self.seen_movers.clone(),
+        };
         let sane = [target.x_m, target.y_m].iter().all(|v| v.abs() < 1e4)
             && (target.path_count as usize) <= pico_ipc_types::FOLLOW_POINTS
             && target.path().iter().flatten().all(|v| v.abs() < 1e4)
@@ -431,7 +449,14 @@ impl Drive {
         };
         // A recovery motion moves PICO even where the mission halts it: the
         // 30-second rule holds whatever the mission asks.
-        let halt = target.mode() == Ok(DriveMode::Halt) && !notes.recovering;
+        let mut halt = target.mode() == Ok(DriveMode::Halt) && !notes.recovering;
+        // Halted, PICO still makes way for someone it stands in the way of:
+        // not bumping into people comes before standing where it was told.
+        if halt && let Some((ax, ay)) = movers::make_way(beams, &self.movers) {
+            halt = false;
+            notes.making_way = true;
+            (dx, dy, dw) = (ax, ay, 0.0);
+        }
         let asked = (dx, dy, dw);
         let speed = dx.hypot(dy);
         if target.avoid != 0 && speed > 1e-3 && slide.is_none() {

@@ -4,12 +4,20 @@
 //! which the footprint stop must still know about.
 
 use crate::field;
-use pico_ipc_types::Beam;
+use pico_ipc_types::{Beam, Track};
 use pico_world::{Pose2, Vec2};
 
-/// Points are remembered this long (a person who walked on behind PICO may
-/// hold its turns back that long; a jamb forgotten too soon is hit), s.
+/// Points of a moving thing (near a track the tracker saw move) are
+/// remembered this long: a person who walked on behind PICO may hold its
+/// turns back that long. Other points (a wall, a jamb, a box) are kept until
+/// the laser looks at them again or PICO has left them [`FAR_M`] behind:
+/// they do not walk off, and PICO may stand beside one, slowly turning, for
+/// longer than any time limit (a jamb forgotten is hit).
 const KEEP_S: f64 = 10.0;
+/// A remembered point this far from the footprint is forgotten, m.
+const FAR_M: f32 = 1.0;
+/// A point this close to a moving track's edge is that thing's, m.
+const ON_TRACK_M: f32 = 0.1;
 /// Remembered points are kept at least this far apart, m.
 const SPACING_M: f64 = 0.015;
 /// Points within this of the footprint are remembered, m: as far as a
@@ -23,10 +31,20 @@ const REACH_M: f32 = 0.3;
 /// rad.
 const EDGE_RAD: f32 = 0.05;
 
+/// A remembered point, in the map frame.
+#[derive(Debug, Clone, Copy)]
+struct Remembered {
+    /// When it was seen, s.
+    t_s: f64,
+    at: Vec2,
+    /// Whether it lay on a moving thing (forgotten after [`KEEP_S`]).
+    moving: bool,
+}
+
 /// Points near the footprint, in the map frame, with when they were seen.
 #[derive(Debug, Clone, Default)]
 pub struct NearMemory {
-    points: Vec<(f64, Vec2)>,
+    points: Vec<Remembered>,
 }
 
 impl NearMemory {
@@ -35,8 +53,16 @@ impl NearMemory {
     /// the widest bearing a beam came back from, less [`EDGE_RAD`]), in the
     /// robot frame. Points well in view are not kept: the scan shows them
     /// again, or they are gone.
-    /// Without a pose nothing is remembered.
-    pub fn update(&mut self, pose: Option<Pose2>, beams: &[Beam], t_s: f64) -> Vec<Beam> {
+    /// Without a pose nothing is remembered. `movers` are this scan's tracks
+    /// seen moving (robot frame): the points on them are forgotten after
+    /// [`KEEP_S`], the others only once back in view or [`FAR_M`] away.
+    pub fn update(
+        &mut self,
+        pose: Option<Pose2>,
+        beams: &[Beam],
+        movers: &[Track],
+        t_s: f64,
+    ) -> Vec<Beam> {
         let Some(pose) = pose else {
             self.points.clear();
             return Vec::new();
@@ -47,13 +73,17 @@ impl NearMemory {
             let l = frame.to_local(p);
             l.y.atan2(l.x).abs() as f32 >= view
         };
-        self.points
-            .retain(|&(t, p)| t_s - t <= KEEP_S && out_of_view(p));
+        self.points.retain(|r| {
+            let l = frame.to_local(r.at);
+            (!r.moving || t_s - r.t_s <= KEEP_S)
+                && out_of_view(r.at)
+                && field::footprint_distance(l.x as f32, l.y as f32) <= FAR_M
+        });
         let hidden: Vec<Beam> = self
             .points
             .iter()
-            .map(|&(_, p)| {
-                let l = frame.to_local(p);
+            .map(|r| {
+                let l = frame.to_local(r.at);
                 Beam {
                     x_m: l.x as f32,
                     y_m: l.y as f32,
@@ -67,9 +97,12 @@ impl NearMemory {
             if self
                 .points
                 .iter()
-                .all(|(_, q)| q.metric_distance(&w) > SPACING_M)
+                .all(|r| r.at.metric_distance(&w) > SPACING_M)
             {
-                self.points.push((t_s, w));
+                let moving = movers
+                    .iter()
+                    .any(|t| (b.x_m - t.x_m).hypot(b.y_m - t.y_m) <= t.radius_m + ON_TRACK_M);
+                self.points.push(Remembered { t_s, at: w, moving });
             }
         }
         hidden
@@ -186,40 +219,63 @@ mod tests {
         assert_eq!(widest_bearing(&[beam(0.0, 0.0)]), 0.0);
     }
 
+    fn person(x: f32, y: f32) -> Track {
+        Track {
+            x_m: x,
+            y_m: y,
+            vx_mps: 0.3,
+            vy_mps: 0.0,
+            radius_m: 0.2,
+            age: 30,
+            moving: 1,
+            id: 1,
+        }
+    }
+
     #[test]
-    fn a_point_turned_out_of_view_is_remembered_for_a_while_then_forgotten() {
+    fn a_jamb_turned_out_of_view_is_remembered_until_seen_again_or_left_behind() {
         let mut m = NearMemory::default();
         // A jamb 0.27 m to the left; the laser sees to ±2 rad (a wall far
         // ahead at both edges).
         let edges = [beam(-0.8, 1.8), beam(-0.8, -1.8)];
         let mut scan = vec![beam(0.0, 0.27)];
         scan.extend(edges);
-        assert!(
-            m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &scan, 0.0)
-                .is_empty()
-        );
+        let at = |x, y, yaw| Some(Pose2::new(x, y, yaw));
+        assert!(m.update(at(0.0, 0.0, 0.0), &scan, &[], 0.0).is_empty());
         // Turned 1 rad clockwise: the jamb is now at bearing 2.57 rad, behind
         // the laser's view; it is still there, in the new frame.
-        let turned = Pose2::new(0.0, 0.0, -1.0);
-        let hidden = m.update(Some(turned), &edges, 0.5);
+        let hidden = m.update(at(0.0, 0.0, -1.0), &edges, &[], 0.5);
         assert_eq!(hidden.len(), 1);
         let (x, y) = (hidden[0].x_m, hidden[0].y_m);
         assert!((x + 0.27 * 1.0f32.sin()).abs() < 1e-4, "{x}");
         assert!((y - 0.27 * 1.0f32.cos()).abs() < 1e-4, "{y}");
-        // After 10 s it is forgotten.
-        assert_eq!(m.update(Some(turned), &edges, 9.9).len(), 1);
-        assert_eq!(m.update(Some(turned), &edges, 10.1).len(), 0);
-        // Back in view and not seen: gone at once (a person walked on).
+        // A jamb does not walk off: PICO turning slowly beside it for a
+        // minute still knows it is there.
+        assert_eq!(m.update(at(0.0, 0.0, -1.0), &edges, &[], 60.0).len(), 1);
+        // Left 1 m behind: forgotten.
+        assert_eq!(m.update(at(1.3, 0.0, -1.0), &edges, &[], 60.1).len(), 0);
+        // Back in view and not seen: gone at once.
         let mut m = NearMemory::default();
-        m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &scan, 0.0);
-        assert_eq!(
-            m.update(Some(Pose2::new(0.0, 0.0, -1.0)), &edges, 0.1)
-                .len(),
-            1
+        m.update(at(0.0, 0.0, 0.0), &scan, &[], 0.0);
+        assert_eq!(m.update(at(0.0, 0.0, -1.0), &edges, &[], 0.1).len(), 1);
+        assert!(m.update(at(0.0, 0.0, 0.0), &edges, &[], 0.2).is_empty());
+    }
+
+    #[test]
+    fn a_person_turned_out_of_view_is_forgotten_after_a_while() {
+        let mut m = NearMemory::default();
+        let edges = [beam(-0.8, 1.8), beam(-0.8, -1.8)];
+        let mut scan = vec![beam(0.0, 0.27)];
+        scan.extend(edges);
+        let turned = Some(Pose2::new(0.0, 0.0, -1.0));
+        // The point lies on a person the tracker saw move.
+        m.update(
+            Some(Pose2::new(0.0, 0.0, 0.0)),
+            &scan,
+            &[person(0.0, 0.4)],
+            0.0,
         );
-        assert!(
-            m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &edges, 0.2)
-                .is_empty()
-        );
+        assert_eq!(m.update(turned, &edges, &[], 9.9).len(), 1);
+        assert_eq!(m.update(turned, &edges, &[], 10.1).len(), 0);
     }
 }

@@ -58,6 +58,56 @@ fn keeps_clear(moving: &[&Track], (vx, vy): (f64, f64)) -> bool {
     })
 }
 
+/// A person who stood still for less than this after walking towards PICO
+/// is taken to be waiting for it to make way, s.
+const INTENT_S: f64 = 3.0;
+/// ... if they stand this close to PICO's centre, m.
+const INTENT_WITHIN_M: f64 = 1.2;
+
+/// What the movers were last seen doing while they walked: a person who
+/// stops in front of PICO, having walked towards it, waits for it to make
+/// way, and goes on the way they went once it has. Their walk is foreseen
+/// as it was (for [`INTENT_S`]), so that PICO lets them by (it steps aside
+/// when it stands on their way) instead of taking them for a thing that
+/// stands. Velocities are kept in the map frame, so that PICO turning in
+/// the meantime does not turn them.
+#[derive(Debug, Clone, Default)]
+pub struct Intents {
+    /// Track id, velocity over the ground (map frame), when last walking.
+    walks: Vec<(u32, (f64, f64), f64)>,
+}
+
+impl Intents {
+    /// Takes in this scan's moving tracks (robot frame, PICO heading `yaw`
+    /// in the map frame) at `t_s`, and returns them with the walk of each
+    /// one standing near PICO that walked towards it a moment ago.
+    pub fn foresee(&mut self, movers: &[Track], yaw: f64, t_s: f64) -> Vec<Track> {
+        let (s, c) = yaw.sin_cos();
+        self.walks
+            .retain(|&(id, _, t)| t_s - t <= INTENT_S && movers.iter().any(|m| m.id == id));
+        let mut out = movers.to_vec();
+        for m in &mut out {
+            let (vx, vy) = (f64::from(m.vx_mps), f64::from(m.vy_mps));
+            if vx.hypot(vy) >= STANDING_MPS {
+                let world = (c * vx - s * vy, s * vx + c * vy);
+                self.walks.retain(|w| w.0 != m.id);
+                self.walks.push((m.id, world, t_s));
+                continue;
+            }
+            let (px, py) = (f64::from(m.x_m), f64::from(m.y_m));
+            let Some(&(_, (wx, wy), _)) = self.walks.iter().find(|w| w.0 == m.id) else {
+                continue;
+            };
+            let (rx, ry) = (c * wx + s * wy, -s * wx + c * wy);
+            // Towards PICO: their walk would have taken them nearer.
+            if px.hypot(py) <= INTENT_WITHIN_M && rx * px + ry * py < 0.0 {
+                (m.vx_mps, m.vy_mps) = (rx as f32, ry as f32);
+            }
+        }
+        out
+    }
+}
+
 /// How fast PICO steps aside, fastest first, m/s.
 const ASIDE_MPS: [f64; 3] = [0.3, 0.2, 0.12];
 /// A way aside needs this much room before the footprint touches
@@ -88,19 +138,68 @@ pub fn step_aside((ux, uy): (f64, f64), beams: &[Beam], movers: &[Track]) -> Opt
         .collect();
     // The side away from them first, square before slanted (a stable sort).
     ways.sort_by_key(|&(x, y)| (y * ux - x * uy) * side > 0.0);
-    ways.into_iter()
+    let ways: Vec<(f64, f64)> = ways
+        .into_iter()
         .filter(|&(x, y)| free_along(beams, x as f32, y as f32) > ASIDE_ROOM_M)
-        .find_map(|(x, y)| {
-            ASIDE_MPS
-                .iter()
-                .map(|v| (x * v, y * v))
-                .find(|&w| keeps_clear(&moving, w))
+        .collect();
+    let clear = ways.iter().find_map(|&(x, y)| {
+        ASIDE_MPS
+            .iter()
+            .map(|v| (x * v, y * v))
+            .find(|&w| keeps_clear(&moving, w))
+    });
+    // Too close for any way to keep clear (they stopped right in front of
+    // PICO, waiting): the way that keeps farthest from them, at the top
+    // step speed, if it is clearly better than standing.
+    clear.or_else(|| {
+        let standing = closest(&moving, (0.0, 0.0));
+        ways.iter()
+            .map(|&(x, y)| (x * ASIDE_MPS[0], y * ASIDE_MPS[0]))
+            .map(|w| (w, closest(&moving, w)))
+            .filter(|&(_, d)| d > standing + ASIDE_GAIN_M)
+            .reduce(|a, b| if b.1 > a.1 { b } else { a })
+            .map(|(w, _)| w)
+    })
+}
+
+/// A way aside that keeps no mover clear must keep this much farther from
+/// them than standing does, m.
+const ASIDE_GAIN_M: f64 = 0.05;
+
+/// The least distance, over [`HORIZON_S`], between PICO moving at
+/// (vx, vy) and the edge of any of `moving`, less the room kept, m.
+fn closest(moving: &[&Track], (vx, vy): (f64, f64)) -> f64 {
+    moving
+        .iter()
+        .flat_map(|t| {
+            let (px, py) = (f64::from(t.x_m), f64::from(t.y_m));
+            let (tx, ty) = (f64::from(t.vx_mps), f64::from(t.vy_mps));
+            let room = MOVER_ROOM_M + f64::from(t.radius_m);
+            (1..=10).map(move |k| {
+                let s = HORIZON_S * f64::from(k) / 10.0;
+                (px + tx * s - vx * s).hypot(py + ty * s - vy * s) - room
+            })
         })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Where PICO, halted, steps to make way for someone coming towards it
+/// whom standing would not let by: [`step_aside`], square to the way the
+/// nearest of them walks (out of their line, not ahead of them along it).
+pub fn make_way(beams: &[Beam], movers: &[Track]) -> Option<(f64, f64)> {
+    let nearest = walking(movers)
+        .into_iter()
+        .min_by(|a, b| a.x_m.hypot(a.y_m).total_cmp(&b.x_m.hypot(b.y_m)))?;
+    let (vx, vy) = (f64::from(nearest.vx_mps), f64::from(nearest.vy_mps));
+    let v = vx.hypot(vy);
+    // The way towards where they come from.
+    step_aside((-vx / v, -vy / v), beams, movers)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::FRAC_PI_2;
 
     fn person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
         Track {
@@ -133,5 +232,42 @@ mod tests {
         // Crossing PICO's way ahead: it waits for them to cross.
         let crossing = [person(1.0, -0.8, 0.0, 0.4)];
         assert!(clear_of_movers(0.5, (1.0, 0.0), &crossing) < 0.2);
+    }
+
+    #[test]
+    fn a_person_who_stopped_in_front_of_pico_is_foreseen_walking_on() {
+        let mut intents = Intents::default();
+        // Walking towards PICO (heading east in the map), then stopping
+        // 0.5 m in front of it: their walk is foreseen as it was.
+        let walking = [person(0.9, 0.0, -0.3, 0.0)];
+        assert_eq!(intents.foresee(&walking, 0.0, 0.0)[0].vx_mps, -0.3);
+        let stopped = [person(0.5, 0.0, 0.0, 0.0)];
+        let seen = intents.foresee(&stopped, 0.0, 1.0);
+        assert!((seen[0].vx_mps + 0.3).abs() < 1e-6, "{:?}", seen[0]);
+        // PICO turned a quarter left meanwhile: the walk, westwards in the
+        // map, is now along PICO's +y axis... seen from the person in front.
+        let seen = intents.foresee(&[person(0.0, -0.5, 0.0, 0.0)], FRAC_PI_2, 1.5);
+        assert!((seen[0].vy_mps - 0.3).abs() < 1e-6, "{:?}", seen[0]);
+        assert!(seen[0].vx_mps.abs() < 1e-6, "{:?}", seen[0]);
+        // Standing longer than INTENT_S: they stand.
+        assert_eq!(intents.foresee(&stopped, 0.0, 4.1)[0].vx_mps, 0.0);
+        // One who walked away and stopped is not foreseen walking into PICO.
+        let mut intents = Intents::default();
+        intents.foresee(&[person(0.9, 0.0, 0.3, 0.0)], 0.0, 0.0);
+        assert_eq!(
+            intents.foresee(&[person(1.0, 0.0, 0.0, 0.0)], 0.0, 1.0)[0].vx_mps,
+            0.0
+        );
+    }
+
+    #[test]
+    fn halted_on_someones_way_pico_steps_aside() {
+        // Someone 0.6 m ahead coming at 0.3 m/s: PICO steps square to their way.
+        let (x, y) = make_way(&[], &[person(0.5, 0.0, -0.3, 0.0)]).expect("a way aside");
+        assert!(x.abs() < 1e-9 && y.abs() > 0.1, "({x}, {y})");
+        // Someone passing beside, or going away: PICO stands.
+        assert_eq!(make_way(&[], &[person(0.6, 0.8, -0.3, 0.0)]), None);
+        assert_eq!(make_way(&[], &[person(0.6, 0.0, 0.3, 0.0)]), None);
+        assert_eq!(make_way(&[], &[]), None);
     }
 }

@@ -14,6 +14,14 @@ const DETOURS_PER_LEG: usize = 3;
 /// The room a way round keeps beside PICO's sides, m.
 const DETOUR_MARGIN_M: f64 = 0.035;
 
+/// How long PICO waits for people near it (letting them by, following
+/// them) before what holds it up counts as an obstruction again, s: people
+/// walk on; one who stands for longer is gone round like a box.
+pub(super) const PERSON_WAIT_S: f64 = 15.0;
+
+/// A person this close to PICO's centre is near it, m.
+const PERSON_NEAR_M: f32 = 1.5;
+
 /// A route blocked is planned again from the blocked leg's first point only
 /// while PICO is this close to it, m.
 const REPLAN_FROM_M: f64 = 0.6;
@@ -72,6 +80,12 @@ impl HospitalMission {
             }
         } else {
             self.clear_since_s = None;
+        }
+        if self.person_in_the_way(pose, scan, goal) && self.waiting_for_person(now) {
+            // A person who has stopped (for PICO, perhaps): neither gone
+            // round nor reported. PICO waits; drive makes way for them if
+            // they want by; they walk on.
+            return DriveTarget::with_mode(DriveMode::Halt);
         }
         if self.chart.in_state_s(now) > self.patience(pose, scan, goal) {
             let from = self
@@ -293,9 +307,25 @@ impl HospitalMission {
     /// What blocks the way round's current stretch, from where it starts to
     /// `d`, ahead of PICO: within half PICO's width of it (the way round was
     /// planned [`DETOUR_MARGIN_M`] wider, on a grid of 5 cm cells).
+    /// People on it do not block it: drive follows them or lets them by.
     fn stretch_blocked(&self, pose: &Pose, scan: &ConditionedScan, d: Vec2) -> Option<(f32, f32)> {
         let half = pico_world::FOOTPRINT_WIDTH_M / 2.0;
-        self.blocked_along(pose, scan, (self.detour_from, d), half)
+        self.in_the_way(pose, scan, (self.detour_from, d), half)
+            .filter(|(_, b)| !self.people().any(|t| of_person(t, b)))
+            .map(|(at, _)| at)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// Whether PICO is waiting for people near it: one is within
+    /// [`PERSON_NEAR_M`], and has been, without a break, for less than
+    /// [`PERSON_WAIT_S`].
+    pub(super) fn waiting_for_person(&mut self, now: f64) -> bool {
+        if self.people().any(|t| t.x_m.hypot(t.y_m) < PERSON_NEAR_M) {
+            now - *self.person_since_s.get_or_insert(now) < PERSON_WAIT_S
+        } else {
+            self.person_since_s = None;
+            false
+        }
     }
 
     /// What blocks the planned stretch from `from` to `to`, ahead of PICO

@@ -137,6 +137,9 @@ pub struct HospitalMission {
     detoured: Vec<[u32; 2]>,
     /// Every track of this tick's scan.
     tracks: Vec<Track>,
+    /// Since when a person has been near PICO without a break (waiting for
+    /// them is not being stuck, for [`blocked::PERSON_WAIT_S`]).
+    person_since_s: Option<f64>,
     /// How often every blocked way has been tried again on the way to the
     /// cabinet being visited.
     tried_all: u32,
@@ -220,6 +223,7 @@ impl HospitalMission {
                 .collect(),
             closed: Vec::new(),
             tracks: Vec::new(),
+            person_since_s: None,
             tried_all: 0,
         })
     }
@@ -463,7 +467,7 @@ impl HospitalMission {
     /// Whether the distance to the goal has not improved by 5 cm for
     /// `no-progress-s`; tracks the best distance.
     fn stuck(&mut self, dist: f64, now: f64) -> bool {
-        if dist < self.best_dist - 0.05 {
+        if dist < self.best_dist - 0.05 || self.waiting_for_person(now) {
             self.best_dist = dist;
             self.best_at_s = now;
         }
