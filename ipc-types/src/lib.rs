@@ -21,6 +21,7 @@ mod control;
 mod features;
 mod header;
 mod perception;
+pub mod ring;
 mod sensors;
 mod supervision;
 mod system;

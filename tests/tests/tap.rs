@@ -391,3 +391,38 @@ fn a_recording_never_overwrites_a_file() {
     assert_eq!(std::fs::read(&existing).unwrap(), b"precious");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_graph_of_every_shipped_set_prints_and_a_bad_set_is_refused() {
+    let (code, out, err) = pico_tests::pico(&["tap", "graph", "--set", "hospital"]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    for edge in [
+        "planner            -> mission (hospital)  world/route          previous tick",
+        "drive              -> sim                 base/command         previous tick",
+        "mission (hospital) -> drive               drive/target         trigger",
+    ] {
+        assert!(out.contains(edge), "{edge:?} not in\n{out}");
+    }
+    assert!(
+        !out.lines()
+            .any(|l| l.contains(" -> ") && l.contains("sim/truth")),
+        "{out}"
+    );
+    let (code, dot, err) = pico_tests::pico(&["tap", "graph", "--set", "escape", "--dot"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(dot.starts_with("digraph \"escape\""), "{dot}");
+    assert!(
+        dot.contains("\"drive\" -> \"sim\" [label=\"base/command\\nprevious tick\", style=dashed]"),
+        "{dot}"
+    );
+    // A set with two localisers: refused, exit 2, the reason said.
+    let dir = tempfile::tempdir().unwrap();
+    let sets = pico_tests::workspace().join("config/sets");
+    let mut text = std::fs::read_to_string(sets.join("escape.toml")).unwrap();
+    text.push_str("\n[[worker]]\nname = \"second\"\nbinary = \"pico-localiser\"\nargs = [\"--variant\", \"odometry\"]\n");
+    let bad = dir.path().join("two.toml");
+    std::fs::write(&bad, text).unwrap();
+    let (code, _, err) = pico_tests::pico(&["tap", "graph", "--set", bad.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("world/pose has 2 publishers"), "{err}");
+}

@@ -33,3 +33,17 @@ pub fn run(args: &NodeArgs, cfg: &DetectionConfig) -> Result<(), HarnessError> {
     node.run_stage(step)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use pico_harness::{ClockMode, MemoryBus};
+
+    #[test]
+    fn the_stage_is_wired_as_the_ring_declares() {
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = stage(&mut bus, &DetectionConfig::default()).unwrap();
+        bus.matches_spec("detection").unwrap();
+    }
+}

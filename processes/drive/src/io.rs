@@ -155,4 +155,13 @@ mod tests {
         assert_eq!(step_s(Some(1.0), 9.0), MAX_STEP_S);
         assert_eq!(step_s(Some(1.0), 1.000_000_01), MIN_STEP_S);
     }
+
+    #[test]
+    fn the_stage_is_wired_as_the_ring_declares() {
+        use pico_harness::{ClockMode, MemoryBus};
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let args = NodeArgs::for_tests("wired", "drive");
+        let _step = stage(&mut bus, &args, &DriveConfig::default()).unwrap();
+        bus.matches_spec("drive").unwrap();
+    }
 }

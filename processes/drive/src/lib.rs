@@ -503,6 +503,18 @@ impl Drive {
             vy = lift(self.vy.drive(dy, dt), cfg.min_speed_y_mps);
             vw = lift(self.wz.drive(dw, dt), cfg.min_turn_radps);
         }
+        // Nor towards what the laser cannot see, behind PICO: someone may
+        // have walked up there. A recovery motion (back along its trail) and
+        // the mission's own velocity (backing out the way it came) may.
+        if !notes.recovering
+            && target.mode() != Ok(DriveMode::Velocity)
+            && stops::unseen_way(seen, cfg.view_rad, vx, vy)
+        {
+            notes.stopped = true;
+            (vx, vy) = (0.0, 0.0);
+            self.vx.halt();
+            self.vy.halt();
+        }
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
         // offending axis is stopped when the other alone is safe.

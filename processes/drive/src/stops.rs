@@ -41,6 +41,22 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], (vx, vy, wz): (f64, f64, f
     moved < margin && moved < now - 1e-3
 }
 
+/// How far inside the laser's widest bearing a motion must point for PICO
+/// to see where it goes, rad.
+const UNSEEN_MARGIN_RAD: f32 = 0.05;
+
+/// Whether the translation (vx, vy) points where the laser does not look:
+/// beyond the widest bearing of `seen` (less [`UNSEEN_MARGIN_RAD`]), and
+/// beyond `view_rad`, which the laser always covers (a scan of an open hall
+/// may have no return at its edges).
+pub(crate) fn unseen_way(seen: &[Beam], view_rad: f64, vx: f64, vy: f64) -> bool {
+    if vx.hypot(vy) <= 1e-6 {
+        return false;
+    }
+    let widest = crate::memory::widest_bearing(seen) - UNSEEN_MARGIN_RAD;
+    (vy.atan2(vx) as f32).abs() > widest.max(view_rad as f32)
+}
+
 /// Whether moving at (vx, vy) would bring the footprint closer than
 /// `margin` to anything seen.
 pub(crate) fn blocks(margin: f32, beams: &[Beam], vx: f64, vy: f64) -> bool {
@@ -88,4 +104,33 @@ fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f
             field::footprint_distance(x - ux * s, y - uy * s)
         })
         .fold(f32::INFINITY, f32::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_motion_is_unseen_beyond_the_laser_s_widest_bearing() {
+        // A laser seeing to ±2 rad.
+        let seen: Vec<Beam> = [-2.0f32, 0.0, 2.0]
+            .iter()
+            .map(|a| Beam {
+                x_m: a.cos(),
+                y_m: a.sin(),
+                range_m: 1.0,
+                index: 0,
+            })
+            .collect();
+        let unseen = |vx, vy| unseen_way(&seen, 1.75, vx, vy);
+        assert!(!unseen(0.3, 0.0));
+        assert!(!unseen(0.0, -0.3));
+        assert!(!unseen(0.0, 0.0));
+        assert!(unseen(-0.3, 0.0));
+        assert!(unseen(-0.1, 0.2), "2.03 rad, behind-left");
+        assert!(!unseen(-0.1, 0.3), "1.89 rad: in view");
+        // No return at the edges: the view the laser always has.
+        assert!(!unseen_way(&[], 1.75, -0.1, 0.6), "1.74 rad");
+        assert!(unseen_way(&[], 1.75, -0.1, 0.5), "1.77 rad");
+    }
 }

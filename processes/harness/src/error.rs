@@ -56,6 +56,19 @@ pub enum HarnessError {
     /// nothing and exits 0.
     #[error("the configuration and inputs are valid (--check)")]
     Checked,
+    /// A process reads or writes a service its role does not declare in
+    /// the ring ([`pico_ipc_types::ring`]), or reads one another way.
+    #[error(
+        "{role_name} {what} `{service}`, which the ring (pico_ipc_types::ring) does not declare for it"
+    )]
+    Undeclared {
+        /// The process's role name.
+        role_name: String,
+        /// What it did (`reads`, `writes`, `reads as latest`).
+        what: String,
+        /// The service.
+        service: String,
+    },
     /// Installing the signal handlers failed.
     #[error("cannot install signal handlers: {0}")]
     Signals(#[source] std::io::Error),

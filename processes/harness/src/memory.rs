@@ -25,6 +25,7 @@
 
 use crate::ports::{Counters, Payload};
 use crate::{ClockMode, HarnessError, Publisher, Subscriber, Topic};
+use pico_ipc_types::ring::Read;
 use std::any::Any;
 use std::cell::{Cell, RefCell};
 use std::collections::{HashMap, VecDeque};
@@ -45,6 +46,12 @@ pub trait Wiring {
     ) -> Result<Subscriber<T>, HarnessError>;
     /// A publisher on `topic`.
     fn publisher<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError>;
+    /// Declares how a stage reads `topic` (called by [`crate::stage`]
+    /// before it subscribes): an in-memory bus records it, a node checks it
+    /// against the ring ([`pico_ipc_types::ring`]).
+    fn declare(&mut self, _topic: &'static str, _read: Read) -> Result<(), HarnessError> {
+        Ok(())
+    }
 }
 
 /// One subscriber's queue, type-erased for the bus.
@@ -93,6 +100,10 @@ struct TopicState {
 struct BusState {
     topics: HashMap<&'static str, TopicState>,
     woken: Cell<bool>,
+    /// What stages declared reading, in order.
+    declared: Vec<(&'static str, Read)>,
+    /// What publishers were made for, in order.
+    written: Vec<&'static str>,
 }
 
 /// The in-memory transport: every port it makes shares its topics.
@@ -157,6 +168,24 @@ impl MemoryOutbox {
 }
 
 impl MemoryBus {
+    /// What the stages built on this bus declared: the services they read
+    /// and how ([`Wiring::declare`]), and those they made publishers for,
+    /// each in order. A stage's test compares them with its spec in the
+    /// ring ([`pico_ipc_types::ring`]).
+    pub fn declared(&self) -> (Vec<(&'static str, Read)>, Vec<&'static str>) {
+        let s = self.state.borrow();
+        (s.declared.clone(), s.written.clone())
+    }
+
+    /// Whether the stages built on this bus declared exactly what the ring's
+    /// spec `name` says ([`pico_ipc_types::ring::Spec::compare`]).
+    pub fn matches_spec(&self, name: &str) -> Result<(), String> {
+        let spec = pico_ipc_types::ring::named(name)
+            .ok_or_else(|| format!("the ring has no spec {name:?}"))?;
+        let (read, written) = self.declared();
+        spec.compare(&read, &written)
+    }
+
     /// An empty bus for a set in `clock` mode.
     pub fn new(clock: ClockMode) -> Self {
         Self {
@@ -249,11 +278,17 @@ impl Wiring for MemoryBus {
     }
 
     fn publisher<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError> {
+        self.state.borrow_mut().written.push(topic.name);
         Ok(Publisher::in_memory(
             topic,
             pico_ipc_types::topics::roles::OTHER,
             self.outbox(topic),
             Rc::clone(&self.counters),
         ))
+    }
+
+    fn declare(&mut self, topic: &'static str, read: Read) -> Result<(), HarnessError> {
+        self.state.borrow_mut().declared.push((topic, read));
+        Ok(())
     }
 }

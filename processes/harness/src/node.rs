@@ -5,6 +5,7 @@ use crate::{ClockMode, HarnessError, Instance, NodeArgs, Publisher, StopSignal, 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
+use pico_ipc_types::ring;
 use pico_ipc_types::{Heartbeat, Text, Topic, WorkerHealth, topics};
 use std::cell::Cell;
 use std::rc::Rc;
@@ -221,6 +222,9 @@ impl Node {
         &mut self,
         topic: &Topic<T>,
     ) -> Result<Publisher<T>, HarnessError> {
+        if ring::binds(self.role) && !ring::may_write(self.role, topic.name) {
+            return Err(self.undeclared("writes", topic.name));
+        }
         let publisher = Publisher::new(&self.node, topic, self.role, Rc::clone(&self.counters))?;
         if let Some(port) = publisher.connections() {
             self.outputs.push(port);
@@ -248,6 +252,7 @@ impl Node {
         &mut self,
         topic: &Topic<T>,
     ) -> Result<Subscriber<T>, HarnessError> {
+        self.may_read(topic.name, None)?;
         let (subscriber, _) = Subscriber::new(
             &self.node,
             &topic.quiet(),
@@ -266,6 +271,7 @@ impl Node {
         topic: &Topic<T>,
         buffer: usize,
     ) -> Result<Subscriber<T>, HarnessError> {
+        self.may_read(topic.name, None)?;
         let (subscriber, listener) =
             Subscriber::new(&self.node, topic, buffer, Rc::clone(&self.counters))?;
         if let Some((listener, pending)) = listener {
@@ -444,6 +450,29 @@ impl crate::Wiring for Node {
 
     fn publisher<T: Payload>(&mut self, topic: &Topic<T>) -> Result<Publisher<T>, HarnessError> {
         Node::publisher(self, topic)
+    }
+
+    fn declare(&mut self, topic: &'static str, read: ring::Read) -> Result<(), HarnessError> {
+        self.may_read(topic, Some(read))
+    }
+}
+
+impl Node {
+    /// Whether this node's role may read `topic` (as `read`) by the ring.
+    fn may_read(&self, topic: &str, read: Option<ring::Read>) -> Result<(), HarnessError> {
+        if ring::binds(self.role) && !ring::may_read(self.role, topic, read) {
+            let what = read.map_or("reads".to_owned(), |r| format!("reads as {}", r.name()));
+            return Err(self.undeclared(&what, topic));
+        }
+        Ok(())
+    }
+
+    fn undeclared(&self, what: &str, topic: &str) -> HarnessError {
+        HarnessError::Undeclared {
+            role_name: ring::role_name(self.role).to_owned(),
+            what: what.to_owned(),
+            service: topic.to_owned(),
+        }
     }
 }
 

@@ -48,6 +48,7 @@
 
 use crate::lockstep::{Previous as PreviousBuffer, StampedInbox, TickGate};
 use crate::{ClockMode, HarnessError, Payload, Received, Subscriber, Topic, Wiring};
+use pico_ipc_types::ring::Read;
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
@@ -95,7 +96,9 @@ fn subscribe<T: Payload, W: Wiring>(
     w: &mut W,
     topic: &Topic<T>,
     wake: Wake,
+    read: Read,
 ) -> Result<Subscriber<T>, HarnessError> {
+    w.declare(topic.name, read)?;
     match wake {
         Wake::Wakes => w.subscribe(topic),
         Wake::Quiet => w.subscribe_quiet(topic),
@@ -129,7 +132,7 @@ impl<T: Payload> Stage<T> {
     fn new<W: Wiring>(w: &mut W, topic: &Topic<T>, take: Take) -> Result<Self, HarnessError> {
         Ok(Self {
             clock: w.clock(),
-            trigger: w.subscribe(topic)?,
+            trigger: subscribe(w, topic, Wake::Wakes, Read::Trigger)?,
             take,
             keep: None,
             pending: None,
@@ -186,7 +189,7 @@ impl<T: Payload> Stage<T> {
         wake: Wake,
         keep: impl FnMut(&U) -> bool + 'static,
     ) -> Result<Latest<U>, HarnessError> {
-        let sub = subscribe(w, topic, wake)?;
+        let sub = subscribe(w, topic, wake, Read::Latest)?;
         Ok(Latest(self.add(RefCell::new(LatestState {
             sub,
             keep: Box::new(keep),
@@ -200,7 +203,11 @@ impl<T: Payload> Stage<T> {
         topic: &Topic<U>,
         need: Need,
     ) -> Result<InOrder<U>, HarnessError> {
-        let sub = subscribe(w, topic, Wake::Quiet)?;
+        let read = match need {
+            Need::OfTick => Read::InOrder,
+            Need::OfTickBefore | Need::Nothing => Read::Following,
+        };
+        let sub = subscribe(w, topic, Wake::Quiet, read)?;
         Ok(InOrder(self.add(RefCell::new(InOrderState {
             sub,
             need,
@@ -219,7 +226,7 @@ impl<T: Payload> Stage<T> {
         wake: Wake,
         need: Need,
     ) -> Result<Previous<U>, HarnessError> {
-        let sub = subscribe(w, topic, wake)?;
+        let sub = subscribe(w, topic, wake, Read::Previous)?;
         let state = self.add(RefCell::new(PreviousState {
             sub,
             need,
@@ -235,7 +242,7 @@ impl<T: Payload> Stage<T> {
         w: &mut W,
         topic: &Topic<U>,
     ) -> Result<Queue<U>, HarnessError> {
-        let sub = subscribe(w, topic, Wake::Quiet)?;
+        let sub = subscribe(w, topic, Wake::Quiet, Read::Queue)?;
         Ok(Queue(self.add(RefCell::new(QueueState {
             sub,
             queued: VecDeque::new(),
@@ -251,7 +258,7 @@ impl<T: Payload> Stage<T> {
         topic: &Topic<U>,
         delay: u64,
     ) -> Result<Stamped<U>, HarnessError> {
-        let sub = subscribe(w, topic, Wake::Quiet)?;
+        let sub = subscribe(w, topic, Wake::Quiet, Read::Stamped)?;
         Ok(Stamped(self.add(RefCell::new(StampedState {
             sub,
             inbox: StampedInbox::new(delay),

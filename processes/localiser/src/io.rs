@@ -206,4 +206,18 @@ mod tests {
         assert!((p[0].y_m - 2.2).abs() < 1e-6, "{}", p[0].y_m);
         assert!((p[0].odom_x_m - 0.2).abs() < 1e-9);
     }
+
+    #[test]
+    fn the_stages_are_wired_as_the_ring_declares() {
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = odometry_stage(&mut bus, 1).unwrap();
+        bus.matches_spec("localiser (odometry)").unwrap();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let map = pico_world::Map::load(&dir.join("hospital-2019.json")).unwrap();
+        let mut loc = CornersLocaliser::new(CornersConfig::default(), &map, Vec2::new(5.0, 2.5));
+        // A hot swap's replacement, which reads every input the spec lists.
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = map_stage(&mut bus, 3, true, &mut loc).unwrap();
+        bus.matches_spec("localiser (map)").unwrap();
+    }
 }

@@ -188,3 +188,32 @@ pub fn run_hospital(
     node.run_stage(step)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use pico_harness::{ClockMode, MemoryBus};
+
+    #[test]
+    fn the_stages_are_wired_as_the_ring_declares() {
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = escape_stage(&mut bus, &EscapeConfig::default()).unwrap();
+        bus.matches_spec("mission (escape)").unwrap();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps");
+        let map = pico_world::Map::load(&dir.join("hospital-2019.json")).unwrap();
+        let pm =
+            pico_world::PointMap::load(&dir.join("hospital-2019.points.json"), Some(&map)).unwrap();
+        let mission = crate::hospital::HospitalMission::new(
+            crate::hospital::HospitalConfig::default(),
+            &map,
+            &pm,
+            &[0],
+        )
+        .unwrap();
+        let setup = HospitalSetup { map, out_dir: None };
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = hospital_stage(&mut bus, mission, &setup).unwrap();
+        bus.matches_spec("mission (hospital)").unwrap();
+    }
+}

@@ -108,4 +108,11 @@ mod tests {
         assert_eq!(odo[0].header.tick, 2);
         assert!((odo[0].x_m - 0.75).abs() < 1e-9, "{:?}", odo[0].x_m);
     }
+
+    #[test]
+    fn the_stage_is_wired_as_the_ring_declares() {
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = stage(&mut bus, &PerceptionConfig::default()).unwrap();
+        bus.matches_spec("perception").unwrap();
+    }
 }

@@ -110,4 +110,11 @@ mod tests {
             .collect();
         assert_eq!(answered, vec![(3, 2, 2), (4, 3, 3)]);
     }
+
+    #[test]
+    fn the_stage_is_wired_as_the_ring_declares() {
+        let mut bus = MemoryBus::new(ClockMode::Lockstep);
+        let _step = stage(&mut bus, &map()).unwrap();
+        bus.matches_spec("planner").unwrap();
+    }
 }

@@ -263,6 +263,19 @@ pub enum TapCmd {
         #[arg(long)]
         map: Option<PathBuf>,
     },
+    /// The ring of a process set: who writes each service, who reads it and
+    /// how (from `pico_ipc_types::ring`), checked (one publisher per service,
+    /// every input fed, no cycle without a backward edge, `sim/truth` for
+    /// the base only). Text, or Graphviz DOT with `--dot`.
+    Graph {
+        /// The set (a name in `config/sets/` or a path).
+        #[arg(long, default_value = "hospital")]
+        set: String,
+        /// Print Graphviz DOT (`| dot -Tsvg`): gating edges solid, backward
+        /// edges dashed, the others dotted.
+        #[arg(long)]
+        dot: bool,
+    },
     /// The base of a replay (started by `pico tap replay`).
     #[command(hide = true)]
     Play {

@@ -348,6 +348,7 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
                 ExitCode::from(if r.equal { 0 } else { 1 })
             })
         }
+        TapCmd::Graph { set, dot } => return graph(&set, dot, &config),
         TapCmd::Play {
             file,
             live,
@@ -369,6 +370,41 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         error(&e);
         ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
     })
+}
+
+/// `pico tap graph`: the set's ring, checked, as text or DOT. A set that
+/// does not load, or holds a process the ring does not know, is bad input.
+fn graph(set: &str, dot: bool, config: &std::path::Path) -> ExitCode {
+    use pico_ipc_types::ring;
+    use pico_supervisor::set::ProcessSet;
+    let path = ProcessSet::find(set, config);
+    let specs = match ProcessSet::load(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|s| {
+            s.ring()
+                .map(|r| (s.name.clone(), r))
+                .map_err(|e| format!("{}: {e}", path.display()))
+        }) {
+        Ok(s) => s,
+        Err(e) => {
+            error(&e);
+            return ExitCode::from(2);
+        }
+    };
+    let (name, specs) = specs;
+    if dot {
+        print!("{}", ring::dot(&name, &specs));
+    } else {
+        println!(
+            "set {name} ({}): writer -> reader, service, how it is read",
+            path.display()
+        );
+        print!("{}", ring::text(&specs));
+        println!(
+            "checked: one publisher per service, every input fed, backward edges where declared, sim/truth read by the base only"
+        );
+    }
+    ExitCode::SUCCESS
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! restart them. Files are `config/sets/<name>.toml`, named by file stem.
 
 use pico_harness::config::{self, ConfigError};
+use pico_ipc_types::ring;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -236,14 +237,40 @@ impl ProcessSet {
             ));
         }
         let dir = path.parent().unwrap_or(Path::new("."));
-        Ok(Self {
+        let set = Self {
             path: path.to_owned(),
             name: raw.name,
             scenario: raw.scenario.map(|s| dir.join(s)),
             robot: raw.robot,
             supervision: raw.supervision,
             workers: raw.workers,
-        })
+        };
+        // A set of the ring's own processes must make a sound graph (a set
+        // of other programs, a test's, is not judged).
+        if let Ok(specs) = set.ring() {
+            let problems = ring::check(&specs);
+            if !problems.is_empty() {
+                let said: Vec<String> = problems.iter().map(ToString::to_string).collect();
+                return Err(invalid("worker", said.join("; ")));
+            }
+        }
+        Ok(set)
+    }
+
+    /// The ring's spec of each worker ([`pico_ipc_types::ring`]), in start
+    /// order; `Err` names the first worker the ring does not know.
+    pub fn ring(&self) -> Result<Vec<&'static ring::Spec>, String> {
+        self.workers
+            .iter()
+            .map(|w| {
+                ring::spec_for(&w.binary, &w.args).ok_or_else(|| {
+                    format!(
+                        "worker `{}` runs `{}`, which the ring does not know",
+                        w.name, w.binary
+                    )
+                })
+            })
+            .collect()
     }
 
     /// Expands the `{name}` placeholders of every worker's arguments with
@@ -402,11 +429,62 @@ mod tests {
     use super::*;
 
     fn parse(text: &str) -> Result<ProcessSet, ConfigError> {
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
         let dir = std::env::temp_dir().join(format!("pico-set-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("s.toml");
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = dir.join(format!("s{n}.toml"));
         std::fs::write(&path, text).unwrap();
         ProcessSet::load(&path)
+    }
+
+    #[test]
+    fn every_shipped_set_is_a_sound_ring() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sets");
+        let mut n = 0;
+        for f in std::fs::read_dir(&dir).unwrap() {
+            let path = f.unwrap().path();
+            let set = ProcessSet::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let specs = set
+                .ring()
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(ring::check(&specs), vec![], "{}", path.display());
+            n += 1;
+        }
+        assert!(n >= 10, "{n} sets");
+    }
+
+    #[test]
+    fn a_set_whose_ring_is_unsound_is_refused() {
+        let worker = |name: &str, binary: &str, args: &str| {
+            format!("[[worker]]\nname = \"{name}\"\nbinary = \"{binary}\"\nargs = [{args}]\n")
+        };
+        let base = worker("sim", "pico-sim", "") + "base = true\n";
+        let perception = worker("perception", "pico-perception", "");
+        let detection = worker("detection", "pico-detection", "");
+        let odometry = worker("localiser", "pico-localiser", "\"--variant\", \"odometry\"");
+        let second = worker("second", "pico-localiser", "\"--variant\", \"corners\"");
+        let mission = worker("mission", "pico-mission", "\"--chart\", \"escape\"");
+        let drive = worker("drive", "pico-drive", "");
+        let sound = [&base, &perception, &detection, &odometry, &mission, &drive];
+        let text = |workers: &[&String]| {
+            "name = \"t\"\n".to_owned() + &workers.iter().map(|w| w.as_str()).collect::<String>()
+        };
+        assert!(parse(&text(&sound)).is_ok());
+        // A second localiser: two publishers of the pose.
+        let mut two = sound.to_vec();
+        two.push(&second);
+        let e = parse(&text(&two)).unwrap_err().to_string();
+        assert!(e.contains("world/pose has 2 publishers"), "{e}");
+        // No detection: the localiser's and the mission's features unfed.
+        let unfed: Vec<&String> = sound.iter().copied().filter(|w| *w != &detection).collect();
+        let e = parse(&text(&unfed)).unwrap_err().to_string();
+        assert!(
+            e.contains(
+                "mission (escape) reads detection/features, which nothing in the set writes"
+            ),
+            "{e}"
+        );
     }
 
     #[test]

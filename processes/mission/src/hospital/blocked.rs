@@ -14,13 +14,18 @@ const DETOURS_PER_LEG: usize = 3;
 /// The room a way round keeps beside PICO's sides, m.
 const DETOUR_MARGIN_M: f64 = 0.035;
 
-/// How long PICO waits for people near it (letting them by, following
-/// them) before what holds it up counts as an obstruction again, s: people
-/// walk on; one who stands for longer is gone round like a box.
+/// How long PICO waits for people (a wait on one in its way, a leg without
+/// progress while they are near: letting them by, following them) before
+/// what holds it up counts as an obstruction again, s: people walk on; one
+/// who stands for longer is gone round like a box.
 pub(super) const PERSON_WAIT_S: f64 = 15.0;
 
 /// A person this close to PICO's centre is near it, m.
 const PERSON_NEAR_M: f32 = 1.5;
+
+/// People near PICO this long ago still count as near (they step out of
+/// view, turn back and come again), s.
+const PERSON_GONE_S: f64 = 3.0;
 
 /// A route blocked is planned again from the blocked leg's first point only
 /// while PICO is this close to it, m.
@@ -81,7 +86,7 @@ impl HospitalMission {
         } else {
             self.clear_since_s = None;
         }
-        if self.person_in_the_way(pose, scan, goal) && self.waiting_for_person(now) {
+        if self.person_in_the_way(pose, scan, goal) && self.chart.in_state_s(now) < PERSON_WAIT_S {
             // A person who has stopped (for PICO, perhaps): neither gone
             // round nor reported. PICO waits; drive makes way for them if
             // they want by; they walk on.
@@ -316,16 +321,13 @@ impl HospitalMission {
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
-    /// Whether PICO is waiting for people near it: one is within
-    /// [`PERSON_NEAR_M`], and has been, without a break, for less than
-    /// [`PERSON_WAIT_S`].
-    pub(super) fn waiting_for_person(&mut self, now: f64) -> bool {
+    /// Whether people are near PICO: one is within [`PERSON_NEAR_M`] now,
+    /// or was [`PERSON_GONE_S`] ago.
+    pub(super) fn people_near(&mut self, now: f64) -> bool {
         if self.people().any(|t| t.x_m.hypot(t.y_m) < PERSON_NEAR_M) {
-            now - *self.person_since_s.get_or_insert(now) < PERSON_WAIT_S
-        } else {
-            self.person_since_s = None;
-            false
+            self.person_seen_s = Some(now);
         }
+        self.person_seen_s.is_some_and(|t| now - t <= PERSON_GONE_S)
     }
 
     /// What blocks the planned stretch from `from` to `to`, ahead of PICO

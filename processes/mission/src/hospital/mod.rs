@@ -137,9 +137,9 @@ pub struct HospitalMission {
     detoured: Vec<[u32; 2]>,
     /// Every track of this tick's scan.
     tracks: Vec<Track>,
-    /// Since when a person has been near PICO without a break (waiting for
-    /// them is not being stuck, for [`blocked::PERSON_WAIT_S`]).
-    person_since_s: Option<f64>,
+    /// When a person was last near PICO: waiting for people is not being
+    /// stuck, for up to [`blocked::PERSON_WAIT_S`].
+    person_seen_s: Option<f64>,
     /// How often every blocked way has been tried again on the way to the
     /// cabinet being visited.
     tried_all: u32,
@@ -223,7 +223,7 @@ impl HospitalMission {
                 .collect(),
             closed: Vec::new(),
             tracks: Vec::new(),
-            person_since_s: None,
+            person_seen_s: None,
             tried_all: 0,
         })
     }
@@ -465,13 +465,19 @@ impl HospitalMission {
     }
 
     /// Whether the distance to the goal has not improved by 5 cm for
-    /// `no-progress-s`; tracks the best distance.
+    /// `no-progress-s` (for [`blocked::PERSON_WAIT_S`] while people are
+    /// near: PICO may be letting them by); tracks the best distance.
     fn stuck(&mut self, dist: f64, now: f64) -> bool {
-        if dist < self.best_dist - 0.05 || self.waiting_for_person(now) {
+        if dist < self.best_dist - 0.05 {
             self.best_dist = dist;
             self.best_at_s = now;
         }
-        now - self.best_at_s > self.cfg.no_progress_s
+        let limit = if self.people_near(now) {
+            self.cfg.no_progress_s.max(blocked::PERSON_WAIT_S)
+        } else {
+            self.cfg.no_progress_s
+        };
+        now - self.best_at_s > limit
     }
 
     /// The supervisor's no-stall watch says PICO has stood still for
