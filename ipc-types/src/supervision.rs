@@ -18,6 +18,8 @@ wire_enum! {
         Restart = 2,
         /// Hot-swap the worker `name` to `variant`.
         Swap = 3,
+        /// The status as one JSON object (`pico status --json`).
+        StatusJson = 4,
     }
 }
 

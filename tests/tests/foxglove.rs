@@ -6,7 +6,7 @@
 #![allow(clippy::disallowed_methods)] // watchdogs bound waits by wall time
 
 use pico_ipc_types::{Pose, RawScan, topics};
-use pico_supervisor::tap::recording::Reader;
+use pico_tap::recording::Reader;
 use pico_tests::{
     Proc, fresh_instance, pico, python_json, report_less_wall_time, run_scenario, start_run, stop,
     up, workspace,

@@ -90,7 +90,16 @@ pub struct Drive {
     intents: movers::Intents,
     /// Points near the footprint the laser no longer sees.
     memory: memory::NearMemory,
+    /// Since when every translation asked for has pointed where the laser
+    /// does not look.
+    unseen_since_s: Option<f64>,
 }
+
+/// How long drive holds back a translation towards what the laser does not
+/// see before it takes it, slowly (the only way out), s.
+const BLIND_AFTER_S: f64 = 2.0;
+/// How long it then may, s.
+const BLIND_FOR_S: f64 = 3.0;
 
 /// The fewest usable laser points a scan must have for PICO to drive on
 /// it: a room or a corridor anywhere within the laser's range gives
@@ -118,6 +127,7 @@ impl Drive {
             movers: Vec::new(),
             intents: movers::Intents::default(),
             memory: memory::NearMemory::default(),
+            unseen_since_s: None,
         }
     }
 
@@ -506,14 +516,30 @@ impl Drive {
         // Nor towards what the laser cannot see, behind PICO: someone may
         // have walked up there. A recovery motion (back along its trail) and
         // the mission's own velocity (backing out the way it came) may.
+        // Held back so for [`BLIND_AFTER_S`], it may, slowly, for
+        // [`BLIND_FOR_S`]: wedged in a passage facing away from its way out,
+        // that way is the only one.
         if !notes.recovering
             && target.mode() != Ok(DriveMode::Velocity)
             && stops::unseen_way(seen, cfg.view_rad, vx, vy)
         {
-            notes.stopped = true;
-            (vx, vy) = (0.0, 0.0);
-            self.vx.halt();
-            self.vy.halt();
+            let since = *self.unseen_since_s.get_or_insert(t_s);
+            if t_s - since >= BLIND_AFTER_S + BLIND_FOR_S {
+                self.unseen_since_s = Some(t_s);
+            }
+            if t_s - since < BLIND_AFTER_S {
+                notes.stopped = true;
+                (vx, vy) = (0.0, 0.0);
+                self.vx.halt();
+                self.vy.halt();
+            } else {
+                let v = vx.hypot(vy);
+                if v > cfg.blind_mps {
+                    (vx, vy) = (vx * cfg.blind_mps / v, vy * cfg.blind_mps / v);
+                }
+            }
+        } else {
+            self.unseen_since_s = None;
         }
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the

@@ -22,10 +22,9 @@ fn odometry(tick: u64, x_m: f64) -> Odometry {
     }
 }
 
-/// Polls the stage until it hands out a tick, or 2 s have passed.
+/// Polls the stage until it hands out a tick, for about 2 s.
 fn next(stage: &mut Stage<RawScan>) -> Option<u64> {
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(2);
-    while std::time::Instant::now() < until {
+    for _ in 0..400 {
         if let Some((tick, _)) = stage.next_tick().unwrap() {
             return Some(tick);
         }

@@ -46,5 +46,4 @@ pub mod set;
 pub mod supervise;
 mod supervisor;
 pub mod swap;
-pub mod tap;
 mod workers;

@@ -99,7 +99,7 @@ pub struct RunResult {
 }
 
 /// `p` made absolute (as it is when that fails).
-pub(crate) fn abs(p: &Path) -> PathBuf {
+pub fn abs(p: &Path) -> PathBuf {
     std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
 }
 
@@ -396,7 +396,8 @@ fn finish(outcome: Outcome, prepared: Prepared) -> Result<RunResult, anyhow::Err
     }
     let complete = outcome.observers_failed.is_empty();
     Ok(RunResult {
-        exit: if report.outcome == ReportOutcome::Success && complete {
+        // The mission's definition of success, as the campaign counts it.
+        exit: if report.met_the_mission() && complete {
             0
         } else {
             1

@@ -47,11 +47,11 @@ impl PoseView {
         self.live.generation()
     }
 
-    /// "corners, generation 1 (tracking)", for `pico status`.
-    pub fn describe(&self) -> String {
-        match self.latest {
-            Some(p) => format!(
-                "{}, generation {} ({})",
+    /// The newest pose's localiser: its variant, generation and status
+    /// (`None` before the first pose).
+    pub fn latest(&self) -> Option<(&'static str, u32, &'static str)> {
+        self.latest.map(|p| {
+            (
                 localiser_name(p.localiser_id),
                 p.generation,
                 match p.status() {
@@ -59,8 +59,17 @@ impl PoseView {
                     Ok(LocaliserStatus::Initialising) => "initialising",
                     Ok(LocaliserStatus::Lost) => "lost",
                     Err(_) => "?",
-                }
-            ),
+                },
+            )
+        })
+    }
+
+    /// "corners, generation 1 (tracking)", for `pico status`.
+    pub fn describe(&self) -> String {
+        match self.latest() {
+            Some((name, generation, status)) => {
+                format!("{name}, generation {generation} ({status})")
+            }
             None => "no pose yet".into(),
         }
     }

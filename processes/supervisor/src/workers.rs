@@ -108,8 +108,60 @@ pub(crate) fn stop_where(workers: &mut [Worker], pick: impl Fn(&Worker) -> bool)
     }
 }
 
+/// One worker as `pico status` shows it (`--json`: these keys).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub(crate) struct WorkerStatus {
+    /// The worker's name.
+    pub name: String,
+    /// Its process, while it runs.
+    pub pid: Option<u32>,
+    /// "running", "degraded", "starting", "restarting" or "exited".
+    pub state: &'static str,
+    /// Restarts so far.
+    pub restarts: u32,
+    /// How long ago its last heartbeat came, ms.
+    pub heartbeat_age_ms: Option<u64>,
+    /// The tick of its last heartbeat.
+    pub last_tick: Option<u64>,
+    /// Samples it has published.
+    pub published: Option<u64>,
+    /// Its heartbeat rate, Hz.
+    pub rate_hz: Option<f64>,
+}
+
+/// Every worker's status at `now`.
+pub(crate) fn worker_status(workers: &[Worker], now: Instant) -> Vec<WorkerStatus> {
+    workers
+        .iter()
+        .map(|w| {
+            let state = match (&w.child, &w.phase, w.beat) {
+                (Some(_), _, Some((_, hb))) => match hb.health() {
+                    Ok(pico_ipc_types::WorkerHealth::Degraded) => "degraded",
+                    _ => "running",
+                },
+                (Some(_), _, None) => "starting",
+                (None, Phase::Waiting(_), _) => "restarting",
+                (None, Phase::Running, _) => "exited",
+            };
+            let beat = w.beat.filter(|_| w.child.is_some());
+            WorkerStatus {
+                name: w.spec.name.clone(),
+                pid: w.pid(),
+                state,
+                restarts: w.restarts,
+                heartbeat_age_ms: beat.map(|(t, _)| {
+                    u64::try_from(now.saturating_duration_since(t).as_millis()).unwrap_or(u64::MAX)
+                }),
+                last_tick: beat.map(|(_, hb)| hb.header.tick),
+                published: beat.map(|(_, hb)| hb.published),
+                rate_hz: w.beat.is_some().then_some(w.rate),
+            }
+        })
+        .collect()
+}
+
 /// The table `pico status` prints.
-pub(crate) fn status_table(set: &str, instance: &str, workers: &[Worker], now: Instant) -> String {
+pub(crate) fn status_table(set: &str, instance: &str, workers: &[WorkerStatus]) -> String {
     use std::fmt::Write as _;
     let mut s = format!("set `{set}` in instance `{instance}`\n");
     let _ = writeln!(
@@ -117,31 +169,19 @@ pub(crate) fn status_table(set: &str, instance: &str, workers: &[Worker], now: I
         "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
         "worker", "pid", "state", "restarts", "heartbeat", "last tick", "published", "rate/s"
     );
+    let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".into());
     for w in workers {
-        let (state, age, tick, published) = match (&w.child, &w.phase, w.beat) {
-            (Some(_), _, Some((t, hb))) => (
-                match hb.health() {
-                    Ok(pico_ipc_types::WorkerHealth::Degraded) => "degraded",
-                    _ => "running",
-                },
-                format!("{} ms", now.saturating_duration_since(t).as_millis()),
-                hb.header.tick.to_string(),
-                hb.published.to_string(),
-            ),
-            (Some(_), _, None) => ("starting", "-".into(), "-".into(), "-".into()),
-            (None, Phase::Waiting(_), _) => ("restarting", "-".into(), "-".into(), "-".into()),
-            (None, Phase::Running, _) => ("exited", "-".into(), "-".into(), "-".into()),
-        };
-        let pid = w.pid().map_or("-".to_owned(), |p| p.to_string());
-        let rate = if w.beat.is_some() {
-            format!("{:.1}", w.rate)
-        } else {
-            "-".into()
-        };
         let _ = writeln!(
             s,
             "{:<14} {:>8} {:<10} {:>8} {:>12} {:>10} {:>10} {:>9}",
-            w.spec.name, pid, state, w.restarts, age, tick, published, rate
+            w.name,
+            or_dash(w.pid.map(|p| p.to_string())),
+            w.state,
+            w.restarts,
+            or_dash(w.heartbeat_age_ms.map(|a| format!("{a} ms"))),
+            or_dash(w.last_tick.map(|t| t.to_string())),
+            or_dash(w.published.map(|p| p.to_string())),
+            or_dash(w.rate_hz.map(|r| format!("{r:.1}"))),
         );
     }
     s

@@ -11,7 +11,7 @@ pub mod merge;
 pub mod slurm;
 pub mod stage;
 
-use pico_world::report::{Report, met_the_mission};
+use pico_world::report::{Outcome, Report, met_the_mission};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -46,13 +46,53 @@ pub struct CampaignRequest {
     pub config_dir: PathBuf,
 }
 
+/// How a run of a campaign ended: the report's [`Outcome`], or no report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunOutcome {
+    /// The challenge was completed.
+    Success,
+    /// The challenge was failed.
+    Failed,
+    /// The time limit passed.
+    Timeout,
+    /// The run was stopped from outside.
+    Aborted,
+    /// The run left no report (it could not start, or crashed).
+    #[default]
+    Error,
+}
+
+impl From<Outcome> for RunOutcome {
+    fn from(o: Outcome) -> Self {
+        match o {
+            Outcome::Success => Self::Success,
+            Outcome::Failed => Self::Failed,
+            Outcome::Timeout => Self::Timeout,
+            Outcome::Aborted => Self::Aborted,
+        }
+    }
+}
+
+impl std::fmt::Display for RunOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Success => "success",
+            Self::Failed => "failed",
+            Self::Timeout => "timeout",
+            Self::Aborted => "aborted",
+            Self::Error => "error",
+        })
+    }
+}
+
 /// One run's line in the results file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunLine {
     /// The seed.
     pub seed: u64,
-    /// "success", "failed", "timeout", "aborted", or "error" (no report).
-    pub outcome: String,
+    /// How it ended.
+    pub outcome: RunOutcome,
     /// Why.
     pub reason: String,
     /// Contacts.
@@ -90,7 +130,7 @@ impl RunLine {
     fn from_report(seed: u64, r: &Report, picture: Option<String>) -> Self {
         Self {
             seed,
-            outcome: r.outcome.word().to_owned(),
+            outcome: r.outcome.into(),
             reason: r.reason.clone(),
             bumps: r.bumps as u64,
             max_standstill_s: r.max_standstill_s,
@@ -110,13 +150,17 @@ impl RunLine {
     /// Whether the run met the mission: success, no bump, never still for
     /// more than 30 s (what the campaign's headline counts).
     pub fn met_the_mission(&self) -> bool {
-        met_the_mission(self.outcome == "success", self.bumps, self.max_standstill_s)
+        met_the_mission(
+            self.outcome == RunOutcome::Success,
+            self.bumps,
+            self.max_standstill_s,
+        )
     }
 
     fn error(seed: u64, why: String) -> Self {
         Self {
             seed,
-            outcome: "error".into(),
+            outcome: RunOutcome::Error,
             reason: why,
             ..Self::default()
         }
@@ -574,7 +618,7 @@ mod tests {
     fn a_run_with_a_bump_or_a_long_standstill_is_not_a_success() {
         let line = |seed, bumps, still| RunLine {
             seed,
-            outcome: "success".into(),
+            outcome: RunOutcome::Success,
             bumps,
             max_standstill_s: still,
             ..RunLine::default()
@@ -601,7 +645,7 @@ mod tests {
         // A good first line, so that the bad second one is the one found.
         let good = serde_json::to_string(&RunLine {
             seed: 1,
-            outcome: "success".into(),
+            outcome: RunOutcome::Success,
             ..RunLine::default()
         })
         .unwrap();

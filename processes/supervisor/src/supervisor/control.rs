@@ -5,7 +5,7 @@ use super::Supervisor;
 use crate::set::LOCALISER_WORKER;
 use crate::supervise::{StopCause, SuperviseError};
 use crate::swap::start_swap;
-use crate::workers::{send, status_table};
+use crate::workers::{send, status_table, worker_status};
 use pico_ipc_types::{ControlKind, ControlReply};
 use std::time::Instant;
 
@@ -37,12 +37,9 @@ impl Supervisor<'_> {
             let req = *request.payload();
             let reply = match req.kind() {
                 Some(ControlKind::Status) => {
-                    let mut table = status_table(
-                        &self.launch.set.name,
-                        &self.launch.instance,
-                        &self.workers,
-                        now,
-                    );
+                    let workers = worker_status(&self.workers, now);
+                    let mut table =
+                        status_table(&self.launch.set.name, &self.launch.instance, &workers);
                     table.push_str(&format!("localiser: {}\n", self.view.describe()));
                     if let Some(sw) = &self.swapping {
                         table.push_str(&format!(
@@ -51,6 +48,25 @@ impl Supervisor<'_> {
                         ));
                     }
                     ControlReply::new(true, &table)
+                }
+                Some(ControlKind::StatusJson) => {
+                    let workers = worker_status(&self.workers, now);
+                    let localiser = self.view.latest().map(|(variant, generation, status)| {
+                        serde_json::json!({
+                            "variant": variant, "generation": generation, "status": status,
+                        })
+                    });
+                    let swapping = self.swapping.as_ref().map(|sw| {
+                        serde_json::json!({ "variant": sw.variant, "generation": sw.generation })
+                    });
+                    let status = serde_json::json!({
+                        "set": self.launch.set.name,
+                        "instance": self.launch.instance,
+                        "workers": workers,
+                        "localiser": localiser,
+                        "swapping": swapping,
+                    });
+                    ControlReply::new(true, &status.to_string())
                 }
                 Some(ControlKind::Stop) => {
                     self.cause = Some(StopCause::StopRequested);

@@ -129,7 +129,15 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         } => plan(&pointmap, from, to, &block, map),
         Cmd::Tap { what, instance } => tap(what, instance.as_deref(), config),
         Cmd::Stop { instance } => control(instance.as_deref(), ControlKind::Stop, ""),
-        Cmd::Status { instance } => control(instance.as_deref(), ControlKind::Status, ""),
+        Cmd::Status { instance, json } => control(
+            instance.as_deref(),
+            if json {
+                ControlKind::StatusJson
+            } else {
+                ControlKind::Status
+            },
+            "",
+        ),
         Cmd::Restart { name, instance } => {
             control(instance.as_deref(), ControlKind::Restart, &name)
         }
@@ -236,7 +244,7 @@ fn plan(
 /// `pico tap …`.
 fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> ExitCode {
     use crate::cli::TapCmd;
-    use pico_supervisor::tap;
+    use pico_tap as tap;
     let result = match what {
         TapCmd::List => tap::hz(instance, &[], 1, false).map(|()| ExitCode::SUCCESS),
         TapCmd::Echo {

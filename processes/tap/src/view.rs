@@ -433,10 +433,10 @@ impl Drop for TerminalGuard {
 /// `pico tap view`: runs until `q`, Ctrl-C, SIGTERM or the set's end.
 #[allow(clippy::disallowed_methods)] // redraws are paced in wall time
 pub fn view(instance: Option<&str>, map: Option<&std::path::Path>) -> Result<(), TapError> {
-    let instance = crate::client::pick_instance(instance)?;
+    let instance = pico_supervisor::client::pick_instance(instance)?;
     let map_path = map
         .map(std::path::Path::to_path_buf)
-        .or_else(|| crate::about::About::read(&instance)?.map);
+        .or_else(|| pico_supervisor::about::About::read(&instance)?.map);
     let map = map_path
         .as_deref()
         .map(Map::load)

@@ -10,11 +10,11 @@ use super::TapError;
 use super::contract_services;
 use super::play::PlayReport;
 use super::recording::Reader;
-use crate::run::abs;
-use crate::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
-use crate::supervise::{Launch, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
 use pico_ipc_types::{LocaliserStatus, Pose, localiser_name, topics};
+use pico_supervisor::run::abs;
+use pico_supervisor::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
+use pico_supervisor::supervise::{Launch, StopCause, supervise};
 use std::path::{Path, PathBuf};
 
 /// A recording's contents, read through to the end.
@@ -247,7 +247,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
     if let Some(s) = req.speed {
         base_args.extend(["--speed".into(), s.to_string()]);
     }
-    crate::say!(
+    pico_supervisor::say!(
         "pico tap replay: {} ({} records{}) through set `{}` in instance `{}`, {}",
         req.file.display(),
         info.records,
@@ -258,7 +258,7 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         req.speed
             .map_or("lockstep".to_owned(), |s| format!("real time × {s}"))
     );
-    let about = crate::about::About {
+    let about = pico_supervisor::about::About {
         set: set.name.clone(),
         scenario: info.scenario.as_ref().map(PathBuf::from),
         map,

@@ -251,7 +251,10 @@ fn merge_into(folder: &Path, out: Option<PathBuf>) -> ExitCode {
 fn finished(name: &str, lines: &[RunLine], out: &Path) -> ExitCode {
     pico_supervisor::say_raw!("{}", campaign::summary(name, lines));
     pico_supervisor::say!("results: {}", out.display());
-    let errors = lines.iter().filter(|l| l.outcome == "error").count();
+    let errors = lines
+        .iter()
+        .filter(|l| l.outcome == pico_supervisor::campaign::RunOutcome::Error)
+        .count();
     if errors > 0 {
         error(&format!(
             "{errors} of {} runs failed to run (outcome `error`); see their logs beside {}",

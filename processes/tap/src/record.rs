@@ -207,13 +207,13 @@ pub fn is_mcap(path: &Path) -> bool {
 /// a `.picorec` recording, or MCAP when the file's name ends in `.mcap`.
 #[allow(clippy::disallowed_methods)] // the header notes the wall-clock start
 pub fn record(instance: Option<&str>, req: &RecordRequest) -> Result<RecordSummary, TapError> {
-    let instance = crate::client::pick_instance(instance)?;
+    let instance = pico_supervisor::client::pick_instance(instance)?;
     let chosen = select(&req.services)?;
-    let about = crate::about::About::read(&instance);
+    let about = pico_supervisor::about::About::read(&instance);
     let scenario = req
         .scenario
         .as_deref()
-        .map(crate::run::abs)
+        .map(pico_supervisor::run::abs)
         .or_else(|| about.as_ref()?.scenario.clone());
     let seed = req.seed.or_else(|| about.as_ref()?.seed);
     let file = create(&req.file)?;

@@ -202,7 +202,7 @@ impl<'a> SetWatch<'a> {
             return false;
         }
         self.checked = now;
-        !crate::supervise::supervisor_alive(self.instance)
+        !pico_supervisor::supervise::supervisor_alive(self.instance)
     }
 }
 
@@ -280,7 +280,7 @@ impl<T: TapPayload> Replayer for Replay<T> {
 pub enum TapError {
     /// No set runs, or several and none was named.
     #[error(transparent)]
-    Instance(#[from] crate::client::ClientError),
+    Instance(#[from] pico_supervisor::client::ClientError),
     /// A service that is not in the contract.
     #[error("no service `{0}`; `pico tap list` shows the services")]
     UnknownService(String),
@@ -380,7 +380,7 @@ pub fn echo(
     count: Option<u64>,
     as_json: bool,
 ) -> Result<(), TapError> {
-    let instance = crate::client::pick_instance(instance)?;
+    let instance = pico_supervisor::client::pick_instance(instance)?;
     let (mut node, mut taps) = attach(&instance, services)?;
     let mut printed = 0u64;
     let mut out = std::io::stdout().lock();
@@ -477,7 +477,7 @@ pub fn hz(
     rounds: u32,
     in_place: bool,
 ) -> Result<(), TapError> {
-    let instance = crate::client::pick_instance(instance)?;
+    let instance = pico_supervisor::client::pick_instance(instance)?;
     let chosen = select(services)?;
     let (mut node, mut taps) = attach(&instance, services)?;
     let period = Duration::from_secs(1);

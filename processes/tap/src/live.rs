@@ -37,8 +37,8 @@ impl Out for Live {
 
 /// Serves the set in `instance` until Ctrl-C, SIGTERM or the set's end.
 pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> {
-    let instance = crate::client::pick_instance(instance)?;
-    let about = crate::about::About::read(&instance);
+    let instance = pico_supervisor::client::pick_instance(instance)?;
+    let about = pico_supervisor::about::About::read(&instance);
     let world = about.as_ref().and_then(|a| {
         let path = a.scenario.as_deref()?;
         Scenario::load(path, a.seed)
@@ -76,7 +76,7 @@ pub fn serve(instance: Option<&str>, req: &LiveRequest) -> Result<(), TapError> 
         let stop = Arc::clone(&stop);
         std::thread::spawn(move || super::guard::serve(door, inner, allowed, stop))
     };
-    crate::say!(
+    pico_supervisor::say!(
         "pico tap foxglove: serving instance `{}` on ws://{}:{port} (open it in Foxglove or Lichtblick)",
         instance.name(),
         req.bind

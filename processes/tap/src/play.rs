@@ -522,7 +522,7 @@ pub fn play(req: &PlayRequest) -> Result<PlayReport, TapError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tap::services;
+    use crate::services;
     use pico_ipc_types::{LocaliserStatus, Pose};
     use zerocopy::IntoBytes;
 

@@ -134,6 +134,12 @@ pub enum Cmd {
         /// The instance (default: the only one running).
         #[arg(long)]
         instance: Option<String>,
+        /// One JSON object: `set`, `instance`, `workers` (each `name`, `pid`,
+        /// `state`, `restarts`, `heartbeat_age_ms`, `last_tick`,
+        /// `published`, `rate_hz`), `localiser` (`variant`, `generation`,
+        /// `status`) and `swapping`.
+        #[arg(long)]
+        json: bool,
     },
     /// Hot-swap the localiser of a running set to another variant (or a
     /// freshly built binary of the same one) while PICO drives.
