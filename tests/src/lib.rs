@@ -312,12 +312,73 @@ pub fn tap_sample(instance: &str, service: &str) -> serde_json::Value {
     serde_json::from_str::<serde_json::Value>(&line).expect("JSON")["sample"].clone()
 }
 
-/// The pid of `worker` in a `pico status` table, if it runs.
-pub fn worker_pid(status: &str, worker: &str) -> Option<u32> {
-    status.lines().find_map(|l| {
-        let mut f = l.split_whitespace();
-        (f.next() == Some(worker)).then(|| f.next()?.parse().ok())?
-    })
+/// What `pico status --json` says of a running set.
+#[derive(Debug, Clone)]
+pub struct Status(pub serde_json::Value);
+
+impl Status {
+    /// The worker `name`'s entry.
+    pub fn worker(&self, name: &str) -> Option<&serde_json::Value> {
+        self.0["workers"]
+            .as_array()?
+            .iter()
+            .find(|w| w["name"] == name)
+    }
+
+    /// The worker's pid, while it runs.
+    pub fn pid(&self, name: &str) -> Option<u32> {
+        u32::try_from(self.worker(name)?["pid"].as_u64()?).ok()
+    }
+
+    /// The worker's state ("running", "degraded", "starting", …).
+    pub fn state(&self, name: &str) -> Option<&str> {
+        self.worker(name)?["state"].as_str()
+    }
+
+    /// The worker's restarts.
+    pub fn restarts(&self, name: &str) -> Option<u64> {
+        self.worker(name)?["restarts"].as_u64()
+    }
+
+    /// The tick of the worker's last heartbeat, while it runs.
+    pub fn last_tick(&self, name: &str) -> Option<u64> {
+        (self.state(name) == Some("running")).then(|| self.worker(name)?["last_tick"].as_u64())?
+    }
+
+    /// How many samples the worker has published.
+    pub fn published(&self, name: &str) -> Option<u64> {
+        self.worker(name)?["published"].as_u64()
+    }
+
+    /// The newest pose's localiser: variant, generation, status.
+    pub fn localiser(&self) -> Option<(&str, u64, &str)> {
+        let l = &self.0["localiser"];
+        Some((
+            l["variant"].as_str()?,
+            l["generation"].as_u64()?,
+            l["status"].as_str()?,
+        ))
+    }
+
+    /// Whether every worker runs.
+    pub fn all_running(&self) -> bool {
+        self.0["workers"]
+            .as_array()
+            .is_some_and(|ws| ws.iter().all(|w| w["state"] == "running"))
+    }
+
+    /// Whether some worker runs.
+    pub fn any_running(&self) -> bool {
+        self.0["workers"]
+            .as_array()
+            .is_some_and(|ws| ws.iter().any(|w| w["state"] == "running"))
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.0)
+    }
 }
 
 /// Parses `key=value` fields of a probe line.
@@ -411,11 +472,21 @@ pub fn up(set: &str, instance: &str) -> Proc {
     panic!("the set did not come up");
 }
 
-/// `pico status` of `instance`, which must answer.
-pub fn status(instance: &str) -> String {
-    let (code, out, err) = pico(&["status", "--instance", instance]);
-    assert_eq!(code, Some(0), "{err}");
-    out
+/// `pico status --json` of `instance`, which must answer.
+pub fn status(instance: &str) -> Status {
+    try_status(instance).unwrap_or_else(|e| panic!("pico status: {e}"))
+}
+
+/// `pico status --json` of `instance`, or what went wrong (no set runs
+/// there yet).
+pub fn try_status(instance: &str) -> Result<Status, String> {
+    let (code, out, err) = pico(&["status", "--json", "--instance", instance]);
+    if code != Some(0) {
+        return Err(err);
+    }
+    serde_json::from_str(&out)
+        .map(Status)
+        .map_err(|e| format!("not JSON ({e}): {out}"))
 }
 
 /// Polls `pico status` until `worker` runs with a pid other than `old`.
@@ -423,10 +494,9 @@ pub fn replaced(instance: &str, worker: &str, old: u32) -> Option<(u32, Duration
     let t0 = Instant::now();
     while t0.elapsed() < SET_WATCHDOG {
         let s = status(instance);
-        if let Some(pid) = worker_pid(&s, worker)
+        if let Some(pid) = s.pid(worker)
             && pid != old
-            && s.lines()
-                .any(|l| l.starts_with(worker) && l.contains("running"))
+            && s.state(worker) == Some("running")
         {
             return Some((pid, t0.elapsed()));
         }

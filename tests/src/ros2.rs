@@ -218,11 +218,8 @@ pub fn assert_clean_success(rep: &serde_json::Value) {
 pub fn base_says(instance: &str, state: &str, within: Duration) -> bool {
     let t0 = Instant::now();
     while t0.elapsed() < within {
-        let (_, out, _) = crate::pico(&["status", "--instance", instance]);
-        if out
-            .lines()
-            .any(|l| l.starts_with("base") && l.contains(state))
-        {
+        let (_, out, _) = crate::pico(&["status", "--json", "--instance", instance]);
+        if serde_json::from_str(&out).is_ok_and(|v| crate::Status(v).state("base") == Some(state)) {
             return true;
         }
         std::thread::sleep(Duration::from_millis(100));
@@ -268,8 +265,7 @@ pub fn assert_twists_while_driving(lines: &[serde_json::Value]) -> f64 {
 pub fn zero_after_killing_drive(pair: &Pair, listener: &Proc) -> Option<f64> {
     let mut lines = Vec::new();
     until_driving(listener, &mut lines);
-    let (_, status, _) = crate::pico(&["status", "--instance", &pair.r]);
-    let drive = crate::worker_pid(&status, "drive").expect("drive runs");
+    let drive = crate::status(&pair.r).pid("drive").expect("drive runs");
     let t_kill = wall_s();
     // SAFETY: kill with a pid and a valid signal.
     unsafe { libc::kill(drive as i32, libc::SIGKILL) };
@@ -361,8 +357,9 @@ pub fn a_robot_leaves_and_returns(mw: Middleware) {
 pub fn robot_gone_and_back(pair: &Pair, listener: &Proc) -> f64 {
     let mut lines = Vec::new();
     until_driving(listener, &mut lines);
-    let (_, status, _) = crate::pico(&["status", "--instance", &pair.w]);
-    let ros = crate::worker_pid(&status, "ros").expect("the robot's node runs");
+    let ros = crate::status(&pair.w)
+        .pid("ros")
+        .expect("the robot's node runs");
     let t_kill = wall_s();
     // SAFETY: kill with a pid and a valid signal.
     unsafe { libc::kill(ros as i32, libc::SIGTERM) };

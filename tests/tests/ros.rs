@@ -89,7 +89,7 @@ fn killing_drive_or_the_supervisor_stops_the_robot() {
             .next()
     };
     // SIGKILL drive: zero velocity within 0.3 s (the supervisor restarts it).
-    let drive = pico_tests::worker_pid(&status(&r), "drive").expect("drive runs");
+    let drive = status(&r).pid("drive").expect("drive runs");
     let t_kill = wall_ns();
     // SAFETY: kill with a pid and a valid signal.
     unsafe { libc::kill(drive as i32, libc::SIGKILL) };
@@ -111,7 +111,7 @@ fn killing_drive_or_the_supervisor_stops_the_robot() {
         "drive",
     ]
     .iter()
-    .map(|w| pico_tests::worker_pid(&s, w).expect(w))
+    .map(|w| s.pid(w).expect(w))
     .collect();
     let driving_again = twists(&csv).last().unwrap().0;
     let t_kill = wall_ns().max(driving_again);
@@ -141,7 +141,7 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
     let csv = pair.dir.path().join("cmd.csv");
     let echo = echo_csv(&core, "/pico/cmd_vel", &csv);
     wait_for_driving(&csv);
-    let base = pico_tests::worker_pid(&status(&r), "base").expect("the bridge runs");
+    let base = status(&r).pid("base").expect("the bridge runs");
     let t_stop = wall_ns();
     core.stop();
     // On the connection still open: zero velocity.
@@ -155,11 +155,7 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
     );
     // The set says so.
     let s = status(&r);
-    assert!(
-        s.lines()
-            .any(|l| l.starts_with("base") && l.contains("degraded")),
-        "{s}"
-    );
+    assert!(s.state("base") == Some("degraded"), "{s}");
     core.restart();
     let csv2 = pair.dir.path().join("cmd2.csv");
     let echo = echo_csv(&core, "/pico/cmd_vel", &csv2);
@@ -175,16 +171,8 @@ fn a_master_that_goes_away_holds_the_robot_and_its_return_starts_with_zero() {
         after[0]
     );
     let s = status(&r);
-    assert!(
-        s.lines()
-            .any(|l| l.starts_with("base") && l.contains("running")),
-        "{s}"
-    );
-    assert_eq!(
-        pico_tests::worker_pid(&s, "base"),
-        Some(base),
-        "the bridge lived through it"
-    );
+    assert!(s.state("base") == Some("running"), "{s}");
+    assert_eq!(s.pid("base"), Some(base), "the bridge lived through it");
     drop(echo);
     pair.stop();
 }
@@ -200,7 +188,7 @@ fn a_killed_bridge_or_a_master_restart_keeps_pico_s_place_and_the_mission_carrie
         })
         .expect("PICO reaches cabinet 0");
     let s = status(&r);
-    let pid = |s: &str, w: &str| pico_tests::worker_pid(s, w).expect(w);
+    let pid = |s: &pico_tests::Status, w: &str| s.pid(w).expect(w);
     let (base, localiser, mission) = (pid(&s, "base"), pid(&s, "localiser"), pid(&s, "mission"));
     // SAFETY: kill with a pid and a valid signal.
     unsafe { libc::kill(base as i32, libc::SIGKILL) };

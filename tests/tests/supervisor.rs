@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 #![allow(clippy::disallowed_methods)] // tests measure wall time to report and bound it
 
-use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up, worker_pid};
+use pico_tests::{alive, fresh_instance, pico, replaced, status, stop, up};
 use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
 
@@ -13,23 +13,15 @@ fn a_killed_worker_is_restarted_and_the_set_goes_on() {
     let instance = fresh_instance("sv-kill");
     let up = up("spin", &instance);
     let before = status(&instance);
-    let old = worker_pid(&before, "drive").unwrap();
-    let sim = worker_pid(&before, "sim").unwrap();
+    let old = before.pid("drive").unwrap();
+    let sim = before.pid("sim").unwrap();
     unsafe { libc::kill(old as i32, libc::SIGKILL) };
     let (new, after) = replaced(&instance, "drive", old).expect("drive is restarted");
     eprintln!("SIGKILL → replacement running after {after:?}");
     assert!(alive(new));
     let s = status(&instance);
-    assert_eq!(
-        worker_pid(&s, "sim"),
-        Some(sim),
-        "the rest of the set goes on"
-    );
-    assert!(
-        s.lines()
-            .any(|l| l.starts_with("drive") && l.split_whitespace().nth(3) == Some("1")),
-        "{s}"
-    );
+    assert_eq!(s.pid("sim"), Some(sim), "the rest of the set goes on");
+    assert!(s.restarts("drive") == Some(1), "{s}");
     stop(&instance, up);
 }
 
@@ -37,7 +29,7 @@ fn a_killed_worker_is_restarted_and_the_set_goes_on() {
 fn a_stopped_worker_is_detected_as_hung_and_replaced() {
     let instance = fresh_instance("sv-hang");
     let up = up("spin", &instance);
-    let old = worker_pid(&status(&instance), "drive").unwrap();
+    let old = status(&instance).pid("drive").unwrap();
     unsafe { libc::kill(old as i32, libc::SIGSTOP) };
     let (_, after) = replaced(&instance, "drive", old).expect("the hung worker is replaced");
     // How fast is a figure (BENCHMARKS.md), not a test: here only that it is.
@@ -76,10 +68,7 @@ fn killing_the_supervisor_leaves_no_orphan_after_3_s() {
     let instance = fresh_instance("sv-orphan");
     let up = up("spin", &instance);
     let s = status(&instance);
-    let pids = [
-        worker_pid(&s, "sim").unwrap(),
-        worker_pid(&s, "drive").unwrap(),
-    ];
+    let pids = [s.pid("sim").unwrap(), s.pid("drive").unwrap()];
     up.signal(libc::SIGKILL);
     std::thread::sleep(Duration::from_secs(3));
     for pid in pids {
@@ -92,10 +81,7 @@ fn pico_stop_exits_cleanly_and_leaves_no_shared_memory() {
     let instance = fresh_instance("sv-stop");
     let up = up("spin", &instance);
     let s = status(&instance);
-    let pids = [
-        worker_pid(&s, "sim").unwrap(),
-        worker_pid(&s, "drive").unwrap(),
-    ];
+    let pids = [s.pid("sim").unwrap(), s.pid("drive").unwrap()];
     // A second `pico up` on the live instance is refused and changes nothing.
     let (code, _, err) = pico(&["up", "spin", "--instance", &instance]);
     assert_eq!(code, Some(1), "{err}");
@@ -158,11 +144,7 @@ fn the_perception_chain_runs_as_processes_and_keeps_up_with_the_base() {
     let instance = fresh_instance("sv-chain");
     let up = up("perceive", &instance);
     let t0 = Instant::now();
-    let row = |s: &str, w: &str| -> Option<(u64, u64)> {
-        let l = s.lines().find(|l| l.starts_with(w))?;
-        let f: Vec<&str> = l.split_whitespace().collect();
-        Some((f.get(6)?.parse().ok()?, f.get(7)?.parse().ok()?))
-    };
+    let row = |s: &pico_tests::Status, w: &str| Some((s.last_tick(w)?, s.published(w)?));
     loop {
         let s = status(&instance);
         if let (Some((sim_tick, _)), Some((det_tick, det_pub)), Some((per_tick, _))) =

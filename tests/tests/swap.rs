@@ -83,10 +83,16 @@ fn pico_swap_on_a_running_set_and_pico_status_names_the_localiser() {
             &instance,
         ],
     );
-    let status = || pico(&["status", "--instance", &instance]).1;
+    let status = || pico_tests::status(&instance);
     let t0 = Instant::now();
-    while !status().contains("localiser: corners, generation 1 (tracking)") {
-        assert!(t0.elapsed() < Duration::from_secs(20), "{}", status());
+    while pico_tests::try_status(&instance)
+        .map_or(true, |s| s.localiser() != Some(("corners", 1, "tracking")))
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{:?}",
+            pico_tests::try_status(&instance)
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
     let (code, out, err) = pico(&["swap", "localiser", "particles", "--instance", &instance]);
@@ -96,7 +102,11 @@ fn pico_swap_on_a_running_set_and_pico_status_names_the_localiser() {
         "{out}"
     );
     let s = status();
-    assert!(s.contains("localiser: particles, generation 2"), "{s}");
+    assert!(
+        s.localiser()
+            .is_some_and(|(v, g, _)| (v, g) == ("particles", 2)),
+        "{s}"
+    );
     // A freshly built binary of the same variant swaps in the same way.
     let (code, out, err) = pico(&["swap", "localiser", "particles", "--instance", &instance]);
     assert_eq!(code, Some(0), "{out}{err}");
@@ -108,7 +118,11 @@ fn pico_swap_on_a_running_set_and_pico_status_names_the_localiser() {
         err.contains("rolled back") && err.contains("particles kept"),
         "{err}"
     );
-    assert!(status().contains("localiser: particles, generation 3"));
+    assert!(
+        status()
+            .localiser()
+            .is_some_and(|(v, g, _)| (v, g) == ("particles", 3))
+    );
     let (code, _, err) = pico(&["stop", "--instance", &instance]);
     assert_eq!(code, Some(0), "{err}");
     assert!(up.wait(Duration::from_secs(10)).is_some(), "pico up ended");

@@ -5,18 +5,9 @@
 #![allow(clippy::print_stderr)] // a skipped test and a measured figure say so
 #![allow(clippy::disallowed_methods)] // tests bound waits by wall time
 
-use pico_tests::{fresh_instance, scenario_path, status, stop, up, worker_pid};
+use pico_tests::{fresh_instance, scenario_path, status, stop, up};
 use pico_world::report::Outcome;
 use std::time::{Duration, Instant};
-
-/// The `last tick` column of `worker` in a status table.
-fn last_tick(status: &str, worker: &str) -> Option<u64> {
-    status.lines().find_map(|l| {
-        let f: Vec<&str> = l.split_whitespace().collect();
-        (f.first() == Some(&worker) && f.get(2) == Some(&"running"))
-            .then(|| f.get(6)?.parse().ok())?
-    })
-}
 
 #[test]
 fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
@@ -24,7 +15,7 @@ fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
     let set = up("hospital", &instance);
     // Let it drive for a while, so that every worker is well past tick 0.
     let t0 = Instant::now();
-    while last_tick(&status(&instance), "drive").unwrap_or(0) < 90 {
+    while status(&instance).last_tick("drive").unwrap_or(0) < 90 {
         assert!(
             t0.elapsed() < Duration::from_secs(20),
             "drive never got past tick 90"
@@ -32,15 +23,15 @@ fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let before = status(&instance);
-    let sim = worker_pid(&before, "sim").unwrap();
-    let drive = worker_pid(&before, "drive").unwrap();
+    let sim = before.pid("sim").unwrap();
+    let drive = before.pid("drive").unwrap();
     let killed = Instant::now();
     unsafe { libc::kill(sim as i32, libc::SIGKILL) };
     // Driving again: a new drive handles the new base's ticks, and goes on.
     let mut first: Option<(u64, Duration)> = None;
     let again = loop {
         let s = status(&instance);
-        if let (Some(pid), Some(tick)) = (worker_pid(&s, "drive"), last_tick(&s, "drive"))
+        if let (Some(pid), Some(tick)) = (s.pid("drive"), s.last_tick("drive"))
             && pid != drive
         {
             match first {
@@ -64,13 +55,7 @@ fn a_killed_base_restarts_the_whole_set_which_drives_again_at_once() {
         at < Duration::from_secs(8),
         "the set drove again only {at:?} after the base was killed"
     );
-    assert!(
-        s.lines()
-            .skip(2)
-            .filter(|l| !l.starts_with("localiser:"))
-            .all(|l| l.contains("running")),
-        "{s}"
-    );
+    assert!(s.all_running(), "{s}");
     stop(&instance, set);
 }
 
@@ -424,7 +409,7 @@ fn a_run_on_a_shorter_instance_name_leaves_the_longer_one_running() {
         "{before:?} → {after:?}"
     );
     assert!(
-        status(&long).contains("running"),
+        status(&long).any_running(),
         "the longer instance's set still runs"
     );
     stop(&long, set);

@@ -198,6 +198,6 @@ fn another_user_cannot_plant_links_memory_or_reach_a_set() {
     );
     assert_ne!(code, Some(0), "{out}");
     assert!(out.contains("permission denied"), "{out}");
-    assert!(status(&instance).contains("running"), "the set still runs");
+    assert!(status(&instance).any_running(), "the set still runs");
     stop(&instance, set);
 }

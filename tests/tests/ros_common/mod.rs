@@ -9,7 +9,7 @@
     clippy::disallowed_methods
 )]
 
-use pico_tests::{Proc, config, fresh_instance, pico, scenario_path, workspace};
+use pico_tests::{Proc, config, fresh_instance, scenario_path, workspace};
 use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -285,10 +285,7 @@ pub fn wait_for_driving(file: &Path) {
     }
     panic!("PICO never drove");
 }
-
-pub fn status(instance: &str) -> String {
-    pico(&["status", "--instance", instance]).1
-}
+pub use pico_tests::status;
 
 /// Waits until the robot set's bridge runs as a process other than `old`
 /// and says it is running; returns its pid.
@@ -296,10 +293,8 @@ pub fn bridge_back(instance: &str, old: Option<u32>) -> u32 {
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(30) {
         let s = status(instance);
-        let pid = pico_tests::worker_pid(&s, "base");
-        let running = s
-            .lines()
-            .any(|l| l.starts_with("base") && l.contains("running"));
+        let pid = s.pid("base");
+        let running = s.state("base") == Some("running");
         if let Some(pid) = pid.filter(|&p| running && Some(p) != old) {
             return pid;
         }
