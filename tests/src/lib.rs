@@ -551,13 +551,12 @@ pub fn status_and_text(out: &std::process::Output) -> (Option<i32>, String) {
     )
 }
 
-/// The run report at `p` without its wall-clock figures.
+/// The run report at `p` without its wall-clock figures
+/// ([`pico_world::report::Report::without_wall_clock`]).
 pub fn report_less_wall_time(p: &std::path::Path) -> pico_world::report::Report {
     let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut r: pico_world::report::Report = serde_json::from_str(&text).expect("a run report");
-    r.wall_time_s = 0.0;
-    r.command_latency_us = None;
-    r
+    let r: pico_world::report::Report = serde_json::from_str(&text).expect("a run report");
+    r.without_wall_clock()
 }
 
 /// The Python of the test tools' own environment, with the `mcap` reader,

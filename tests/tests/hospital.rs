@@ -161,13 +161,8 @@ fn an_unknown_cabinet_is_refused_before_anything_starts() {
 /// Asserts two runs' reports are the same key by key, less the wall-clock
 /// figures.
 fn assert_same_run(a: pico_world::report::Report, b: pico_world::report::Report, what: &str) {
-    let strip = |r: pico_world::report::Report| {
-        let mut v = serde_json::to_value(r).unwrap();
-        for k in ["wall_time_s", "command_latency_us"] {
-            v.as_object_mut().unwrap().remove(k);
-        }
-        v
-    };
+    let strip =
+        |r: pico_world::report::Report| serde_json::to_value(r.without_wall_clock()).unwrap();
     let (a, b) = (strip(a), strip(b));
     let keys: Vec<&String> = a
         .as_object()

@@ -102,11 +102,7 @@ fn the_same_seed_gives_the_same_report_and_trace_across_processes() {
         })
         .collect();
     // Wall-clock figures differ from run to run; everything else may not.
-    let strip = |mut r: Report| {
-        r.wall_time_s = 0.0;
-        r.command_latency_us = None;
-        r
-    };
+    let strip = Report::without_wall_clock;
     assert_eq!(strip(runs[0].0.clone()), strip(runs[1].0.clone()));
     assert_eq!(runs[0].1, runs[1].1, "identical traces");
     assert_eq!(runs[0].0.ticks, 450);

@@ -119,11 +119,7 @@ fn the_no_stall_rule_holds_when_the_commanding_worker_keeps_pico_still() {
             report.to_str().unwrap(),
         ]);
         assert_eq!(code, Some(1), "a timeout is not a success: {out}{err}");
-        let mut r: pico_world::report::Report =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-        r.wall_time_s = 0.0;
-        r.command_latency_us = None;
-        r
+        pico_tests::report_less_wall_time(&report)
     };
     let r = run(0);
     assert_eq!(r.outcome, Outcome::Timeout, "{r:#?}");

@@ -40,8 +40,7 @@ fn run(name: &str, seed: u64) -> (Vec<[u64; 3]>, String) {
         let p = sim.pose();
         trajectory.push([p.p.x.to_bits(), p.p.y.to_bits(), p.yaw.to_bits()]);
     }
-    let mut report = sim.report(0.0);
-    report.wall_time_s = 0.0;
+    let report = sim.report(0.0).without_wall_clock();
     (trajectory, serde_json::to_string(&report).unwrap())
 }
 

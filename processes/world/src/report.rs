@@ -167,7 +167,6 @@ pub struct Report {
     /// Largest position error.
     pub localisation_max_m: Option<f64>,
     /// Restarts per process (filled in by the supervisor).
-    #[serde(default)]
     pub restarts: BTreeMap<String, u32>,
     /// Localiser generation changes the pose consumers followed, with the
     /// longest gap in the followed pose stream around each.
@@ -182,10 +181,8 @@ pub struct Report {
     /// Where PICO ended.
     pub end: [f64; 3],
     /// Alerts the supervisor raised and escalations it carried out (`pico run`).
-    #[serde(default)]
     pub alerts: Vec<String>,
     /// Faults injected by `--chaos` (`pico run`).
-    #[serde(default)]
     pub chaos: Vec<String>,
     /// Set when the run's recording is incomplete, with why (`pico run --record`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -202,6 +199,19 @@ pub fn met_the_mission(success: bool, bumps: u64, max_standstill_s: f64) -> bool
 }
 
 impl Report {
+    /// The report less what the wall clock decides (the run's wall time,
+    /// the scan → command latency, and the late ticks: the ticks a lockstep
+    /// simulator went on without a command after a wall-clock timeout, which
+    /// a loaded machine makes): what two runs of the same seed must agree
+    /// on, everywhere reports are compared.
+    #[must_use]
+    pub fn without_wall_clock(mut self) -> Self {
+        self.wall_time_s = 0.0;
+        self.command_latency_us = None;
+        self.late_ticks = 0;
+        self
+    }
+
     /// Whether the run met the mission's definition of success
     /// ([`met_the_mission`]).
     pub fn met_the_mission(&self) -> bool {
