@@ -45,3 +45,10 @@ impl Header {
         self.stamp_ns as f64 * 1e-9
     }
 }
+
+/// Ticks per second of a set's clock: the laser's rate, and the simulator's
+/// step. `Header::tick` counts them.
+pub const TICK_HZ: f64 = 30.0;
+
+/// The time of one tick, s.
+pub const TICK_S: f64 = 1.0 / TICK_HZ;

@@ -36,7 +36,7 @@ pub use control::{
 pub use features::{
     Corner, CornerKind, Features, Gap, MAX_CORNERS, MAX_GAPS, MAX_SEGMENTS, Segment,
 };
-pub use header::Header;
+pub use header::{Header, TICK_HZ, TICK_S};
 pub use perception::{Beam, ConditionedOdometry, ConditionedScan, MAX_TRACKS, Track, Tracks};
 pub use sensors::{Odometry, RawScan, SCAN_BEAMS};
 pub use supervision::{CONTROL_SERVICE, ControlKind, ControlReply, ControlRequest};

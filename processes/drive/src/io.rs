@@ -118,7 +118,7 @@ fn stopped(drive: &mut Drive, tick: u64, stamp_ns: u64) -> BaseCommand {
 /// for the first), so that drive's acceleration and jerk limits hold at any
 /// laser rate; none for a second target on the same scan (no time passed).
 fn step_s(last: Option<f64>, t_s: f64) -> f64 {
-    last.map_or(1.0 / 30.0, |l| {
+    last.map_or(pico_ipc_types::TICK_S, |l| {
         let d = t_s - l;
         if d <= 0.0 {
             0.0
@@ -148,7 +148,7 @@ mod tests {
 
     #[test]
     fn the_step_is_the_time_between_scans_and_none_for_the_same_scan_again() {
-        assert_eq!(step_s(None, 5.0), 1.0 / 30.0);
+        assert_eq!(step_s(None, 5.0), pico_ipc_types::TICK_S);
         assert!((step_s(Some(1.0), 1.001) - 0.001).abs() < 1e-12);
         assert_eq!(step_s(Some(1.0), 1.0), 0.0);
         assert_eq!(step_s(Some(1.0), 0.5), 0.0);

@@ -26,8 +26,8 @@ use referee::{Call, Contact, Referee};
 use report::Report;
 use world::SimWorld;
 
-/// Ticks per simulated second (the LRF's rate).
-pub const RATE_HZ: f64 = 30.0;
+/// Ticks per simulated second (the LRF's rate): the set's clock.
+pub const RATE_HZ: f64 = pico_ipc_types::TICK_HZ;
 
 /// Why a simulation cannot start.
 #[derive(Debug, thiserror::Error)]

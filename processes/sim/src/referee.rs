@@ -8,8 +8,7 @@ use pico_world::geometry::Segment;
 pub use pico_world::report::{Bump, Claim, Heard, Outcome};
 use pico_world::{CABINET_REGION_DEPTH_M, Challenge, Map, Pose2, Vec2, wrap_angle};
 
-/// Longest standstill allowed, s (the 2019 rule).
-pub const MAX_STANDSTILL_S: f64 = 30.0;
+pub use pico_world::MAX_STANDSTILL_S;
 /// Below these the robot counts as standing still.
 const STILL_SPEED_MPS: f64 = 0.005;
 const STILL_TURN_RADPS: f64 = 0.01;

@@ -228,7 +228,7 @@ impl ProcessSet {
         }
         if !(s.standstill_warn_s > 0.0
             && s.standstill_escalate_s > s.standstill_warn_s
-            && s.standstill_escalate_s < 30.0)
+            && s.standstill_escalate_s < pico_world::MAX_STANDSTILL_S)
         {
             return Err(invalid(
                 "supervision.standstill-escalate-s",

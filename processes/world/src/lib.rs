@@ -30,6 +30,9 @@ use std::path::{Path, PathBuf};
 
 /// PICO's footprint: width across the robot (its y axis), metres.
 pub const FOOTPRINT_WIDTH_M: f64 = 0.41;
+
+/// The no-stall rule: PICO may never stand still longer than this, s.
+pub const MAX_STANDSTILL_S: f64 = 30.0;
 /// PICO's footprint: depth along the robot's x axis, metres.
 pub const FOOTPRINT_DEPTH_M: f64 = 0.35;
 /// Depth of the region in front of a cabinet's front in which a visit counts

@@ -195,7 +195,7 @@ pub struct Report {
 /// The mission's definition of success: the challenge done, never a bump,
 /// never still for more than 30 s.
 pub fn met_the_mission(success: bool, bumps: u64, max_standstill_s: f64) -> bool {
-    success && bumps == 0 && max_standstill_s <= 30.0
+    success && bumps == 0 && max_standstill_s <= crate::MAX_STANDSTILL_S
 }
 
 impl Report {

@@ -397,7 +397,10 @@ pub fn summary(name: &str, lines: &[RunLine]) -> String {
     let n = lines.len();
     let ok: Vec<&RunLine> = lines.iter().filter(|l| l.met_the_mission()).collect();
     let (lo, hi) = wilson(ok.len(), n);
-    let stalls = lines.iter().filter(|l| l.max_standstill_s > 30.0).count();
+    let stalls = lines
+        .iter()
+        .filter(|l| l.max_standstill_s > pico_world::MAX_STANDSTILL_S)
+        .count();
     let mut times: Vec<f64> = ok.iter().map(|l| l.sim_time_s).collect();
     times.sort_by(f64::total_cmp);
     let rms: Vec<f64> = lines.iter().filter_map(|l| l.localisation_rms_m).collect();
