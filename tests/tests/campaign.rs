@@ -206,3 +206,36 @@ fn two_campaigns_on_one_results_file_do_not_interleave() {
     let seeds: Vec<u64> = by_seed(&lines(&path)).iter().map(|r| r.0).collect();
     assert_eq!(seeds, vec![1, 2, 3, 4, 5, 6]);
 }
+
+#[test]
+fn pico_compare_tells_reports_apart_by_key_less_the_wall_clock() {
+    let run = pico_tests::run_scenario("escape-2019.toml", &["--seed", "1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let report = serde_json::to_value(&run.report).unwrap();
+    let write = |name: &str, v: &serde_json::Value| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, v.to_string()).unwrap();
+        p
+    };
+    let a = write("a.json", &report);
+    // Another wall time and latency: the same run.
+    let mut later = report.clone();
+    later["wall_time_s"] = serde_json::json!(99.0);
+    later["late_ticks"] = serde_json::json!(3);
+    let b = write("b.json", &later);
+    let (code, out, err) = pico(&["compare", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("1 of 1 the same"), "{out}");
+    // A bump more: told, by key.
+    let mut bumped = report.clone();
+    bumped["bumps"] = serde_json::json!(1);
+    let c = write("c.json", &bumped);
+    let (code, out, _) = pico(&["compare", a.to_str().unwrap(), c.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains(": bumps"), "{out}");
+    // Not a report: bad input.
+    let d = write("d.json", &serde_json::json!({"outcome": "success"}));
+    let (code, _, err) = pico(&["compare", a.to_str().unwrap(), d.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not a run report"), "{err}");
+}

@@ -127,6 +127,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
             block,
             map,
         } => plan(&pointmap, from, to, &block, map),
+        Cmd::Compare { old, new } => compare(&old, &new),
         Cmd::Tap { what, instance } => tap(what, instance.as_deref(), config),
         Cmd::Stop { instance } => control(instance.as_deref(), ControlKind::Stop, ""),
         Cmd::Status { instance, json } => control(
@@ -378,6 +379,68 @@ fn tap(what: crate::cli::TapCmd, instance: Option<&str>, config: PathBuf) -> Exi
         error(&e);
         ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
     })
+}
+
+/// `pico compare`: reports key by key, less the wall clock.
+fn compare(old: &std::path::Path, new: &std::path::Path) -> ExitCode {
+    let pairs: Vec<(PathBuf, PathBuf)> = if old.is_dir() {
+        let mut names: Vec<PathBuf> = match std::fs::read_dir(old) {
+            Ok(d) => d
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .collect(),
+            Err(e) => {
+                error(&format!("{}: {e}", old.display()));
+                return ExitCode::from(2);
+            }
+        };
+        names.sort();
+        names
+            .into_iter()
+            .map(|p| {
+                let theirs = new.join(p.file_name().unwrap_or_default());
+                (p, theirs)
+            })
+            .collect()
+    } else {
+        vec![(old.to_owned(), new.to_owned())]
+    };
+    let load = |p: &std::path::Path| -> Result<serde_json::Value, String> {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let r: pico_world::report::Report = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a run report: {e}", p.display()))?;
+        serde_json::to_value(r.without_wall_clock()).map_err(|e| e.to_string())
+    };
+    let mut differ = 0;
+    for (a, b) in &pairs {
+        let (ra, rb) = match (load(a), load(b)) {
+            (Ok(x), Ok(y)) => (x, y),
+            (Err(e), _) | (_, Err(e)) => {
+                error(&e);
+                return ExitCode::from(2);
+            }
+        };
+        let keys: Vec<&String> = ra
+            .as_object()
+            .into_iter()
+            .flat_map(|o| o.keys())
+            .filter(|k| ra[k.as_str()] != rb[k.as_str()])
+            .collect();
+        if keys.is_empty() {
+            pico_supervisor::say!("same: {} = {}", a.display(), b.display());
+        } else {
+            differ += 1;
+            let keys: Vec<&str> = keys.iter().map(|k| k.as_str()).collect();
+            pico_supervisor::say!(
+                "differ: {} / {}: {}",
+                a.display(),
+                b.display(),
+                keys.join(", ")
+            );
+        }
+    }
+    pico_supervisor::say!("{} of {} the same", pairs.len() - differ, pairs.len());
+    ExitCode::from(u8::from(differ > 0))
 }
 
 /// `pico tap graph`: the set's ring, checked, as text or DOT. A set that
