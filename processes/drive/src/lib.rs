@@ -432,14 +432,17 @@ impl Drive {
             vy = lift(self.vy.drive(dy, dt), cfg.min_speed_y_mps);
             vw = lift(self.wz.drive(dw, dt), cfg.min_turn_radps);
         }
-        // Nor towards what the laser cannot see, behind PICO: someone may
-        // have walked up there. A recovery motion (back along its trail) and
-        // the mission's own velocity (backing out the way it came) may.
+        // Following a route, nor towards what the laser cannot see, behind
+        // PICO: someone may have walked up there (route following turns to
+        // look where it goes). A recovery motion (back along its trail), the
+        // mission's own velocity (backing out the way it came) and a short
+        // approach to a point (GoTo: docking, the point before a doorway,
+        // within what PICO has just seen) may.
         // Held back so for [`BLIND_AFTER_S`], it may, slowly, for
         // [`BLIND_FOR_S`]: wedged in a passage facing away from its way out,
         // that way is the only one.
         if !notes.recovering
-            && target.mode() != Ok(DriveMode::Velocity)
+            && target.mode() == Ok(DriveMode::Follow)
             && stops::unseen_way(seen, cfg.view_rad, vx, vy)
         {
             let since = *self.unseen_since_s.get_or_insert(t_s);
