@@ -286,6 +286,20 @@ fn hallway_run(name: &str, extra: &str, seed: u32) -> (RunOutput, Vec<serde_json
     (run, trace)
 }
 
+/// Asserts that the run reported no path blocked but the one through the
+/// closed door (14-15).
+fn only_the_door_blocked(run: &RunOutput, what: &str) {
+    let blocked: Vec<&str> = run
+        .stdout
+        .lines()
+        .filter(|l| l.contains(" is blocked") && l.contains("path "))
+        .collect();
+    assert!(
+        blocked.iter().all(|l| l.contains("path 14-15")),
+        "{what}: {blocked:?}"
+    );
+}
+
 /// (PICO's x, y, its speed over the tick before, the person's x, y and
 /// their y-velocity) at every tick of a trace.
 fn moments(trace: &[serde_json::Value]) -> Vec<[f64; 6]> {
@@ -333,15 +347,7 @@ fn pico_follows_a_person_along_a_passage_without_reporting_the_way_blocked() {
             run.stdout
         );
         // Only the closed door was reported blocked.
-        let blocked: Vec<&str> = run
-            .stdout
-            .lines()
-            .filter(|l| l.contains(" is blocked") && l.contains("path "))
-            .collect();
-        assert!(
-            blocked.iter().all(|l| l.contains("path 14-15")),
-            "{what}: {blocked:?}"
-        );
+        only_the_door_blocked(&run, &what);
     }
 }
 
@@ -386,14 +392,6 @@ fn pico_yields_to_a_person_coming_towards_it_in_a_passage_then_passes() {
             "{what}: PICO did not go through the passage"
         );
         // The way was never reported blocked for the person.
-        let blocked: Vec<&str> = run
-            .stdout
-            .lines()
-            .filter(|l| l.contains(" is blocked") && l.contains("path "))
-            .collect();
-        assert!(
-            blocked.iter().all(|l| l.contains("path 14-15")),
-            "{what}: {blocked:?}"
-        );
+        only_the_door_blocked(&run, &what);
     }
 }
