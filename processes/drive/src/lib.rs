@@ -443,7 +443,7 @@ impl Drive {
         // that way is the only one.
         if !notes.recovering
             && target.mode() == Ok(DriveMode::Follow)
-            && stops::unseen_way(seen, cfg.view_rad, vx, vy)
+            && stops::unseen_way(self.memory.widest(), cfg.view_rad, vx, vy)
         {
             let since = *self.unseen_since_s.get_or_insert(t_s);
             if t_s - since >= BLIND_AFTER_S + BLIND_FOR_S {

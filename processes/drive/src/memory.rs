@@ -45,9 +45,17 @@ struct Remembered {
 #[derive(Debug, Clone, Default)]
 pub struct NearMemory {
     points: Vec<Remembered>,
+    /// The widest bearing of the last scan taken in ([`widest_bearing`]).
+    widest: f32,
 }
 
 impl NearMemory {
+    /// The widest bearing a beam of the last scan came back from, rad: how
+    /// far round the laser looked.
+    pub fn widest(&self) -> f32 {
+        self.widest
+    }
+
     /// Takes in the scan seen from `pose` (map frame) at `t_s` and returns
     /// the remembered points that are now outside the laser's view (beyond
     /// the widest bearing a beam came back from, less [`EDGE_RAD`]), in the
@@ -63,11 +71,12 @@ impl NearMemory {
         movers: &[Track],
         t_s: f64,
     ) -> Vec<Beam> {
+        self.widest = widest_bearing(beams);
         let Some(pose) = pose else {
             self.points.clear();
             return Vec::new();
         };
-        let view = widest_bearing(beams) - EDGE_RAD;
+        let view = self.widest - EDGE_RAD;
         let frame = pose.frame();
         let out_of_view = |p: Vec2| {
             let l = frame.to_local(p);

@@ -46,14 +46,14 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], (vx, vy, wz): (f64, f64, f
 const UNSEEN_MARGIN_RAD: f32 = 0.05;
 
 /// Whether the translation (vx, vy) points where the laser does not look:
-/// beyond the widest bearing of `seen` (less [`UNSEEN_MARGIN_RAD`]), and
-/// beyond `view_rad`, which the laser always covers (a scan of an open hall
-/// may have no return at its edges).
-pub(crate) fn unseen_way(seen: &[Beam], view_rad: f64, vx: f64, vy: f64) -> bool {
+/// beyond `widest`, the scan's widest bearing (less [`UNSEEN_MARGIN_RAD`]),
+/// and beyond `view_rad`, which the laser always covers (a scan of an open
+/// hall may have no return at its edges).
+pub(crate) fn unseen_way(widest: f32, view_rad: f64, vx: f64, vy: f64) -> bool {
     if vx.hypot(vy) <= 1e-6 {
         return false;
     }
-    let widest = crate::memory::widest_bearing(seen) - UNSEEN_MARGIN_RAD;
+    let widest = widest - UNSEEN_MARGIN_RAD;
     (vy.atan2(vx) as f32).abs() > widest.max(view_rad as f32)
 }
 
@@ -122,7 +122,8 @@ mod tests {
                 index: 0,
             })
             .collect();
-        let unseen = |vx, vy| unseen_way(&seen, 1.75, vx, vy);
+        let widest = crate::memory::widest_bearing(&seen);
+        let unseen = |vx, vy| unseen_way(widest, 1.75, vx, vy);
         assert!(!unseen(0.3, 0.0));
         assert!(!unseen(0.0, -0.3));
         assert!(!unseen(0.0, 0.0));
@@ -130,7 +131,7 @@ mod tests {
         assert!(unseen(-0.1, 0.2), "2.03 rad, behind-left");
         assert!(!unseen(-0.1, 0.3), "1.89 rad: in view");
         // No return at the edges: the view the laser always has.
-        assert!(!unseen_way(&[], 1.75, -0.1, 0.6), "1.74 rad");
-        assert!(unseen_way(&[], 1.75, -0.1, 0.5), "1.77 rad");
+        assert!(!unseen_way(0.0, 1.75, -0.1, 0.6), "1.74 rad");
+        assert!(unseen_way(0.0, 1.75, -0.1, 0.5), "1.77 rad");
     }
 }
