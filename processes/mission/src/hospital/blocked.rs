@@ -86,7 +86,8 @@ impl HospitalMission {
         } else {
             self.clear_since_s = None;
         }
-        if self.person_in_the_way(pose, scan, goal) && self.chart.in_state_s(now) < PERSON_WAIT_S {
+        let person_first = self.person_in_the_way(pose, scan, goal);
+        if person_first && self.chart.in_state_s(now) < PERSON_WAIT_S {
             // A person who has stopped (for PICO, perhaps): neither gone
             // round nor reported. PICO waits; drive makes way for them if
             // they want by; they walk on.
@@ -131,7 +132,7 @@ impl HospitalMission {
                 self.chart.go(self.resume, &why, now);
                 return self.follow(&self.detour);
             }
-            if self.person_in_the_way(pose, scan, goal) {
+            if person_first {
                 // A person who has stopped (for PICO, perhaps): not a blocked
                 // way. PICO waits on; they walk on, or it gets itself out.
                 return DriveTarget::with_mode(DriveMode::Halt);
