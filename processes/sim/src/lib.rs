@@ -8,6 +8,7 @@
 //! the tap and tests may read.
 
 pub mod base;
+pub mod clock;
 pub mod io;
 pub mod lidar;
 pub mod mover;
