@@ -38,7 +38,7 @@ fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
     let set = std::fs::read_to_string(workspace().join("config/sets/hospital.toml")).unwrap();
     let localiser = pico_tests::bin("pico-localiser").display().to_string();
     let wrapper = format!(
-        "binary = \"/bin/sh\"\nargs = [\"-c\", \"case \\\"$*\\\" in *--live-seed*) exit 1;; esac; exec {localiser} \\\"$@\\\"\", \"localiser\", \"--variant\""
+        "binary = \"/bin/sh\"\nruns = \"pico-localiser\"\nargs = [\"-c\", \"case \\\"$*\\\" in *--live-seed*) exit 1;; esac; exec {localiser} \\\"$@\\\"\", \"localiser\", \"--variant\""
     );
     let set = set.replace(
         "binary = \"pico-localiser\"\nargs = [\"--variant\"",

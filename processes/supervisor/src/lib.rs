@@ -39,6 +39,7 @@ pub mod about;
 pub mod campaign;
 pub mod chaos;
 pub mod client;
+pub mod launch;
 pub mod policy;
 pub mod print;
 pub mod run;

@@ -1,7 +1,8 @@
 //! `pico run` (one challenge in lockstep, to its end) and `pico up` (a set in
 //! real time until stopped).
 
-use crate::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
+pub use crate::launch::{BadInput, abs};
+use crate::launch::{LaunchBuilder, preflight, write_built_pointmap};
 use crate::supervise::{Launch, Outcome, StopCause, supervise};
 use pico_harness::{ClockMode, Instance};
 use pico_world::report::{Outcome as ReportOutcome, Report};
@@ -65,26 +66,6 @@ pub fn default_spin_us() -> u64 {
 /// waited for in the kernel.
 pub const DEFAULT_SPIN_US: u64 = 3000;
 
-/// Why `pico run` or `pico up` could not even start (exit status 2).
-#[derive(Debug, thiserror::Error)]
-pub enum BadInput {
-    /// The scenario or its map is unusable.
-    #[error(transparent)]
-    World(#[from] pico_world::WorldError),
-    /// The set file is unusable.
-    #[error(transparent)]
-    Set(#[from] pico_harness::config::ConfigError),
-    /// The instance name is invalid.
-    #[error(transparent)]
-    Instance(#[from] pico_harness::InstanceError),
-    /// A cabinet id that the map does not have.
-    #[error("--cabinets: cabinet {0} does not exist: the map has cabinets 0..{1}")]
-    Cabinet(u32, usize),
-    /// Something else wrong with the request.
-    #[error("{0}")]
-    Other(String),
-}
-
 /// The result of a run: its report (as JSON) and the exit status to give.
 #[derive(Debug)]
 pub struct RunResult {
@@ -96,11 +77,6 @@ pub struct RunResult {
     pub picture_path: PathBuf,
     /// Exit status: 0 success, 1 otherwise.
     pub exit: u8,
-}
-
-/// `p` made absolute (as it is when that fails).
-pub fn abs(p: &Path) -> PathBuf {
-    std::path::absolute(p).unwrap_or_else(|_| p.to_owned())
 }
 
 /// A run checked and ready to start.
@@ -144,8 +120,9 @@ pub fn run(req: &RunRequest) -> Result<RunResult, anyhow::Error> {
 /// Everything a run needs, checked; with `scratch` (a check), files made
 /// for the workers go there, and no instance directory is made.
 fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow::Error> {
-    let scenario = Scenario::load_with_pointmap(&req.scenario, req.seed, req.pointmap.as_deref())
-        .map_err(BadInput::from)?;
+    let mut scenario =
+        Scenario::load_with_pointmap(&req.scenario, req.seed, req.pointmap.as_deref())
+            .map_err(BadInput::from)?;
     let n_cabinets = scenario.map.cabinets.len();
     if let Some(&c) = req
         .cabinets
@@ -159,16 +136,8 @@ fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow:
         Challenge::Escape => "escape".into(),
         Challenge::Hospital => "hospital".into(),
     });
-    let set_path = ProcessSet::find(&set_name, &req.config_dir);
-    if !set_path.exists() {
-        return Err(BadInput::Other(format!(
-            "no process set `{set_name}`: {} does not exist",
-            set_path.display()
-        ))
-        .into());
-    }
-    let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
-    if let Some(why) = set.lockstep_refusal() {
+    let mut builder = LaunchBuilder::new(&set_name, &req.config_dir)?;
+    if let Some(why) = builder.set().lockstep_refusal() {
         // A run is judged by the simulator's referee, which a robot set
         // has not got: lockstep is refused for the reason, real time is
         // `pico up`'s.
@@ -215,7 +184,6 @@ fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow:
     // A hospital scenario without a point map plans on one built from its
     // map, written beside the report for the planner and the mission, named
     // after it (the runs of a campaign share one folder and run at once).
-    let mut scenario = scenario;
     if let Some(built) = scenario.built_pointmap.take() {
         let stem = report_path
             .file_stem()
@@ -232,50 +200,19 @@ fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow:
         base_args.push("--pointmap".into());
         base_args.push(abs(pm).display().to_string());
     }
+    builder.base_args(base_args);
+    builder.scenario(&req.scenario, &scenario);
     let cabinets = req
         .cabinets
         .clone()
         .unwrap_or_else(|| scenario.cabinets.clone());
-    let mut vars = scenario_vars(&scenario);
-    vars.set("cabinets", cabinets.iter().map(u32::to_string).collect());
-    vars.set(
-        "out-dir",
-        vec![
-            report_path
-                .parent()
-                .unwrap_or(Path::new("."))
-                .display()
-                .to_string(),
-        ],
-    );
-    vars.set(
-        "config-dir",
-        vec![abs(&req.config_dir).display().to_string()],
-    );
-    set.expand(&vars).map_err(BadInput::Other)?;
+    builder.cabinets(&cabinets);
+    builder.file("out-dir", report_path.parent().unwrap_or(Path::new(".")));
     if let Some(v) = &req.localiser {
-        if !pico_ipc_types::LOCALISER_VARIANTS.contains(&v.as_str()) {
-            return Err(BadInput::Other(format!(
-                "--localiser {v}: expected one of {}",
-                pico_ipc_types::LOCALISER_VARIANTS.join(", ")
-            ))
-            .into());
-        }
-        set.set_variant(LOCALISER_WORKER, v)
-            .map_err(BadInput::Other)?;
+        builder.localiser(v)?;
     }
     if let Some(file) = &req.record {
-        if file.exists() {
-            return Err(BadInput::Other(format!(
-                "--record {}: the file exists; a recording never overwrites one",
-                file.display()
-            ))
-            .into());
-        }
-        set.workers
-            .insert(0, recorder(file, &req.scenario, &instance_name));
-        // In lockstep the simulator then never runs ahead of the recorder.
-        base_args.push("--await-recorder".into());
+        builder.record(file, &req.scenario, &instance_name)?;
     }
     let chaos = req
         .chaos
@@ -288,7 +225,7 @@ fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow:
         scenario.name,
         scenario.challenge,
         scenario.seed,
-        set.name,
+        builder.set().name,
         instance_name,
         if scenario.challenge == Challenge::Hospital {
             format!(", cabinets {cabinets:?}")
@@ -296,34 +233,23 @@ fn prepare(req: &RunRequest, scratch: Option<&Path>) -> Result<Prepared, anyhow:
             String::new()
         }
     );
+    let clock = if req.realtime {
+        ClockMode::Realtime
+    } else {
+        ClockMode::Lockstep
+    };
     let launch = Launch {
-        set,
-        instance: instance_name,
-        clock: if req.realtime {
-            ClockMode::Realtime
-        } else {
-            ClockMode::Lockstep
-        },
-        bin_dir: req.bin_dir.clone(),
-        base_args,
-        print_mission: true,
         worker_log: Some("warn".into()),
         swap_at: req.swap_at.clone(),
         chaos,
-        about: crate::about::About {
-            set: set_name.clone(),
-            scenario: Some(abs(&req.scenario)),
-            map: scenario.map_path.as_deref().map(abs),
-            seed: Some(scenario.seed),
-        },
-        watch_standstill: true,
         spin_us: if req.realtime {
             0
         } else {
             req.spin_us.unwrap_or_else(default_spin_us)
         },
+        ..builder.build(&instance_name, clock, &req.bin_dir)?
     };
-    crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
+    preflight(&launch)?;
     // Last, once every input is good: the instance's directories, which
     // must be the user's own (exit 2 if not). A check makes none.
     if scratch.is_none() {
@@ -408,45 +334,6 @@ fn finish(outcome: Outcome, prepared: Prepared) -> Result<RunResult, anyhow::Err
     })
 }
 
-/// The worker that records a whole run: `pico tap record` started before
-/// the base, so that it hears the first tick.
-fn recorder(file: &Path, scenario: &Path, instance: &str) -> crate::set::WorkerSpec {
-    crate::set::WorkerSpec {
-        name: "recorder".into(),
-        binary: "pico".into(),
-        args: vec![
-            "tap".into(),
-            "record".into(),
-            abs(file).display().to_string(),
-            "--scenario".into(),
-            abs(scenario).display().to_string(),
-            "--instance".into(),
-            instance.to_owned(),
-            "--hold-lockstep".into(),
-        ],
-        restart: crate::set::Restart::Temporary,
-        base: false,
-        heartbeat_timeout_ms: None,
-        observer: true,
-    }
-}
-
-/// The placeholder values a scenario gives: its map, point map and cabinets.
-fn scenario_vars(scenario: &Scenario) -> ArgVars {
-    let mut vars = ArgVars::default();
-    if let Some(m) = &scenario.map_path {
-        vars.set("map", vec![abs(m).display().to_string()]);
-    }
-    if let Some(pm) = &scenario.pointmap {
-        vars.set("pointmap", vec![abs(pm).display().to_string()]);
-    }
-    vars.set(
-        "cabinets",
-        scenario.cabinets.iter().map(u32::to_string).collect(),
-    );
-    vars
-}
-
 /// What `pico up` starts (its command line).
 #[derive(Debug, Clone, clap::Args)]
 pub struct UpRequest {
@@ -482,119 +369,94 @@ pub struct UpRequest {
 /// Ctrl-C or SIGTERM.
 pub fn up(req: &UpRequest, config_dir: &Path, bin_dir: &Path) -> Result<Outcome, anyhow::Error> {
     let instance = req.instance.as_str();
-    let set_path = ProcessSet::find(&req.set, config_dir);
-    let mut set = ProcessSet::load(&set_path).map_err(BadInput::from)?;
+    let mut builder = LaunchBuilder::new(&req.set, config_dir)?;
     Instance::new(instance)
         .and_then(|i| i.prepare().map(|()| i))
         .map_err(BadInput::from)?;
-    let scenario = req.scenario.clone().or_else(|| set.scenario.clone());
-    let mut base_args = Vec::new();
-    let mut vars = ArgVars::default();
-    let (mut map, mut seed) = (None, None);
+    let robot = builder.set().robot;
+    let scenario = req
+        .scenario
+        .clone()
+        .or_else(|| builder.set().scenario.clone());
     let out_dir = abs(Path::new("out")).join(instance);
     let mut loaded_map = None;
     if let Some(s) = &scenario {
         let loaded = Scenario::load(s, None).map_err(BadInput::from)?;
-        vars = scenario_vars(&loaded);
-        map = loaded.map_path.as_deref().map(abs);
-        seed = Some(loaded.seed);
-        loaded_map = Some(loaded.map.clone());
-        if !set.robot {
-            base_args = vec!["--scenario".to_owned(), abs(s).display().to_string()];
+        builder.scenario(s, &loaded);
+        loaded_map = Some(loaded.map);
+        if robot {
+            // A robot set's scenario gives only the map: the robot runs none.
+            builder.about_mut().scenario = None;
+        } else {
+            builder.base_args(["--scenario".to_owned(), abs(s).display().to_string()]);
         }
     }
-    vars.set("out-dir", vec![out_dir.display().to_string()]);
+    builder.file("out-dir", &out_dir);
     if let Some(m) = &req.map {
         let loaded = pico_world::Map::load(m).map_err(BadInput::from)?;
-        vars.set("map", vec![abs(m).display().to_string()]);
-        map = Some(abs(m));
+        builder.file("map", m);
+        builder.about_mut().map = Some(abs(m));
         let loaded = &*loaded_map.insert(loaded);
         if req.pointmap.is_none() {
             let built = pico_world::pointmap::build(loaded)
                 .map_err(|e| BadInput::Other(format!("{}: no point map: {e}", m.display())))?;
             let file = out_dir.join("pointmap.json");
             write_built_pointmap(&built, &file, "built by pico up from the map")?;
-            vars.set("pointmap", vec![file.display().to_string()]);
+            builder.file("pointmap", &file);
         }
     }
     if let Some(pm) = &req.pointmap {
         pico_world::PointMap::load(pm, loaded_map.as_ref()).map_err(BadInput::from)?;
-        vars.set("pointmap", vec![abs(pm).display().to_string()]);
+        builder.file("pointmap", pm);
     }
     if let Some(c) = &req.cabinets {
-        vars.set("cabinets", c.iter().map(u32::to_string).collect());
+        builder.cabinets(c);
     }
-    vars.set("config-dir", vec![abs(config_dir).display().to_string()]);
-    set.expand(&vars).map_err(BadInput::Other)?;
-    if set.robot {
-        if let Some(r) = &req.robot {
-            let profile = crate::set::config_file(r, config_dir, "robots");
-            if !profile.exists() {
-                return Err(BadInput::Other(format!(
-                    "--robot {r}: no robot profile {}",
-                    profile.display()
-                ))
-                .into());
-            }
-            set.set_base_option("--robot", &abs(&profile).display().to_string())
-                .map_err(BadInput::Other)?;
-        }
-        if let Some(m) = &req.master {
-            set.set_base_option("--master", m)
-                .map_err(BadInput::Other)?;
-        }
-    } else if req.robot.is_some() || req.master.is_some() {
-        return Err(BadInput::Other(format!(
-            "--robot and --master are for a robot set; `{}` runs the simulator",
-            set.name
-        ))
-        .into());
-    }
-    if scenario.is_none() && !set.robot && set.workers.iter().any(|w| w.base) {
+    robot_options(&mut builder, req, config_dir)?;
+    let set = builder.set();
+    if scenario.is_none() && !robot && set.workers.iter().any(|w| w.base) {
         return Err(BadInput::Other(format!(
             "set `{}` has a base but no scenario: pass --scenario",
             set.name
         ))
         .into());
     }
-    let about = crate::about::About {
-        set: set.name.clone(),
-        scenario: scenario.as_deref().filter(|_| !set.robot).map(abs),
-        map,
-        seed,
-    };
-    let launch = Launch {
-        set,
-        instance: instance.to_owned(),
-        clock: ClockMode::Realtime,
-        bin_dir: bin_dir.to_owned(),
-        base_args,
-        print_mission: true,
-        worker_log: None,
-        swap_at: None,
-        chaos: None,
-        about,
-        watch_standstill: true,
-        spin_us: 0,
-    };
-    crate::supervise::preflight(&launch).map_err(BadInput::Other)?;
+    let launch = builder.build(instance, ClockMode::Realtime, bin_dir)?;
+    preflight(&launch)?;
     Ok(supervise(&launch)?)
 }
 
-/// Writes a point map built from a map to `file` (its folder made first),
-/// for the planner and the mission to read.
-fn write_built_pointmap(
-    pm: &pico_world::PointMap,
-    file: &Path,
-    comment: &str,
-) -> Result<(), anyhow::Error> {
-    if let Some(dir) = file.parent() {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| BadInput::Other(format!("cannot create {}: {e}", dir.display())))?;
+/// `--robot` and `--master`, for a robot set's bridge only.
+fn robot_options(
+    builder: &mut LaunchBuilder,
+    req: &UpRequest,
+    config_dir: &Path,
+) -> Result<(), BadInput> {
+    let set = builder.set_mut();
+    if !set.robot {
+        if req.robot.is_some() || req.master.is_some() {
+            return Err(BadInput::Other(format!(
+                "--robot and --master are for a robot set; `{}` runs the simulator",
+                set.name
+            )));
+        }
+        return Ok(());
     }
-    let text = serde_json::to_string_pretty(&pm.to_json(comment))?;
-    std::fs::write(file, text + "\n")
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", file.display()))?;
+    if let Some(r) = &req.robot {
+        let profile = crate::set::config_file(r, config_dir, "robots");
+        if !profile.exists() {
+            return Err(BadInput::Other(format!(
+                "--robot {r}: no robot profile {}",
+                profile.display()
+            )));
+        }
+        set.set_base_option("--robot", &abs(&profile).display().to_string())
+            .map_err(BadInput::Other)?;
+    }
+    if let Some(m) = &req.master {
+        set.set_base_option("--master", m)
+            .map_err(BadInput::Other)?;
+    }
     Ok(())
 }
 

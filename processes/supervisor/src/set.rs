@@ -3,6 +3,7 @@
 
 use pico_harness::config::{self, ConfigError};
 use pico_ipc_types::ring;
+use pico_ipc_types::topics::roles;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -27,6 +28,10 @@ pub struct WorkerSpec {
     pub name: String,
     /// The binary: a name found beside the `pico` binary, or a path.
     pub binary: String,
+    /// For a wrapper (a shell script, a debugger) that runs one of the
+    /// ring's binaries: that binary, by which the ring knows the worker.
+    #[serde(default)]
+    pub runs: Option<String>,
     /// Extra arguments.
     #[serde(default)]
     pub args: Vec<String>,
@@ -47,6 +52,20 @@ pub struct WorkerSpec {
 
 fn default_restart() -> Restart {
     Restart::Permanent
+}
+
+impl WorkerSpec {
+    /// The worker's role in the ring ([`pico_ipc_types::topics::roles`]),
+    /// by its binary and arguments; `None` for a process the ring does not
+    /// know (a recorder).
+    pub fn role(&self) -> Option<u32> {
+        self.spec().map(|s| s.role)
+    }
+
+    /// The worker's spec in the ring, by the binary it runs and its arguments.
+    pub fn spec(&self) -> Option<&'static ring::Spec> {
+        ring::spec_for(self.runs.as_ref().unwrap_or(&self.binary), &self.args)
+    }
 }
 
 /// Supervision parameters of a set.
@@ -263,7 +282,7 @@ impl ProcessSet {
         self.workers
             .iter()
             .map(|w| {
-                ring::spec_for(&w.binary, &w.args).ok_or_else(|| {
+                w.spec().ok_or_else(|| {
                     format!(
                         "worker `{}` runs `{}`, which the ring does not know",
                         w.name, w.binary
@@ -308,15 +327,20 @@ impl ProcessSet {
         })
     }
 
-    /// Starts worker `name` with `--variant variant` instead of its own.
-    pub fn set_variant(&mut self, name: &str, variant: &str) -> Result<(), String> {
+    /// Starts the localiser with `--variant variant` instead of its own.
+    pub fn set_localiser(&mut self, variant: &str) -> Result<(), String> {
         let w = self
             .workers
             .iter_mut()
-            .find(|w| w.name == name)
-            .ok_or_else(|| format!("set `{}` has no worker `{name}`", self.name))?;
+            .find(|w| w.role() == Some(roles::LOCALISER))
+            .ok_or_else(|| format!("set `{}` has no localiser", self.name))?;
         w.args = with_variant(&w.args, variant);
         Ok(())
+    }
+
+    /// Whether the set has a worker of `role`.
+    pub fn has(&self, role: u32) -> bool {
+        self.workers.iter().any(|w| w.role() == Some(role))
     }
 
     /// The heartbeat deadline of `worker`.
@@ -339,9 +363,6 @@ pub fn config_file(name_or_path: &str, config_dir: &Path, folder: &str) -> PathB
         config_dir.join(folder).join(format!("{name_or_path}.toml"))
     }
 }
-
-/// The worker `pico swap localiser` and `pico run --localiser` act on.
-pub const LOCALISER_WORKER: &str = "localiser";
 
 /// `args` with the value of `--variant` replaced by `variant` (or the option
 /// added).
@@ -485,6 +506,38 @@ mod tests {
             ),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_wrapped_worker_is_known_by_the_binary_it_runs() {
+        let worker = |name: &str, binary: &str, args: &str| {
+            format!("[[worker]]\nname = \"{name}\"\nbinary = \"{binary}\"\nargs = [{args}]\n")
+        };
+        let rest = worker("sim", "pico-sim", "")
+            + "base = true\n"
+            + &worker("perception", "pico-perception", "")
+            + &worker("detection", "pico-detection", "")
+            + &worker("mission", "pico-mission", "\"--chart\", \"escape\"")
+            + &worker("drive", "pico-drive", "");
+        let wrapped = worker(
+            "loc",
+            "/bin/sh",
+            "\"-c\", \"exec pico-localiser \\\"$@\\\"\", \"sh\", \"--variant\", \"odometry\"",
+        ) + "runs = \"pico-localiser\"\n";
+        let set = parse(&format!("name = \"t\"\n{wrapped}{rest}")).unwrap();
+        assert_eq!(set.workers[0].role(), Some(roles::LOCALISER));
+        assert!(set.has(roles::LOCALISER));
+        // Its graph is checked: a second localiser beside it is refused.
+        let second = worker("other", "pico-localiser", "\"--variant\", \"corners\"");
+        let e = parse(&format!("name = \"t\"\n{wrapped}{second}{rest}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("world/pose has 2 publishers"), "{e}");
+        // Without `runs`, the ring does not know it.
+        let bare = wrapped.replace("runs = \"pico-localiser\"\n", "");
+        let set = parse(&format!("name = \"t\"\n{bare}{rest}")).unwrap();
+        assert_eq!(set.workers[0].role(), None);
+        assert!(!set.has(roles::LOCALISER));
     }
 
     #[test]

@@ -4,8 +4,9 @@
 //! replacement that exits, or does not reach tracking before the deadline, is
 //! killed and the old one kept.
 
-use crate::set::{LOCALISER_WORKER, WorkerSpec, with_option, with_variant};
+use crate::set::{WorkerSpec, with_option, with_variant};
 use crate::workers::Worker;
+use pico_ipc_types::topics::roles;
 use pico_ipc_types::{LiveGeneration, LocaliserStatus, Pose, localiser_name};
 use std::path::PathBuf;
 use std::process::Child;
@@ -166,10 +167,10 @@ pub(crate) fn start_swap<R>(
 ) -> Result<Swapping<R>, String> {
     let w = workers
         .iter()
-        .find(|w| w.spec.name == LOCALISER_WORKER)
-        .ok_or_else(|| format!("this set has no worker `{LOCALISER_WORKER}`"))?;
+        .find(|w| w.spec.role() == Some(roles::LOCALISER))
+        .ok_or_else(|| "this set has no localiser".to_owned())?;
     if w.child.is_none() {
-        return Err(format!("`{LOCALISER_WORKER}` is not running"));
+        return Err(format!("the localiser `{}` is not running", w.spec.name));
     }
     if view.tracking.is_none() {
         return Err("there is no tracked pose to seed the new localiser with".into());

@@ -11,9 +11,10 @@ use super::contract_services;
 use super::play::PlayReport;
 use super::recording::Reader;
 use pico_harness::{ClockMode, Instance};
+use pico_ipc_types::topics::roles;
 use pico_ipc_types::{LocaliserStatus, Pose, localiser_name, topics};
-use pico_supervisor::run::abs;
-use pico_supervisor::set::{ArgVars, LOCALISER_WORKER, ProcessSet};
+use pico_supervisor::about::About;
+use pico_supervisor::launch::{LaunchBuilder, abs};
 use pico_supervisor::supervise::{Launch, StopCause, supervise};
 use std::path::{Path, PathBuf};
 
@@ -177,12 +178,12 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         tracing::warn!("{n}");
     }
     let set_name = req.set.clone().unwrap_or_else(|| "replay".into());
-    let set_path = ProcessSet::find(&set_name, &req.config_dir);
-    let mut set = ProcessSet::load(&set_path).map_err(|e| bad(e.to_string()))?;
-    if !set.workers.iter().any(|w| w.base) {
+    let mut builder =
+        LaunchBuilder::new(&set_name, &req.config_dir).map_err(|e| bad(e.to_string()))?;
+    if !builder.set().workers.iter().any(|w| w.base) {
         return Err(bad(format!(
             "set `{}` has no base worker to replay the recording",
-            set.name
+            builder.set().name
         )));
     }
     let map = match (&req.map, &info.scenario) {
@@ -193,38 +194,45 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
             .map(|m| abs(&m)),
         (None, None) => None,
     };
-    let mut vars = ArgVars::default();
     if let Some(m) = &map {
-        vars.set("map", vec![m.display().to_string()]);
+        builder.file("map", m);
     }
-    vars.set(
-        "config-dir",
-        vec![abs(&req.config_dir).display().to_string()],
-    );
-    set.expand(&vars).map_err(|e| {
-        bad(if map.is_none() {
-            format!("{e}: the recording does not name its scenario; pass --map FILE")
-        } else {
-            e
-        })
-    })?;
     let variant = req.localiser.as_deref().or(info.localiser);
     if let Some(v) = variant
-        && set.workers.iter().any(|w| w.name == LOCALISER_WORKER)
+        && builder.set().has(roles::LOCALISER)
     {
-        if !pico_ipc_types::LOCALISER_VARIANTS.contains(&v) {
-            return Err(bad(format!(
-                "--localiser {v}: expected one of {}",
-                pico_ipc_types::LOCALISER_VARIANTS.join(", ")
-            )));
-        }
-        set.set_variant(LOCALISER_WORKER, v).map_err(bad)?;
+        builder.localiser(v).map_err(|e| bad(e.to_string()))?;
     }
+    *builder.about_mut() = About {
+        set: builder.set().name.clone(),
+        scenario: info.scenario.as_ref().map(PathBuf::from),
+        map: map.clone(),
+        seed: info.seed,
+    };
     let instance_name = req
         .instance
         .clone()
         .unwrap_or_else(|| format!("replay-{}", std::process::id()));
     Instance::new(&instance_name).map_err(|e| bad(e.to_string()))?;
+    let clock = if req.speed.is_some() {
+        ClockMode::Realtime
+    } else {
+        ClockMode::Lockstep
+    };
+    let mut launch = Launch {
+        print_mission: false,
+        worker_log: Some("warn".into()),
+        watch_standstill: false,
+        ..builder
+            .build(&instance_name, clock, &req.bin_dir)
+            .map_err(|e| {
+                bad(if map.is_none() {
+                    format!("{e}: the recording does not name its scenario; pass --map FILE")
+                } else {
+                    e.to_string()
+                })
+            })?
+    };
     let stem = req
         .file
         .file_stem()
@@ -253,35 +261,12 @@ pub fn replay(req: &ReplayRequest) -> Result<ReplayResult, TapError> {
         info.records,
         info.ticks
             .map_or(String::new(), |(a, b)| format!(", ticks {a}..={b}")),
-        set.name,
+        launch.set.name,
         instance_name,
         req.speed
             .map_or("lockstep".to_owned(), |s| format!("real time × {s}"))
     );
-    let about = pico_supervisor::about::About {
-        set: set.name.clone(),
-        scenario: info.scenario.as_ref().map(PathBuf::from),
-        map,
-        seed: info.seed,
-    };
-    let launch = Launch {
-        set,
-        instance: instance_name,
-        clock: if req.speed.is_some() {
-            ClockMode::Realtime
-        } else {
-            ClockMode::Lockstep
-        },
-        bin_dir: req.bin_dir.clone(),
-        base_args,
-        print_mission: false,
-        worker_log: Some("warn".into()),
-        swap_at: None,
-        chaos: None,
-        about,
-        watch_standstill: false,
-        spin_us: 0,
-    };
+    launch.base_args = base_args;
     let outcome = supervise(&launch).map_err(|e| TapError::Replay(e.to_string()))?;
     if !matches!(outcome.cause, StopCause::BaseFinished) {
         return Err(TapError::Replay(format!(

@@ -10,7 +10,7 @@
 //! opening on the right), then follow the corridor's wall to the finish.
 
 use crate::chart::Chart;
-use crate::scan::{point_towards, range_towards};
+use crate::scan::range_towards;
 use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, Features, Pose};
 use pico_world::{Pose2, Vec2, wrap_angle};
 use serde::Deserialize;
@@ -272,214 +272,185 @@ impl EscapeMission {
         scan: &ConditionedScan,
         t_s: f64,
     ) -> Output {
-        let cfg = self.cfg.clone();
         if let Some(last) = self.last_yaw {
             self.turned_rad += wrap_angle(pose.yaw_rad - last).abs();
         }
         self.last_yaw = Some(pose.yaw_rad);
         self.observe_gaps(pose, features);
         let front = range_towards(scan, 0.0, 0.35);
-        let here = (pose.x_m, pose.y_m);
         let target = match self.chart.state() {
-            State::Scan => {
-                // The best-seen opening is the doorway; of openings seen about
-                // as often, the nearest (deeper ones are the corridor seen
-                // through the doorway).
-                let most = self.candidates.iter().map(|c| c.seen).max().unwrap_or(0);
-                let near =
-                    |c: &Candidate| dist(((c.a.0 + c.b.0) / 2.0, (c.a.1 + c.b.1) / 2.0), here);
-                let best = self
-                    .candidates
-                    .iter()
-                    .filter(|c| c.seen >= cfg.exit_sightings && 2 * c.seen >= most)
-                    .min_by(|a, b| near(a).total_cmp(&near(b)))
-                    .copied();
-                if let Some(c) = best {
-                    self.exit = Some(c);
-                    let w = dist(c.a, c.b);
-                    self.chart
-                        .say(&format!("I see the exit: a {w:.2} m wide doorway"));
-                    self.chart.go(
-                        State::ToDoor,
-                        &format!("a doorway gap was seen {} times", c.seen),
-                        t_s,
-                    );
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else if self.turned_rad > TAU + 0.3 {
-                    self.chart.say("I found no exit; I will follow the walls");
-                    self.chart
-                        .go(State::FindWall, "a full turn showed no doorway", t_s);
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else {
-                    DriveTarget::velocity(0.0, 0.0, cfg.scan_turn_radps)
-                }
-            }
-            State::ToDoor => {
-                // Keep refining the doorway while approaching it.
-                if let Some(e) = self.exit
-                    && let Some(c) = self.candidates.iter().find(|c| {
-                        dist(c.a, e.a) + dist(c.b, e.b) < 0.5
-                            || dist(c.a, e.b) + dist(c.b, e.a) < 0.5
-                    })
-                {
-                    self.exit = Some(*c);
-                }
-                let Some((m, n)) = self.door(pose) else {
-                    return Output {
-                        target: DriveTarget::with_mode(DriveMode::Idle),
-                    };
-                };
-                let a = (m.0 - n.0 * cfg.approach_m, m.1 - n.1 * cfg.approach_m);
-                let stalled = self
-                    .approach_progress
-                    .get_or_insert(Progress::start(-dist(here, a), t_s))
-                    .stalled_s(-dist(here, a), t_s);
-                if dist(here, a) < 0.1 {
-                    self.chart
-                        .go(State::Through, "in front of the doorway", t_s);
-                    self.passage = Some((m, n));
-                    self.goal_yaw = n.1.atan2(n.0);
-                    DriveTarget::face(self.goal_yaw)
-                } else if stalled > APPROACH_TIMEOUT_S || self.chart.in_state_s(t_s) > 40.0 {
-                    // Not approached again: the wall follower takes it, once
-                    // PICO has backed off whatever held it.
-                    self.exit = None;
-                    self.resume = State::FindWall;
-                    self.chart.go(
-                        State::BackOut,
-                        "the doorway could not be reached: backing out",
-                        t_s,
-                    );
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else {
-                    // Turned towards first, then straight at it: a `Follow`
-                    // that translates while it turns reaches the point in
-                    // front of a narrow doorway less reliably (issue 31's
-                    // escape campaigns).
-                    DriveTarget::go_to(a.0, a.1, 0.5)
-                }
-            }
-            State::Through => {
-                let Some((m, n)) = self.passage else {
-                    return Output {
-                        target: DriveTarget::with_mode(DriveMode::Idle),
-                    };
-                };
-                // Until PICO is through, re-measure the doorway's middle from the
-                // gaps seen now (its direction stays fixed).
-                let along = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1;
-                let past = along > 0.0;
-                let stalled = self
-                    .through_progress
-                    .get_or_insert(Progress::start(along, t_s))
-                    .stalled_s(along, t_s);
-                if stalled > THROUGH_TIMEOUT_S {
-                    self.passage = None;
-                    self.through_progress = None;
-                    // A doorway seen from afar is approached again; an opening
-                    // the wall follower found is followed on.
-                    // Straight back first: from a jamb, turning or driving
-                    // sideways would only press on it.
-                    if self.exit.is_some() && self.through_retries < THROUGH_RETRIES {
-                        self.through_retries += 1;
-                        self.resume = State::ToDoor;
-                        self.chart.go(
-                            State::BackOut,
-                            "stuck in the doorway: backing out to approach it again",
-                            t_s,
-                        );
-                    } else {
-                        self.resume = State::FindWall;
-                        self.chart.go(
-                            State::BackOut,
-                            "the doorway could not be passed: backing out",
-                            t_s,
-                        );
-                    }
-                    return Output {
-                        target: DriveTarget::with_mode(DriveMode::Idle),
-                    };
-                }
-                let m = if past {
-                    m
-                } else {
-                    let seen = features
-                        .gaps()
-                        .iter()
-                        .map(|g| {
-                            let (a, b) = (
-                                to_world(pose, g.x0_m, g.y0_m),
-                                to_world(pose, g.x1_m, g.y1_m),
-                            );
-                            ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0)
-                        })
-                        .find(|c| dist(*c, m) < 0.3);
-                    let m = seen.map_or(m, |c| (m.0 + (c.0 - m.0) * 0.3, m.1 + (c.1 - m.1) * 0.3));
-                    self.passage = Some((m, n));
-                    m
-                };
-                self.through(pose, scan, m, n)
-            }
-            State::FindWall => {
-                if front < cfg.front_stop_m {
-                    self.goal_yaw = wrap_angle(pose.yaw_rad + FRAC_PI_2);
-                    self.chart.go(
-                        State::AlignWall,
-                        "a wall ahead: turning to keep it on the right",
-                        t_s,
-                    );
-                    DriveTarget::face(self.goal_yaw)
-                } else {
-                    DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0)
-                }
-            }
-            State::AlignWall | State::Corner => {
-                if wrap_angle(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
-                    self.chart
-                        .go(State::Follow, "the wall is on the right", t_s);
-                }
-                DriveTarget::face(self.goal_yaw)
-            }
+            State::Scan => self.scan_room(pose, t_s),
+            State::ToDoor => self.approach_door(pose, t_s),
+            State::Through => self.through_doorway(pose, features, scan, t_s),
+            State::FindWall => self.find_wall(pose, front, t_s),
+            State::AlignWall | State::Corner => self.align_wall(pose, t_s),
             State::Follow => self.follow(pose, scan, front, t_s),
-            State::PastPost => {
-                if dist(here, self.mark) > 0.35 {
-                    self.goal_yaw = wrap_angle(pose.yaw_rad - FRAC_PI_2);
-                    self.chart.go(
-                        State::IntoGap,
-                        "past the door post: turning right into the opening",
-                        t_s,
-                    );
-                    DriveTarget::face(self.goal_yaw)
-                } else {
-                    DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0)
-                }
-            }
-            State::BackOut => {
-                if self.chart.in_state_s(t_s) > BACK_OUT_S {
-                    let next = self.resume;
-                    self.approach_progress = None;
-                    self.chart.go(next, "backed out", t_s);
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else {
-                    DriveTarget::velocity(-BACK_OUT_MPS, 0.0, 0.0)
-                }
-            }
-            State::IntoGap => {
-                if wrap_angle(self.goal_yaw - pose.yaw_rad).abs() < 0.03 {
-                    self.open_ticks = 0;
-                    // Facing into the opening: pass it as a doorway, its plane
-                    // where the wall ran (the follow distance ahead), centred
-                    // between its posts once the gap between them is seen.
-                    let n = (self.goal_yaw.cos(), self.goal_yaw.sin());
-                    let d = f64::from(cfg.follow_distance_m);
-                    self.passage = Some(((pose.x_m + n.0 * d, pose.y_m + n.1 * d), n));
-                    self.chart
-                        .go(State::Through, "facing into the opening: through it", t_s);
-                }
-                DriveTarget::face(self.goal_yaw)
-            }
+            State::PastPost => self.past_post(pose, t_s),
+            State::BackOut => self.back_out(t_s),
+            State::IntoGap => self.turn_into_gap(pose, t_s),
         };
         Output { target }
+    }
+
+    /// Scan: turning in place until an opening has been seen often enough
+    /// to be the exit, or a full turn showed none.
+    fn scan_room(&mut self, pose: &Pose, t_s: f64) -> DriveTarget {
+        // The best-seen opening is the doorway; of openings seen about as
+        // often, the nearest (deeper ones are the corridor seen through the
+        // doorway).
+        let here = (pose.x_m, pose.y_m);
+        let most = self.candidates.iter().map(|c| c.seen).max().unwrap_or(0);
+        let near = |c: &Candidate| dist(((c.a.0 + c.b.0) / 2.0, (c.a.1 + c.b.1) / 2.0), here);
+        let best = self
+            .candidates
+            .iter()
+            .filter(|c| c.seen >= self.cfg.exit_sightings && 2 * c.seen >= most)
+            .min_by(|a, b| near(a).total_cmp(&near(b)))
+            .copied();
+        if let Some(c) = best {
+            self.exit = Some(c);
+            let w = dist(c.a, c.b);
+            self.chart
+                .say(&format!("I see the exit: a {w:.2} m wide doorway"));
+            self.chart.go(
+                State::ToDoor,
+                &format!("a doorway gap was seen {} times", c.seen),
+                t_s,
+            );
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else if self.turned_rad > TAU + 0.3 {
+            self.chart.say("I found no exit; I will follow the walls");
+            self.chart
+                .go(State::FindWall, "a full turn showed no doorway", t_s);
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else {
+            DriveTarget::velocity(0.0, 0.0, self.cfg.scan_turn_radps)
+        }
+    }
+
+    /// ToDoor: to the point in front of the exit, refining the doorway on
+    /// the way; backing out to the wall follower when it cannot be reached.
+    fn approach_door(&mut self, pose: &Pose, t_s: f64) -> DriveTarget {
+        if let Some(e) = self.exit
+            && let Some(c) = self.candidates.iter().find(|c| {
+                dist(c.a, e.a) + dist(c.b, e.b) < 0.5 || dist(c.a, e.b) + dist(c.b, e.a) < 0.5
+            })
+        {
+            self.exit = Some(*c);
+        }
+        let Some((m, n)) = self.door(pose) else {
+            return DriveTarget::with_mode(DriveMode::Idle);
+        };
+        let here = (pose.x_m, pose.y_m);
+        let approach = self.cfg.approach_m;
+        let a = (m.0 - n.0 * approach, m.1 - n.1 * approach);
+        let stalled = self
+            .approach_progress
+            .get_or_insert(Progress::start(-dist(here, a), t_s))
+            .stalled_s(-dist(here, a), t_s);
+        if dist(here, a) < 0.1 {
+            self.chart
+                .go(State::Through, "in front of the doorway", t_s);
+            self.passage = Some((m, n));
+            self.goal_yaw = n.1.atan2(n.0);
+            DriveTarget::face(self.goal_yaw)
+        } else if stalled > APPROACH_TIMEOUT_S || self.chart.in_state_s(t_s) > 40.0 {
+            // Not approached again: the wall follower takes it, once PICO
+            // has backed off whatever held it.
+            self.exit = None;
+            self.resume = State::FindWall;
+            self.chart.go(
+                State::BackOut,
+                "the doorway could not be reached: backing out",
+                t_s,
+            );
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else {
+            // Turned towards first, then straight at it: a `Follow` that
+            // translates while it turns reaches the point in front of a
+            // narrow doorway less reliably (issue 31's escape campaigns).
+            DriveTarget::go_to(a.0, a.1, 0.5)
+        }
+    }
+
+    /// Through: along the passage, its middle re-measured from the gaps
+    /// seen until PICO is past it; backing out when stuck in it.
+    fn through_doorway(
+        &mut self,
+        pose: &Pose,
+        features: &Features,
+        scan: &ConditionedScan,
+        t_s: f64,
+    ) -> DriveTarget {
+        let Some((m, n)) = self.passage else {
+            return DriveTarget::with_mode(DriveMode::Idle);
+        };
+        let along = (pose.x_m - m.0) * n.0 + (pose.y_m - m.1) * n.1;
+        let stalled = self
+            .through_progress
+            .get_or_insert(Progress::start(along, t_s))
+            .stalled_s(along, t_s);
+        if stalled > THROUGH_TIMEOUT_S {
+            self.stuck_in_doorway(t_s);
+            return DriveTarget::with_mode(DriveMode::Idle);
+        }
+        let m = if along > 0.0 {
+            m
+        } else {
+            // Re-measured from the gaps seen now (its direction stays fixed).
+            let seen = features
+                .gaps()
+                .iter()
+                .map(|g| {
+                    let (a, b) = (
+                        to_world(pose, g.x0_m, g.y0_m),
+                        to_world(pose, g.x1_m, g.y1_m),
+                    );
+                    ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0)
+                })
+                .find(|c| dist(*c, m) < 0.3);
+            let m = seen.map_or(m, |c| (m.0 + (c.0 - m.0) * 0.3, m.1 + (c.1 - m.1) * 0.3));
+            self.passage = Some((m, n));
+            m
+        };
+        self.through(pose, scan, m, n)
+    }
+
+    /// Stuck in the doorway: a doorway seen from afar is approached again
+    /// (at most [`THROUGH_RETRIES`] times); an opening the wall follower
+    /// found is followed on. Straight back first: from a jamb, turning or
+    /// driving sideways would only press on it.
+    fn stuck_in_doorway(&mut self, t_s: f64) {
+        self.passage = None;
+        self.through_progress = None;
+        if self.exit.is_some() && self.through_retries < THROUGH_RETRIES {
+            self.through_retries += 1;
+            self.resume = State::ToDoor;
+            self.chart.go(
+                State::BackOut,
+                "stuck in the doorway: backing out to approach it again",
+                t_s,
+            );
+        } else {
+            self.resume = State::FindWall;
+            self.chart.go(
+                State::BackOut,
+                "the doorway could not be passed: backing out",
+                t_s,
+            );
+        }
+    }
+
+    /// BackOut: straight back for [`BACK_OUT_S`], then on with `resume`.
+    fn back_out(&mut self, t_s: f64) -> DriveTarget {
+        if self.chart.in_state_s(t_s) > BACK_OUT_S {
+            let next = self.resume;
+            self.approach_progress = None;
+            self.chart.go(next, "backed out", t_s);
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else {
+            DriveTarget::velocity(-BACK_OUT_MPS, 0.0, 0.0)
+        }
     }
 
     /// Through the doorway and along the corridor: face along the passage,
@@ -514,52 +485,9 @@ impl EscapeMission {
         };
         DriveTarget::velocity(vx, vy, wz)
     }
-
-    fn follow(&mut self, pose: &Pose, scan: &ConditionedScan, front: f32, t_s: f64) -> DriveTarget {
-        let cfg = &self.cfg;
-        let right = range_towards(scan, -FRAC_PI_2 as f32, 0.05);
-        if front < cfg.front_stop_m {
-            self.goal_yaw = wrap_angle(pose.yaw_rad + FRAC_PI_2);
-            self.chart
-                .go(State::Corner, "something ahead: turning left", t_s);
-            return DriveTarget::face(self.goal_yaw);
-        }
-        if right > cfg.opening_m {
-            self.open_ticks += 1;
-            if self.open_ticks >= 3 {
-                self.mark = (pose.x_m, pose.y_m);
-                self.chart
-                    .go(State::PastPost, "an opening on the right", t_s);
-            }
-            // The wall has ended: straight on, no steering towards the opening.
-            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
-        }
-        self.open_ticks = 0;
-        if right > cfg.follow_distance_m + 0.3 {
-            // The wall recedes (an opening begins): hold the course.
-            return DriveTarget::velocity(cfg.follow_speed_mps, 0.0, 0.0);
-        }
-        // Parallel to the wall: the line through the right wall ahead and
-        // behind — unless the point ahead lies beyond the wall (an opening
-        // begins there): then hold the course, or PICO would turn into the
-        // opening's far post before the beam to the right sees it.
-        let wz = match (point_towards(scan, -1.2), point_towards(scan, -1.9)) {
-            (Some(p1), _) if -p1.1 > cfg.follow_distance_m + 0.3 => 0.0,
-            (Some(p1), Some(p2)) => {
-                let angle = (p1.1 - p2.1).atan2(p1.0 - p2.0);
-                (1.5 * angle).clamp(-0.6, 0.6)
-            }
-            _ => 0.0,
-        };
-        let err = if right.is_finite() {
-            right - cfg.follow_distance_m
-        } else {
-            0.0
-        };
-        let vy = (-1.2 * err).clamp(-0.15, 0.15);
-        DriveTarget::velocity(cfg.follow_speed_mps, vy, wz)
-    }
 }
+
+mod walls;
 
 #[cfg(test)]
 mod tests;

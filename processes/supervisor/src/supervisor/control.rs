@@ -2,10 +2,10 @@
 //! messages, the referee's calls, and control requests.
 
 use super::Supervisor;
-use crate::set::LOCALISER_WORKER;
 use crate::supervise::{StopCause, SuperviseError};
 use crate::swap::start_swap;
 use crate::workers::{send, status_table, worker_status};
+use pico_ipc_types::topics::roles;
 use pico_ipc_types::{ControlKind, ControlReply};
 use std::time::Instant;
 
@@ -93,13 +93,10 @@ impl Supervisor<'_> {
                 Some(ControlKind::Swap) => {
                     if self.swapping.is_some() {
                         ControlReply::new(false, "a swap is already under way")
-                    } else if req.name.as_str() != LOCALISER_WORKER {
+                    } else if !self.names_the_localiser(req.name.as_str()) {
                         ControlReply::new(
                             false,
-                            &format!(
-                                "only the `{LOCALISER_WORKER}` can be swapped, not `{}`",
-                                req.name
-                            ),
+                            &format!("only the localiser can be swapped, not `{}`", req.name),
                         )
                     } else {
                         match start_swap(
@@ -123,5 +120,15 @@ impl Supervisor<'_> {
             };
             let _ = request.send_copy(reply);
         }
+    }
+
+    /// Whether a swap request's `name` means the set's localiser: the
+    /// role's name (`pico swap localiser`) or its worker's.
+    fn names_the_localiser(&self, name: &str) -> bool {
+        name == "localiser"
+            || self
+                .workers
+                .iter()
+                .any(|w| w.spec.name == name && w.spec.role() == Some(roles::LOCALISER))
     }
 }

@@ -11,12 +11,13 @@ mod watch;
 
 use crate::chaos::Chaos;
 use crate::policy::{self, Exit, Intensity, SilenceWatch, StandstillWatch};
-use crate::set::{LOCALISER_WORKER, Supervision, WorkerSpec};
+use crate::set::{Supervision, WorkerSpec};
 use crate::supervise::{Launch, Outcome, StopCause, SuperviseError, worker_command, worker_path};
 use crate::swap::{PoseView, Swapping};
 use crate::workers::{Phase, Worker, describe, send, stop_all, stop_where};
 use iceoryx2::prelude::*;
 use pico_harness::{Flow, Node, Publisher, Subscriber};
+use pico_ipc_types::topics::roles;
 use pico_ipc_types::{
     CONTROL_SERVICE, ControlReply, ControlRequest, Header, Heartbeat, MissionState, Odometry, Pose,
     RefereeEvent, SupervisorAlert, topics,
@@ -559,17 +560,16 @@ fn resume_args(args: &[String], last: Header) -> Vec<String> {
     args
 }
 
-/// The worker whose restarts get `--visited` with the cabinets announced.
-const MISSION_WORKER: &str = "mission";
-
 /// The arguments a restarted worker starts with when they differ from its
 /// own: the localiser seeded with the newest tracked pose, the mission told
 /// which cabinets it has announced.
 fn restart_args(spec: &WorkerSpec, view: &PoseView, arrived: &[u32]) -> Option<Vec<String>> {
-    if spec.name == LOCALISER_WORKER && view.tracking.is_some() {
+    let role = spec.role();
+    if role == Some(roles::LOCALISER) && view.tracking.is_some() {
         return Some(view.seeded_args(&spec.args));
     }
-    if spec.name == MISSION_WORKER && !arrived.is_empty() {
+    // The mission's restarts get `--visited` with the cabinets announced.
+    if role == Some(roles::MISSION) && !arrived.is_empty() {
         let mut args = spec.args.clone();
         args.push("--visited".into());
         args.extend(arrived.iter().map(u32::to_string));

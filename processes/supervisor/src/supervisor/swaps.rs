@@ -2,11 +2,11 @@
 //! or rolled back, and the replaced localisers retired.
 
 use super::{Logs, Pending, Supervisor};
-use crate::set::LOCALISER_WORKER;
 use crate::supervise::Launch;
 use crate::swap::{SwapState, start_swap};
 use crate::workers::{Phase, STOP_GRACE, send};
 use pico_ipc_types::ControlReply;
+use pico_ipc_types::topics::roles;
 use std::time::Instant;
 
 /// How a swap ended.
@@ -69,7 +69,7 @@ impl Supervisor<'_> {
                 match self
                     .workers
                     .iter_mut()
-                    .find(|w| w.spec.name == LOCALISER_WORKER)
+                    .find(|w| w.spec.role() == Some(roles::LOCALISER))
                 {
                     Some(w) => {
                         if let Some(mut old) = w.child.take() {
