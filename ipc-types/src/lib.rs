@@ -48,8 +48,8 @@ pub use text::Text;
 pub use topics::Topic;
 pub use world::{
     GENERATION_STALE_TICKS, InitialPose, LOCALISER_VARIANTS, LiveGeneration, LocaliserStatus,
-    MAX_BLOCKED, MAX_ROUTE_POINTS, MissionGoal, Pose, Route, RoutePoint, RouteStatus,
-    localiser_name,
+    LocaliserVariant, MAX_BLOCKED, MAX_ROUTE_POINTS, MissionGoal, Pose, Route, RoutePoint,
+    RouteStatus, localiser_name,
 };
 
 /// Re-exported so that users of the contract need not depend on iceoryx2 directly

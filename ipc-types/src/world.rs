@@ -39,7 +39,7 @@ pub struct Pose {
     pub xy_std_m: f32,
     /// One-sigma heading uncertainty.
     pub yaw_std_rad: f32,
-    /// Which localiser variant published this (a stable small id per variant).
+    /// Which localiser variant published this ([`LocaliserVariant::id`]).
     pub localiser_id: u32,
     /// Hot-swap generation; consumers follow the newest live generation.
     pub generation: u32,
@@ -145,17 +145,59 @@ impl LiveGeneration {
     }
 }
 
-/// The localiser variants, by name.
-pub const LOCALISER_VARIANTS: [&str; 3] = ["odometry", "corners", "particles"];
+/// A localiser variant: its id on the wire ([`Pose::localiser_id`]) and
+/// its name (`--variant`, `pico swap localiser`, reports).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum LocaliserVariant {
+    /// Dead reckoning in the odometry frame.
+    Odometry = 1,
+    /// The seed's corner matching on the map.
+    Corners = 2,
+    /// Monte Carlo localisation on the map.
+    Particles = 3,
+}
 
-/// The name of a localiser variant id ([`Pose::localiser_id`]).
-pub fn localiser_name(id: u32) -> &'static str {
-    match id {
-        1 => "odometry",
-        2 => "corners",
-        3 => "particles",
-        _ => "unknown",
+impl LocaliserVariant {
+    /// Every variant, in id order.
+    pub const ALL: [Self; 3] = [Self::Odometry, Self::Corners, Self::Particles];
+
+    /// Its id on the wire.
+    pub const fn id(self) -> u32 {
+        self as u32
     }
+
+    /// Its name.
+    pub const fn word(self) -> &'static str {
+        match self {
+            Self::Odometry => "odometry",
+            Self::Corners => "corners",
+            Self::Particles => "particles",
+        }
+    }
+
+    /// The variant of a wire id.
+    pub fn from_id(id: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.id() == id)
+    }
+
+    /// The variant of a name.
+    pub fn from_word(word: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.word() == word)
+    }
+}
+
+/// The localiser variants, by name.
+pub const LOCALISER_VARIANTS: [&str; 3] = [
+    LocaliserVariant::ALL[0].word(),
+    LocaliserVariant::ALL[1].word(),
+    LocaliserVariant::ALL[2].word(),
+];
+
+/// The name of a localiser variant id ([`Pose::localiser_id`]); `unknown`
+/// for an id no variant has.
+pub fn localiser_name(id: u32) -> &'static str {
+    LocaliserVariant::from_id(id).map_or("unknown", LocaliserVariant::word)
 }
 
 /// A pose to start or re-seed a localiser from (`mission/initial-pose`).
@@ -341,6 +383,23 @@ impl Validate for MissionGoal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_localiser_variant_is_one_id_and_one_name() {
+        for v in LocaliserVariant::ALL {
+            assert_eq!(LocaliserVariant::from_id(v.id()), Some(v));
+            assert_eq!(LocaliserVariant::from_word(v.word()), Some(v));
+            assert_eq!(localiser_name(v.id()), v.word());
+        }
+        // The ids on the wire are stable: recorded poses keep their meaning.
+        assert_eq!(LocaliserVariant::ALL.map(LocaliserVariant::id), [1, 2, 3]);
+        assert_eq!(LOCALISER_VARIANTS, ["odometry", "corners", "particles"]);
+        assert_eq!(
+            (LocaliserVariant::from_id(0), localiser_name(4)),
+            (None, "unknown")
+        );
+        assert_eq!(LocaliserVariant::from_word("Corners"), None);
+    }
 
     fn pose(generation: u32, tick: u64, status: LocaliserStatus) -> Pose {
         let mut p = Pose::new(0.0, 0.0, 0.0, status);

@@ -15,6 +15,27 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
+/// A scratch folder for one test, removed when it is dropped; it derefs to
+/// its path.
+pub struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+/// A new [`Scratch`] folder.
+pub fn scratch() -> Scratch {
+    Scratch(tempfile::tempdir().expect("a temporary folder"))
+}
+
+/// A path as a command-line argument (the tests' paths are UTF-8).
+pub fn arg(p: &std::path::Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
 /// The workspace root.
 pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

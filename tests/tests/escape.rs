@@ -19,8 +19,7 @@ fn assert_escaped(r: &Report, what: &str) {
 
 #[test]
 fn pico_escapes_the_2019_room_and_says_what_it_does() {
-    let dir = std::env::temp_dir().join(format!("pico-escape-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = pico_tests::scratch();
     let instance = fresh_instance("esc-talk");
     let report = dir.join("talk.json");
     let path = workspace().join("config/scenarios/escape-2019.toml");

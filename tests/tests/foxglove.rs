@@ -8,26 +8,15 @@
 use pico_ipc_types::{Pose, RawScan, topics};
 use pico_tap::recording::Reader;
 use pico_tests::{
-    Proc, fresh_instance, pico, python_json, report_less_wall_time, run_scenario, start_run, stop,
-    up, workspace,
+    Proc, arg, fresh_instance, pico, python_json, report_less_wall_time, run_scenario, scratch,
+    start_run, stop, up, workspace,
 };
 use pico_world::report::Outcome;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 use zerocopy::FromBytes;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pico-fox-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Every channel an MCAP file of a hospital run holds, with its schema.
 const CHANNELS: &[(&str, &str)] = &[
@@ -134,19 +123,19 @@ fn check_channels(summary: &Value, recorded: &BTreeMap<String, u64>, sim_time_s:
 
 #[test]
 fn an_exported_recording_reads_in_the_mcap_package_with_every_channel_count_and_value() {
-    let dir = temp_dir("export");
+    let dir = scratch();
     let recording = dir.join("run.picorec");
     let run = run_scenario(
         "hospital-2019-final.toml",
-        &["--seed", "1", "--record", s(&recording)],
+        &["--seed", "1", "--record", arg(&recording)],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     let mcap = dir.join("run.mcap");
-    let (code, out, err) = pico(&["tap", "export", s(&recording), "--mcap", s(&mcap)]);
+    let (code, out, err) = pico(&["tap", "export", arg(&recording), "--mcap", arg(&mcap)]);
     assert_eq!(code, Some(0), "{out}{err}");
     assert!(out.contains("exported "), "{out}");
 
-    let summary = python_json("mcap_summary.py", &[s(&mcap)]);
+    let summary = python_json("mcap_summary.py", &[arg(&mcap)]);
     let recorded = recorded_counts(&recording);
     check_channels(&summary, &recorded, run.report.sim_time_s);
     let meta = &summary["metadata"]["pico"];
@@ -195,16 +184,15 @@ fn an_exported_recording_reads_in_the_mcap_package_with_every_channel_count_and_
         "{yaw} vs {}",
         pose.yaw_rad
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn export_refuses_a_damaged_recording_and_never_overwrites_a_file() {
-    let dir = temp_dir("refuse");
+    let dir = scratch();
     let recording = dir.join("run.picorec");
     let run = run_scenario(
         "escape-2019.toml",
-        &["--set", "escape-wall-follower", "--record", s(&recording)],
+        &["--set", "escape-wall-follower", "--record", arg(&recording)],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     let bytes = std::fs::read(&recording).unwrap();
@@ -212,7 +200,7 @@ fn export_refuses_a_damaged_recording_and_never_overwrites_a_file() {
     // An existing file is never overwritten.
     let taken = dir.join("taken.mcap");
     std::fs::write(&taken, b"mine").unwrap();
-    let (code, _, err) = pico(&["tap", "export", s(&recording), "--mcap", s(&taken)]);
+    let (code, _, err) = pico(&["tap", "export", arg(&recording), "--mcap", arg(&taken)]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("exists"), "{err}");
     assert_eq!(std::fs::read(&taken).unwrap(), b"mine");
@@ -224,7 +212,7 @@ fn export_refuses_a_damaged_recording_and_never_overwrites_a_file() {
     let bad = dir.join("bad.picorec");
     std::fs::write(&bad, &damaged).unwrap();
     let out_bad = dir.join("bad.mcap");
-    let (code, _, err) = pico(&["tap", "export", s(&bad), "--mcap", s(&out_bad)]);
+    let (code, _, err) = pico(&["tap", "export", arg(&bad), "--mcap", arg(&out_bad)]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains(": record ") && err.contains(" at byte "),
@@ -239,32 +227,31 @@ fn export_refuses_a_damaged_recording_and_never_overwrites_a_file() {
     let cut = dir.join("cut.picorec");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
     let out_cut = dir.join("cut.mcap");
-    let (code, out, err) = pico(&["tap", "export", s(&cut), "--mcap", s(&out_cut)]);
+    let (code, out, err) = pico(&["tap", "export", arg(&cut), "--mcap", arg(&out_cut)]);
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("notice: "), "{out}");
-    let summary = python_json("mcap_summary.py", &[s(&out_cut)]);
+    let summary = python_json("mcap_summary.py", &[arg(&out_cut)]);
     let recorded = recorded_counts(&cut);
     assert_eq!(
         count(&summary, "/sensors/scan"),
         recorded["sensors/scan"],
         "{summary}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_run_recorded_straight_into_mcap_holds_every_tick() {
-    let dir = temp_dir("record");
+    let dir = scratch();
     let mcap = dir.join("run.mcap");
     let run = run_scenario(
         "hospital-2019-final.toml",
-        &["--seed", "2", "--record", s(&mcap)],
+        &["--seed", "2", "--record", arg(&mcap)],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     // The lockstep simulator waits for the recorder: nothing is lost, however
     // loaded the machine.
     assert_eq!(run.report.recording, None, "{}", run.stdout);
-    let summary = python_json("mcap_summary.py", &[s(&mcap)]);
+    let summary = python_json("mcap_summary.py", &[arg(&mcap)]);
     assert_eq!(
         count(&summary, "/sensors/scan"),
         run.report.ticks + 1,
@@ -272,7 +259,6 @@ fn a_run_recorded_straight_into_mcap_holds_every_tick() {
     );
     assert_eq!(count(&summary, "/world/pose"), count(&summary, "/tf"));
     assert_eq!(summary["metadata"]["pico"]["set"], "hospital");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Starts `pico tap foxglove --port 0` on `instance` once a set runs there;
@@ -285,7 +271,7 @@ fn serve(instance: &str) -> (Proc, String) {
             "pico",
             &[
                 "--config-dir",
-                s(&config),
+                arg(&config),
                 "tap",
                 "foxglove",
                 "--port",
@@ -379,10 +365,18 @@ fn a_live_viewer_gets_the_scan_and_the_pose_at_the_robots_rate() {
 fn a_viewer_that_floods_the_server_is_disconnected_and_logged_once() {
     let instance = fresh_instance("fox-flood");
     let set = up("hospital", &instance);
-    let log = temp_dir("flood").join("server.log");
+    let dir = scratch();
+    let log = dir.join("server.log");
     let config = workspace().join("config");
     let mut server = std::process::Command::new(pico_tests::bin("pico"))
-        .args(["--config-dir", s(&config), "tap", "foxglove", "--port", "0"])
+        .args([
+            "--config-dir",
+            arg(&config),
+            "tap",
+            "foxglove",
+            "--port",
+            "0",
+        ])
         .args(["--instance", &instance])
         .stdout(std::process::Stdio::piped())
         .stderr(std::fs::File::create(&log).unwrap())
@@ -424,7 +418,7 @@ fn a_viewer_that_floods_the_server_is_disconnected_and_logged_once() {
 
 #[test]
 fn a_viewer_that_comes_and_goes_mid_run_leaves_a_lockstep_report_unchanged() {
-    let dir = temp_dir("unchanged");
+    let dir = scratch();
     let run =
         |instance: &str, report: &Path| start_run("hospital-2019-final.toml", 4, instance, report);
     let (plain, watched) = (dir.join("plain.json"), dir.join("watched.json"));
@@ -460,5 +454,4 @@ fn a_viewer_that_comes_and_goes_mid_run_leaves_a_lockstep_report_unchanged() {
         report_less_wall_time(&watched),
         "the watched run's report equals the plain run's, less wall time"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -210,8 +210,7 @@ fn a_ring_that_spins_runs_the_same_as_one_that_blocks() {
 
 #[test]
 fn a_box_that_wakes_moves_only_once_pico_comes_within_its_radius() {
-    let dir = std::env::temp_dir().join(format!("pico-mover-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = pico_tests::scratch();
     let trace = dir.join("trace.jsonl");
     let run = run_scenario(
         "hospital-mover.toml",
@@ -251,7 +250,6 @@ fn a_box_that_wakes_moves_only_once_pico_comes_within_its_radius() {
         (at(last, 1) - 4.95).abs() < 1e-6,
         "it stays at its path's end"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A scenario on the 2019 map going to cabinet 1 with the door 14-15

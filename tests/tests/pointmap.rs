@@ -2,15 +2,8 @@
 //! and a hospital scenario that names none.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // failed expectations are failed tests
 
-use pico_tests::{pico, run_scenario, workspace};
+use pico_tests::{pico, run_scenario, scratch, workspace};
 use pico_world::report::Outcome;
-
-fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("pico-pointmap-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The consecutive point pairs of every route the mission announced.
 fn route_legs(run: &pico_tests::RunOutput) -> Vec<(usize, usize)> {
@@ -55,7 +48,7 @@ fn paths(file: &std::path::Path) -> std::collections::BTreeSet<(usize, usize)> {
 
 #[test]
 fn a_built_point_map_drives_the_2019_final_and_is_never_written_over() {
-    let dir = temp("built");
+    let dir = scratch();
     let out = dir.join("hospital-2019.points.json");
     let map = workspace().join("maps/hospital-2019.json");
     let (code, stdout, err) = pico(&[
@@ -96,12 +89,11 @@ fn a_built_point_map_drives_the_2019_final_and_is_never_written_over() {
         "{legs:?}"
     );
     assert!(legs.iter().any(|l| !seed.contains(l)), "{legs:?}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_hospital_scenario_without_a_point_map_plans_on_one_built_from_its_map() {
-    let dir = temp("none");
+    let dir = scratch();
     let scenario = dir.join("no-points.toml");
     let map = workspace().join("maps/hospital-2019.json");
     std::fs::write(
@@ -118,12 +110,11 @@ fn a_hospital_scenario_without_a_point_map_plans_on_one_built_from_its_map() {
         run.dir.join("report.pointmap.json").exists(),
         "written beside the report"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_map_with_a_cabinet_out_of_reach_gets_no_point_map_and_a_clear_error() {
-    let dir = temp("bad");
+    let dir = scratch();
     let map = dir.join("walled-in.json");
     // A room with the start area and a cabinet behind a wall with no door.
     std::fs::write(
@@ -146,5 +137,4 @@ fn a_map_with_a_cabinet_out_of_reach_gets_no_point_map_and_a_clear_error() {
             && err.contains("cabinet 0 cannot be reached"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

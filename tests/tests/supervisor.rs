@@ -40,8 +40,7 @@ fn a_stopped_worker_is_detected_as_hung_and_replaced() {
 
 #[test]
 fn a_crash_loop_hits_the_intensity_limit_and_stops_the_set() {
-    let dir = std::env::temp_dir().join(format!("pico-sv-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = pico_tests::scratch();
     let set = dir.join("crashy.toml");
     std::fs::write(
         &set,
@@ -165,8 +164,7 @@ fn the_base_starts_last_once_every_other_worker_is_up() {
     // The supervisor logs each start at debug level (its workers stay at
     // `warn`); the order of those lines is the order of the starts.
     let instance = fresh_instance("sv-order");
-    let dir = std::env::temp_dir().join(format!("pico-sv-order-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = pico_tests::scratch();
     let report = dir.join("report.json");
     let out = std::process::Command::new(pico_tests::bin("pico"))
         .arg("--config-dir")
@@ -197,5 +195,4 @@ fn the_base_starts_last_once_every_other_worker_is_up() {
         base < up && base.is_some(),
         "the set is up only with its base: {err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -5,8 +5,20 @@
 #![allow(clippy::disallowed_methods)] // tests bound their waits by wall time
 
 use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
-use pico_world::report::Outcome;
+use pico_world::report::{Outcome, Report, SwapAttempt, SwapResult};
 use std::time::{Duration, Instant};
+
+/// The run's one swap attempt: corners to particles, ended as `result`.
+fn corners_to_particles(r: &Report, result: SwapResult) -> &SwapAttempt {
+    let tried = &r.swap_attempts;
+    assert_eq!(tried.len(), 1, "{tried:?}");
+    let t = &tried[0];
+    assert_eq!(
+        (t.from.as_str(), t.to.as_str(), t.result),
+        ("corners", "particles", result)
+    );
+    t
+}
 
 #[test]
 fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
@@ -21,12 +33,10 @@ fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
     assert_eq!(swaps[0].to, "particles");
     assert!(swaps[0].gap_ticks <= 1, "{swaps:?}");
     assert!(swaps[0].tick >= 1500);
-    assert!(
-        run.stdout
-            .contains("swapped the localiser corners → particles (generation 2)"),
-        "{}",
-        run.stdout
-    );
+    // The supervisor's side of it: one attempt, done.
+    let tried = corners_to_particles(r, SwapResult::Done);
+    assert!(tried.text.contains("(generation 2)"), "{tried:?}");
+    assert!(tried.tick >= 1500 && tried.tick <= swaps[0].tick + 30);
     assert!(r.localisation_rms_m.unwrap() < 0.05, "{r:#?}");
 }
 
@@ -60,12 +70,8 @@ fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
     assert_eq!(r.outcome, Outcome::Success, "{r:#?}\n{}", run.stdout);
     assert_eq!(r.bumps, 0);
     assert_eq!(r.swaps, vec![]);
-    assert!(
-        run.stdout.contains("swap corners → particles rolled back")
-            && run.stdout.contains("corners kept"),
-        "{}",
-        run.stdout
-    );
+    let tried = corners_to_particles(r, SwapResult::RolledBack);
+    assert!(tried.text.contains("corners kept"), "{tried:?}");
 }
 
 #[test]

@@ -7,24 +7,13 @@
 #![allow(clippy::disallowed_methods)] // the watchdog is wall time
 
 use pico_tests::{
-    Proc, fresh_instance, pico, report_less_wall_time, run_scenario, scenario_path, start_run,
-    workspace,
+    Proc, arg, fresh_instance, pico, report_less_wall_time, run_scenario, scenario_path, scratch,
+    start_run, workspace,
 };
 use pico_world::report::Outcome;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pico-tap-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn read_json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -32,7 +21,7 @@ fn read_json(p: &Path) -> Value {
 
 #[test]
 fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
-    let dir = temp_dir("attach");
+    let dir = scratch();
     let run =
         |instance: &str, report: &Path| start_run("hospital-2019-final.toml", 3, instance, report);
     let (plain, tapped) = (dir.join("plain.json"), dir.join("tapped.json"));
@@ -70,7 +59,10 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
         std::thread::sleep(Duration::from_millis(20));
     };
     let recording = dir.join("attached.picorec");
-    let mut recorder = Proc::start_raw("pico", &["tap", "record", s(&recording), "--instance", &b]);
+    let mut recorder = Proc::start_raw(
+        "pico",
+        &["tap", "record", arg(&recording), "--instance", &b],
+    );
     let (_, hz, _) = pico(&["tap", "hz", "--rounds", "1", "--instance", &b]);
     recorder.signal(libc::SIGINT);
     let stopped = recorder.wait(Duration::from_secs(30)).unwrap();
@@ -93,7 +85,7 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
             .any(|l| l.starts_with("sensors/scan") && l.contains("pico.v1.RawScan")),
         "{hz}"
     );
-    let (code, info, err) = pico(&["tap", "info", s(&recording)]);
+    let (code, info, err) = pico(&["tap", "info", arg(&recording)]);
     assert_eq!(code, Some(0), "{err}");
     let scans: u64 = info
         .lines()
@@ -111,7 +103,6 @@ fn taps_attached_mid_run_do_not_change_a_lockstep_hospital_run() {
         ra, rb,
         "the tapped run's report equals the plain run's, less wall time"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `pico tap replay RECORDING --report REPORT EXTRA…` in a fresh instance.
@@ -125,9 +116,9 @@ fn replay(
     let mut args = vec![
         "tap",
         "replay",
-        s(recording),
+        arg(recording),
         "--report",
-        s(report),
+        arg(report),
         "--instance",
         &instance,
     ];
@@ -160,11 +151,18 @@ const LIVE: [&str; 4] = [
 
 #[test]
 fn a_recorded_run_replays_to_the_same_features_and_poses() {
-    let dir = temp_dir("replay");
+    let dir = scratch();
     let recording = dir.join("run.picorec");
     let run = run_scenario(
         "hospital-2019-final.toml",
-        &["--seed", "2", "--cabinets", "0", "--record", s(&recording)],
+        &[
+            "--seed",
+            "2",
+            "--cabinets",
+            "0",
+            "--record",
+            arg(&recording),
+        ],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     let ticks = run.report.ticks;
@@ -205,7 +203,6 @@ fn a_recorded_run_replays_to_the_same_features_and_poses() {
         equal, recorded,
         "features do not depend on the localiser: {out}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -213,13 +210,13 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
     // The seed team's way: record on the robot in real time, test feature
     // recognition offline. `perceive` is the base with perception and
     // detection; the recorder attaches to it like any tap.
-    let dir = temp_dir("realtime");
+    let dir = scratch();
     let instance = fresh_instance("perceive");
     let mut set = Proc::start_raw(
         "pico",
         &[
             "--config-dir",
-            s(&workspace().join("config")),
+            arg(&workspace().join("config")),
             "up",
             "perceive",
             "--instance",
@@ -232,7 +229,7 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
         let (code, out, err) = pico(&[
             "tap",
             "record",
-            s(&recording),
+            arg(&recording),
             "--seconds",
             "2",
             "--instance",
@@ -246,7 +243,7 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
     }
     set.signal(libc::SIGTERM);
     assert!(set.wait(Duration::from_secs(30)).unwrap().success());
-    let (_, info, _) = pico(&["tap", "info", s(&recording)]);
+    let (_, info, _) = pico(&["tap", "info", arg(&recording)]);
     assert!(
         info.contains("hospital-2019-final.toml"),
         "the scenario comes from the set: {info}"
@@ -279,7 +276,6 @@ fn laser_data_recorded_in_real_time_replays_to_the_same_features() {
     assert!(matches!(code, Some(0 | 1)), "{out}{err}");
     let (recorded, replayed, _, _, _) = compared(&read_json(&report), "perception/scan");
     assert!(replayed > recorded / 2, "{out}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The middle byte of the payload of the record that holds byte `near` of a
@@ -300,15 +296,15 @@ fn payload_byte_near(bytes: &[u8], near: usize) -> usize {
 
 #[test]
 fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
-    let dir = temp_dir("damage");
+    let dir = scratch();
     let recording = dir.join("run.picorec");
     let run = run_scenario(
         "escape-2019.toml",
-        &["--set", "escape-wall-follower", "--record", s(&recording)],
+        &["--set", "escape-wall-follower", "--record", arg(&recording)],
     );
     assert_eq!(run.report.outcome, Outcome::Success, "{}", run.stdout);
     let bytes = std::fs::read(&recording).unwrap();
-    let (code, whole, err) = pico(&["tap", "info", s(&recording)]);
+    let (code, whole, err) = pico(&["tap", "info", arg(&recording)]);
     assert_eq!(code, Some(0), "{err}");
     assert!(!whole.contains("notice"), "{whole}");
 
@@ -317,7 +313,7 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let cut = dir.join("cut.picorec");
     let inside = payload_byte_near(&bytes, bytes.len() / 2);
     std::fs::write(&cut, &bytes[..inside]).unwrap();
-    let (code, out, err) = pico(&["tap", "info", s(&cut)]);
+    let (code, out, err) = pico(&["tap", "info", arg(&cut)]);
     assert_eq!(code, Some(0), "{err}");
     assert!(
         out.contains("notice: ") && out.contains("the file ends inside record "),
@@ -338,7 +334,7 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let bad = dir.join("bad.picorec");
     std::fs::write(&bad, &damaged).unwrap();
     for command in ["info", "replay"] {
-        let (code, out, err) = pico(&["tap", command, s(&bad)]);
+        let (code, out, err) = pico(&["tap", command, arg(&bad)]);
         assert_eq!(code, Some(2), "{command}: {out}{err}");
         assert!(!out.contains("pico tap replay:"), "nothing started: {out}");
         let offset: usize = err
@@ -347,7 +343,7 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
             .and_then(|r| r.split(':').next()?.parse().ok())
             .unwrap_or_else(|| panic!("{command}: no record offset in {err}"));
         assert!(
-            err.contains(&format!("{}: record ", s(&bad))) && err.contains("CRC mismatch"),
+            err.contains(&format!("{}: record ", arg(&bad))) && err.contains("CRC mismatch"),
             "{err}"
         );
         assert!(
@@ -360,11 +356,10 @@ fn a_cut_or_corrupted_recording_gives_a_clear_error_at_its_first_bad_record() {
     let (code, _, err) = pico(&[
         "tap",
         "info",
-        s(&workspace().join("config/sets/replay.toml")),
+        arg(&workspace().join("config/sets/replay.toml")),
     ]);
     assert_eq!(code, Some(2));
     assert!(err.contains("not a pico recording"), "{err}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -377,19 +372,18 @@ fn a_tap_without_a_running_set_says_so() {
 
 #[test]
 fn a_recording_never_overwrites_a_file() {
-    let dir = temp_dir("exists");
+    let dir = scratch();
     let existing = dir.join("kept.picorec");
     std::fs::write(&existing, b"precious").unwrap();
     let (code, _, err) = pico(&[
         "run",
         &scenario_path("escape-2019.toml"),
         "--record",
-        s(&existing),
+        arg(&existing),
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("exists"), "{err}");
     assert_eq!(std::fs::read(&existing).unwrap(), b"precious");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -73,8 +73,11 @@ fn a_base_killed_by_chaos_in_lockstep_restarts_the_set_and_the_run_succeeds() {
     let alerts = format!("{:?}", r.alerts);
     assert!(alerts.contains("restarting the whole set"), "{alerts}");
     assert!(
-        format!("{:?}", r.chaos).contains("killed the base"),
-        "{r:?}"
+        r.chaos.iter().any(|c| c.kind == "kill-base"
+            && c.worker == "sim"
+            && c.text.contains("killed the base")),
+        "{:?}",
+        r.chaos
     );
 }
 

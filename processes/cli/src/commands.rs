@@ -405,11 +405,13 @@ fn compare(old: &std::path::Path, new: &std::path::Path) -> ExitCode {
     } else {
         vec![(old.to_owned(), new.to_owned())]
     };
+    use pico_world::report::compare;
     let load = |p: &std::path::Path| -> Result<serde_json::Value, String> {
         let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-        let r: pico_world::report::Report = serde_json::from_str(&text)
+        let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| format!("{}: not a run report: {e}", p.display()))?;
-        serde_json::to_value(r.without_wall_clock()).map_err(|e| e.to_string())
+        compare::check(&v).map_err(|e| format!("{}: not a run report: {e}", p.display()))?;
+        Ok(v)
     };
     let mut differ = 0;
     for (a, b) in &pairs {
@@ -420,19 +422,20 @@ fn compare(old: &std::path::Path, new: &std::path::Path) -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-        let keys: Vec<&String> = ra
-            .as_object()
-            .into_iter()
-            .flat_map(|o| o.keys())
-            .filter(|k| ra[k.as_str()] != rb[k.as_str()])
-            .collect();
-        if keys.is_empty() {
-            pico_supervisor::say!("same: {} = {}", a.display(), b.display());
+        let d = compare::differences(&ra, &rb);
+        let note = if d.only_one_empty.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} in one only, empty)", d.only_one_empty.join(", "))
+        };
+        if d.same() {
+            pico_supervisor::say!("same: {} = {}{note}", a.display(), b.display());
         } else {
             differ += 1;
-            let keys: Vec<&str> = keys.iter().map(|k| k.as_str()).collect();
+            let mut keys = d.changed;
+            keys.extend(d.only_one.iter().map(|k| format!("{k} (in one only)")));
             pico_supervisor::say!(
-                "differ: {} / {}: {}",
+                "differ: {} / {}: {}{note}",
                 a.display(),
                 b.display(),
                 keys.join(", ")

@@ -88,7 +88,7 @@ impl Bounded for () {
 
 /// Reads and parses `path` as `T`, every number checked against its range.
 pub fn load<T: DeserializeOwned + Bounded>(path: &Path) -> Result<T, ConfigError> {
-    let text = pico_world::read_text(path, pico_world::MAX_INPUT_BYTES).map_err(|source| {
+    let text = pico_files::read_text(path, pico_files::MAX_INPUT_BYTES).map_err(|source| {
         ConfigError::Read {
             path: path.to_owned(),
             source,

@@ -253,7 +253,7 @@ impl Instance {
             return None;
         }
         let path = self.root_dir().join(name);
-        pico_world::read_text(&path, 1 << 20).ok()
+        pico_files::read_text(&path, 1 << 20).ok()
     }
 
     /// Removes everything the instance left in `/dev/shm` and its directory.

@@ -1,7 +1,7 @@
 //! `pico-localiser` as a process.
 
 use crate::seed::{LiveSeed, Seed};
-use crate::{MapLocaliser, odometry_pose};
+use crate::{Estimate, MapLocaliser, odometry_pose};
 use pico_harness::stage::{Need, Stage, Wake};
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
 use pico_ipc_types::{ConditionedOdometry, Header, Pose, topics};
@@ -104,9 +104,14 @@ pub fn map_stage<'l, W: Wiring>(
                 }
                 seeding = None;
             }
-            let before = loc.estimate().1;
+            let before = loc.estimate().status;
             loc.observe(&f, &s);
-            let (p, status, xy_std) = loc.estimate();
+            let Estimate {
+                pose: p,
+                status,
+                xy_std_m,
+                yaw_std_rad,
+            } = loc.estimate();
             if status != before {
                 tracing::info!(
                     tick,
@@ -120,9 +125,9 @@ pub fn map_stage<'l, W: Wiring>(
             }
             let mut out = Pose::new(p.p.x, p.p.y, p.yaw, status);
             out.header = Header::at(tick, f.header.stamp_ns);
-            out.xy_std_m = xy_std as f32;
-            out.yaw_std_rad = 0.01;
-            out.localiser_id = loc.id();
+            out.xy_std_m = xy_std_m as f32;
+            out.yaw_std_rad = yaw_std_rad as f32;
+            out.localiser_id = loc.variant().id();
             out.generation = generation;
             (out.odom_x_m, out.odom_y_m, out.odom_yaw_rad) =
                 (odo_now.p.x, odo_now.p.y, odo_now.yaw);

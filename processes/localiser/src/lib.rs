@@ -16,24 +16,29 @@ pub mod particles;
 pub mod seed;
 pub mod walls;
 
-use pico_ipc_types::{ConditionedOdometry, ConditionedScan, Features, LocaliserStatus, Pose};
+use pico_ipc_types::{
+    ConditionedOdometry, ConditionedScan, Features, LocaliserStatus, LocaliserVariant, Pose,
+};
 use pico_world::{Pose2, Vec2};
 
-/// Stable ids of the localiser variants, carried in [`Pose::localiser_id`].
-pub mod ids {
-    /// Dead reckoning.
-    pub const ODOMETRY: u32 = 1;
-    /// The seed's corner matching.
-    pub const CORNERS: u32 = 2;
-    /// Monte Carlo localisation.
-    pub const PARTICLES: u32 = 3;
+/// What a map localiser knows of where PICO is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The pose, map frame.
+    pub pose: Pose2,
+    /// How far it is to be trusted.
+    pub status: LocaliserStatus,
+    /// One-sigma position uncertainty, m.
+    pub xy_std_m: f64,
+    /// One-sigma heading uncertainty, rad.
+    pub yaw_std_rad: f64,
 }
 
 /// A localiser on a known map, as the process loop drives it: odometry and
 /// one scan's features and points per tick.
 pub trait MapLocaliser {
-    /// The variant's id ([`ids`]).
-    fn id(&self) -> u32;
+    /// The variant.
+    fn variant(&self) -> LocaliserVariant;
     /// Carries the estimate by the odometry pose (in its own frame).
     fn odometry(&mut self, odometry: Pose2);
     /// Corrects the estimate with one scan: its features and its points.
@@ -52,13 +57,13 @@ pub trait MapLocaliser {
             self.odometry_origin(o);
         }
     }
-    /// The estimate, its status and its one-sigma position uncertainty.
-    fn estimate(&self) -> (Pose2, LocaliserStatus, f64);
+    /// The estimate, its status and its one-sigma uncertainties.
+    fn estimate(&self) -> Estimate;
 }
 
 impl MapLocaliser for corners::CornersLocaliser {
-    fn id(&self) -> u32 {
-        ids::CORNERS
+    fn variant(&self) -> LocaliserVariant {
+        LocaliserVariant::Corners
     }
     fn odometry(&mut self, odometry: Pose2) {
         corners::CornersLocaliser::odometry(self, odometry);
@@ -88,15 +93,20 @@ impl MapLocaliser for corners::CornersLocaliser {
     fn odometry_origin(&mut self, odometry: Pose2) {
         self.set_odometry_origin(odometry);
     }
-    fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
-        let (p, s) = self.pose();
-        (p, s, self.xy_std_m())
+    fn estimate(&self) -> Estimate {
+        let (pose, status) = self.pose();
+        Estimate {
+            pose,
+            status,
+            xy_std_m: self.xy_std_m(),
+            yaw_std_rad: self.yaw_std_rad(),
+        }
     }
 }
 
 impl MapLocaliser for particles::ParticlesLocaliser {
-    fn id(&self) -> u32 {
-        ids::PARTICLES
+    fn variant(&self) -> LocaliserVariant {
+        LocaliserVariant::Particles
     }
     fn odometry(&mut self, odometry: Pose2) {
         particles::ParticlesLocaliser::odometry(self, odometry);
@@ -115,9 +125,15 @@ impl MapLocaliser for particles::ParticlesLocaliser {
     fn odometry_origin(&mut self, odometry: Pose2) {
         self.set_odometry_origin(odometry);
     }
-    fn estimate(&self) -> (Pose2, LocaliserStatus, f64) {
-        let (p, s) = self.pose();
-        (p, s, self.spread().0)
+    fn estimate(&self) -> Estimate {
+        let (pose, status) = self.pose();
+        let (xy_std_m, yaw_std_rad) = self.spread();
+        Estimate {
+            pose,
+            status,
+            xy_std_m,
+            yaw_std_rad,
+        }
     }
 }
 
@@ -126,7 +142,7 @@ pub fn odometry_pose(odo: &ConditionedOdometry, generation: u32) -> Pose {
     let yaw = odo.yaw_rad.sin().atan2(odo.yaw_rad.cos());
     let mut p = Pose::new(odo.x_m, odo.y_m, yaw, LocaliserStatus::Tracking);
     p.header = odo.header;
-    p.localiser_id = ids::ODOMETRY;
+    p.localiser_id = LocaliserVariant::Odometry.id();
     p.generation = generation;
     (p.odom_x_m, p.odom_y_m, p.odom_yaw_rad) = (odo.x_m, odo.y_m, odo.yaw_rad);
     p
@@ -148,7 +164,7 @@ mod tests {
         assert!((p.yaw_rad - (7.0 - std::f64::consts::TAU)).abs() < 1e-12);
         assert_eq!(
             (p.x_m, p.y_m, p.generation, p.localiser_id),
-            (1.0, 2.0, 3, ids::ODOMETRY)
+            (1.0, 2.0, 3, LocaliserVariant::Odometry.id())
         );
         assert_eq!(p.status(), Ok(LocaliserStatus::Tracking));
     }

@@ -2,6 +2,7 @@
 use clap::Parser;
 use pico_harness::ProcessError;
 use pico_harness::config::{Bounded, Range, within};
+use pico_ipc_types::LocaliserVariant;
 use pico_localiser::MapLocaliser;
 use pico_localiser::corners::{CornersConfig, CornersLocaliser};
 use pico_localiser::particles::{ParticlesConfig, ParticlesLocaliser};
@@ -14,9 +15,11 @@ use std::process::ExitCode;
 struct Cli {
     #[command(flatten)]
     node: pico_harness::NodeArgs,
-    /// The variant.
-    #[arg(long, value_enum, default_value = "odometry")]
-    variant: Variant,
+    /// The variant: odometry (dead reckoning in the odometry frame),
+    /// corners (the seed's corner matching on the map) or particles (Monte
+    /// Carlo localisation on the map).
+    #[arg(long, default_value = "odometry", value_parser = parse_variant)]
+    variant: LocaliserVariant,
     /// Hot-swap generation stamped on every pose.
     #[arg(long, default_value_t = 1)]
     generation: u32,
@@ -53,14 +56,14 @@ fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
     }
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Variant {
-    /// Dead reckoning in the odometry frame.
-    Odometry,
-    /// The seed's corner matching on the map.
-    Corners,
-    /// Monte Carlo localisation on the map.
-    Particles,
+/// `--variant`: one of [`pico_ipc_types::LOCALISER_VARIANTS`].
+fn parse_variant(s: &str) -> Result<LocaliserVariant, String> {
+    LocaliserVariant::from_word(s).ok_or_else(|| {
+        format!(
+            "`{s}`: expected one of {}",
+            pico_ipc_types::LOCALISER_VARIANTS.join(", ")
+        )
+    })
 }
 
 /// `config/localiser.toml`.
@@ -99,11 +102,11 @@ fn main() -> ExitCode {
             pico_world::Map::load(path).map_err(|e| bad(e.to_string()))
         };
         let mut loc: Box<dyn MapLocaliser> = match cli.variant {
-            Variant::Odometry => {
+            LocaliserVariant::Odometry => {
                 pico_localiser::io::run_odometry(&cli.node, cli.generation)?;
                 return Ok(());
             }
-            Variant::Corners => {
+            LocaliserVariant::Corners => {
                 cfg.corners
                     .check()
                     .map_err(|e| bad(format!("{config}: [corners] {e}")))?;
@@ -111,7 +114,7 @@ fn main() -> ExitCode {
                 let guess = CornersLocaliser::start_guess(&map);
                 Box::new(CornersLocaliser::new(cfg.corners, &map, guess))
             }
-            Variant::Particles => {
+            LocaliserVariant::Particles => {
                 cfg.particles
                     .check()
                     .map_err(|e| bad(format!("{config}: [particles] {e}")))?;

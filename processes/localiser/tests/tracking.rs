@@ -59,6 +59,9 @@ struct Figures {
     sq_xy: f64,
     sq_yaw: f64,
     max_xy: f64,
+    /// Tracked ticks whose error in position or heading exceeded three
+    /// times the uncertainty the localiser gave.
+    beyond_3_sigma: usize,
     converged_at: Option<usize>,
 }
 
@@ -69,6 +72,12 @@ impl Figures {
         self.sq_xy += other.sq_xy;
         self.sq_yaw += other.sq_yaw;
         self.max_xy = self.max_xy.max(other.max_xy);
+        self.beyond_3_sigma += other.beyond_3_sigma;
+    }
+
+    /// The share of tracked ticks whose error exceeded three sigma.
+    fn beyond_3_sigma_share(&self) -> f64 {
+        self.beyond_3_sigma as f64 / self.tracked.max(1) as f64
     }
 
     fn rms_xy(&self) -> f64 {
@@ -127,10 +136,11 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
     let mut f = Figures::default();
     let mut next = 0;
     for tick in 0..30 * 240 {
-        let before = loc.estimate().1;
+        let before = loc.estimate().status;
         robot.sense(loc.as_mut());
         let truth = robot.sim.pose();
-        let (est, status, _) = loc.estimate();
+        let estimate = loc.estimate();
+        let (est, status) = (estimate.pose, estimate.status);
         if std::env::var("DEBUG_LOC").is_ok()
             && (status != before || status == LocaliserStatus::Lost && tick % 10 == 0)
         {
@@ -143,9 +153,13 @@ fn drive(name: &str, seed: u64, points: &[usize], make: Make) -> Figures {
             LocaliserStatus::Tracking => {
                 f.converged_at.get_or_insert(tick);
                 let e = est.p.metric_distance(&truth.p);
+                let ey = wrap_angle(est.yaw - truth.yaw);
                 f.tracked += 1;
                 f.sq_xy += e * e;
-                f.sq_yaw += wrap_angle(est.yaw - truth.yaw).powi(2);
+                f.sq_yaw += ey * ey;
+                if e > 3.0 * estimate.xy_std_m || ey.abs() > 3.0 * estimate.yaw_std_rad {
+                    f.beyond_3_sigma += 1;
+                }
                 f.max_xy = f.max_xy.max(e);
             }
             LocaliserStatus::Lost => f.lost += 1,
@@ -204,10 +218,11 @@ fn open_tour(make: Make, what: &str) -> Figures {
         all.add(&f);
     }
     eprintln!(
-        "{what}, open, seeds 1-3: rms {:.4} m, {:.4} rad, max {:.3} m",
+        "{what}, open, seeds 1-3: rms {:.4} m, {:.4} rad, max {:.3} m, beyond 3 sigma {:.1} % of tracked ticks",
         all.rms_xy(),
         all.rms_yaw(),
-        all.max_xy
+        all.max_xy,
+        100.0 * all.beyond_3_sigma_share()
     );
     all
 }
@@ -217,6 +232,12 @@ fn corners_tracking_error_on_the_open_map_is_under_5_cm_and_0_02_rad_rms() {
     let all = open_tour(corners, "corners");
     assert!(all.rms_xy() < 0.05, "position rms {:.3} m", all.rms_xy());
     assert!(all.rms_yaw() < 0.02, "heading rms {:.4} rad", all.rms_yaw());
+    // The uncertainty it publishes covers its error.
+    assert!(
+        all.beyond_3_sigma_share() < 0.01,
+        "{:.3}",
+        all.beyond_3_sigma_share()
+    );
 }
 
 #[test]
@@ -225,6 +246,11 @@ fn particles_tracking_error_on_the_open_map_is_under_3_cm_rms() {
     assert!(all.rms_xy() < 0.03, "position rms {:.3} m", all.rms_xy());
     assert!(all.rms_yaw() < 0.02, "heading rms {:.4} rad", all.rms_yaw());
     assert!(all.max_xy < 0.3, "max {:.3} m", all.max_xy);
+    assert!(
+        all.beyond_3_sigma_share() < 0.01,
+        "{:.3}",
+        all.beyond_3_sigma_share()
+    );
 }
 
 fn start_up(make: Make, what: &str) {
@@ -248,7 +274,7 @@ fn start_up_in(name: &str, seeds: &[u64], make: Make, what: &str) {
         let mut converged = None;
         for tick in 0..STARTUP_TICKS {
             robot.sense(loc.as_mut());
-            if loc.estimate().1 == LocaliserStatus::Tracking {
+            if loc.estimate().status == LocaliserStatus::Tracking {
                 converged = Some(tick);
                 break;
             }
@@ -258,7 +284,7 @@ fn start_up_in(name: &str, seeds: &[u64], make: Make, what: &str) {
             });
         }
         let truth = robot.sim.pose();
-        let (est, _, _) = loc.estimate();
+        let est = loc.estimate().pose;
         let (e, ey) = (
             est.p.metric_distance(&truth.p),
             wrap_angle(est.yaw - truth.yaw).abs(),
@@ -321,13 +347,14 @@ fn final_drive(make: Make, what: &str) {
     for seed in 1..=2 {
         let f = drive("hospital-2019-final.toml", seed, route, make);
         eprintln!(
-            "{what}, final seed {seed}: tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m",
+            "{what}, final seed {seed}: tracked {}/{} ticks, lost {}, rms {:.3} m / {:.4} rad, max {:.3} m, beyond 3 sigma {:.1} %",
             f.tracked,
             f.ticks,
             f.lost,
             f.rms_xy(),
             f.rms_yaw(),
-            f.max_xy
+            f.max_xy,
+            100.0 * f.beyond_3_sigma_share()
         );
         assert!(
             f.lost * 10 < f.ticks,
@@ -336,6 +363,7 @@ fn final_drive(make: Make, what: &str) {
             f.ticks
         );
         assert!(f.rms_xy() < 0.05 && f.max_xy < 0.2, "seed {seed}");
+        assert!(f.beyond_3_sigma_share() < 0.05, "seed {seed}");
     }
 }
 

@@ -52,6 +52,7 @@ pub fn build(
         localisation_max_m: loc.map(|l| l.1),
         restarts: BTreeMap::new(),
         swaps: referee.swaps(),
+        swap_attempts: Vec::new(),
         mission_log: referee.heard.clone(),
         command_latency_us: None,
         start: [start.p.x, start.p.y, start.yaw],

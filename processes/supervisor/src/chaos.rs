@@ -8,6 +8,7 @@
 use crate::set::WorkerSpec;
 use crate::swap::{PoseView, Swapping, start_swap};
 use crate::workers::{Worker, send};
+use pico_ipc_types::LocaliserVariant;
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
@@ -23,6 +24,21 @@ pub enum ChaosKind {
     Swap,
     /// SIGKILL the base, which restarts the whole set.
     KillBase,
+}
+
+impl ChaosKind {
+    /// Every kind.
+    pub const ALL: [Self; 4] = [Self::Kill, Self::Hang, Self::Swap, Self::KillBase];
+
+    /// Its name in a `--chaos` spec and in the report.
+    pub fn word(self) -> &'static str {
+        match self {
+            Self::Kill => "kill",
+            Self::Hang => "hang",
+            Self::Swap => "swap",
+            Self::KillBase => "kill-base",
+        }
+    }
 }
 
 /// One kind of fault and how often, in sim seconds.
@@ -48,16 +64,10 @@ impl Chaos {
         let mut rules = Vec::new();
         for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let (kind, opts) = part.split_once(':').unwrap_or((part, ""));
-            let kind = match kind {
-                "kill" => ChaosKind::Kill,
-                "hang" => ChaosKind::Hang,
-                "swap" => ChaosKind::Swap,
-                "kill-base" => ChaosKind::KillBase,
-                other => {
-                    return Err(format!(
-                        "--chaos: unknown fault `{other}`: expected kill, hang, swap or kill-base"
-                    ));
-                }
+            let Some(kind) = ChaosKind::ALL.into_iter().find(|k| k.word() == kind) else {
+                return Err(format!(
+                    "--chaos: unknown fault `{kind}`: expected kill, hang, swap or kill-base"
+                ));
             };
             let (once, every) = match (opts.strip_prefix("every="), opts.strip_prefix("at=")) {
                 (Some(every), _) => (false, every),
@@ -116,6 +126,35 @@ impl Chaos {
     }
 }
 
+/// What one chaos action did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Injected {
+    /// The worker it hit, if any.
+    pub worker: Option<String>,
+    /// What was done.
+    pub text: String,
+    /// A swap that could not start: the variant asked for, and why.
+    pub swap_refused: Option<(String, String)>,
+}
+
+impl Injected {
+    fn hit(worker: &str, text: String) -> Self {
+        Self {
+            worker: Some(worker.to_owned()),
+            text,
+            swap_refused: None,
+        }
+    }
+
+    fn nothing(text: &str) -> Self {
+        Self {
+            worker: None,
+            text: text.to_owned(),
+            swap_refused: None,
+        }
+    }
+}
+
 /// Carries out one chaos action; returns what was done.
 pub(crate) fn inject<R>(
     kind: ChaosKind,
@@ -125,9 +164,9 @@ pub(crate) fn inject<R>(
     swapping: &mut Option<Swapping<R>>,
     now: Instant,
     command: &dyn Fn(&WorkerSpec, &PathBuf, &[String]) -> Command,
-) -> String {
+) -> Injected {
     let Some(chaos) = chaos else {
-        return String::new();
+        return Injected::nothing("");
     };
     match kind {
         ChaosKind::Kill | ChaosKind::Hang => {
@@ -137,19 +176,25 @@ pub(crate) fn inject<R>(
                 })
                 .collect();
             if alive.is_empty() {
-                return "nothing to hit".into();
+                return Injected::nothing("nothing to hit");
             }
             let w = &mut workers[alive[chaos.pick(alive.len())]];
             let Some(pid) = w.pid() else {
-                return "nothing to hit".into();
+                return Injected::nothing("nothing to hit");
             };
             w.injected = true;
             if kind == ChaosKind::Kill {
                 send(libc::SIGKILL, pid);
-                format!("killed `{}` (pid {pid})", w.spec.name)
+                Injected::hit(
+                    &w.spec.name,
+                    format!("killed `{}` (pid {pid})", w.spec.name),
+                )
             } else {
                 send(libc::SIGSTOP, pid);
-                format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name)
+                Injected::hit(
+                    &w.spec.name,
+                    format!("hung `{}` (pid {pid}, SIGSTOP)", w.spec.name),
+                )
             }
         }
         ChaosKind::KillBase => match workers.iter_mut().find(|w| w.spec.base) {
@@ -157,26 +202,38 @@ pub(crate) fn inject<R>(
                 Some(pid) => {
                     w.injected = true;
                     send(libc::SIGKILL, pid);
-                    format!("killed the base `{}` (pid {pid})", w.spec.name)
+                    Injected::hit(
+                        &w.spec.name,
+                        format!("killed the base `{}` (pid {pid})", w.spec.name),
+                    )
                 }
-                None => "the base is not running".into(),
+                None => Injected::nothing("the base is not running"),
             },
-            None => "the set has no base".into(),
+            None => Injected::nothing("the set has no base"),
         },
         ChaosKind::Swap => {
             if swapping.is_some() {
-                return "swap skipped: one is under way".into();
+                return Injected::nothing("swap skipped: one is under way");
             }
-            let to = match view.latest.map(|p| p.localiser_id) {
-                Some(3) => "corners",
-                _ => "particles",
-            };
+            // To the other map localiser.
+            let to = match view
+                .latest
+                .and_then(|p| LocaliserVariant::from_id(p.localiser_id))
+            {
+                Some(LocaliserVariant::Particles) => LocaliserVariant::Corners,
+                _ => LocaliserVariant::Particles,
+            }
+            .word();
             match start_swap(workers, view, to, now, command) {
                 Ok(sw) => {
                     *swapping = Some(sw);
-                    format!("swapping the localiser to {to}")
+                    Injected::nothing(&format!("swapping the localiser to {to}"))
                 }
-                Err(e) => format!("swap to {to} refused: {e}"),
+                Err(e) => Injected {
+                    worker: None,
+                    text: format!("swap to {to} refused: {e}"),
+                    swap_refused: Some((to.to_owned(), e)),
+                },
             }
         }
     }

@@ -6,6 +6,7 @@ use crate::workers::describe;
 use iceoryx2::prelude::*;
 use pico_harness::{ClockMode, HarnessError, Node, NodeArgs};
 use pico_ipc_types::topics;
+use pico_world::report::{ChaosAction, SwapAttempt};
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -72,10 +73,10 @@ pub struct Outcome {
     pub restarts: BTreeMap<String, u32>,
     /// Alerts raised and escalations carried out, as log lines.
     pub alerts: Vec<String>,
-    /// Hot swaps done or rolled back, as log lines.
-    pub swaps: Vec<String>,
-    /// Faults injected, as log lines.
-    pub chaos: Vec<String>,
+    /// Hot swaps tried: done, rolled back or refused.
+    pub swaps: Vec<SwapAttempt>,
+    /// Faults injected.
+    pub chaos: Vec<ChaosAction>,
     /// Observers (a recorder) that ended abnormally: what they hold is
     /// incomplete.
     pub observers_failed: Vec<String>,

@@ -32,6 +32,11 @@ pub struct PoseView {
 }
 
 impl PoseView {
+    /// The variant of the newest followed pose (`?` before any).
+    pub fn localiser(&self) -> &'static str {
+        self.latest.map_or("?", |p| localiser_name(p.localiser_id))
+    }
+
     /// Takes in one pose sample.
     pub fn observe(&mut self, p: &Pose) {
         self.max_generation = self.max_generation.max(p.generation);
@@ -175,10 +180,7 @@ pub(crate) fn start_swap<R>(
     if view.tracking.is_none() {
         return Err("there is no tracked pose to seed the new localiser with".into());
     }
-    let from = view
-        .latest
-        .map_or("?", |p| localiser_name(p.localiser_id))
-        .to_owned();
+    let from = view.localiser().to_owned();
     let args = with_variant(&w.spec.args, variant);
     // Its map model may take seconds to build; it then starts from the live
     // pose of that moment rather than carry this seed on by odometry.
@@ -214,7 +216,7 @@ mod tests {
         let mut view = PoseView::default();
         let mut p = Pose::new(1.5, 2.25, 0.5, LocaliserStatus::Tracking);
         p.generation = 1;
-        p.localiser_id = 2;
+        p.localiser_id = pico_ipc_types::LocaliserVariant::Corners.id();
         view.observe(&p);
         let args: Vec<String> = ["--variant", "corners", "--map", "m.json"]
             .map(String::from)

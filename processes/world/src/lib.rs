@@ -6,7 +6,6 @@
 //! status 2.
 
 pub mod escape;
-pub mod files;
 pub mod geometry;
 pub mod grid;
 pub mod hospital;
@@ -19,10 +18,10 @@ pub mod scenario;
 pub mod standstill;
 pub mod svg;
 
-pub use files::{MAX_INPUT_BYTES, read_text};
 pub use geometry::{Pose2, Rect, Segment, Vec2, passed, wrap_angle};
 pub use map::{Cabinet, Map};
 pub use noise::NoiseModel;
+pub use pico_files::{MAX_INPUT_BYTES, read_text};
 pub use pointmap::PointMap;
 pub use scenario::{Challenge, Scenario};
 

@@ -201,6 +201,13 @@ impl CornersLocaliser {
         0.02 + 0.05 * self.driven_m
     }
 
+    /// One-sigma heading uncertainty: a hundredth of a radian when
+    /// corrected, plus 2 % of the turn and 0.01 rad per metre driven since
+    /// (odometry's heading drifts with both).
+    pub fn yaw_std_rad(&self) -> f64 {
+        0.01 + 0.02 * self.turned_rad + 0.01 * self.driven_m
+    }
+
     /// Takes `odometry` as the odometry pose the estimate stands at (after a
     /// seed from another localiser's pose).
     pub fn set_odometry_origin(&mut self, odometry: Pose2) {

@@ -112,7 +112,11 @@ impl Supervisor<'_> {
                                 self.swapping = Some(sw);
                                 continue;
                             }
-                            Err(e) => ControlReply::new(false, &e),
+                            Err(e) => {
+                                let reply = ControlReply::new(false, &e);
+                                self.swap_refused(req.variant.as_str(), e);
+                                reply
+                            }
                         }
                     }
                 }

@@ -22,6 +22,7 @@ use pico_ipc_types::{
     CONTROL_SERVICE, ControlReply, ControlRequest, Header, Heartbeat, MissionState, Odometry, Pose,
     RefereeEvent, SupervisorAlert, topics,
 };
+use pico_world::report::{ChaosAction, SwapAttempt};
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
@@ -46,8 +47,8 @@ type ControlServer =
 #[derive(Debug, Default)]
 struct Logs {
     alerts: Vec<String>,
-    swaps: Vec<String>,
-    chaos: Vec<String>,
+    swaps: Vec<SwapAttempt>,
+    chaos: Vec<ChaosAction>,
     observers_failed: Vec<String>,
 }
 

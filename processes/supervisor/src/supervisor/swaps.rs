@@ -7,15 +7,8 @@ use crate::swap::{SwapState, start_swap};
 use crate::workers::{Phase, STOP_GRACE, send};
 use pico_ipc_types::ControlReply;
 use pico_ipc_types::topics::roles;
+use pico_world::report::{SwapAttempt, SwapResult};
 use std::time::Instant;
-
-/// How a swap ended.
-enum SwapOutcome {
-    /// The consumers follow the new localiser; the old one retires.
-    Done,
-    /// The new localiser failed; the old one is kept.
-    RolledBack,
-}
 
 impl Supervisor<'_> {
     /// A scheduled swap (`pico run --swap-at`), once the base is there.
@@ -29,11 +22,21 @@ impl Supervisor<'_> {
         self.swap_at = None;
         match start_swap(&self.workers, &self.view, &variant, now, &self.command()) {
             Ok(sw) => self.swapping = Some(sw),
-            Err(e) => self.logs.swaps.push(format!(
-                "tick {}: swap to {variant} refused: {e}",
-                self.base_tick
-            )),
+            Err(e) => self.swap_refused(&variant, e),
         }
+    }
+
+    /// A swap to `to` that could not start, and why: logged and kept for
+    /// the report.
+    pub(super) fn swap_refused(&mut self, to: &str, why: String) {
+        tracing::warn!(tick = self.base_tick, "swap to {to} refused: {why}");
+        self.logs.swaps.push(SwapAttempt {
+            tick: self.base_tick,
+            from: self.view.localiser().to_owned(),
+            to: to.to_owned(),
+            result: SwapResult::Refused,
+            text: why,
+        });
     }
 
     /// A swap under way: done (the consumers follow the new localiser) or
@@ -51,19 +54,19 @@ impl Supervisor<'_> {
         };
         let tick = self.base_tick;
         let reply_to = sw.reply_to.take();
-        let (outcome, text) = match state {
+        let (result, text) = match state {
             SwapState::Failed(why) => {
                 let _ = sw.child.kill();
                 let _ = sw.child.wait();
                 let text = format!(
-                    "tick {tick}: swap {} → {} rolled back: {why}; {} kept",
+                    "swap {} → {} rolled back: {why}; {} kept",
                     sw.from, sw.variant, sw.from
                 );
-                (SwapOutcome::RolledBack, text)
+                (SwapResult::RolledBack, text)
             }
             SwapState::Done | SwapState::Pending => {
                 let text = format!(
-                    "tick {tick}: swapped the localiser {} → {} (generation {})",
+                    "swapped the localiser {} → {} (generation {})",
                     sw.from, sw.variant, sw.generation
                 );
                 match self
@@ -91,10 +94,17 @@ impl Supervisor<'_> {
                         let _ = sw.child.wait();
                     }
                 }
-                (SwapOutcome::Done, text)
+                (SwapResult::Done, text)
             }
         };
-        finish_swap(self.launch, &mut self.logs, outcome, text, reply_to);
+        let attempt = SwapAttempt {
+            tick,
+            from: sw.from,
+            to: sw.variant,
+            result,
+            text,
+        };
+        finish_swap(self.launch, &mut self.logs, attempt, reply_to);
     }
 
     /// Replaced localisers: reaped, killed after the grace.
@@ -112,15 +122,11 @@ impl Supervisor<'_> {
     }
 }
 
-/// Says how a swap ended: the log, the terminal of `pico run`, the reply.
-fn finish_swap(
-    launch: &Launch,
-    logs: &mut Logs,
-    outcome: SwapOutcome,
-    text: String,
-    reply_to: Option<Pending>,
-) {
-    let ok = matches!(outcome, SwapOutcome::Done);
+/// Says how a swap ended: the log, the terminal of `pico run`, the reply,
+/// and keeps it for the report.
+fn finish_swap(launch: &Launch, logs: &mut Logs, attempt: SwapAttempt, reply_to: Option<Pending>) {
+    let ok = attempt.result == SwapResult::Done;
+    let text = format!("tick {}: {}", attempt.tick, attempt.text);
     if ok {
         tracing::info!("{text}");
     } else {
@@ -132,5 +138,5 @@ fn finish_swap(
     if let Some(req) = reply_to {
         let _ = req.send_copy(ControlReply::new(ok, &text));
     }
-    logs.swaps.push(text);
+    logs.swaps.push(attempt);
 }

@@ -7,6 +7,7 @@ use crate::policy::{self, Stall};
 use crate::supervise::SuperviseError;
 use crate::workers::{Worker, send};
 use pico_ipc_types::{AlertKind, Header, SupervisorAlert, Text};
+use pico_world::report::ChaosAction;
 use std::time::Instant;
 
 impl Supervisor<'_> {
@@ -22,7 +23,7 @@ impl Supervisor<'_> {
             }
             let t_s = self.sim_offset_s + odo.header.stamp_s();
             for kind in self.chaos.as_mut().map(|c| c.due(t_s)).unwrap_or_default() {
-                let text = inject(
+                let done = inject(
                     kind,
                     &mut self.workers,
                     self.chaos.as_mut(),
@@ -31,13 +32,19 @@ impl Supervisor<'_> {
                     now,
                     &command,
                 );
-                tracing::warn!(tick = self.base_tick, "chaos: {text}");
+                tracing::warn!(tick = self.base_tick, "chaos: {}", done.text);
                 if self.launch.print_mission {
-                    crate::say!("[supervisor] chaos: {text}");
+                    crate::say!("[supervisor] chaos: {}", done.text);
                 }
-                self.logs
-                    .chaos
-                    .push(format!("tick {}: {text}", self.base_tick));
+                if let Some((to, why)) = done.swap_refused {
+                    self.swap_refused(&to, why);
+                }
+                self.logs.chaos.push(ChaosAction {
+                    tick: self.base_tick,
+                    kind: kind.word().to_owned(),
+                    worker: done.worker.unwrap_or_default(),
+                    text: done.text,
+                });
             }
             if !self.launch.watch_standstill {
                 continue;

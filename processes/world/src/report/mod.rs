@@ -4,6 +4,8 @@
 //! tools read them). One type for writing and reading, so that a renamed key
 //! breaks the build, not a figure.
 
+pub mod compare;
+
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -96,6 +98,49 @@ pub struct Swap {
     pub gap_ticks: u64,
 }
 
+/// A hot swap of the localiser the supervisor tried (`pico run --swap-at`,
+/// `pico swap localiser`, `--chaos swap`), and how it ended.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SwapAttempt {
+    /// Tick of the base when it ended (or was refused).
+    pub tick: u64,
+    /// Variant running before.
+    pub from: String,
+    /// Variant asked for.
+    pub to: String,
+    /// How it ended.
+    pub result: SwapResult,
+    /// What happened: the generation started, or why it was refused or
+    /// rolled back.
+    pub text: String,
+}
+
+/// How a [`SwapAttempt`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SwapResult {
+    /// The consumers follow the new localiser; the old one retired.
+    Done,
+    /// The new localiser failed; the old one was kept.
+    RolledBack,
+    /// Not started (no localiser running, no tracked pose to seed it, a
+    /// swap already under way).
+    Refused,
+}
+
+/// A fault `--chaos` injected.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChaosAction {
+    /// Tick of the base.
+    pub tick: u64,
+    /// The fault: `kill`, `hang`, `swap` or `kill-base`.
+    pub kind: String,
+    /// The worker it hit (empty when it hit none).
+    pub worker: String,
+    /// What was done.
+    pub text: String,
+}
+
 /// Scan → command times: from the sim publishing a tick's scan to the base
 /// command answering it arriving (wall clock, microseconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -128,8 +173,8 @@ impl Latency {
 }
 
 /// The run report. The simulator fills in the referee's part; `pico run`
-/// adds what the supervisor saw (`restarts`, `alerts`, `chaos`,
-/// `recording`).
+/// adds what the supervisor saw (`restarts`, `alerts`, `swap_attempts`,
+/// `chaos`, `recording`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     /// Scenario name.
@@ -171,6 +216,9 @@ pub struct Report {
     /// Localiser generation changes the pose consumers followed, with the
     /// longest gap in the followed pose stream around each.
     pub swaps: Vec<Swap>,
+    /// Every hot swap the supervisor tried, done, rolled back or refused
+    /// (`pico run`).
+    pub swap_attempts: Vec<SwapAttempt>,
     /// Everything the mission said (state changes with their reasons, what
     /// PICO said), with the tick.
     pub mission_log: Vec<Heard>,
@@ -183,7 +231,7 @@ pub struct Report {
     /// Alerts the supervisor raised and escalations it carried out (`pico run`).
     pub alerts: Vec<String>,
     /// Faults injected by `--chaos` (`pico run`).
-    pub chaos: Vec<String>,
+    pub chaos: Vec<ChaosAction>,
     /// Set when the run's recording is incomplete, with why (`pico run --record`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
@@ -245,6 +293,7 @@ impl Report {
             localisation_max_m: None,
             restarts: BTreeMap::new(),
             swaps: Vec::new(),
+            swap_attempts: Vec::new(),
             mission_log: Vec::new(),
             command_latency_us: None,
             start: [0.0; 3],

@@ -55,10 +55,9 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let fifo = tmp.path().join("fifo");
         let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-        if made.is_ok_and(|s| s.success()) {
-            let e = read_text(&fifo, MAX_INPUT_BYTES).unwrap_err();
-            assert!(e.to_string().contains("not a regular file"), "{e}");
-        }
+        assert!(made.as_ref().is_ok_and(|s| s.success()), "mkfifo: {made:?}");
+        let e = read_text(&fifo, MAX_INPUT_BYTES).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
         let big = tmp.path().join("big");
         std::fs::write(&big, vec![b'a'; 2048]).unwrap();
         let e = read_text(&big, 1024).unwrap_err();
