@@ -57,7 +57,7 @@ impl HospitalMission {
     pub(super) fn leg_goal(&self) -> Option<(usize, Vec2)> {
         let (id, wp) = self.waypoint()?;
         if self.resume == State::Approach {
-            Some((id, self.stands[self.visiting].pre))
+            Some((id, self.order.stands[self.order.visiting].pre))
         } else {
             Some((id, wp))
         }
@@ -77,14 +77,14 @@ impl HospitalMission {
             return DriveTarget::with_mode(DriveMode::Idle);
         };
         if self.blocked_ahead(pose, scan, goal).is_none() {
-            let since = *self.clear_since_s.get_or_insert(now);
+            let since = *self.leg.clear_since_s.get_or_insert(now);
             if now - since > 0.5 {
                 self.start_leg(now);
                 self.chart.go(self.resume, "the way is clear again", now);
                 return DriveTarget::with_mode(DriveMode::Halt);
             }
         } else {
-            self.clear_since_s = None;
+            self.leg.clear_since_s = None;
         }
         let person_first = self.person_in_the_way(pose, scan, goal);
         if person_first && self.chart.in_state_s(now) < PERSON_WAIT_S {
@@ -100,13 +100,13 @@ impl HospitalMission {
                 .unwrap_or(id);
             let pair = [from as u32, id as u32];
             let seen = self.obstruction(pose, scan, goal);
-            let tries = self.detoured.iter().filter(|p| **p == pair).count();
+            let tries = self.ways.detoured.iter().filter(|p| **p == pair).count();
             if matches!(self.resume, State::Drive | State::Approach)
                 && tries < DETOURS_PER_LEG
                 && let Some(o) = seen.as_ref()
                 && let Some((target, passed)) = self.way_round(o, id, goal)
             {
-                self.detoured.push(pair);
+                self.ways.detoured.push(pair);
                 let side = if o.frame.to_local(target[0]).y > 0.0 {
                     "left"
                 } else {
@@ -117,27 +117,27 @@ impl HospitalMission {
                     // it): it is only a corner of the route, so the way
                     // round goes on to the point after it.
                     self.at_point = Some(id);
-                    self.next += 1;
+                    self.leg.next += 1;
                     format!(
                         "point {id} is taken; going round it to point {}, on its {side}",
-                        self.route[self.next].0
+                        self.leg.route[self.leg.next].0
                     )
                 } else {
                     format!("going round what blocks the way to point {id}, on its {side}")
                 };
                 tracing::debug!(way = ?target, "the way round");
-                self.detour = target;
-                self.detour_from = o.frame.p;
+                self.leg.detour = target;
+                self.leg.detour_from = o.frame.p;
                 self.start_leg(now);
                 self.chart.go(self.resume, &why, now);
-                return self.follow(&self.detour);
+                return self.follow(&self.leg.detour);
             }
             if person_first {
                 // A person who has stopped (for PICO, perhaps): not a blocked
                 // way. PICO waits on; they walk on, or it gets itself out.
                 return DriveTarget::with_mode(DriveMode::Halt);
             }
-            if from == id || self.blocked.iter().any(|b| same_path(*b, pair)) {
+            if from == id || self.ways.blocked.iter().any(|b| same_path(*b, pair)) {
                 // Blocked right where the route starts, or again: replanning
                 // would give the same leg.
                 self.begin_unstick(
@@ -150,14 +150,14 @@ impl HospitalMission {
             }
             self.block(pair);
             if let Some(door) = seen.as_ref().and_then(|o| self.closed_door(o, goal))
-                && !self.closed.iter().any(|c| same_path(*c, pair))
+                && !self.ways.closed.iter().any(|c| same_path(*c, pair))
             {
                 // Every way through a closed door is closed, not only the
                 // one that found it.
-                let through = self.doors[door].1.clone();
+                let through = self.known.doors[door].1.clone();
                 for p in std::iter::once(pair).chain(through) {
-                    if !self.closed.iter().any(|c| same_path(*c, p)) {
-                        self.closed.push(p);
+                    if !self.ways.closed.iter().any(|c| same_path(*c, p)) {
+                        self.ways.closed.push(p);
                     }
                     self.block(p);
                 }
@@ -168,7 +168,7 @@ impl HospitalMission {
             // still near it, else (it has driven a way round) at the point
             // nearest to it.
             self.at_point =
-                (here.metric_distance(&self.points[from]) < REPLAN_FROM_M).then_some(from);
+                (here.metric_distance(&self.known.points[from]) < REPLAN_FROM_M).then_some(from);
             self.plan(&format!("path {from}-{id} is blocked"), now);
         }
         DriveTarget::with_mode(DriveMode::Halt)
@@ -186,11 +186,11 @@ impl HospitalMission {
         id: usize,
         now: f64,
     ) -> Option<DriveTarget> {
-        let &d = self.detour.first()?;
+        let &d = self.leg.detour.first()?;
         let leg = self.chart.state();
         Some(
             if let Some((along, across)) = self.stretch_blocked(pose, scan, d) {
-                self.detour.clear();
+                self.leg.detour.clear();
                 self.wait(
                 leg,
                 &format!(
@@ -199,14 +199,14 @@ impl HospitalMission {
                 now,
             )
             } else if self.stuck(here.metric_distance(&d), now) {
-                self.detour.clear();
+                self.leg.detour.clear();
                 self.wait(
                     leg,
                     &format!("no progress on the way round to point {id}"),
                     now,
                 )
             } else {
-                self.follow(&self.detour)
+                self.follow(&self.leg.detour)
             },
         )
     }
@@ -214,7 +214,7 @@ impl HospitalMission {
     /// Enters Wait from the leg state `from`.
     pub(super) fn wait(&mut self, from: State, why: &str, now: f64) -> DriveTarget {
         self.resume = from;
-        self.clear_since_s = None;
+        self.leg.clear_since_s = None;
         self.chart.go(State::Wait, why, now);
         DriveTarget::with_mode(DriveMode::Halt)
     }
@@ -255,9 +255,9 @@ impl HospitalMission {
         if let Some(way) = self.plan_detour(o, goal) {
             return Some((way, false));
         }
-        let &(after, next) = self.route.get(self.next + 1)?;
+        let &(after, next) = self.leg.route.get(self.leg.next + 1)?;
         // The route's last point is a cabinet's, reached by its approach.
-        if self.next + 2 >= self.route.len() || after == id {
+        if self.leg.next + 2 >= self.leg.route.len() || after == id {
             return None;
         }
         self.plan_detour(o, next).map(|way| (way, true))
@@ -273,7 +273,7 @@ impl HospitalMission {
             o.frame.p,
             goal,
             &o.seen,
-            &self.walls,
+            &self.known.walls,
             pico_world::FOOTPRINT_WIDTH_M / 2.0 + DETOUR_MARGIN_M,
         )
     }
@@ -285,15 +285,18 @@ impl HospitalMission {
         let at = o
             .frame
             .to_world(o.frame.to_local(goal).normalize() * o.along);
-        self.doors
+        self.known
+            .doors
             .iter()
             .position(|(d, _)| d.distance(at) < 0.3 && detour::spans(d, &o.seen))
     }
 
     /// Reports `path` blocked to the planner (once, while there is room).
     fn block(&mut self, path: [u32; 2]) {
-        if self.blocked.len() < MAX_BLOCKED && !self.blocked.iter().any(|b| same_path(*b, path)) {
-            self.blocked.push(path);
+        if self.ways.blocked.len() < MAX_BLOCKED
+            && !self.ways.blocked.iter().any(|b| same_path(*b, path))
+        {
+            self.ways.blocked.push(path);
         }
     }
 
@@ -316,7 +319,7 @@ impl HospitalMission {
     /// People on it do not block it: drive follows them or lets them by.
     fn stretch_blocked(&self, pose: &Pose, scan: &ConditionedScan, d: Vec2) -> Option<(f32, f32)> {
         let half = pico_world::FOOTPRINT_WIDTH_M / 2.0;
-        self.in_the_way(pose, scan, (self.detour_from, d), half)
+        self.in_the_way(pose, scan, (self.leg.detour_from, d), half)
             .filter(|(_, b)| !self.people().any(|t| of_person(t, b)))
             .map(|(at, _)| at)
             .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -386,16 +389,20 @@ impl HospitalMission {
     /// Whether the map explains a point the laser sees (map frame): it lies
     /// on a wall or a cabinet's side.
     fn on_the_map(&self, p: Vec2) -> bool {
-        self.walls.iter().any(|w| w.distance(p) < ON_THE_MAP_M)
+        self.known
+            .walls
+            .iter()
+            .any(|w| w.distance(p) < ON_THE_MAP_M)
     }
 
     /// Where the current leg's stretch starts: the route point before the
     /// one driven to, or where PICO took the route up.
     pub(super) fn leg_from(&self) -> Vec2 {
-        self.next
+        self.leg
+            .next
             .checked_sub(1)
-            .and_then(|k| self.route.get(k))
-            .map_or(self.route_from, |&(_, p)| p)
+            .and_then(|k| self.leg.route.get(k))
+            .map_or(self.leg.route_from, |&(_, p)| p)
     }
 
     /// Whether the point `b` (robot frame) is part of a person walking on.
@@ -431,7 +438,7 @@ impl HospitalMission {
         };
         // Once every way has been tried again, something PICO took for
         // standing may have moved: it waits as for a person.
-        if self.tried_all == 0 && (standing || door()) {
+        if self.ways.tried_all == 0 && (standing || door()) {
             0.0
         } else {
             self.cfg.blocked_wait_s

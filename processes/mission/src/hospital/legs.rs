@@ -17,28 +17,33 @@ impl HospitalMission {
         };
         match r.status() {
             Ok(RouteStatus::Found) => {
-                self.unreachable = 0;
-                self.route = r
+                self.ways.unreachable = 0;
+                self.leg.route = r
                     .points()
                     .iter()
                     .map(|p| (p.id as usize, Vec2::new(p.x_m.into(), p.y_m.into())))
                     .collect();
-                self.route_from = here;
-                self.next = 0;
+                self.leg.route_from = here;
+                self.leg.next = 0;
                 // Already at the first point (or backed off from the cabinet
                 // it serves): on to the second.
-                if let Some(&(id, _)) = self.route.first()
+                if let Some(&(id, _)) = self.leg.route.first()
                     && (self.passed(here, 0)
-                        || (self.at_point == Some(id) && self.cabinet_points.contains(&id)))
-                    && self.route.len() > 1
+                        || (self.at_point == Some(id) && self.order.cabinet_points.contains(&id)))
+                    && self.leg.route.len() > 1
                 {
                     self.at_point = Some(id);
-                    self.next = 1;
+                    self.leg.next = 1;
                 }
-                let ids: Vec<String> = self.route.iter().map(|(id, _)| id.to_string()).collect();
+                let ids: Vec<String> = self
+                    .leg
+                    .route
+                    .iter()
+                    .map(|(id, _)| id.to_string())
+                    .collect();
                 let why = format!(
                     "route to cabinet {}: {} ({:.1} m)",
-                    self.cabinets[self.visiting],
+                    self.order.cabinets[self.order.visiting],
                     ids.join("-"),
                     r.length_m
                 );
@@ -46,9 +51,12 @@ impl HospitalMission {
                 DriveTarget::with_mode(DriveMode::Idle)
             }
             _ => {
-                self.unreachable += 1;
-                if self.unreachable >= 3 || self.blocked.is_empty() {
-                    let why = format!("no way to cabinet {}", self.cabinets[self.visiting]);
+                self.ways.unreachable += 1;
+                if self.ways.unreachable >= 3 || self.ways.blocked.is_empty() {
+                    let why = format!(
+                        "no way to cabinet {}",
+                        self.order.cabinets[self.order.visiting]
+                    );
                     self.chart.go(State::GaveUp, &why, now);
                     self.chart
                         .said
@@ -57,11 +65,12 @@ impl HospitalMission {
                     // Everything is blocked: a person may have moved on, an
                     // obstacle be passable from another side. Doors seen
                     // closed stay closed.
-                    let closed = &self.closed;
-                    self.blocked
+                    let closed = &self.ways.closed;
+                    self.ways
+                        .blocked
                         .retain(|p| closed.iter().any(|c| blocked::same_path(*c, *p)));
-                    self.detoured.clear();
-                    self.tried_all += 1;
+                    self.ways.detoured.clear();
+                    self.ways.tried_all += 1;
                     self.request_route(self.at_point);
                     self.chart
                         .say("every way is blocked; trying them all again");
@@ -75,7 +84,7 @@ impl HospitalMission {
     /// last one, else drive on (turning on the way is drive's).
     pub(super) fn next_leg(&mut self, why: &str, now: f64) {
         self.start_leg(now);
-        if self.next + 1 >= self.route.len() {
+        if self.leg.next + 1 >= self.leg.route.len() {
             self.chart.go(State::Approach, why, now);
         } else {
             self.chart.go(State::Drive, why, now);
@@ -86,11 +95,11 @@ impl HospitalMission {
     /// `pass-radius-m` of it, or beyond it on the way to the point after it
     /// and within that distance of that way.
     pub(super) fn passed(&self, here: Vec2, at: usize) -> bool {
-        self.route.get(at).is_some_and(|&(_, p)| {
+        self.leg.route.get(at).is_some_and(|&(_, p)| {
             pico_world::passed(
                 here,
                 p,
-                self.route.get(at + 1).map(|&(_, q)| q),
+                self.leg.route.get(at + 1).map(|&(_, q)| q),
                 self.cfg.pass_radius_m,
             )
         })
@@ -103,38 +112,41 @@ impl HospitalMission {
     /// (following a person, cutting a corner the laser showed room for).
     /// The last route point passed, if any.
     pub(super) fn catch_up(&mut self, here: Vec2, now: f64) -> Option<usize> {
-        let last = self.route.len().saturating_sub(1);
-        let route = self.next.min(last)..last;
+        let last = self.leg.route.len().saturating_sub(1);
+        let route = self.leg.next.min(last)..last;
         let ahead: Vec<(Vec2, f64)> = self
+            .leg
             .detour
             .iter()
             .map(|&d| (d, blocked::DETOUR_PASS_M))
-            .chain(route.map(|k| (self.route[k].1, self.cfg.pass_radius_m)))
+            .chain(route.map(|k| (self.leg.route[k].1, self.cfg.pass_radius_m)))
             .collect();
-        let end = if self.next >= last {
-            Some(self.stands[self.visiting].pre)
+        let end = if self.leg.next >= last {
+            Some(self.order.stands[self.order.visiting].pre)
         } else {
-            self.route.get(last).map(|&(_, p)| p)
+            self.leg.route.get(last).map(|&(_, p)| p)
         };
         let passed = (0..ahead.len()).rev().find(|&k| {
             let then = ahead.get(k + 1).map(|&(q, _)| q).or(end);
             pico_world::passed(here, ahead[k].0, then, ahead[k].1)
         })?;
-        let ways = self.detour.len().min(passed + 1);
+        let ways = self.leg.detour.len().min(passed + 1);
         if ways > 0 {
-            self.detour_from = self.detour[ways - 1];
-            self.detour.drain(..ways);
+            self.leg.detour_from = self.leg.detour[ways - 1];
+            self.leg.detour.drain(..ways);
         }
         self.start_leg(now);
         let mut passed_id = None;
         for _ in ways..=passed {
-            let id = self.route[self.next].0;
+            let id = self.leg.route[self.leg.next].0;
             // A leg driven to its end may be gone round again another time.
             if let Some(from) = self.at_point {
-                self.detoured.retain(|p| *p != [from as u32, id as u32]);
+                self.ways
+                    .detoured
+                    .retain(|p| *p != [from as u32, id as u32]);
             }
             self.at_point = Some(id);
-            self.next += 1;
+            self.leg.next += 1;
             tracing::debug!("passed point {id}");
             passed_id = Some(id);
         }
@@ -146,16 +158,17 @@ impl HospitalMission {
     /// cabinet's, and to the point in front of the cabinet, arriving facing
     /// it. Drive is given at most [`FOLLOW_POINTS`] points and the end.
     pub(super) fn follow(&self, first: &[Vec2]) -> DriveTarget {
-        let stand = self.stands[self.visiting];
-        let last = self.route.len().saturating_sub(1);
+        let stand = self.order.stands[self.order.visiting];
+        let last = self.leg.route.len().saturating_sub(1);
         let path: Vec<(f64, f64)> = first
             .iter()
             .copied()
             .chain(
-                self.route
+                self.leg
+                    .route
                     .iter()
                     .take(last)
-                    .skip(self.next)
+                    .skip(self.leg.next)
                     .map(|&(_, p)| p),
             )
             .map(|p| (p.x, p.y))

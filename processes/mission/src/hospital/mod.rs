@@ -89,25 +89,19 @@ pub struct HospitalMission {
     cfg: HospitalConfig,
     /// The chart (state and announcements).
     pub chart: Chart<State>,
-    cabinets: Vec<u32>,
-    cabinet_points: Vec<usize>,
-    stands: Vec<Stand>,
-    points: Vec<Vec2>,
-    /// Index into `cabinets` of the cabinet being visited.
-    visiting: usize,
+    /// What the map tells, fixed from the start.
+    known: Known,
+    /// The cabinets to visit and how far the visit has got.
+    order: Order,
+    /// The ways found blocked, and how they are tried again.
+    ways: Ways,
+    /// The route being driven and the leg under way.
+    leg: Leg,
     /// The last point reached.
     at_point: Option<usize>,
-    blocked: Vec<[u32; 2]>,
     request: u64,
     goal: MissionGoal,
-    route: Vec<(usize, Vec2)>,
-    /// Where PICO stood when it took the route up (the first leg's
-    /// stretch starts there).
-    route_from: Vec2,
-    next: usize,
-    best_dist: f64,
-    best_at_s: f64,
-    clear_since_s: Option<f64>,
+    /// Where BackOff started.
     back_from: Vec2,
     /// Whether the back-off follows a visit (else a failed approach).
     visited_last: bool,
@@ -117,32 +111,78 @@ pub struct HospitalMission {
     still: (Vec2, f64, f64),
     /// The heading Unstick turns to.
     unstick_yaw: f64,
-    unreachable: u32,
+    /// Every track of this tick's scan.
+    tracks: Vec<Track>,
+    /// When a person was last near PICO: waiting for people is not being
+    /// stuck, for up to [`blocked::PERSON_WAIT_S`].
+    person_seen_s: Option<f64>,
+}
+
+/// What the map tells the chart, fixed from the start.
+#[derive(Debug, Clone)]
+struct Known {
+    /// The point map's points.
+    points: Vec<Vec2>,
     /// The map's walls and cabinets, which a detour must clear.
     walls: Vec<Segment>,
-    /// The points of a detour under way, next first (Drive goes through
-    /// them before the leg's point).
-    detour: Vec<Vec2>,
-    /// Where the way round's current stretch starts (where it was planned
-    /// from, then each of its points as it is passed).
-    detour_from: Vec2,
     /// The map's doors, each with the point-map paths (backups too) that
     /// go through it.
     doors: Vec<(Segment, Vec<[u32; 2]>)>,
+}
+
+/// The cabinets to visit, in order, and the visit under way.
+#[derive(Debug, Clone)]
+struct Order {
+    /// The cabinets, in order.
+    cabinets: Vec<u32>,
+    /// Each cabinet's point on the point map.
+    cabinet_points: Vec<usize>,
+    /// Where PICO stands to announce each.
+    stands: Vec<Stand>,
+    /// Index into `cabinets` of the cabinet being visited.
+    visiting: usize,
+}
+
+/// The ways found blocked on the way to the cabinet being visited.
+#[derive(Debug, Clone, Default)]
+struct Ways {
+    /// The paths reported blocked, which the planner routes round.
+    blocked: Vec<[u32; 2]>,
     /// The paths a door was seen closed across: they stay blocked when the
     /// other blocked ways are tried again.
     closed: Vec<[u32; 2]>,
     /// The legs a detour was tried on and not yet driven to their end:
     /// blocked again, they are reported.
     detoured: Vec<[u32; 2]>,
-    /// Every track of this tick's scan.
-    tracks: Vec<Track>,
-    /// When a person was last near PICO: waiting for people is not being
-    /// stuck, for up to [`blocked::PERSON_WAIT_S`].
-    person_seen_s: Option<f64>,
     /// How often every blocked way has been tried again on the way to the
     /// cabinet being visited.
     tried_all: u32,
+    /// Routes the planner could not find in a row.
+    unreachable: u32,
+}
+
+/// The route being driven and the leg of it under way.
+#[derive(Debug, Clone)]
+struct Leg {
+    /// The route's points (id, position).
+    route: Vec<(usize, Vec2)>,
+    /// Where PICO stood when it took the route up (the first leg's
+    /// stretch starts there).
+    route_from: Vec2,
+    /// Index into `route` of the point driven to.
+    next: usize,
+    /// The nearest PICO got to that point, and when (progress).
+    best_dist: f64,
+    /// See `best_dist`.
+    best_at_s: f64,
+    /// Since when the way ahead has been clear (a Wait ends after a while).
+    clear_since_s: Option<f64>,
+    /// The points of a detour under way, next first (Drive goes through
+    /// them before the leg's point).
+    detour: Vec<Vec2>,
+    /// Where the way round's current stretch starts (where it was planned
+    /// from, then each of its points as it is passed).
+    detour_from: Vec2,
 }
 
 /// Why the chart cannot start.
@@ -186,45 +226,47 @@ impl HospitalMission {
         Ok(Self {
             cfg,
             chart: Chart::new(State::Localise),
-            cabinets: cabinets.to_vec(),
-            cabinet_points,
-            stands,
-            points: pm.points.clone(),
-            visiting: 0,
+            known: Known {
+                points: pm.points.clone(),
+                walls: map
+                    .walls
+                    .iter()
+                    .copied()
+                    .chain(map.cabinets.iter().flat_map(|c| c.sides))
+                    .collect(),
+                doors: map
+                    .doors
+                    .iter()
+                    .map(|d| (*d, paths_through(pm, d)))
+                    .collect(),
+            },
+            order: Order {
+                cabinets: cabinets.to_vec(),
+                cabinet_points,
+                stands,
+                visiting: 0,
+            },
+            ways: Ways::default(),
+            leg: Leg {
+                route: Vec::new(),
+                route_from: Vec2::zeros(),
+                next: 0,
+                best_dist: f64::INFINITY,
+                best_at_s: 0.0,
+                clear_since_s: None,
+                detour: Vec::new(),
+                detour_from: Vec2::zeros(),
+            },
             at_point: None,
-            blocked: Vec::new(),
             request: 0,
             goal: MissionGoal::new(Default::default()),
-            route: Vec::new(),
-            route_from: Vec2::zeros(),
-            next: 0,
-            best_dist: f64::INFINITY,
-            best_at_s: 0.0,
-            clear_since_s: None,
             back_from: Vec2::default(),
             visited_last: false,
             resume: State::Drive,
             still: (Vec2::default(), 0.0, 0.0),
             unstick_yaw: 0.0,
-            unreachable: 0,
-            walls: map
-                .walls
-                .iter()
-                .copied()
-                .chain(map.cabinets.iter().flat_map(|c| c.sides))
-                .collect(),
-            detour: Vec::new(),
-            detour_from: Vec2::zeros(),
-            detoured: Vec::new(),
-            doors: map
-                .doors
-                .iter()
-                .map(|d| (*d, paths_through(pm, d)))
-                .collect(),
-            closed: Vec::new(),
             tracks: Vec::new(),
             person_seen_s: None,
-            tried_all: 0,
         })
     }
 
@@ -238,12 +280,13 @@ impl HospitalMission {
     /// Goes on after a restart: the cabinets of the order already announced
     /// (`visited`, as the supervisor heard them) are not visited again.
     pub fn skip_visited(&mut self, visited: &[u32]) {
-        self.visiting = self
+        self.order.visiting = self
+            .order
             .cabinets
             .iter()
             .take_while(|c| visited.contains(c))
             .count()
-            .min(self.cabinets.len() - 1);
+            .min(self.order.cabinets.len() - 1);
     }
 
     /// The people the tracker follows: its tracks seen moving (robot frame
@@ -254,7 +297,7 @@ impl HospitalMission {
 
     /// The paths reported blocked so far.
     pub fn blocked(&self) -> &[[u32; 2]] {
-        &self.blocked
+        &self.ways.blocked
     }
 
     /// Asks the planner for a route to the current cabinet from `from`.
@@ -263,29 +306,29 @@ impl HospitalMission {
         let mut g = MissionGoal::new(Default::default());
         g.request = self.request;
         g.active = 1;
-        g.goal = self.cabinet_points[self.visiting] as u32;
+        g.goal = self.order.cabinet_points[self.order.visiting] as u32;
         g.from = from.map_or(u32::MAX, |f| f as u32);
-        let n = self.blocked.len().min(MAX_BLOCKED);
-        g.blocked[..n].copy_from_slice(&self.blocked[..n]);
+        let n = self.ways.blocked.len().min(MAX_BLOCKED);
+        g.blocked[..n].copy_from_slice(&self.ways.blocked[..n]);
         g.blocked_count = n as u32;
         self.goal = g;
     }
 
     fn plan(&mut self, why: &str, now: f64) {
-        self.detour.clear();
+        self.leg.detour.clear();
         self.request_route(self.at_point);
         self.chart.go(State::Plan, why, now);
     }
 
     /// The point PICO drives to now.
     fn waypoint(&self) -> Option<(usize, Vec2)> {
-        self.route.get(self.next).copied()
+        self.leg.route.get(self.leg.next).copied()
     }
 
     fn start_leg(&mut self, now: f64) {
-        self.best_dist = f64::INFINITY;
-        self.best_at_s = now;
-        self.clear_since_s = None;
+        self.leg.best_dist = f64::INFINITY;
+        self.leg.best_at_s = now;
+        self.leg.clear_since_s = None;
     }
 
     /// One tick: the pose, the scan, the newest route and the sim time.
@@ -316,7 +359,9 @@ impl HospitalMission {
         // The no-stall guard: standing (nearly) still for `unstick-after-s`
         // outside the states that stand on purpose, PICO gets itself out.
         let (mark, mark_yaw, since) = self.still;
-        if here.metric_distance(&mark) > 0.1 || wrap_angle(pose.yaw_rad - mark_yaw).abs() > 0.3 {
+        if here.metric_distance(&mark) > self.cfg.still_m
+            || wrap_angle(pose.yaw_rad - mark_yaw).abs() > self.cfg.still_rad
+        {
             self.still = (here, pose.yaw_rad, now);
         } else if now - since > self.cfg.unstick_after_s
             && !matches!(
@@ -327,107 +372,70 @@ impl HospitalMission {
             self.begin_unstick(pose, scan, "standing still too long", now);
         }
         let target = match self.chart.state() {
-            State::Localise | State::Relocalise => {
-                if status == LocaliserStatus::Tracking {
-                    self.at_point = None;
-                    self.plan("the localiser tracks the pose", now);
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else if self.chart.in_state_s(now) > 2.0 * self.cfg.unstick_after_s {
-                    // Turning in place has not shown the localiser enough
-                    // (at the start too: what PICO sees from its start may
-                    // not tell where it is): move a little towards the most
-                    // open side, then look again from there.
-                    self.begin_unstick(
-                        pose,
-                        scan,
-                        "still lost after turning: moving to see more",
-                        now,
-                    );
-                    DriveTarget::with_mode(DriveMode::Halt)
-                } else if self.chart.in_state_s(now) > self.cfg.localise_wait_s {
-                    DriveTarget::velocity(0.0, 0.0, self.cfg.localise_turn_radps)
-                } else {
-                    DriveTarget::with_mode(DriveMode::Halt)
-                }
-            }
+            State::Localise | State::Relocalise => self.on_localise(status, pose, scan, now),
             State::Plan => self.on_plan(route, pose, now),
             State::Drive => self.on_drive(pose, scan, here, now),
             State::Wait => self.on_wait(pose, scan, here, now),
-            State::Approach => {
-                // To the point in front of the cabinet, on its axis (round
-                // what stood in the way first, if anything did).
-                let id = self.waypoint().map_or(0, |(id, _)| id);
-                self.catch_up(here, now);
-                if let Some(t) = self.follow_detour(pose, scan, here, id, now) {
-                    return self.output(t, None);
-                }
-                let stand = self.stands[self.visiting];
-                let dist = here.metric_distance(&stand.pre);
-                let stuck = self.stuck(dist, now);
-                if dist < 0.06 || (stuck && dist < 0.2) {
-                    let c = self.cabinets[self.visiting];
-                    self.chart
-                        .go(State::FaceCabinet, &format!("before cabinet {c}"), now);
-                    DriveTarget::face(stand.facing)
-                } else if stuck {
-                    self.wait(State::Approach, "no progress towards the cabinet", now)
-                } else if self.blocked_ahead(pose, scan, stand.pre).is_some() {
-                    self.wait(State::Approach, "the way to the cabinet is blocked", now)
-                } else {
-                    self.follow(&[])
-                }
-            }
-            State::FaceCabinet => {
-                let stand = self.stands[self.visiting];
-                if wrap_angle(stand.facing - pose.yaw_rad).abs() < self.cfg.face_tolerance_rad {
-                    self.start_leg(now);
-                    let c = self.cabinets[self.visiting];
-                    self.chart
-                        .go(State::Dock, &format!("facing cabinet {c}"), now);
-                }
-                DriveTarget::face(stand.facing)
-            }
+            State::Approach => self.on_approach(pose, scan, here, now),
+            State::FaceCabinet => self.on_face_cabinet(pose, now),
             State::Dock => self.on_dock(pose, scan, now, &mut snapshot),
-            State::Announce => {
-                if self.chart.in_state_s(now) >= self.cfg.announce_s {
-                    self.back_from = here;
-                    self.visiting += 1;
-                    self.tried_all = 0;
-                    self.visited_last = true;
-                    self.chart.go(State::BackOff, "announced the arrival", now);
-                }
-                DriveTarget::with_mode(DriveMode::Idle)
-            }
-            State::BackOff => {
-                if here.metric_distance(&self.back_from) >= self.cfg.back_off_m
-                    || self.chart.in_state_s(now) > 4.0
-                {
-                    self.after_back_off(now)
-                } else {
-                    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-                    t.vx_mps = -0.15;
-                    t
-                }
-            }
-            State::Unstick => {
-                if self.chart.in_state_s(now) > 4.0 {
-                    self.still = (here, pose.yaw_rad, now);
-                    self.at_point = None;
-                    self.plan("moved clear", now);
-                    DriveTarget::with_mode(DriveMode::Idle)
-                } else if wrap_angle(self.unstick_yaw - pose.yaw_rad).abs() > 0.15
-                    && self.chart.in_state_s(now) < 2.5
-                {
-                    DriveTarget::face(self.unstick_yaw)
-                } else {
-                    let mut t = DriveTarget::with_mode(DriveMode::Velocity);
-                    t.vx_mps = 0.15;
-                    t
-                }
-            }
+            State::Announce => self.on_announce(here, now),
+            State::BackOff => self.on_back_off(here, now),
+            State::Unstick => self.on_unstick(pose, here, now),
             State::Done | State::GaveUp => DriveTarget::with_mode(DriveMode::Idle),
         };
         self.output(target, snapshot)
+    }
+
+    /// Localise and Relocalise: standing, then turning in place until the
+    /// localiser tracks the pose; still lost after a while, moving to see
+    /// more.
+    fn on_localise(
+        &mut self,
+        status: LocaliserStatus,
+        pose: &Pose,
+        scan: &ConditionedScan,
+        now: f64,
+    ) -> DriveTarget {
+        if status == LocaliserStatus::Tracking {
+            self.at_point = None;
+            self.plan("the localiser tracks the pose", now);
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else if self.chart.in_state_s(now) > 2.0 * self.cfg.unstick_after_s {
+            // Turning in place has not shown the localiser enough (at the
+            // start too: what PICO sees from its start may not tell where
+            // it is): move a little towards the most open side, then look
+            // again from there.
+            self.begin_unstick(
+                pose,
+                scan,
+                "still lost after turning: moving to see more",
+                now,
+            );
+            DriveTarget::with_mode(DriveMode::Halt)
+        } else if self.chart.in_state_s(now) > self.cfg.localise_wait_s {
+            DriveTarget::velocity(0.0, 0.0, self.cfg.localise_turn_radps)
+        } else {
+            DriveTarget::with_mode(DriveMode::Halt)
+        }
+    }
+
+    /// Unstick: turning to the open direction, then ahead slowly, then
+    /// planning again.
+    fn on_unstick(&mut self, pose: &Pose, here: Vec2, now: f64) -> DriveTarget {
+        let in_state_s = self.chart.in_state_s(now);
+        if in_state_s > self.cfg.unstick_s {
+            self.still = (here, pose.yaw_rad, now);
+            self.at_point = None;
+            self.plan("moved clear", now);
+            DriveTarget::with_mode(DriveMode::Idle)
+        } else if wrap_angle(self.unstick_yaw - pose.yaw_rad).abs() > self.cfg.unstick_facing_rad
+            && in_state_s < self.cfg.unstick_turn_s
+        {
+            DriveTarget::face(self.unstick_yaw)
+        } else {
+            DriveTarget::velocity(self.cfg.unstick_mps, 0.0, 0.0)
+        }
     }
 
     /// Backed off: from a visit, on to the next cabinet from the visited
@@ -435,8 +443,8 @@ impl HospitalMission {
     fn after_back_off(&mut self, now: f64) -> DriveTarget {
         if self.visited_last {
             self.visited_last = false;
-            self.at_point = Some(self.cabinet_points[self.visiting - 1]);
-            if self.visiting >= self.cabinets.len() {
+            self.at_point = Some(self.order.cabinet_points[self.order.visiting - 1]);
+            if self.order.visiting >= self.order.cabinets.len() {
                 self.chart.go(State::Done, "every cabinet visited", now);
                 self.chart.said.push(MissionState::announce(
                     MissionEvent::Finished,
@@ -468,16 +476,16 @@ impl HospitalMission {
     /// `no-progress-s` (for [`blocked::PERSON_WAIT_S`] while people are
     /// near: PICO may be letting them by); tracks the best distance.
     fn stuck(&mut self, dist: f64, now: f64) -> bool {
-        if dist < self.best_dist - 0.05 {
-            self.best_dist = dist;
-            self.best_at_s = now;
+        if dist < self.leg.best_dist - 0.05 {
+            self.leg.best_dist = dist;
+            self.leg.best_at_s = now;
         }
         let limit = if self.people_near(now) {
             self.cfg.no_progress_s.max(blocked::PERSON_WAIT_S)
         } else {
             self.cfg.no_progress_s
         };
-        now - self.best_at_s > limit
+        now - self.leg.best_at_s > limit
     }
 
     /// The supervisor's no-stall watch says PICO has stood still for
@@ -505,10 +513,10 @@ impl HospitalMission {
     }
 
     fn nearest_point(&self, p: Vec2) -> Option<usize> {
-        (0..self.points.len()).min_by(|&a, &b| {
-            self.points[a]
+        (0..self.known.points.len()).min_by(|&a, &b| {
+            self.known.points[a]
                 .metric_distance(&p)
-                .total_cmp(&self.points[b].metric_distance(&p))
+                .total_cmp(&self.known.points[b].metric_distance(&p))
         })
     }
 }

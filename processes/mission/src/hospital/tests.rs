@@ -278,7 +278,7 @@ fn driving(
     let mut m = mission(&[cabinet]);
     let p = pose(f64::from(from.1), f64::from(from.2), yaw);
     m.step(&p, &scan(None), None, 0.0);
-    let c = m.points[cabinet as usize];
+    let c = m.known.points[cabinet as usize];
     let r = route(&m, &[from, to, (cabinet, c.x as f32, c.y as f32)]);
     m.step(&p, &scan(None), Some(&r), 0.1);
     assert_eq!(m.chart.state(), State::Drive, "{:?}", said(&m));
@@ -365,7 +365,7 @@ fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_i
     assert!(m.blocked().is_empty(), "{:?}", m.blocked());
     // The way round keeps PICO's half width from the person, ends at 17.
     let mut way = vec![Vec2::new(p.x_m, p.y_m)];
-    way.extend(&m.detour);
+    way.extend(&m.leg.detour);
     way.push(Vec2::new(2.0, 1.6));
     // Drive is given the way round first, then the route on from 17.
     assert_eq!(out.target.mode(), Ok(DriveMode::Follow));
@@ -384,7 +384,7 @@ fn a_person_standing_on_a_corner_of_the_route_is_gone_round_to_the_point_after_i
 fn docking_takes_the_depth_from_the_laser_when_the_pose_is_off() {
     // Docking at cabinet 2, the pose at the stand point, facing the front.
     let mut m = mission(&[2]);
-    let stand = m.stands[0];
+    let stand = m.order.stands[0];
     let p = pose(stand.point.x, stand.point.y, stand.facing);
     m.chart.go(State::Dock, "test", 0.0);
     // The laser sees the front 0.40 m ahead, not 0.27 m: the pose is 13 cm
@@ -410,7 +410,7 @@ fn docking_keeps_to_the_pose_when_what_the_laser_sees_ahead_is_not_the_front() {
     // Something 5 cm ahead (a hand, a person) is not the cabinet's front,
     // 27 cm ahead by the pose: the stand point stays where the pose says.
     let mut m = mission(&[2]);
-    let stand = m.stands[0];
+    let stand = m.order.stands[0];
     let p = pose(stand.point.x, stand.point.y, stand.facing);
     m.chart.go(State::Dock, "test", 0.0);
     assert_eq!(m.dock_point(&stand, &p, &scan(Some(0.05))), stand.point);
@@ -447,7 +447,7 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
     // round it, and stays the approach (the cabinet's point is not driven
     // to), instead of reporting both ways to the cabinet blocked forever.
     let mut m = mission(&[1]);
-    let pre = m.stands[0].pre;
+    let pre = m.order.stands[0].pre;
     let here = Vec2::new(1.25, 1.5);
     let towards = pre - here;
     let p = pose(here.x, here.y, towards.y.atan2(towards.x));
@@ -469,8 +469,8 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
     // The way round leaves the straight line by more than PICO's half width.
     let frame = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
     assert!(
-        m.detour.iter().any(|d| frame.to_local(*d).y.abs() > 0.2),
+        m.leg.detour.iter().any(|d| frame.to_local(*d).y.abs() > 0.2),
         "{:?}",
-        m.detour
+        m.leg.detour
     );
 }
