@@ -113,13 +113,19 @@ fn lines_in(path: &Path) -> usize {
 fn a_slurm_campaign_with_a_task_cancelled_halfway_resumes_and_merges_into_the_local_campaign() {
     let tmp = tempfile::tempdir().unwrap();
     let cluster = Cluster::start(&tmp.path().join("cluster"), 16817);
-    let sc = scenario();
+    // The 2019 escape room: its runs take a second, so the 20 of them run
+    // three times over (local, on the cluster, resumed) in well under a
+    // minute.
+    let sc = workspace()
+        .join("config/scenarios/escape-2019.toml")
+        .display()
+        .to_string();
     let local = tmp.path().join("local.jsonl");
     let (code, stdout, stderr) = cluster.pico(&[
         "campaign",
         &sc,
         "--runs",
-        "40",
+        "20",
         "--jobs",
         "2",
         "--out",
@@ -132,7 +138,7 @@ fn a_slurm_campaign_with_a_task_cancelled_halfway_resumes_and_merges_into_the_lo
         "campaign",
         &sc,
         "--runs",
-        "40",
+        "20",
         "--out",
         out.to_str().unwrap(),
         "--slurm",
@@ -149,9 +155,9 @@ fn a_slurm_campaign_with_a_task_cancelled_halfway_resumes_and_merges_into_the_lo
     let folder = tmp.path().join("cluster.jsonl.slurm");
     let shard2 = folder.join("shard-2.jsonl");
 
-    // Task 2 cancelled halfway: some of its ten runs done, not all.
+    // Task 2 cancelled halfway: some of its five runs done, not all.
     let deadline = Instant::now() + Duration::from_secs(120);
-    while lines_in(&shard2) < 3 {
+    while lines_in(&shard2) < 2 {
         assert!(Instant::now() < deadline, "task 2 never got going");
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -160,16 +166,16 @@ fn a_slurm_campaign_with_a_task_cancelled_halfway_resumes_and_merges_into_the_lo
         cluster.pico(&["campaign", "status", folder.to_str().unwrap(), "--wait"]);
     assert_eq!(code, Some(0), "{status}{stderr}");
     let done_before = lines_in(&shard2);
-    assert!(done_before < 10, "task 2 finished before it was cancelled");
+    assert!(done_before < 5, "task 2 finished before it was cancelled");
     assert!(
         status.contains(&format!(
-            "task 2 (job {job}_2): CANCELLED, {done_before}/10 runs; Slurm's reason:"
+            "task 2 (job {job}_2): CANCELLED, {done_before}/5 runs; Slurm's reason:"
         )) && status.contains("runs the other"),
         "{status}"
     );
     for t in [1, 3, 4] {
         assert!(
-            status.contains(&format!("task {t} (job {job}_{t}): COMPLETED, 10/10 runs")),
+            status.contains(&format!("task {t} (job {job}_{t}): COMPLETED, 5/5 runs")),
             "{status}"
         );
     }
@@ -194,15 +200,15 @@ fn a_slurm_campaign_with_a_task_cancelled_halfway_resumes_and_merges_into_the_lo
         .unwrap();
     let log = std::fs::read_to_string(folder.join(format!("slurm-{again}_2.out"))).unwrap();
     assert!(
-        log.contains(&format!("1/{} runs", 10 - done_before)),
+        log.contains(&format!("1/{} runs", 5 - done_before)),
         "the resumed task ran more than the missing seeds:\n{log}"
     );
     let mut seeds: Vec<u64> = runs(&shard2).iter().map(|r| r.0).collect();
     seeds.dedup();
-    assert_eq!(seeds, vec![2, 6, 10, 14, 18, 22, 26, 30, 34, 38]);
+    assert_eq!(seeds, vec![2, 6, 10, 14, 18]);
 
     // The merge is the local campaign, seed for seed.
-    assert!(stdout.contains("| 40/40"), "{stdout}");
+    assert!(stdout.contains("| 20/20"), "{stdout}");
     assert_eq!(runs(&out), runs(&local));
 
     // Shards of two builds are not one campaign: the same binaries but one

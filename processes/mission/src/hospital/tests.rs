@@ -469,7 +469,10 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
     // The way round leaves the straight line by more than PICO's half width.
     let frame = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
     assert!(
-        m.leg.detour.iter().any(|d| frame.to_local(*d).y.abs() > 0.2),
+        m.leg
+            .detour
+            .iter()
+            .any(|d| frame.to_local(*d).y.abs() > 0.2),
         "{:?}",
         m.leg.detour
     );
