@@ -233,6 +233,17 @@ fn pico_compare_tells_reports_apart_by_key_less_the_wall_clock() {
     let (code, out, _) = pico(&["compare", a.to_str().unwrap(), c.to_str().unwrap()]);
     assert_eq!(code, Some(1), "{out}");
     assert!(out.contains(": bumps"), "{out}");
+    // Two folders: the report beside the one of the same name, the point
+    // map a hospital run builds beside its report left out.
+    for side in ["old", "new"] {
+        std::fs::create_dir_all(dir.path().join(side)).unwrap();
+        std::fs::copy(&a, dir.path().join(side).join("run.json")).unwrap();
+        std::fs::write(dir.path().join(side).join("run.pointmap.json"), "{}").unwrap();
+    }
+    let (old, new) = (dir.path().join("old"), dir.path().join("new"));
+    let (code, out, err) = pico(&["compare", old.to_str().unwrap(), new.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(out.contains("1 of 1 the same"), "{out}");
     // Not a report: bad input.
     let d = write("d.json", &serde_json::json!({"outcome": "success"}));
     let (code, _, err) = pico(&["compare", a.to_str().unwrap(), d.to_str().unwrap()]);

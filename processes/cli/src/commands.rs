@@ -388,6 +388,9 @@ fn compare(old: &std::path::Path, new: &std::path::Path) -> ExitCode {
             Ok(d) => d
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                // The point map `pico run` builds beside a hospital
+                // report is not a report.
+                .filter(|p| !p.to_string_lossy().ends_with(".pointmap.json"))
                 .collect(),
             Err(e) => {
                 error(&format!("{}: {e}", old.display()));
