@@ -8,14 +8,14 @@ use pico_tests::{Proc, fresh_instance, pico, run_scenario, workspace};
 use pico_world::report::{Outcome, Report, SwapAttempt, SwapResult};
 use std::time::{Duration, Instant};
 
-/// The run's one swap attempt: corners to particles, ended as `result`.
-fn corners_to_particles(r: &Report, result: SwapResult) -> &SwapAttempt {
+/// The run's one swap attempt, from `from` to `to`, ended as `result`.
+fn the_attempt<'a>(r: &'a Report, from: &str, to: &str, result: SwapResult) -> &'a SwapAttempt {
     let tried = &r.swap_attempts;
     assert_eq!(tried.len(), 1, "{tried:?}");
     let t = &tried[0];
     assert_eq!(
         (t.from.as_str(), t.to.as_str(), t.result),
-        ("corners", "particles", result)
+        (from, to, result)
     );
     t
 }
@@ -34,7 +34,7 @@ fn corners_to_particles_in_the_middle_of_a_drive_keeps_the_pose_stream_whole() {
     assert!(swaps[0].gap_ticks <= 1, "{swaps:?}");
     assert!(swaps[0].tick >= 1500);
     // The supervisor's side of it: one attempt, done.
-    let tried = corners_to_particles(r, SwapResult::Done);
+    let tried = the_attempt(r, "corners", "particles", SwapResult::Done);
     assert!(tried.text.contains("(generation 2)"), "{tried:?}");
     assert!(tried.tick >= 1500 && tried.tick <= swaps[0].tick + 30);
     assert!(r.localisation_rms_m.unwrap() < 0.05, "{r:#?}");
@@ -70,7 +70,7 @@ fn a_replacement_that_crashes_on_start_is_rolled_back_and_the_run_succeeds() {
     assert_eq!(r.outcome, Outcome::Success, "{r:#?}\n{}", run.stdout);
     assert_eq!(r.bumps, 0);
     assert_eq!(r.swaps, vec![]);
-    let tried = corners_to_particles(r, SwapResult::RolledBack);
+    let tried = the_attempt(r, "corners", "particles", SwapResult::RolledBack);
     assert!(tried.text.contains("corners kept"), "{tried:?}");
 }
 
@@ -143,4 +143,28 @@ fn an_unknown_localiser_variant_is_refused_before_anything_starts() {
         err.contains("--localiser magic: expected one of odometry, corners, particles"),
         "{err}"
     );
+}
+
+#[test]
+fn a_chaos_swap_is_in_the_report_as_a_chaos_action_and_a_swap_attempt() {
+    // Chaos swaps the escape room's odometry localiser for particles,
+    // which is given no map: it exits, the swap is rolled back, and the
+    // run goes on with odometry.
+    let run = run_scenario(
+        "escape-2019.toml",
+        &["--set", "escape-wall-follower", "--chaos", "swap:at=2s"],
+    );
+    let r = &run.report;
+    assert_eq!(r.outcome, Outcome::Success, "{r:#?}\n{}", run.stdout);
+    assert_eq!(r.chaos.len(), 1, "{:?}", r.chaos);
+    let c = &r.chaos[0];
+    assert_eq!((c.kind.as_str(), c.worker.as_str()), ("swap", ""));
+    assert!(
+        c.text.contains("swapping the localiser to particles"),
+        "{c:?}"
+    );
+    let tried = the_attempt(r, "odometry", "particles", SwapResult::RolledBack);
+    assert!(tried.tick >= c.tick, "{tried:?} {c:?}");
+    assert!(tried.text.contains("odometry kept"), "{tried:?}");
+    assert_eq!(r.swaps, vec![]);
 }
