@@ -185,6 +185,13 @@ impl LocaliserVariant {
     pub fn from_word(word: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|v| v.word() == word)
     }
+
+    /// The variant of a name, or an error naming the variants there are
+    /// (for the caller to prefix with where the name came from).
+    pub fn parse(word: &str) -> Result<Self, String> {
+        Self::from_word(word)
+            .ok_or_else(|| format!("expected one of {}", LOCALISER_VARIANTS.join(", ")))
+    }
 }
 
 /// The localiser variants, by name.
@@ -399,6 +406,10 @@ mod tests {
             (None, "unknown")
         );
         assert_eq!(LocaliserVariant::from_word("Corners"), None);
+        assert_eq!(
+            LocaliserVariant::parse("magic"),
+            Err("expected one of odometry, corners, particles".into())
+        );
     }
 
     fn pose(generation: u32, tick: u64, status: LocaliserStatus) -> Pose {

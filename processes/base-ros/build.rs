@@ -3,7 +3,10 @@
 use std::path::PathBuf;
 
 fn main() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("msg");
+    // Read when the script runs, not when it is compiled: a build script
+    // compiled for one checkout may be run for another of the same source.
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let dir = PathBuf::from(manifest).join("msg");
     println!("cargo:rerun-if-changed={}", dir.display());
     let (tokens, files) =
         roslibrust_codegen::find_and_generate_ros_messages_without_ros_package_path(vec![dir])

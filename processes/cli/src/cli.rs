@@ -323,12 +323,8 @@ fn parse_swap_at(s: &str) -> Result<(u64, String), String> {
     let tick = tick
         .parse()
         .map_err(|e| format!("`{tick}`: {e}; expected a tick number"))?;
-    if !pico_ipc_types::LOCALISER_VARIANTS.contains(&variant) {
-        return Err(format!(
-            "`{s}`: unknown variant `{variant}`: expected one of {}",
-            pico_ipc_types::LOCALISER_VARIANTS.join(", ")
-        ));
-    }
+    pico_ipc_types::LocaliserVariant::parse(variant)
+        .map_err(|e| format!("`{s}`: unknown variant `{variant}`: {e}"))?;
     Ok((tick, variant.to_owned()))
 }
 

@@ -58,12 +58,7 @@ fn parse_pose(s: &str) -> Result<(f64, f64, f64), String> {
 
 /// `--variant`: one of [`pico_ipc_types::LOCALISER_VARIANTS`].
 fn parse_variant(s: &str) -> Result<LocaliserVariant, String> {
-    LocaliserVariant::from_word(s).ok_or_else(|| {
-        format!(
-            "`{s}`: expected one of {}",
-            pico_ipc_types::LOCALISER_VARIANTS.join(", ")
-        )
-    })
+    LocaliserVariant::parse(s).map_err(|e| format!("`{s}`: {e}"))
 }
 
 /// `config/localiser.toml`.

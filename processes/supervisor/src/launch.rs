@@ -126,12 +126,8 @@ impl LaunchBuilder {
     /// Starts the localiser as `variant` (one of
     /// [`pico_ipc_types::LOCALISER_VARIANTS`]) instead of the set's own.
     pub fn localiser(&mut self, variant: &str) -> Result<(), BadInput> {
-        if !pico_ipc_types::LOCALISER_VARIANTS.contains(&variant) {
-            return Err(BadInput::Other(format!(
-                "--localiser {variant}: expected one of {}",
-                pico_ipc_types::LOCALISER_VARIANTS.join(", ")
-            )));
-        }
+        pico_ipc_types::LocaliserVariant::parse(variant)
+            .map_err(|e| BadInput::Other(format!("--localiser {variant}: {e}")))?;
         if !self.set.has(roles::LOCALISER) {
             return Err(BadInput::Other(format!(
                 "--localiser {variant}: set `{}` has no localiser",
