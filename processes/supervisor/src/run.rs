@@ -287,7 +287,7 @@ fn finish(outcome: Outcome, prepared: Prepared) -> Result<RunResult, anyhow::Err
     let _ = std::fs::remove_file(&sim_report);
     report.restarts = outcome.restarts;
     report.alerts = outcome.alerts;
-    report.swap_attempts = outcome.swaps;
+    report.swap_attempts = outcome.swap_attempts;
     report.chaos = outcome.chaos;
     match outcome.cause {
         StopCause::BaseFinished => {}

@@ -74,7 +74,7 @@ pub struct Outcome {
     /// Alerts raised and escalations carried out, as log lines.
     pub alerts: Vec<String>,
     /// Hot swaps tried: done, rolled back or refused.
-    pub swaps: Vec<SwapAttempt>,
+    pub swap_attempts: Vec<SwapAttempt>,
     /// Faults injected.
     pub chaos: Vec<ChaosAction>,
     /// Observers (a recorder) that ended abnormally: what they hold is

@@ -47,7 +47,7 @@ type ControlServer =
 #[derive(Debug, Default)]
 struct Logs {
     alerts: Vec<String>,
-    swaps: Vec<SwapAttempt>,
+    swap_attempts: Vec<SwapAttempt>,
     chaos: Vec<ChaosAction>,
     observers_failed: Vec<String>,
 }
@@ -269,7 +269,7 @@ impl<'a> Supervisor<'a> {
                 .map(|w| (w.spec.name.clone(), w.restarts))
                 .collect(),
             alerts: self.logs.alerts,
-            swaps: self.logs.swaps,
+            swap_attempts: self.logs.swap_attempts,
             chaos: self.logs.chaos,
             observers_failed: self.logs.observers_failed,
         }

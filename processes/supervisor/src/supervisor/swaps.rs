@@ -30,7 +30,7 @@ impl Supervisor<'_> {
     /// the report.
     pub(super) fn swap_refused(&mut self, to: &str, why: String) {
         tracing::warn!(tick = self.base_tick, "swap to {to} refused: {why}");
-        self.logs.swaps.push(SwapAttempt {
+        self.logs.swap_attempts.push(SwapAttempt {
             tick: self.base_tick,
             from: self.view.localiser().to_owned(),
             to: to.to_owned(),
@@ -138,5 +138,5 @@ fn finish_swap(launch: &Launch, logs: &mut Logs, attempt: SwapAttempt, reply_to:
     if let Some(req) = reply_to {
         let _ = req.send_copy(ControlReply::new(ok, &text));
     }
-    logs.swaps.push(attempt);
+    logs.swap_attempts.push(attempt);
 }
