@@ -155,7 +155,7 @@ pub fn follow(
     let (mx, my) = if speed > 0.0 {
         (speed * ux, speed * uy)
     } else {
-        step_aside((ux, uy), beams, movers).unwrap_or((0.0, 0.0))
+        step_aside((ux, uy), beams, movers, lim.view_rad).unwrap_or((0.0, 0.0))
     };
     // Face where PICO goes; over the last stretch, the heading asked for
     // (unless the way there is outside the laser's view and more than a
@@ -531,7 +531,7 @@ mod tests {
         };
         // Coming straight at PICO along its way: standing would not do.
         let coming = [person(1.2, 0.05, -0.3)];
-        let (x, y) = step_aside((1.0, 0.0), &[], &coming).expect("a way aside");
+        let (x, y) = step_aside((1.0, 0.0), &[], &coming, 1.75).expect("a way aside");
         assert!(
             y.abs() > 0.1 && x.abs() < y.abs(),
             "across its way: {x} {y}"
@@ -550,11 +550,17 @@ mod tests {
                 }
             })
             .collect();
-        let (_, y) = step_aside((1.0, 0.0), &wall, &coming).expect("a way aside");
+        let (_, y) = step_aside((1.0, 0.0), &wall, &coming, 1.75).expect("a way aside");
         assert!(y > 0.0, "{y}");
         // Walking past beside PICO's way, or away: standing is safe.
-        assert_eq!(step_aside((1.0, 0.0), &[], &[person(1.2, 0.9, -0.3)]), None);
-        assert_eq!(step_aside((1.0, 0.0), &[], &[person(1.2, 0.0, 0.3)]), None);
+        assert_eq!(
+            step_aside((1.0, 0.0), &[], &[person(1.2, 0.9, -0.3)], 1.75),
+            None
+        );
+        assert_eq!(
+            step_aside((1.0, 0.0), &[], &[person(1.2, 0.0, 0.3)], 1.75),
+            None
+        );
         // And the request: someone coming at PICO in its way makes it move
         // across its way, not on.
         let (vx, wz) = axes();

@@ -6,15 +6,18 @@ use pico_harness::stage::{Need, Stage, Wake};
 use pico_harness::watchdog::SupervisorWatch;
 use pico_harness::{HarnessError, Node, NodeArgs, Wiring};
 use pico_ipc_types::{BaseCommand, Header, LiveGeneration, topics};
+use pico_world::Map;
 use pico_world::standstill::{Stall, StandstillWatch};
 
 /// Declares drive's stage on `w` and returns its step: the newest target,
 /// with the pose and the scan it was computed from and the odometry of the
-/// ticks before (all sent before the target), turned into a base command.
+/// ticks before (all sent before the target), turned into a base command;
+/// with the known `map`, if there is one.
 pub fn stage<W: Wiring>(
     w: &mut W,
     args: &NodeArgs,
     cfg: &DriveConfig,
+    map: Option<&Map>,
 ) -> Result<impl FnMut() -> Result<(), HarnessError> + use<W>, HarnessError> {
     let mut targets = Stage::newest(w, &topics::DRIVE_TARGET)?;
     let mut live = LiveGeneration::new();
@@ -26,6 +29,9 @@ pub fn stage<W: Wiring>(
     let mut supervisor = SupervisorWatch::new(w, args)?;
     let mut unsupervised = false;
     let mut drive = Drive::new(cfg.clone());
+    if let Some(map) = map {
+        drive = drive.with_map(map);
+    }
     // The no-stall rule, judged as the supervisor judges it, on the base's
     // odometry of the ticks before the one handled: in lockstep those have
     // all arrived, so the recovery motion starts at the same tick every run.
@@ -134,10 +140,10 @@ const MIN_STEP_S: f64 = 0.0001;
 /// changes its speeds as if a tenth of a second had passed.
 const MAX_STEP_S: f64 = 0.1;
 
-/// Runs drive until stopped.
-pub fn run(args: &NodeArgs, cfg: &DriveConfig) -> Result<(), HarnessError> {
+/// Runs drive until stopped, with the known `map` if there is one.
+pub fn run(args: &NodeArgs, cfg: &DriveConfig, map: Option<&Map>) -> Result<(), HarnessError> {
     let mut node = Node::new(args, topics::roles::DRIVE)?;
-    let step = stage(&mut node, args, cfg)?;
+    let step = stage(&mut node, args, cfg, map)?;
     node.run_stage(step)?;
     Ok(())
 }
@@ -161,7 +167,7 @@ mod tests {
         use pico_harness::{ClockMode, MemoryBus};
         let mut bus = MemoryBus::new(ClockMode::Lockstep);
         let args = NodeArgs::for_tests("wired", "drive");
-        let _step = stage(&mut bus, &args, &DriveConfig::default()).unwrap();
+        let _step = stage(&mut bus, &args, &DriveConfig::default(), None).unwrap();
         bus.matches_spec("drive").unwrap();
     }
 }

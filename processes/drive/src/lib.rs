@@ -15,6 +15,10 @@
 //!   counted, never obeyed.
 //! - **route following** ([`follow`]): a `Follow` target's points are driven
 //!   as one motion, blending through them, translating and turning at once;
+//! - what the laser **does not see**: the points near the footprint it
+//!   turned away from ([`memory`]), the people who walked out of its view,
+//!   where they would be now ([`ghosts`]), and with a known map its walls
+//!   ([`known`]), judged by the stops as what it sees;
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
@@ -23,7 +27,9 @@ mod config;
 mod desired;
 pub mod field;
 pub mod follow;
+pub mod ghosts;
 pub mod io;
+pub mod known;
 pub mod memory;
 pub mod movers;
 pub mod recovery;
@@ -91,6 +97,10 @@ pub struct Drive {
     intents: movers::Intents,
     /// Points near the footprint the laser no longer sees.
     memory: memory::NearMemory,
+    /// People who walked out of the laser's view.
+    ghosts: ghosts::Ghosts,
+    /// The known map's walls, when drive has a map.
+    known: Option<known::KnownWalls>,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -128,8 +138,17 @@ impl Drive {
             movers: Vec::new(),
             intents: movers::Intents::default(),
             memory: memory::NearMemory::default(),
+            ghosts: ghosts::Ghosts::default(),
+            known: None,
             unseen_since_s: None,
         }
+    }
+
+    /// Drive with a known map: its walls and cabinets where the laser does
+    /// not look are judged by the stops as what it sees ([`known`]).
+    pub fn with_map(mut self, map: &pico_world::Map) -> Self {
+        self.known = Some(known::KnownWalls::new(map));
+        self
     }
 
     /// The tracks of this tick's scan: route following keeps clear of where
@@ -320,14 +339,16 @@ impl Drive {
             self.refused_motion = Some(m);
             self.recovery_pending = true;
         }
-        // The stops below judge what the laser sees and what it saw near
-        // the footprint that is now behind it.
-        let hidden = self.memory.update(
-            pose.map(|p| Pose2::new(p.x_m, p.y_m, p.yaw_rad)),
-            seen,
-            &self.seen_movers,
-            t_s,
-        );
+        // The stops below judge what the laser sees, what it saw near the
+        // footprint that is now behind it, the people who walked out of its
+        // view, and the known map's walls where it does not look.
+        let map_pose = pose.map(|p| Pose2::new(p.x_m, p.y_m, p.yaw_rad));
+        let mut hidden = self.memory.update(map_pose, seen, &self.seen_movers, t_s);
+        let view = self.memory.widest() - memory::EDGE_RAD;
+        hidden.extend(self.ghosts.update(map_pose, &self.seen_movers, view, t_s));
+        if let (Some(k), Some(p)) = (&self.known, map_pose) {
+            hidden.extend(k.hidden(p, view));
+        }
         let beams: std::borrow::Cow<'_, [Beam]> = if hidden.is_empty() {
             std::borrow::Cow::Borrowed(seen)
         } else {
@@ -381,17 +402,20 @@ impl Drive {
         let mut halt = target.mode() == Ok(DriveMode::Halt) && !notes.recovering;
         // Halted, PICO still makes way for someone it stands in the way of:
         // not bumping into people comes before standing where it was told.
-        if halt && let Some((ax, ay)) = movers::make_way(beams, &self.movers) {
+        if halt && let Some((ax, ay)) = movers::make_way(beams, &self.movers, cfg.view_rad) {
             halt = false;
             notes.making_way = true;
             (dx, dy, dw) = (ax, ay, 0.0);
         }
         let asked = (dx, dy, dw);
         let speed = dx.hypot(dy);
-        if target.avoid != 0 && speed > 1e-3 && slide.is_none() {
+        if target.avoid != 0 && speed > 1e-3 && slide.is_none() && !notes.making_way {
             // The field steers PICO sideways, away from what is near; it does
             // not brake (the footprint stop and the approach speeds do), so
-            // walls alongside, seen only ahead, cannot hold PICO back.
+            // walls alongside, seen only ahead, cannot hold PICO back. A step
+            // aside is not steered: it was chosen with room and in view, and
+            // the one it makes way for would push it back, where the laser
+            // does not look.
             let (fx, fy) =
                 field::repulsion(seen, cfg.field_region_m, cfg.field_gain, cfg.field_max_mps);
             let (ux, uy) = (dx / speed, dy / speed);
@@ -482,7 +506,8 @@ impl Drive {
             }
         }
         // Turning may not sweep a corner of the footprint into anything; when
-        // it would, PICO first backs off from the nearest point, slowly.
+        // it would, PICO first backs off from the nearest point, slowly (if
+        // that way is in view).
         let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
             self.wz.halt();
@@ -504,7 +529,10 @@ impl Drive {
                         cfg.min_speed_y_mps,
                     ),
                 );
-                if !self.blocks(beams, ax, ay) {
+                // Not where the laser does not look: someone may stand there.
+                if !self.blocks(beams, ax, ay)
+                    && !stops::unseen_way(self.memory.widest(), cfg.view_rad, ax, ay)
+                {
                     (vx, vy) = (ax, ay);
                 }
             }

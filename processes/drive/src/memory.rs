@@ -29,7 +29,7 @@ const REACH_M: f32 = 0.3;
 /// A remembered point is forgotten only once it is this far inside the
 /// laser's view and not seen (at the view's edge a beam may just miss it),
 /// rad.
-const EDGE_RAD: f32 = 0.05;
+pub(crate) const EDGE_RAD: f32 = 0.05;
 
 /// A remembered point, in the map frame.
 #[derive(Debug, Clone, Copy)]
@@ -82,11 +82,13 @@ impl NearMemory {
             let l = frame.to_local(p);
             l.y.atan2(l.x).abs() as f32 >= view
         };
+        // A point the footprint now covers is not there (PICO stands
+        // there): it was remembered a few millimetres off, as a pose is
+        // known, and would tell the stops PICO already touches something.
         self.points.retain(|r| {
             let l = frame.to_local(r.at);
-            (!r.moving || t_s - r.t_s <= KEEP_S)
-                && out_of_view(r.at)
-                && field::footprint_distance(l.x as f32, l.y as f32) <= FAR_M
+            let d = field::footprint_distance(l.x as f32, l.y as f32);
+            (!r.moving || t_s - r.t_s <= KEEP_S) && out_of_view(r.at) && d > 0.0 && d <= FAR_M
         });
         let hidden: Vec<Beam> = self
             .points
@@ -268,6 +270,22 @@ mod tests {
         m.update(at(0.0, 0.0, 0.0), &scan, &[], 0.0);
         assert_eq!(m.update(at(0.0, 0.0, -1.0), &edges, &[], 0.1).len(), 1);
         assert!(m.update(at(0.0, 0.0, 0.0), &edges, &[], 0.2).is_empty());
+    }
+
+    #[test]
+    fn a_remembered_point_the_footprint_now_covers_is_dropped() {
+        // A box side 5 mm left of the footprint, turned out of view; then the
+        // pose says PICO is 1 cm nearer it (a localiser's jitter): the point
+        // would lie inside the footprint, where nothing can be.
+        let mut m = NearMemory::default();
+        let edges = [beam(-0.8, 1.8), beam(-0.8, -1.8)];
+        let mut scan = vec![beam(0.0, 0.21)];
+        scan.extend(edges);
+        m.update(Some(Pose2::new(0.0, 0.0, 0.0)), &scan, &[], 0.0);
+        let turned = m.update(Some(Pose2::new(0.0, 0.0, -1.0)), &edges, &[], 0.1);
+        assert_eq!(turned.len(), 1);
+        let nearer = m.update(Some(Pose2::new(0.0, 0.01, -1.0)), &edges, &[], 0.2);
+        assert!(nearer.is_empty(), "{nearer:?}");
     }
 
     #[test]

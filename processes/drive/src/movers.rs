@@ -117,8 +117,15 @@ const ASIDE_ROOM_M: f32 = 0.15;
 /// When standing still would not keep PICO clear of someone coming towards
 /// it (it stands on their way), a motion across its own way (square to it,
 /// or 30° forward of square; the side away from them first) that does, with
-/// room for it; `None` when standing is safe or nothing is.
-pub fn step_aside((ux, uy): (f64, f64), beams: &[Beam], movers: &[Track]) -> Option<(f64, f64)> {
+/// room for it, and within `view_rad` of PICO's heading: the laser does not
+/// look behind PICO, where another may have walked up and stopped; `None`
+/// when standing is safe or nothing is.
+pub fn step_aside(
+    (ux, uy): (f64, f64),
+    beams: &[Beam],
+    movers: &[Track],
+    view_rad: f64,
+) -> Option<(f64, f64)> {
     let moving = walking(movers);
     if keeps_clear(&moving, (0.0, 0.0)) {
         return None;
@@ -140,7 +147,9 @@ pub fn step_aside((ux, uy): (f64, f64), beams: &[Beam], movers: &[Track]) -> Opt
     ways.sort_by_key(|&(x, y)| (y * ux - x * uy) * side > 0.0);
     let ways: Vec<(f64, f64)> = ways
         .into_iter()
-        .filter(|&(x, y)| free_along(beams, x as f32, y as f32) > ASIDE_ROOM_M)
+        .filter(|&(x, y)| {
+            y.atan2(x).abs() <= view_rad && free_along(beams, x as f32, y as f32) > ASIDE_ROOM_M
+        })
         .collect();
     let clear = ways.iter().find_map(|&(x, y)| {
         ASIDE_MPS
@@ -185,15 +194,16 @@ fn closest(moving: &[&Track], (vx, vy): (f64, f64)) -> f64 {
 
 /// Where PICO, halted, steps to make way for someone coming towards it
 /// whom standing would not let by: [`step_aside`], square to the way the
-/// nearest of them walks (out of their line, not ahead of them along it).
-pub fn make_way(beams: &[Beam], movers: &[Track]) -> Option<(f64, f64)> {
+/// nearest of them walks (out of their line, not ahead of them along it),
+/// within `view_rad` of PICO's heading.
+pub fn make_way(beams: &[Beam], movers: &[Track], view_rad: f64) -> Option<(f64, f64)> {
     let nearest = walking(movers)
         .into_iter()
         .min_by(|a, b| a.x_m.hypot(a.y_m).total_cmp(&b.x_m.hypot(b.y_m)))?;
     let (vx, vy) = (f64::from(nearest.vx_mps), f64::from(nearest.vy_mps));
     let v = vx.hypot(vy);
     // The way towards where they come from.
-    step_aside((-vx / v, -vy / v), beams, movers)
+    step_aside((-vx / v, -vy / v), beams, movers, view_rad)
 }
 
 #[cfg(test)]
@@ -263,11 +273,37 @@ mod tests {
     #[test]
     fn halted_on_someones_way_pico_steps_aside() {
         // Someone 0.6 m ahead coming at 0.3 m/s: PICO steps square to their way.
-        let (x, y) = make_way(&[], &[person(0.5, 0.0, -0.3, 0.0)]).expect("a way aside");
+        let (x, y) = make_way(&[], &[person(0.5, 0.0, -0.3, 0.0)], VIEW).expect("a way aside");
         assert!(x.abs() < 1e-9 && y.abs() > 0.1, "({x}, {y})");
         // Someone passing beside, or going away: PICO stands.
-        assert_eq!(make_way(&[], &[person(0.6, 0.8, -0.3, 0.0)]), None);
-        assert_eq!(make_way(&[], &[person(0.6, 0.0, 0.3, 0.0)]), None);
-        assert_eq!(make_way(&[], &[]), None);
+        assert_eq!(make_way(&[], &[person(0.6, 0.8, -0.3, 0.0)], VIEW), None);
+        assert_eq!(make_way(&[], &[person(0.6, 0.0, 0.3, 0.0)], VIEW), None);
+        assert_eq!(make_way(&[], &[], VIEW), None);
+    }
+
+    /// The laser's view as drive's default configuration takes it, rad.
+    const VIEW: f64 = 1.75;
+
+    #[test]
+    fn pico_makes_way_only_where_the_laser_looks() {
+        // Someone walking up from PICO's left side, across its heading: the
+        // way square to their walk is ahead or behind; behind, the laser
+        // does not see who may stand there.
+        let from_left = [person(0.0, 0.5, 0.0, -0.3)];
+        let (x, _) = make_way(&[], &from_left, VIEW).expect("a way aside");
+        assert!(x > 0.0, "ahead, not back: {x}");
+        // With a wall close ahead too, no way is left: PICO stands.
+        let wall: Vec<Beam> = (0..20)
+            .map(|i| {
+                let y = -0.5 + 0.05 * i as f32;
+                Beam {
+                    x_m: 0.3,
+                    y_m: y,
+                    range_m: y.hypot(0.3),
+                    index: i,
+                }
+            })
+            .collect();
+        assert_eq!(make_way(&wall, &from_left, VIEW), None);
     }
 }

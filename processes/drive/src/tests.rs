@@ -351,3 +351,70 @@ fn a_recovery_slide_on_both_axes_is_sent_from_its_first_tick_as_judged() {
         assert_eq!((c.vx_mps, c.vy_mps, c.wz_radps), (sx, sy, 0.0), "tick {k}");
     }
 }
+
+#[test]
+fn pico_does_not_back_into_a_person_who_walked_out_of_view_behind_it() {
+    // Hallway seed 89: someone walks towards PICO's back-left, out of the
+    // laser's ±2 rad while still 0.6 m from the footprint (too far for what
+    // drive remembers of its surroundings), and stops 0.1 m from it (as
+    // people do); then PICO is asked to move back-left. The stops must know they are
+    // there, though the laser does not show them.
+    let mut d = Drive::new(DriveConfig::default());
+    let dt = 1.0 / 30.0;
+    let (mut px, mut py) = (0.0f64, 0.0f64);
+    let (wx, mut wy) = (-0.45f64, 1.6f64);
+    let gap = |px: f64, py: f64, wy: f64| {
+        let (x, y) = ((wx - px) as f32, (wy - py) as f32);
+        field::footprint_distance(x, y) - 0.2
+    };
+    let mut was_out_of_view = false;
+    for tick in 0..200 {
+        let t_s = tick as f64 * dt;
+        // The walker: on at 0.35 m/s unless that brings them within 0.1 m.
+        let next = wy - 0.35 * dt;
+        if gap(px, py, next) >= 0.1 {
+            wy = next;
+        }
+        let (lx, ly) = ((wx - px) as f32, (wy - py) as f32);
+        let in_view = ly.atan2(lx).abs() <= 2.0;
+        was_out_of_view |= !in_view;
+        let mut seen: Vec<Beam> = person(lx, ly)
+            .into_iter()
+            .filter(|b| b.y_m.atan2(b.x_m).abs() <= 2.0)
+            .collect();
+        for a in [-2.0f32, 2.0] {
+            seen.push(Beam {
+                x_m: 3.0 * a.cos(),
+                y_m: 3.0 * a.sin(),
+                range_m: 3.0,
+                index: 0,
+            });
+        }
+        let track = Track {
+            x_m: lx,
+            y_m: ly,
+            vx_mps: 0.0,
+            vy_mps: -0.35,
+            radius_m: 0.2,
+            age: 30,
+            moving: 1,
+            id: 1,
+        };
+        let tracks = [track];
+        d.see_tracks(if in_view { &tracks[..] } else { &[] });
+        let mut target = DriveTarget::with_mode(DriveMode::Velocity);
+        target.avoid = 0;
+        if t_s > 4.0 {
+            (target.vx_mps, target.vy_mps) = (-0.15, 0.1);
+        }
+        let pose = Pose::new(px, py, 0.0, pico_ipc_types::LocaliserStatus::Tracking);
+        let (c, _) = d.step(&target, Some(&pose), &seen, t_s, dt);
+        px += c.vx_mps * dt;
+        py += c.vy_mps * dt;
+        assert!(
+            gap(px, py, wy) > 0.0,
+            "tick {tick}: PICO at ({px:.3}, {py:.3}) touches the person at ({wx}, {wy:.3})"
+        );
+    }
+    assert!(was_out_of_view, "the person never left the laser's view");
+}

@@ -73,7 +73,7 @@ impl Default for EscapeConfig {
             scan_turn_radps: 0.8,
             exit_sightings: 4,
             approach_m: 0.55,
-            through_speed_mps: 0.45,
+            through_speed_mps: 0.5,
             follow_distance_m: 0.45,
             follow_speed_mps: 0.3,
             front_stop_m: 0.55,

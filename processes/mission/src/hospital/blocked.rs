@@ -96,7 +96,7 @@ impl HospitalMission {
         if self.chart.in_state_s(now) > self.patience(pose, scan, goal) {
             let from = self
                 .at_point
-                .or_else(|| self.nearest_point(here))
+                .or_else(|| self.point_in_sight(here))
                 .unwrap_or(id);
             let pair = [from as u32, id as u32];
             let seen = self.obstruction(pose, scan, goal);

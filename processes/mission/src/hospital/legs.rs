@@ -71,7 +71,8 @@ impl HospitalMission {
                         .retain(|p| closed.iter().any(|c| blocked::same_path(*c, *p)));
                     self.ways.detoured.clear();
                     self.ways.tried_all += 1;
-                    self.request_route(self.at_point);
+                    let from = self.at_point.or_else(|| self.point_in_sight(self.here));
+                    self.request_route(from);
                     self.chart
                         .say("every way is blocked; trying them all again");
                 }

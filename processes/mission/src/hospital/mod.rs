@@ -99,6 +99,9 @@ pub struct HospitalMission {
     leg: Leg,
     /// The last point reached.
     at_point: Option<usize>,
+    /// Where PICO is (this tick's pose): a route not from a point reached
+    /// starts at the nearest point in sight of it ([`Self::point_in_sight`]).
+    here: Vec2,
     request: u64,
     goal: MissionGoal,
     /// Where BackOff started.
@@ -258,6 +261,7 @@ impl HospitalMission {
                 detour_from: Vec2::zeros(),
             },
             at_point: None,
+            here: Vec2::zeros(),
             request: 0,
             goal: MissionGoal::new(Default::default()),
             back_from: Vec2::default(),
@@ -316,7 +320,8 @@ impl HospitalMission {
 
     fn plan(&mut self, why: &str, now: f64) {
         self.leg.detour.clear();
-        self.request_route(self.at_point);
+        let from = self.at_point.or_else(|| self.point_in_sight(self.here));
+        self.request_route(from);
         self.chart.go(State::Plan, why, now);
     }
 
@@ -342,6 +347,7 @@ impl HospitalMission {
         let mut snapshot = None;
         let status = pose.status().unwrap_or(LocaliserStatus::Lost);
         let here = Vec2::new(pose.x_m, pose.y_m);
+        self.here = here;
         let state = self.chart.state();
         // (Unstick is a few seconds' manoeuvre on the robot's own frame: it
         // runs to its end, lost or not, and the plan after it relocalises.)
@@ -512,12 +518,25 @@ impl HospitalMission {
         self.chart.go(State::Unstick, why, now);
     }
 
-    fn nearest_point(&self, p: Vec2) -> Option<usize> {
-        (0..self.known.points.len()).min_by(|&a, &b| {
-            self.known.points[a]
-                .metric_distance(&p)
-                .total_cmp(&self.known.points[b].metric_distance(&p))
-        })
+    /// The point-map point nearest to `p` that no wall of the map hides
+    /// from it (the straight way to it crosses none), else the nearest at
+    /// all. The nearest through a wall (PICO in a hallway beside a room's
+    /// point) is one PICO cannot drive to, and a route from it is never
+    /// driven.
+    fn point_in_sight(&self, p: Vec2) -> Option<usize> {
+        let by_distance = |&a: &usize, &b: &usize| {
+            let d = |i: usize| self.known.points[i].metric_distance(&p);
+            d(a).total_cmp(&d(b))
+        };
+        let in_sight = |&i: &usize| {
+            let way = Segment::new(p, self.known.points[i]);
+            !self.known.walls.iter().any(|w| w.intersects(&way))
+        };
+        let all = 0..self.known.points.len();
+        all.clone()
+            .filter(in_sight)
+            .min_by(by_distance)
+            .or_else(|| all.min_by(by_distance))
     }
 }
 

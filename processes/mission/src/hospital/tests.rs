@@ -477,3 +477,19 @@ fn something_in_the_way_of_a_cabinet_s_approach_is_gone_round_too() {
         m.leg.detour
     );
 }
+
+#[test]
+fn a_route_not_from_a_point_reached_starts_at_the_nearest_point_in_sight() {
+    // In the hallway's east passage, beside the box on its path: the start
+    // point 4 (the room east of the hallway) is the nearest, 1.0 m away,
+    // but through the hallway's wall; point 18 (1.1 m) is in sight.
+    let mut m = mission(&[3]);
+    let p = pose(4.0, 2.57, 1.0);
+    m.step(&p, &scan(None), None, 0.0);
+    assert_eq!(m.chart.state(), State::Plan);
+    assert_eq!(m.goal.from, 18, "{:?}", m.goal);
+    // In the open hall, the nearest point is in sight and is the one.
+    let mut m = mission(&[3]);
+    m.step(&pose(5.1, 2.6, 0.0), &scan(None), None, 0.0);
+    assert_eq!(m.goal.from, 4);
+}
