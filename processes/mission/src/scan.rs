@@ -15,6 +15,20 @@ pub fn range_towards(scan: &ConditionedScan, angle: f32, half: f32) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
+/// The room beside PICO: from its footprint's sides to the nearest point
+/// seen beside them (level with the footprint), at most `within` (m).
+pub fn room_beside(scan: &ConditionedScan, within: f32) -> f32 {
+    let (hx, hy) = (
+        (pico_world::FOOTPRINT_DEPTH_M / 2.0) as f32,
+        (pico_world::FOOTPRINT_WIDTH_M / 2.0) as f32,
+    );
+    scan.beams()
+        .iter()
+        .filter(|b| b.x_m.abs() <= hx)
+        .map(|b| (b.y_m.abs() - hy).max(0.0))
+        .fold(within, f32::min)
+}
+
 /// How far ahead the laser sees something straight in front: the median
 /// forward distance of the points ahead within `half_width` of PICO's axis,
 /// or `None` when fewer than three are.

@@ -10,7 +10,7 @@
 //! opening on the right), then follow the corridor's wall to the finish.
 
 use crate::chart::Chart;
-use crate::scan::range_towards;
+use crate::scan::{range_towards, room_beside};
 use pico_ipc_types::{ConditionedScan, DriveMode, DriveTarget, Features, Pose};
 use pico_world::{Pose2, Vec2, wrap_angle};
 use serde::Deserialize;
@@ -38,8 +38,15 @@ pub struct EscapeConfig {
     pub exit_sightings: u32,
     /// The approach point lies this far in front of the doorway, m.
     pub approach_m: f64,
-    /// Speed through the doorway and the corridor, m/s.
+    /// Speed through the doorway and the corridor with room beside PICO,
+    /// m/s.
     pub through_speed_mps: f32,
+    /// Through: with less room than this beside the footprint, the speed
+    /// falls in proportion, m.
+    pub through_slow_within_m: f32,
+    /// Through: the share of the speed kept with no room beside the
+    /// footprint.
+    pub through_slow_share: f32,
     /// Wall follower: distance kept to the wall on the right, m.
     pub follow_distance_m: f32,
     /// Wall follower: forward speed, m/s.
@@ -58,6 +65,8 @@ impl pico_harness::config::Bounded for EscapeConfig {
             range("exit-sightings", 1.0, 1000.0),
             range("approach-m", 0.0, 5.0),
             range("through-speed-mps", 0.01, 0.5),
+            range("through-slow-within-m", 0.0, 1.0),
+            range("through-slow-share", 0.0, 1.0),
             range("follow-distance-m", 0.05, 5.0),
             range("follow-speed-mps", 0.01, 0.5),
             range("front-stop-m", 0.05, 5.0),
@@ -74,6 +83,8 @@ impl Default for EscapeConfig {
             exit_sightings: 4,
             approach_m: 0.55,
             through_speed_mps: 0.5,
+            through_slow_within_m: 0.1,
+            through_slow_share: 0.45,
             follow_distance_m: 0.45,
             follow_speed_mps: 0.3,
             front_stop_m: 0.55,
@@ -478,8 +489,18 @@ impl EscapeMission {
         }
         let vy = (-1.5 * left_of_axis).clamp(-0.12, 0.12) as f32;
         let wz = (2.0 * heading_err).clamp(-0.8, 0.8) as f32;
+        // As route following does: slower with little room beside PICO (a
+        // doorway a few centimetres wider than PICO), the top speed along a
+        // corridor with room.
+        let within = cfg.through_slow_within_m;
+        let room = room_beside(scan, within);
+        let share = if within > 0.0 {
+            cfg.through_slow_share + (1.0 - cfg.through_slow_share) * room / within
+        } else {
+            1.0
+        };
         let vx = if heading_err.abs() < 0.15 {
-            cfg.through_speed_mps
+            cfg.through_speed_mps * share
         } else {
             0.0
         };

@@ -293,3 +293,26 @@ fn progress_through_the_doorway_keeps_pico_going() {
         assert_eq!(m.chart.state(), State::Through, "step {k}: {}", said(&m));
     }
 }
+
+#[test]
+fn down_the_corridor_pico_goes_at_the_top_speed_with_room_and_slower_without() {
+    let m = EscapeMission::new(EscapeConfig::default());
+    // PICO on the axis of a corridor along x, facing along it.
+    let corridor = |width: f32| scan(move |a: f32| (width / 2.0 / a.sin().abs()).min(10.0));
+    let speed = |width| {
+        m.through(
+            &pose(0.0, 0.0, 0.0),
+            &corridor(width),
+            (0.0, 0.0),
+            (1.0, 0.0),
+        )
+        .vx_mps
+    };
+    let top = m.cfg.through_speed_mps;
+    assert_eq!(speed(1.2), top, "0.4 m of room each side");
+    // 0.5 m wide: 4.5 cm each side of PICO's 0.41 m.
+    let narrow = speed(0.5);
+    assert!(narrow > 0.2 && narrow < 0.8 * top, "{narrow}");
+    // 0.55 m: 7 cm each side.
+    assert!(speed(0.55) > narrow && speed(0.55) < top);
+}
