@@ -139,18 +139,7 @@ fn walk_on(g: &mut Ghost, t_s: f64, local: &impl Fn(Vec2) -> (f32, f32)) {
 mod tests {
     use super::*;
 
-    fn person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_mps: vx,
-            vy_mps: vy,
-            radius_m: 0.2,
-            age: 30,
-            moving: 1,
-            id: 7,
-        }
-    }
+    use crate::tests::tracked_person as person;
 
     const VIEW: f32 = 1.95;
 

@@ -211,18 +211,7 @@ mod tests {
     use super::*;
     use std::f64::consts::FRAC_PI_2;
 
-    fn person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_mps: vx,
-            vy_mps: vy,
-            radius_m: 0.2,
-            age: 30,
-            moving: 1,
-            id: 1,
-        }
-    }
+    use crate::tests::tracked_person as person;
 
     #[test]
     fn behind_a_person_going_the_same_way_pico_goes_at_their_pace() {

@@ -118,6 +118,24 @@ fn a_slide_past_a_person_at_the_front_corner_never_drives_into_them() {
     }
 }
 
+/// What the laser sees of `all` (robot frame): the points within ±2 rad,
+/// and a wall far ahead at both edges of its view.
+fn laser_view(all: Vec<Beam>) -> Vec<Beam> {
+    let mut seen: Vec<Beam> = all
+        .into_iter()
+        .filter(|b| b.y_m.atan2(b.x_m).abs() <= 2.0)
+        .collect();
+    for a in [-2.0f32, 2.0] {
+        seen.push(Beam {
+            x_m: 3.0 * a.cos(),
+            y_m: 3.0 * a.sin(),
+            range_m: 3.0,
+            index: 0,
+        });
+    }
+    seen
+}
+
 #[test]
 fn turning_never_sweeps_a_rear_corner_into_what_the_laser_saw_a_moment_ago() {
     // Hospital-random seed 91 (particles): PICO turns right in place
@@ -159,20 +177,8 @@ fn turning_never_sweeps_a_rear_corner_into_what_the_laser_saw_a_moment_ago() {
             .map(|b| field::footprint_distance(b.x_m, b.y_m))
             .fold(f32::INFINITY, f32::min);
         assert!(gap > 0.0, "tick {tick}: the footprint touches the post");
-        // What the laser sees: ±2 rad, and a wall far ahead at both edges.
-        let mut seen: Vec<Beam> = all
-            .into_iter()
-            .filter(|b| b.y_m.atan2(b.x_m).abs() <= 2.0)
-            .collect();
-        out_of_view |= seen.is_empty();
-        for a in [-2.0f32, 2.0] {
-            seen.push(Beam {
-                x_m: 3.0 * a.cos(),
-                y_m: 3.0 * a.sin(),
-                range_m: 3.0,
-                index: 0,
-            });
-        }
+        let seen = laser_view(all);
+        out_of_view |= seen.len() == 2;
         let pose = Pose::new(
             0.0,
             0.0,
@@ -378,29 +384,8 @@ fn pico_does_not_back_into_a_person_who_walked_out_of_view_behind_it() {
         let (lx, ly) = ((wx - px) as f32, (wy - py) as f32);
         let in_view = ly.atan2(lx).abs() <= 2.0;
         was_out_of_view |= !in_view;
-        let mut seen: Vec<Beam> = person(lx, ly)
-            .into_iter()
-            .filter(|b| b.y_m.atan2(b.x_m).abs() <= 2.0)
-            .collect();
-        for a in [-2.0f32, 2.0] {
-            seen.push(Beam {
-                x_m: 3.0 * a.cos(),
-                y_m: 3.0 * a.sin(),
-                range_m: 3.0,
-                index: 0,
-            });
-        }
-        let track = Track {
-            x_m: lx,
-            y_m: ly,
-            vx_mps: 0.0,
-            vy_mps: -0.35,
-            radius_m: 0.2,
-            age: 30,
-            moving: 1,
-            id: 1,
-        };
-        let tracks = [track];
+        let seen = laser_view(person(lx, ly));
+        let tracks = [tracked_person(lx, ly, 0.0, -0.35)];
         d.see_tracks(if in_view { &tracks[..] } else { &[] });
         let mut target = DriveTarget::with_mode(DriveMode::Velocity);
         target.avoid = 0;
@@ -417,4 +402,19 @@ fn pico_does_not_back_into_a_person_who_walked_out_of_view_behind_it() {
         );
     }
     assert!(was_out_of_view, "the person never left the laser's view");
+}
+
+/// A person the tracker follows at (`x`, `y`) going at (`vx`, `vy`) (robot
+/// frame), 0.2 m in radius, seen moving: for the tests of every module.
+pub(crate) fn tracked_person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
+    Track {
+        x_m: x,
+        y_m: y,
+        vx_mps: vx,
+        vy_mps: vy,
+        radius_m: 0.2,
+        age: 30,
+        moving: 1,
+        id: 1,
+    }
 }
