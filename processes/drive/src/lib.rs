@@ -252,19 +252,23 @@ impl Drive {
     }
 
     /// Remembers where PICO is; whether the base refused the last command
-    /// (it asked for motion and PICO did not move at all: a contact the
-    /// laser does not see, behind it).
-    fn observe_pose(&mut self, pose: Option<&Pose>) -> bool {
+    /// (it asked for motion and PICO did not move at all over the `dt` s
+    /// since: a contact the laser does not see, behind it). Only a command
+    /// that would have moved PICO at least twice as far as "not at all" is
+    /// judged: the first ticks of a turn ramping up from rest turn PICO
+    /// less than that, and were taken for a refusal (hallway seed 144:
+    /// every recovery motion banned in turn, PICO still for 30 s).
+    fn observe_pose(&mut self, pose: Option<&Pose>, dt: f64) -> bool {
         let Some(p) = pose else {
             self.last = None;
             return false;
         };
         let now = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
         let refused = self.last.is_some_and(|(before, (vx, vy, w))| {
-            let asked = vx.hypot(vy) > 0.02 || w.abs() > 0.05;
+            let asked = vx.hypot(vy) * dt >= 2.0 * STILL_M || w.abs() * dt >= 2.0 * STILL_RAD;
             asked
-                && before.p.metric_distance(&now.p) < 1e-3
-                && wrap_angle(now.yaw - before.yaw).abs() < 2e-3
+                && before.p.metric_distance(&now.p) < STILL_M
+                && wrap_angle(now.yaw - before.yaw).abs() < STILL_RAD
         });
         if self
             .trail
@@ -331,7 +335,7 @@ impl Drive {
     ) -> (BaseCommand, StepNotes) {
         let cfg = self.cfg.clone();
         let mut notes = StepNotes::default();
-        let refused = self.observe_pose(pose);
+        let refused = self.observe_pose(pose, dt);
         if refused && let Some((_, m)) = self.recovery.take() {
             // The base did not move for the recovery motion: something the
             // laser does not see is in its way; another one.
@@ -579,6 +583,11 @@ impl Drive {
         blocks(self.cfg.stop_margin_m, beams, vx, vy)
     }
 }
+
+/// Moved less than this in a tick, PICO did not move, m.
+const STILL_M: f64 = 1e-3;
+/// Turned less than this in a tick, PICO did not turn, rad.
+const STILL_RAD: f64 = 2e-3;
 
 /// How far back along its own trail PICO looks for the way it came, m.
 const TRAIL_BACK_M: f64 = 0.15;

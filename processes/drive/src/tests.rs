@@ -418,3 +418,34 @@ pub(crate) fn tracked_person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
         id: 1,
     }
 }
+
+#[test]
+fn a_turn_ramping_up_from_rest_is_not_taken_for_the_base_refusing_it() {
+    // Hallway seed 144: wedged in the 0.55 m passage, the one turn the
+    // stops allowed was a recovery turn, ramping up from rest; its first
+    // ticks turned PICO by less than "not at all", were taken for the base
+    // refusing it (a contact behind), the turn was banned, and PICO stood
+    // still 30 s. A base doing what drive sends a tick late (as the
+    // simulator's, and a real one, lag) is judged to turn.
+    let mut d = Drive::new(DriveConfig::default());
+    let dt = 1.0 / 30.0;
+    let (mut yaw, mut sent) = (0.0f64, 0.0f64);
+    for (tick, w) in [0.025, 0.04, 0.08, 0.133, 0.2, 0.27, 0.33, 0.4, 0.4]
+        .into_iter()
+        .enumerate()
+    {
+        let pose = Pose::new(0.0, 0.0, yaw, pico_ipc_types::LocaliserStatus::Tracking);
+        assert!(
+            !d.observe_pose(Some(&pose), dt),
+            "tick {tick}: taken for a refusal"
+        );
+        d.last = d.last.map(|(p, _)| (p, (0.0, 0.0, w)));
+        yaw += sent * dt;
+        sent = w;
+    }
+    // A turn asked for and not made at all is refused.
+    let pose = Pose::new(0.0, 0.0, yaw, pico_ipc_types::LocaliserStatus::Tracking);
+    d.observe_pose(Some(&pose), dt);
+    d.last = d.last.map(|(p, _)| (p, (0.0, 0.0, 0.4)));
+    assert!(d.observe_pose(Some(&pose), dt));
+}
