@@ -115,9 +115,10 @@ pub enum Cmd {
     /// Compare run reports key by key, less what the wall clock decides
     /// (`Report::without_wall_clock`): two report files, or two folders
     /// (every report of the first beside the one of the same name in the
-    /// second; the built point maps, `*.pointmap.json`, left out). A key only one report has (one written before it was added)
-    /// is the same when empty there. Exit 0 when all are equal, 1 when not
-    /// (the differing keys named), 2 for a file that is not a report.
+    /// second; the built point maps, `*.pointmap.json`, left out). A key
+    /// only one report has (one written before it was added) is the same
+    /// when empty there. Exit 0 when all are equal, 1 when not (the
+    /// differing keys named), 2 for a file that is not a report.
     Compare {
         /// The first report, or folder of reports.
         old: PathBuf,

@@ -519,16 +519,7 @@ mod tests {
 
     #[test]
     fn pico_on_the_way_of_someone_coming_towards_it_steps_aside_and_stands_when_it_may() {
-        let person = |x: f32, y: f32, vx: f32| Track {
-            x_m: x,
-            y_m: y,
-            vx_mps: vx,
-            vy_mps: 0.0,
-            radius_m: 0.2,
-            age: 60,
-            moving: 1,
-            id: 1,
-        };
+        let person = |x, y, vx| crate::tests::tracked_person(x, y, vx, 0.0);
         // Coming straight at PICO along its way: standing would not do.
         let coming = [person(1.2, 0.05, -0.3)];
         let (x, y) = step_aside((1.0, 0.0), &[], &coming, 1.75).expect("a way aside");

@@ -3,22 +3,21 @@
 //! way), is no longer in the scan, and the tracker drops them within half a
 //! second. Drive keeps each as a ghost where they would be had they walked
 //! on as they did, until they would have come [`STAND_OFF_M`] from the
-//! footprint (where a person stops), and the stops judge its edge as they
-//! judge a wall's: a rear corner swung or slid into the place behind PICO
+//! footprint (where a person stops), for as long as drive remembers a
+//! person's points ([`KEEP_S`]), and the stops judge its edge as they judge
+//! a wall's: a rear corner swung or slid into the place behind PICO
 //! where someone stands is a bump the laser could not see coming.
 
 use crate::field;
+use crate::memory::{FAR_M, KEEP_S};
 use pico_ipc_types::{Beam, Track};
+use pico_world::geometry::rotate;
 use pico_world::{Pose2, Vec2};
 
-/// A ghost is kept this long after its person was last seen, s.
-const KEEP_S: f64 = 10.0;
 /// A ghost walks on as its person did for at most this long, s.
 const WALK_ON_S: f64 = 3.0;
 /// A ghost stops this far from the footprint, m: as near as people come.
 const STAND_OFF_M: f32 = 0.1;
-/// A ghost farther than this from the footprint is forgotten, m.
-const FAR_M: f32 = 1.0;
 /// Points on a ghost's edge given to the stops.
 const EDGE_POINTS: usize = 16;
 /// The step of a ghost's walk, s.
@@ -62,14 +61,13 @@ impl Ghosts {
             return Vec::new();
         };
         let frame = pose.frame();
-        let (s, c) = pose.yaw.sin_cos();
         for t in movers {
             let ghost = Ghost {
                 id: t.id,
                 at: frame.to_world(Vec2::new(f64::from(t.x_m), f64::from(t.y_m))),
-                velocity: Vec2::new(
-                    c * f64::from(t.vx_mps) - s * f64::from(t.vy_mps),
-                    s * f64::from(t.vx_mps) + c * f64::from(t.vy_mps),
+                velocity: rotate(
+                    Vec2::new(f64::from(t.vx_mps), f64::from(t.vy_mps)),
+                    pose.yaw,
                 ),
                 radius_m: t.radius_m,
                 seen_s: t_s,

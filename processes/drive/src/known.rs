@@ -7,12 +7,10 @@
 //! looks it shows the truth, and nothing is added.
 
 use crate::field;
+use crate::memory::REACH_M;
 use pico_ipc_types::Beam;
 use pico_world::{Map, Pose2, Segment, Vec2};
 
-/// Wall points this near the footprint are given to the stops, m: as near
-/// as drive remembers what it saw ([`crate::memory`]).
-const REACH_M: f32 = 0.3;
 /// The points are this far apart along a wall, m.
 const SPACING_M: f64 = 0.015;
 
@@ -31,7 +29,8 @@ impl KnownWalls {
         Self { walls }
     }
 
-    /// Points of the walls within [`REACH_M`] of the footprint at `pose`
+    /// Points of the walls within [`REACH_M`] of the footprint (as near as
+    /// drive remembers what it saw) at `pose`
     /// (map frame) and outside the laser's `view` (rad either side), in the
     /// robot frame, [`SPACING_M`] apart. A point the footprint covers is
     /// left out: PICO stands there, the pose is a little off.

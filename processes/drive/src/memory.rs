@@ -13,9 +13,9 @@ use pico_world::{Pose2, Vec2};
 /// the laser looks at them again or PICO has left them [`FAR_M`] behind:
 /// they do not walk off, and PICO may stand beside one, slowly turning, for
 /// longer than any time limit (a jamb forgotten is hit).
-const KEEP_S: f64 = 10.0;
+pub(crate) const KEEP_S: f64 = 10.0;
 /// A remembered point this far from the footprint is forgotten, m.
-const FAR_M: f32 = 1.0;
+pub(crate) const FAR_M: f32 = 1.0;
 /// A point this close to a moving track's edge is that thing's, m.
 const ON_TRACK_M: f32 = 0.1;
 /// Remembered points are kept at least this far apart, m.
@@ -25,7 +25,7 @@ const SPACING_M: f64 = 0.015;
 /// diagonal, 0.27 m, less half the depth, 0.175 m), and as far again as
 /// PICO may slide towards a point after it went out of view before turning
 /// (backing out of a passage, sliding along a box).
-const REACH_M: f32 = 0.3;
+pub(crate) const REACH_M: f32 = 0.3;
 /// A remembered point is forgotten only once it is this far inside the
 /// laser's view and not seen (at the view's edge a beam may just miss it),
 /// rad.
@@ -230,17 +230,9 @@ mod tests {
         assert_eq!(widest_bearing(&[beam(0.0, 0.0)]), 0.0);
     }
 
+    /// A person walking at 0.3 m/s along x.
     fn person(x: f32, y: f32) -> Track {
-        Track {
-            x_m: x,
-            y_m: y,
-            vx_mps: 0.3,
-            vy_mps: 0.0,
-            radius_m: 0.2,
-            age: 30,
-            moving: 1,
-            id: 1,
-        }
+        crate::tests::tracked_person(x, y, 0.3, 0.0)
     }
 
     #[test]

@@ -94,10 +94,7 @@ impl HospitalMission {
             return DriveTarget::with_mode(DriveMode::Halt);
         }
         if self.chart.in_state_s(now) > self.patience(pose, scan, goal) {
-            let from = self
-                .at_point
-                .or_else(|| self.point_in_sight(here))
-                .unwrap_or(id);
+            let from = self.route_from().unwrap_or(id);
             let pair = [from as u32, id as u32];
             let seen = self.obstruction(pose, scan, goal);
             let tries = self.ways.detoured.iter().filter(|p| **p == pair).count();

@@ -71,8 +71,7 @@ impl HospitalMission {
                         .retain(|p| closed.iter().any(|c| blocked::same_path(*c, *p)));
                     self.ways.detoured.clear();
                     self.ways.tried_all += 1;
-                    let from = self.at_point.or_else(|| self.point_in_sight(self.here));
-                    self.request_route(from);
+                    self.request_route(self.route_from());
                     self.chart
                         .say("every way is blocked; trying them all again");
                 }

@@ -320,8 +320,7 @@ impl HospitalMission {
 
     fn plan(&mut self, why: &str, now: f64) {
         self.leg.detour.clear();
-        let from = self.at_point.or_else(|| self.point_in_sight(self.here));
-        self.request_route(from);
+        self.request_route(self.route_from());
         self.chart.go(State::Plan, why, now);
     }
 
@@ -516,6 +515,12 @@ impl HospitalMission {
         self.unstick_yaw = wrap_angle(pose.yaw_rad + best);
         self.still = (Vec2::new(pose.x_m, pose.y_m), pose.yaw_rad, now);
         self.chart.go(State::Unstick, why, now);
+    }
+
+    /// Where a new route starts: the last point reached, else the nearest
+    /// point in sight of PICO.
+    fn route_from(&self) -> Option<usize> {
+        self.at_point.or_else(|| self.point_in_sight(self.here))
     }
 
     /// The point-map point nearest to `p` that no wall of the map hides
