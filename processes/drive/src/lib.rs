@@ -19,10 +19,15 @@
 //!   turned away from ([`memory`]), the people who walked out of its view,
 //!   where they would be now ([`ghosts`]), and with a known map its walls
 //!   ([`known`]), judged by the stops as what it sees;
+//! - where someone may stand unseen, behind PICO's back: no turn while
+//!   translating, and no slide along a route, reaches the **blind ring**
+//!   ([`blind`]) (a recovery motion, and the mission's backing out the way
+//!   PICO came, may);
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
 
+pub mod blind;
 mod config;
 mod desired;
 pub mod field;
@@ -35,13 +40,14 @@ pub mod movers;
 pub mod recovery;
 pub mod scurve;
 mod stops;
+mod trail;
 
 pub use config::DriveConfig;
 
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
-use pico_world::{Pose2, Vec2, wrap_angle};
+use pico_world::{Pose2, Vec2};
 use scurve::SCurve;
-use stops::{blocks, turn_blocked, turns_into};
+use stops::{blocks, reaches_ring, turn_blocked, turns_into};
 
 /// Where the goal lies in PICO's frame: the seed's target-based driving.
 pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
@@ -81,10 +87,8 @@ pub struct Drive {
     /// Since when the footprint stop (or the base) has held back every
     /// request.
     held_since_s: Option<f64>,
-    /// Where PICO was lately (map frame), newest last: the way it came.
-    trail: std::collections::VecDeque<Vec2>,
-    /// The pose and the command of the tick before.
-    last: Option<(Pose2, (f64, f64, f64))>,
+    /// Where PICO was lately, and the command of the tick before.
+    trail: trail::Trail,
     /// The recovery motion the base last refused (not chosen again).
     refused_motion: Option<recovery::Motion>,
     /// The moving things the tracker follows, robot frame, as this scan
@@ -101,6 +105,8 @@ pub struct Drive {
     ghosts: ghosts::Ghosts,
     /// The known map's walls, when drive has a map.
     known: Option<known::KnownWalls>,
+    /// Where someone may stand unseen.
+    blind: blind::BlindRing,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -131,8 +137,7 @@ impl Drive {
             recovery: None,
             recovery_pending: false,
             held_since_s: None,
-            trail: std::collections::VecDeque::new(),
-            last: None,
+            trail: trail::Trail::default(),
             refused_motion: None,
             seen_movers: Vec::new(),
             movers: Vec::new(),
@@ -140,6 +145,7 @@ impl Drive {
             memory: memory::NearMemory::default(),
             ghosts: ghosts::Ghosts::default(),
             known: None,
+            blind: blind::BlindRing::default(),
             unseen_since_s: None,
         }
     }
@@ -202,7 +208,7 @@ impl Drive {
         if !self.recovery_pending && self.recovery.is_none() {
             return None;
         }
-        let came_from = self.came_from();
+        let came_from = self.trail.came_from();
         let margin = self.cfg.stop_margin_m;
         let refused = self.refused_motion;
         let turn_ok =
@@ -235,54 +241,6 @@ impl Drive {
             recovery::Motion::Turn(w) => (0.0, 0.0, w),
             recovery::Motion::Slide(vx, vy) => (vx, vy, 0.0),
         })
-    }
-
-    /// The robot-frame direction back to where PICO was [`TRAIL_BACK_M`]
-    /// ago, if it has come that far.
-    fn came_from(&self) -> Option<(f64, f64)> {
-        let (pose, _) = self.last?;
-        let back = self
-            .trail
-            .iter()
-            .rev()
-            .find(|p| p.metric_distance(&pose.p) >= TRAIL_BACK_M)?;
-        let l = pose.to_local(*back);
-        let n = l.norm();
-        (n > 1e-6).then(|| (l.x / n, l.y / n))
-    }
-
-    /// Remembers where PICO is; whether the base refused the last command
-    /// (it asked for motion and PICO did not move at all over the `dt` s
-    /// since: a contact the laser does not see, behind it). Only a command
-    /// that would have moved PICO at least twice as far as "not at all" is
-    /// judged: the first ticks of a turn ramping up from rest turn PICO
-    /// less than that, and were taken for a refusal (hallway seed 144:
-    /// every recovery motion banned in turn, PICO still for 30 s).
-    fn observe_pose(&mut self, pose: Option<&Pose>, dt: f64) -> bool {
-        let Some(p) = pose else {
-            self.last = None;
-            return false;
-        };
-        let now = Pose2::new(p.x_m, p.y_m, p.yaw_rad);
-        let refused = self.last.is_some_and(|(before, (vx, vy, w))| {
-            let asked = vx.hypot(vy) * dt >= 2.0 * STILL_M || w.abs() * dt >= 2.0 * STILL_RAD;
-            asked
-                && before.p.metric_distance(&now.p) < STILL_M
-                && wrap_angle(now.yaw - before.yaw).abs() < STILL_RAD
-        });
-        if self
-            .trail
-            .back()
-            .is_none_or(|q| q.metric_distance(&now.p) > TRAIL_SPACING_M)
-        {
-            self.trail.push_back(now.p);
-            if self.trail.len() > TRAIL_LEN {
-                self.trail.pop_front();
-            }
-        }
-        let cmd = self.last.map_or((0.0, 0.0, 0.0), |(_, c)| c);
-        self.last = Some((now, cmd));
-        refused
     }
 
     /// Watches for the footprint stop, or the base, holding back every
@@ -335,7 +293,7 @@ impl Drive {
     ) -> (BaseCommand, StepNotes) {
         let cfg = self.cfg.clone();
         let mut notes = StepNotes::default();
-        let refused = self.observe_pose(pose, dt);
+        let refused = self.trail.observe(pose, dt);
         if refused && let Some((_, m)) = self.recovery.take() {
             // The base did not move for the recovery motion: something the
             // laser does not see is in its way; another one.
@@ -353,6 +311,9 @@ impl Drive {
         if let (Some(k), Some(p)) = (&self.known, map_pose) {
             hidden.extend(k.hidden(p, view));
         }
+        // The laser always looks as far round as `view-rad`, whether or not
+        // a beam came back from there (an open hall).
+        let ring = self.blind.update(map_pose, view.max(cfg.view_rad as f32));
         let beams: std::borrow::Cow<'_, [Beam]> = if hidden.is_empty() {
             std::borrow::Cow::Borrowed(seen)
         } else {
@@ -493,13 +454,24 @@ impl Drive {
         }
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
-        // offending axis is stopped when the other alone is safe.
-        if self.blocks(beams, vx, vy) {
+        // offending axis is stopped when the other alone is safe. Following
+        // a route, it may not reach the blind ring either (unless held back
+        // so long that PICO goes where the laser does not look, above); a
+        // recovery motion, the mission's own velocity and a docking may:
+        // they back out the way PICO came.
+        let ring: &[Beam] = if notes.recovering { &[] } else { &ring };
+        let ring_stops_slides = target.mode() == Ok(DriveMode::Follow)
+            && !notes.making_way
+            && self.unseen_since_s.is_none();
+        let blocks = |vx: f64, vy: f64| {
+            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(ring, (vx, vy, 0.0)))
+        };
+        if blocks(vx, vy) {
             notes.stopped = true;
-            if !self.blocks(beams, vx, 0.0) {
+            if !blocks(vx, 0.0) {
                 vy = 0.0;
                 self.vy.halt();
-            } else if !self.blocks(beams, 0.0, vy) {
+            } else if !blocks(0.0, vy) {
                 vx = 0.0;
                 self.vx.halt();
             } else {
@@ -511,7 +483,8 @@ impl Drive {
         }
         // Turning may not sweep a corner of the footprint into anything; when
         // it would, PICO first backs off from the nearest point, slowly (if
-        // that way is in view).
+        // that way is in view). A turn in place cannot reach the blind ring
+        // ([`blind`]); a turn while translating may not.
         let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
             self.wz.halt();
@@ -543,7 +516,8 @@ impl Drive {
             0.0
         } else if vw != 0.0
             && (vx != 0.0 || vy != 0.0)
-            && turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
+            && (turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
+                || reaches_ring(ring, (vx, vy, vw)))
         {
             // Each alone is safe, together they are not (a corner swung into
             // a wall while sliding along it): the translation goes on.
@@ -556,9 +530,7 @@ impl Drive {
         if !halt {
             self.watch_held(asked, (vx, vy, vw), (notes.stopped, refused), t_s);
         }
-        if let Some((p, _)) = self.last {
-            self.last = Some((p, (vx, vy, vw)));
-        }
+        self.trail.sent((vx, vy, vw));
         let cmd = BaseCommand {
             vx_mps: vx,
             vy_mps: vy,
@@ -583,18 +555,6 @@ impl Drive {
         blocks(self.cfg.stop_margin_m, beams, vx, vy)
     }
 }
-
-/// Moved less than this in a tick, PICO did not move, m.
-const STILL_M: f64 = 1e-3;
-/// Turned less than this in a tick, PICO did not turn, rad.
-const STILL_RAD: f64 = 2e-3;
-
-/// How far back along its own trail PICO looks for the way it came, m.
-const TRAIL_BACK_M: f64 = 0.15;
-/// The trail keeps positions this far apart, m.
-const TRAIL_SPACING_M: f64 = 0.03;
-/// How many positions the trail keeps.
-const TRAIL_LEN: usize = 32;
 
 #[cfg(test)]
 mod tests;

@@ -3,6 +3,7 @@
 //! its way, a turn, or both at once), which drive checks on the command it
 //! sends and on every recovery motion it chooses.
 
+use crate::blind::TOUCH_M;
 use crate::field;
 use pico_ipc_types::Beam;
 
@@ -10,35 +11,65 @@ use pico_ipc_types::Beam;
 /// bring the footprint closer than `margin` to anything seen, and closer
 /// than it is now.
 pub(crate) fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
-    // The turn in place is the combined motion with no translation.
+    turns_into(margin, beams, in_place(wz))
+}
+
+/// The turn in place at `wz` judged over the next 0.3 s, at least 0.05 rad:
+/// the combined motion with no translation.
+fn in_place(wz: f64) -> (f64, f64, f64) {
     let angle = (wz.abs() * 0.3).max(0.05).copysign(wz);
-    turns_into(margin, beams, (0.0, 0.0, angle / 0.3))
+    (0.0, 0.0, angle / 0.3)
 }
 
 /// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
 /// would bring the footprint closer than `margin` to anything seen, and
 /// closer than it is now.
-pub(crate) fn turns_into(margin: f32, beams: &[Beam], (vx, vy, wz): (f64, f64, f64)) -> bool {
-    let reach = margin + (vx.hypot(vy) * 0.3) as f32;
+pub(crate) fn turns_into(margin: f32, beams: &[Beam], motion: (f64, f64, f64)) -> bool {
+    let reach = margin + (motion.0.hypot(motion.1) * 0.3) as f32;
     let near: Vec<&Beam> = field::within(beams, reach).collect();
     let now = near
         .iter()
         .map(|b| field::footprint_distance(b.x_m, b.y_m))
         .fold(f32::INFINITY, f32::min);
-    let moved = (1..=4)
-        .flat_map(|k| {
+    let moved = near
+        .iter()
+        .map(|b| distance_moved(b, motion))
+        .fold(f32::INFINITY, f32::min);
+    moved < margin && moved < now - 1e-3
+}
+
+/// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
+/// would bring the footprint within [`TOUCH_M`] of a point of the blind
+/// `ring` ([`crate::blind`]), and nearer it than it is now: each point
+/// judged on its own.
+pub(crate) fn reaches_ring(ring: &[Beam], motion: (f64, f64, f64)) -> bool {
+    sweeps_into(TOUCH_M, ring, motion)
+}
+
+/// Whether `motion` over the next 0.3 s would bring the footprint closer
+/// than `margin` to any of `points`, and closer to it than it is now.
+fn sweeps_into(margin: f32, points: &[Beam], motion: (f64, f64, f64)) -> bool {
+    let reach = margin + (motion.0.hypot(motion.1) * 0.3) as f32;
+    field::within(points, reach).any(|b| {
+        let moved = distance_moved(b, motion);
+        moved < margin && moved < field::footprint_distance(b.x_m, b.y_m) - 1e-3
+    })
+}
+
+/// The nearest the footprint comes to the point `b` while translating at
+/// (vx, vy) and turning at wz for the next 0.3 s (sampled at ¼, ½, ¾ and 1).
+fn distance_moved(b: &Beam, (vx, vy, wz): (f64, f64, f64)) -> f32 {
+    (1..=4)
+        .map(|k| {
             let t = 0.3 * f64::from(k) / 4.0;
             let (s, c) = ((wz * t) as f32).sin_cos();
             let (dx, dy) = ((vx * t) as f32, (vy * t) as f32);
             // A point seen from the footprint moved by (dx, dy) and turned
             // by `a` is the point less the move, turned by `-a`.
-            near.iter().map(move |b| {
-                let (x, y) = (b.x_m - dx, b.y_m - dy);
-                field::footprint_distance(c * x + s * y, -s * x + c * y)
-            })
+            let (x, y) = (b.x_m - dx, b.y_m - dy);
+            field::footprint_distance(c * x + s * y, -s * x + c * y)
         })
-        .fold(f32::INFINITY, f32::min);
-    moved < margin && moved < now - 1e-3
+        .fold(f32::INFINITY, f32::min)
 }
 
 /// How far inside the laser's widest bearing a motion must point for PICO

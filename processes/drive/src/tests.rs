@@ -420,32 +420,66 @@ pub(crate) fn tracked_person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
 }
 
 #[test]
-fn a_turn_ramping_up_from_rest_is_not_taken_for_the_base_refusing_it() {
-    // Hallway seed 144: wedged in the 0.55 m passage, the one turn the
-    // stops allowed was a recovery turn, ramping up from rest; its first
-    // ticks turned PICO by less than "not at all", were taken for the base
-    // refusing it (a contact behind), the turn was banned, and PICO stood
-    // still 30 s. A base doing what drive sends a tick late (as the
-    // simulator's, and a real one, lag) is judged to turn.
-    let mut d = Drive::new(DriveConfig::default());
-    let dt = 1.0 / 30.0;
-    let (mut yaw, mut sent) = (0.0f64, 0.0f64);
-    for (tick, w) in [0.025, 0.04, 0.08, 0.133, 0.2, 0.27, 0.33, 0.4, 0.4]
-        .into_iter()
-        .enumerate()
-    {
-        let pose = Pose::new(0.0, 0.0, yaw, pico_ipc_types::LocaliserStatus::Tracking);
-        assert!(
-            !d.observe_pose(Some(&pose), dt),
-            "tick {tick}: taken for a refusal"
-        );
-        d.last = d.last.map(|(p, _)| (p, (0.0, 0.0, w)));
-        yaw += sent * dt;
-        sent = w;
+fn pico_does_not_swing_its_rear_into_someone_who_walked_up_behind_it_unseen() {
+    // Hallway seed 78: someone walks up behind PICO, out of the laser's
+    // view, and stops 0.1 m from its footprint (as people do; the
+    // laser shows what of them is in its view). PICO sets off along a route
+    // that goes off to its left, sliding and turning at once: a turn while
+    // translating swings the rear corner back into them.
+    let mut fails = Vec::new();
+    // Routes to the left and behind; the walker coming up straight behind
+    // or a little to the left; PICO setting off as they come, or once they
+    // have stopped.
+    let routes = [
+        (0.0, 1.5),
+        (-0.3, 1.5),
+        (-0.4, 1.0),
+        (-0.6, 1.5),
+        (-0.8, 1.5),
+    ];
+    for (ex, ey) in routes {
+        for wy0 in [0.0, 0.1, 0.2] {
+            for delay in [1.0, 1.5, 2.0] {
+                let mut d = Drive::new(DriveConfig::default());
+                let t = DriveTarget::follow(&[], (ex, ey), 0.5);
+                let halt = DriveTarget::with_mode(DriveMode::Halt);
+                let dt = 1.0 / 30.0;
+                let mut at = Pose2::new(0.0, 0.0, 0.0);
+                let mut person = Vec2::new(-1.0, wy0);
+                let gap = |at: &Pose2, p: Vec2| {
+                    let l = at.to_local(p);
+                    field::footprint_distance(l.x as f32, l.y as f32) - 0.2
+                };
+                for tick in 0..150 {
+                    let next = person + Vec2::new(0.3 * dt, 0.0);
+                    if gap(&at, next) >= 0.1 {
+                        person = next;
+                    }
+                    let pose = Pose::new(
+                        at.p.x,
+                        at.p.y,
+                        at.yaw,
+                        pico_ipc_types::LocaliserStatus::Tracking,
+                    );
+                    let l = at.to_local(person);
+                    let seen = laser_view(self::person(l.x as f32, l.y as f32));
+                    let target = if f64::from(tick) * dt < delay {
+                        &halt
+                    } else {
+                        &t
+                    };
+                    let (cmd, _) = d.step(target, Some(&pose), &seen, f64::from(tick) * dt, dt);
+                    at = at * Pose2::new(cmd.vx_mps * dt, cmd.vy_mps * dt, cmd.wz_radps * dt);
+                    if gap(&at, person) <= 0.0 {
+                        fails.push((ex, ey, wy0, delay, tick));
+                        break;
+                    }
+                }
+            }
+        }
     }
-    // A turn asked for and not made at all is refused.
-    let pose = Pose::new(0.0, 0.0, yaw, pico_ipc_types::LocaliserStatus::Tracking);
-    d.observe_pose(Some(&pose), dt);
-    d.last = d.last.map(|(p, _)| (p, (0.0, 0.0, 0.4)));
-    assert!(d.observe_pose(Some(&pose), dt));
+    assert!(
+        fails.is_empty(),
+        "PICO touched the person (route end, walker's side, delay, tick): {fails:?}"
+    );
 }
