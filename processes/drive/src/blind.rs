@@ -2,21 +2,25 @@
 //! stand unseen. The laser covers ±2 rad; a person who walks up behind PICO
 //! is never in its view, and stops [`STAND_OFF_M`] from the footprint. A turn
 //! in place keeps the footprint within its half diagonal of the centre,
-//! which is nearer than anyone standing off from any side (the half depth
-//! plus the stand-off): turning in place cannot reach them. A turn while
-//! translating can: the centre moves, and the turn swings a rear corner
-//! back, a quarter of a metre a second at full rate (hallway seed 78: PICO
-//! sliding left while turning, its rear-left corner swept into a person who
-//! had walked up behind it).
+//! which is just nearer than anyone standing off behind (the half depth plus
+//! the stand-off: 5.5 mm more). A turn while translating, or a turn in place
+//! after PICO moved, reaches them: the turn swings a rear corner back, a
+//! quarter of a metre a second at full rate (hallway seed 78: PICO sliding
+//! left while turning swept its rear-left corner into a person who had
+//! walked up behind it; seed 61: a turn in place, a short slide, and another
+//! turn in place).
 //!
 //! Drive therefore keeps the **blind ring**: points [`STAND_OFF_M`] off the
 //! footprint behind PICO's back, where the laser does not look, each kept
-//! where it was put (map frame) until the laser looks there, it is no
-//! longer behind PICO's back, the footprint covers it, or PICO has left it
-//! behind. The stops keep a turn while translating, and a slide along a
-//! route, from reaching any of them; kept where they were put, they bound
-//! how far those motions take PICO into what it has not seen, over any
-//! number of ticks, to the stand-off itself.
+//! where it was put until the laser looks there, it is no longer behind
+//! PICO's back, the footprint covers it, or PICO has left it behind. The
+//! stops keep every turn and slide along a route from reaching any of them
+//! (the mission's own motions, a docking, a recovery motion and a step
+//! aside for someone are not held, and the ring is put anew after them); kept where they were put, they bound how far those motions take
+//! PICO into what it has not seen, over any number of ticks, to the
+//! stand-off itself. The ring is kept in the odometry frame, which follows
+//! PICO smoothly (the localiser's pose moves by millimetres from tick to
+//! tick, as much as a turn in place leaves).
 
 use crate::field::{self, HALF_DEPTH_M, HALF_WIDTH_M};
 use crate::ghosts::STAND_OFF_M;
@@ -45,16 +49,22 @@ fn hidden(x: f32, y: f32, view: f32) -> bool {
     x < -(HALF_DEPTH_M + TOUCH_M) && y.atan2(x).abs() >= view
 }
 
-/// The blind ring, in the map frame.
+/// The blind ring, in the frame of the poses it is given.
 #[derive(Debug, Clone, Default)]
 pub struct BlindRing {
     points: Vec<Vec2>,
 }
 
 impl BlindRing {
-    /// Takes in the pose (map frame) and the laser's view (`view` rad either
-    /// side) and returns the ring's points, robot frame. Without a pose
-    /// nothing is kept.
+    /// Forgets the ring (PICO moved, or will move, where it does not hold).
+    pub fn clear(&mut self) {
+        self.points.clear();
+    }
+
+    /// Takes in PICO's pose (in the frame the ring is kept in: odometry's,
+    /// else the map's) and the laser's view (`view` rad either side) and
+    /// returns the ring's points, robot frame. Without a pose nothing is
+    /// kept.
     pub fn update(&mut self, pose: Option<Pose2>, view: f32) -> Vec<Beam> {
         let Some(pose) = pose else {
             self.points.clear();

@@ -33,8 +33,10 @@ pub fn stage<W: Wiring>(
         drive = drive.with_map(map);
     }
     // The no-stall rule, judged as the supervisor judges it, on the base's
-    // odometry of the ticks before the one handled: in lockstep those have
-    // all arrived, so the recovery motion starts at the same tick every run.
+    // odometry up to the tick handled: the simulator sends a tick's odometry
+    // before its scan, so in lockstep it has arrived, and the recovery
+    // motion starts at the same tick every run. The newest is where drive
+    // keeps what it puts behind PICO's back ([`crate::blind`]).
     let mut watch = StandstillWatch::new(args.standstill_warn_s, args.standstill_escalate_s);
     let mut last_t_s: Option<f64> = None;
     let mut said_no_way = false;
@@ -44,7 +46,8 @@ pub fn stage<W: Wiring>(
             let (Some(scan), Some(pose)) = (scans.get(), poses.get()) else {
                 continue;
             };
-            while let Some(o) = odometry.next_before(tick) {
+            while let Some(o) = odometry.next_up_to(tick) {
+                drive.see_odometry(o.x_m, o.y_m, o.yaw_rad);
                 if let Some(Stall::Escalate(s)) =
                     watch.observe(o.x_m, o.y_m, o.yaw_rad, o.header.stamp_s())
                 {

@@ -19,10 +19,10 @@
 //!   turned away from ([`memory`]), the people who walked out of its view,
 //!   where they would be now ([`ghosts`]), and with a known map its walls
 //!   ([`known`]), judged by the stops as what it sees;
-//! - where someone may stand unseen, behind PICO's back: no turn while
-//!   translating, and no slide along a route, reaches the **blind ring**
-//!   ([`blind`]) (a recovery motion, and the mission's backing out the way
-//!   PICO came, may);
+//! - where someone may stand unseen, behind PICO's back: no turn, and no
+//!   slide along a route, reaches the **blind ring** ([`blind`]) (a
+//!   recovery motion, and the mission's backing out the way PICO came,
+//!   may);
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
@@ -47,7 +47,7 @@ pub use config::DriveConfig;
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
 use pico_world::{Pose2, Vec2};
 use scurve::SCurve;
-use stops::{blocks, reaches_ring, turn_blocked, turns_into};
+use stops::{blocks, reaches_ring, turn_blocked, turn_reaches, turns_into};
 
 /// Where the goal lies in PICO's frame: the seed's target-based driving.
 pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
@@ -107,6 +107,8 @@ pub struct Drive {
     known: Option<known::KnownWalls>,
     /// Where someone may stand unseen.
     blind: blind::BlindRing,
+    /// The base's odometry pose, newest: the blind ring's frame.
+    odometry: Option<Pose2>,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -146,6 +148,7 @@ impl Drive {
             ghosts: ghosts::Ghosts::default(),
             known: None,
             blind: blind::BlindRing::default(),
+            odometry: None,
             unseen_since_s: None,
         }
     }
@@ -155,6 +158,15 @@ impl Drive {
     pub fn with_map(mut self, map: &pico_world::Map) -> Self {
         self.known = Some(known::KnownWalls::new(map));
         self
+    }
+
+    /// The base's odometry pose of this tick's scan (odometry frame): the
+    /// blind ring is kept in that frame, which follows PICO smoothly, where
+    /// the localiser's pose moves by millimetres from tick to tick, as much
+    /// as the ring leaves a turn in place. Without odometry, in the map
+    /// frame.
+    pub fn see_odometry(&mut self, x_m: f64, y_m: f64, yaw_rad: f64) {
+        self.odometry = Some(Pose2::new(x_m, y_m, yaw_rad));
     }
 
     /// The tracks of this tick's scan: route following keeps clear of where
@@ -311,9 +323,6 @@ impl Drive {
         if let (Some(k), Some(p)) = (&self.known, map_pose) {
             hidden.extend(k.hidden(p, view));
         }
-        // The laser always looks as far round as `view-rad`, whether or not
-        // a beam came back from there (an open hall).
-        let ring = self.blind.update(map_pose, view.max(cfg.view_rad as f32));
         let beams: std::borrow::Cow<'_, [Beam]> = if hidden.is_empty() {
             std::borrow::Cow::Borrowed(seen)
         } else {
@@ -455,16 +464,25 @@ impl Drive {
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
         // offending axis is stopped when the other alone is safe. Following
-        // a route, it may not reach the blind ring either (unless held back
-        // so long that PICO goes where the laser does not look, above); a
-        // recovery motion, the mission's own velocity and a docking may:
-        // they back out the way PICO came.
-        let ring: &[Beam] = if notes.recovering { &[] } else { &ring };
-        let ring_stops_slides = target.mode() == Ok(DriveMode::Follow)
-            && !notes.making_way
-            && self.unseen_since_s.is_none();
+        // a route, no motion may reach the blind ring either (a slide may
+        // once held back so long that PICO goes where the laser does not
+        // look, above). A recovery motion, a step aside, the mission's own
+        // velocity and a docking are not held by the ring (they back out the
+        // way PICO came, or go where the laser looks), and PICO puts it anew
+        // once it follows a route again.
+        let ring =
+            if target.mode() == Ok(DriveMode::Follow) && !notes.recovering && !notes.making_way {
+                // The laser always looks as far round as `view-rad`, whether or
+                // not a beam came back from there (an open hall).
+                let view = (self.memory.widest() - memory::EDGE_RAD).max(cfg.view_rad as f32);
+                self.blind.update(self.odometry.or(map_pose), view)
+            } else {
+                self.blind.clear();
+                Vec::new()
+            };
+        let ring_stops_slides = self.unseen_since_s.is_none();
         let blocks = |vx: f64, vy: f64| {
-            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(ring, (vx, vy, 0.0)))
+            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(&ring, (vx, vy, 0.0)))
         };
         if blocks(vx, vy) {
             notes.stopped = true;
@@ -483,9 +501,8 @@ impl Drive {
         }
         // Turning may not sweep a corner of the footprint into anything; when
         // it would, PICO first backs off from the nearest point, slowly (if
-        // that way is in view). A turn in place cannot reach the blind ring
-        // ([`blind`]); a turn while translating may not.
-        let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
+        // that way is in view). Nor may it reach the blind ring ([`blind`]).
+        let vw = if vw != 0.0 && (self.turn_blocked(beams, vw) || turn_reaches(&ring, vw)) {
             notes.stopped = true;
             self.wz.halt();
             if vx == 0.0
@@ -517,7 +534,7 @@ impl Drive {
         } else if vw != 0.0
             && (vx != 0.0 || vy != 0.0)
             && (turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
-                || reaches_ring(ring, (vx, vy, vw)))
+                || reaches_ring(&ring, (vx, vy, vw)))
         {
             // Each alone is safe, together they are not (a corner swung into
             // a wall while sliding along it): the translation goes on.

@@ -2,9 +2,18 @@
 //! closer than the stop margin to anything seen (a translation swept along
 //! its way, a turn, or both at once), which drive checks on the command it
 //! sends and on every recovery motion it chooses.
+//!
+//! A motion is stopped when it would bring the footprint within the margin
+//! of anything and nearer than the nearest thing is now: sliding along a
+//! wall PICO is already near is free. Inside the footprint the distance is
+//! negative, the depth to its nearest side: a scan of a box alongside has
+//! points a millimetre inside the footprint, and with the distance zero
+//! there, nothing could come nearer than they were, every motion passed,
+//! and a turn swung the front corner into the box (hallway seed 56). A
+//! motion driving the footprint deeper into something is stopped.
 
 use crate::blind::TOUCH_M;
-use crate::field;
+use crate::field::{self, HALF_DEPTH_M, HALF_WIDTH_M};
 use pico_ipc_types::Beam;
 
 /// Whether turning at `wz` for the next 0.3 s (at least 0.05 rad) would
@@ -12,6 +21,13 @@ use pico_ipc_types::Beam;
 /// than it is now.
 pub(crate) fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
     turns_into(margin, beams, in_place(wz))
+}
+
+/// Whether turning at `wz` in place would bring the footprint within
+/// [`TOUCH_M`] of a point of the blind `ring` ([`crate::blind`]), and nearer
+/// it than it is now, judged as [`turn_blocked`] judges a turn.
+pub(crate) fn turn_reaches(ring: &[Beam], wz: f64) -> bool {
+    sweeps_into(TOUCH_M, ring, in_place(wz))
 }
 
 /// The turn in place at `wz` judged over the next 0.3 s, at least 0.05 rad:
@@ -29,7 +45,7 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], motion: (f64, f64, f64)) -
     let near: Vec<&Beam> = field::within(beams, reach).collect();
     let now = near
         .iter()
-        .map(|b| field::footprint_distance(b.x_m, b.y_m))
+        .map(|b| signed_distance(b.x_m, b.y_m))
         .fold(f32::INFINITY, f32::min);
     let moved = near
         .iter()
@@ -40,24 +56,25 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], motion: (f64, f64, f64)) -
 
 /// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
 /// would bring the footprint within [`TOUCH_M`] of a point of the blind
-/// `ring` ([`crate::blind`]), and nearer it than it is now: each point
-/// judged on its own.
+/// `ring` ([`crate::blind`]), and nearer it than it is now.
 pub(crate) fn reaches_ring(ring: &[Beam], motion: (f64, f64, f64)) -> bool {
     sweeps_into(TOUCH_M, ring, motion)
 }
 
 /// Whether `motion` over the next 0.3 s would bring the footprint closer
-/// than `margin` to any of `points`, and closer to it than it is now.
+/// than `margin` to any of `points`, and closer to it than it is now: each
+/// point judged on its own (a ring point stands for someone of its own).
 fn sweeps_into(margin: f32, points: &[Beam], motion: (f64, f64, f64)) -> bool {
     let reach = margin + (motion.0.hypot(motion.1) * 0.3) as f32;
     field::within(points, reach).any(|b| {
         let moved = distance_moved(b, motion);
-        moved < margin && moved < field::footprint_distance(b.x_m, b.y_m) - 1e-3
+        moved < margin && moved < signed_distance(b.x_m, b.y_m) - 1e-3
     })
 }
 
 /// The nearest the footprint comes to the point `b` while translating at
-/// (vx, vy) and turning at wz for the next 0.3 s (sampled at ¼, ½, ¾ and 1).
+/// (vx, vy) and turning at wz for the next 0.3 s (sampled at ¼, ½, ¾ and
+/// 1), signed as [`signed_distance`].
 fn distance_moved(b: &Beam, (vx, vy, wz): (f64, f64, f64)) -> f32 {
     (1..=4)
         .map(|k| {
@@ -67,9 +84,21 @@ fn distance_moved(b: &Beam, (vx, vy, wz): (f64, f64, f64)) -> f32 {
             // A point seen from the footprint moved by (dx, dy) and turned
             // by `a` is the point less the move, turned by `-a`.
             let (x, y) = (b.x_m - dx, b.y_m - dy);
-            field::footprint_distance(c * x + s * y, -s * x + c * y)
+            signed_distance(c * x + s * y, -s * x + c * y)
         })
         .fold(f32::INFINITY, f32::min)
+}
+
+/// Distance from the footprint to a point (robot frame): as
+/// [`field::footprint_distance`] outside, and inside less than zero, the
+/// depth to the nearest side.
+fn signed_distance(x: f32, y: f32) -> f32 {
+    let d = field::footprint_distance(x, y);
+    if d > 0.0 {
+        d
+    } else {
+        -(HALF_DEPTH_M - x.abs()).min(HALF_WIDTH_M - y.abs())
+    }
 }
 
 /// How far inside the laser's widest bearing a motion must point for PICO
@@ -100,7 +129,7 @@ pub(crate) fn blocks(margin: f32, beams: &[Beam], vx: f64, vy: f64) -> bool {
     // Only points within the margin plus the sweep can matter (the
     // footprint distance changes by at most the distance moved).
     let now = field::within(beams, margin)
-        .map(|b| field::footprint_distance(b.x_m, b.y_m))
+        .map(|b| signed_distance(b.x_m, b.y_m))
         .fold(f32::INFINITY, f32::min);
     let swept = field::within(beams, margin + horizon)
         .filter(|b| b.x_m * ux + b.y_m * uy > 0.0)
@@ -126,13 +155,14 @@ const HOLD_OFF_M: f32 = 0.005;
 /// wall's roughness.
 const SLIDE_TOWARDS: f32 = 0.02;
 
-/// Distance from the footprint swept `horizon` metres along (ux, uy) to a point.
+/// Distance from the footprint swept `horizon` metres along (ux, uy) to a
+/// point, signed as [`signed_distance`].
 fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f32 {
     // Sample the sweep: the footprint moved 0, ¼, ½, ¾, 1 of the way.
     (0..=4)
         .map(|k| {
             let s = horizon * k as f32 / 4.0;
-            field::footprint_distance(x - ux * s, y - uy * s)
+            signed_distance(x - ux * s, y - uy * s)
         })
         .fold(f32::INFINITY, f32::min)
 }
@@ -140,6 +170,37 @@ fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn beam(x: f32, y: f32) -> Beam {
+        Beam {
+            x_m: x,
+            y_m: y,
+            range_m: x.hypot(y),
+            index: 0,
+        }
+    }
+
+    #[test]
+    fn a_point_at_the_footprint_does_not_let_every_motion_pass() {
+        // Hallway seed 56: a box alongside PICO's left side, its scan a
+        // millimetre inside the footprint.
+        let beams: Vec<Beam> = (0..=30)
+            .map(|k| beam(-0.25 + 0.02 * k as f32, field::HALF_WIDTH_M - 0.001))
+            .collect();
+        let margin = 0.015;
+        // A turn either way swings a corner into the box.
+        assert!(turn_blocked(margin, &beams, 0.5));
+        assert!(turn_blocked(margin, &beams, -0.5));
+        assert!(turns_into(margin, &beams, (0.1, 0.0, 0.5)));
+        // Pressing into it is stopped; sliding away from it is free.
+        assert!(blocks(margin, &beams, 0.0, 0.1));
+        assert!(!blocks(margin, &beams, 0.0, -0.1));
+        // Off it by a few millimetres, along it is free, and a turn that
+        // keeps clear of it too.
+        let off: Vec<Beam> = beams.iter().map(|b| beam(b.x_m, b.y_m + 0.006)).collect();
+        assert!(!blocks(margin, &off, 0.3, 0.0));
+        assert!(!turns_into(margin, &off, (0.3, 0.0, 0.0)));
+    }
 
     #[test]
     fn a_motion_is_unseen_beyond_the_laser_s_widest_bearing() {
