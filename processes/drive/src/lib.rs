@@ -19,10 +19,10 @@
 //!   turned away from ([`memory`]), the people who walked out of its view,
 //!   where they would be now ([`ghosts`]), and with a known map its walls
 //!   ([`known`]), judged by the stops as what it sees;
-//! - where someone may stand unseen, behind PICO's back: no turn, and no
-//!   slide along a route, reaches the **blind ring** ([`blind`]) (a
-//!   recovery motion, and the mission's backing out the way PICO came,
-//!   may);
+//! - where someone may stand unseen, behind PICO's back: no turn while
+//!   translating, and no slide along a route, reaches the **blind ring**
+//!   ([`blind`]) (a recovery motion, and the mission's backing out the way
+//!   PICO came, may);
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
@@ -47,7 +47,7 @@ pub use config::DriveConfig;
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
 use pico_world::{Pose2, Vec2};
 use scurve::SCurve;
-use stops::{blocks, reaches_ring, turn_blocked, turn_reaches, turns_into};
+use stops::{blocks, reaches_ring, turn_blocked, turns_into};
 
 /// Where the goal lies in PICO's frame: the seed's target-based driving.
 pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
@@ -107,8 +107,8 @@ pub struct Drive {
     known: Option<known::KnownWalls>,
     /// Where someone may stand unseen.
     blind: blind::BlindRing,
-    /// The base's odometry pose, newest: the blind ring's frame.
-    odometry: Option<Pose2>,
+    /// The blind ring's frame, from the base's odometry.
+    ring_frame: blind::RingFrame,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -148,7 +148,7 @@ impl Drive {
             ghosts: ghosts::Ghosts::default(),
             known: None,
             blind: blind::BlindRing::default(),
-            odometry: None,
+            ring_frame: blind::RingFrame::default(),
             unseen_since_s: None,
         }
     }
@@ -160,13 +160,11 @@ impl Drive {
         self
     }
 
-    /// The base's odometry pose of this tick's scan (odometry frame): the
-    /// blind ring is kept in that frame, which follows PICO smoothly, where
-    /// the localiser's pose moves by millimetres from tick to tick, as much
-    /// as the ring leaves a turn in place. Without odometry, in the map
-    /// frame.
+    /// The base's odometry pose (odometry frame), each sample up to this
+    /// tick's scan, in order: the blind ring is kept in a frame that follows
+    /// it ([`blind::RingFrame`]). Without odometry, in the map frame.
     pub fn see_odometry(&mut self, x_m: f64, y_m: f64, yaw_rad: f64) {
-        self.odometry = Some(Pose2::new(x_m, y_m, yaw_rad));
+        self.ring_frame.see(Pose2::new(x_m, y_m, yaw_rad));
     }
 
     /// The tracks of this tick's scan: route following keeps clear of where
@@ -475,7 +473,7 @@ impl Drive {
                 // The laser always looks as far round as `view-rad`, whether or
                 // not a beam came back from there (an open hall).
                 let view = (self.memory.widest() - memory::EDGE_RAD).max(cfg.view_rad as f32);
-                self.blind.update(self.odometry.or(map_pose), view)
+                self.blind.update(self.ring_frame.pose().or(map_pose), view)
             } else {
                 self.blind.clear();
                 Vec::new()
@@ -501,8 +499,9 @@ impl Drive {
         }
         // Turning may not sweep a corner of the footprint into anything; when
         // it would, PICO first backs off from the nearest point, slowly (if
-        // that way is in view). Nor may it reach the blind ring ([`blind`]).
-        let vw = if vw != 0.0 && (self.turn_blocked(beams, vw) || turn_reaches(&ring, vw)) {
+        // that way is in view). A turn in place cannot reach the blind ring
+        // ([`blind`]); a turn while translating may not.
+        let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
             self.wz.halt();
             if vx == 0.0

@@ -12,7 +12,7 @@
 //! and a turn swung the front corner into the box (hallway seed 56). A
 //! motion driving the footprint deeper into something is stopped.
 
-use crate::blind::TOUCH_M;
+use crate::blind::{PERSON_RADIUS_M, TOUCH_M};
 use crate::field::{self, HALF_DEPTH_M, HALF_WIDTH_M};
 use pico_ipc_types::Beam;
 
@@ -21,13 +21,6 @@ use pico_ipc_types::Beam;
 /// than it is now.
 pub(crate) fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
     turns_into(margin, beams, in_place(wz))
-}
-
-/// Whether turning at `wz` in place would bring the footprint within
-/// [`TOUCH_M`] of a point of the blind `ring` ([`crate::blind`]), and nearer
-/// it than it is now, judged as [`turn_blocked`] judges a turn.
-pub(crate) fn turn_reaches(ring: &[Beam], wz: f64) -> bool {
-    sweeps_into(TOUCH_M, ring, in_place(wz))
 }
 
 /// The turn in place at `wz` judged over the next 0.3 s, at least 0.05 rad:
@@ -55,15 +48,15 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], motion: (f64, f64, f64)) -
 }
 
 /// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
-/// would bring the footprint within [`TOUCH_M`] of a point of the blind
-/// `ring` ([`crate::blind`]), and nearer it than it is now.
+/// would bring the footprint within [`TOUCH_M`] of someone of the blind
+/// `ring` ([`crate::blind`]: their centres), and nearer them than it is now.
 pub(crate) fn reaches_ring(ring: &[Beam], motion: (f64, f64, f64)) -> bool {
-    sweeps_into(TOUCH_M, ring, motion)
+    sweeps_into(TOUCH_M + PERSON_RADIUS_M, ring, motion)
 }
 
 /// Whether `motion` over the next 0.3 s would bring the footprint closer
 /// than `margin` to any of `points`, and closer to it than it is now: each
-/// point judged on its own (a ring point stands for someone of its own).
+/// point judged on its own (each of the ring's stands for someone).
 fn sweeps_into(margin: f32, points: &[Beam], motion: (f64, f64, f64)) -> bool {
     let reach = margin + (motion.0.hypot(motion.1) * 0.3) as f32;
     field::within(points, reach).any(|b| {
