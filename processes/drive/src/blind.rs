@@ -16,9 +16,11 @@
 //! until any of them would be in view (the scan then shows whether they
 //! are there), the footprint overlaps them, or PICO has left them behind.
 //! The stops keep every turn while translating, and every slide along a
-//! route, from reaching any of them (the mission's own motions, a docking,
-//! a recovery motion and a step aside for someone are not held, and the
-//! ring is put anew after them). Kept where they were put, they bound how
+//! route, from reaching any of them; a recovery motion reaches them only
+//! when no other is safe, after a wait (hallway seed 70: backing out the
+//! way it came, PICO slid into someone who had walked up behind it). The
+//! mission's own motions and a docking are not held, and the ring is put
+//! anew after them. Kept where they were put, they bound how
 //! far those motions take PICO towards what it has not seen, over any
 //! number of ticks, to the stand-off itself. The ring is kept in a frame
 //! that follows the base's odometry ([`RingFrame`]): the localiser's pose

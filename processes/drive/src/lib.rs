@@ -21,8 +21,8 @@
 //!   ([`known`]), judged by the stops as what it sees;
 //! - where someone may stand unseen, behind PICO's back: no turn while
 //!   translating, and no slide along a route, reaches the **blind ring**
-//!   ([`blind`]) (a recovery motion, and the mission's backing out the way
-//!   PICO came, may);
+//!   ([`blind`]); a recovery motion does only when no other is safe, after
+//!   waiting [`RING_WAIT_S`] for one;
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
@@ -33,6 +33,7 @@ mod desired;
 pub mod field;
 pub mod follow;
 pub mod ghosts;
+mod held;
 pub mod io;
 pub mod known;
 pub mod memory;
@@ -109,6 +110,9 @@ pub struct Drive {
     blind: blind::BlindRing,
     /// The blind ring's frame, from the base's odometry.
     ring_frame: blind::RingFrame,
+    /// Since when a recovery motion waits for one that does not reach the
+    /// blind ring.
+    ring_wait_since: Option<f64>,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -119,6 +123,13 @@ pub struct Drive {
 const BLIND_AFTER_S: f64 = 2.0;
 /// How long it then may, s.
 const BLIND_FOR_S: f64 = 3.0;
+
+/// How long a recovery motion waits before it slides towards where
+/// someone may stand unseen ([`blind`]), when no other is safe, s: someone
+/// who walked up behind PICO and waits for it to make way gives up within
+/// seconds (the simulator's walkers after 3 s), and the 30-second rule
+/// leaves time for it.
+const RING_WAIT_S: f64 = 5.0;
 
 /// The fewest usable laser points a scan must have for PICO to drive on
 /// it: a room or a corridor anywhere within the laser's range gives
@@ -149,6 +160,7 @@ impl Drive {
             known: None,
             blind: blind::BlindRing::default(),
             ring_frame: blind::RingFrame::default(),
+            ring_wait_since: None,
             unseen_since_s: None,
         }
     }
@@ -198,97 +210,6 @@ impl Drive {
     /// one is safe.
     pub fn request_recovery(&mut self) {
         self.recovery_pending = true;
-    }
-
-    /// Starts, keeps or ends the recovery motion at `t_s`; the request it
-    /// makes, if one is under way.
-    fn recover(
-        &mut self,
-        beams: &[Beam],
-        t_s: f64,
-        notes: &mut StepNotes,
-    ) -> Option<(f64, f64, f64)> {
-        let lim = recovery::RecoveryLimits {
-            turn_radps: self.cfg.recovery_turn_radps,
-            slide_mps: self.cfg.recovery_mps,
-            clearance_m: self.cfg.recovery_clearance_m,
-            view_rad: self.cfg.view_rad,
-            min_speed_mps: (self.cfg.min_speed_x_mps, self.cfg.min_speed_y_mps),
-        };
-        if !self.recovery_pending && self.recovery.is_none() {
-            return None;
-        }
-        let came_from = self.trail.came_from();
-        let margin = self.cfg.stop_margin_m;
-        let refused = self.refused_motion;
-        let turn_ok =
-            |w: f64| refused != Some(recovery::Motion::Turn(w)) && !turn_blocked(margin, beams, w);
-        let slide_ok = |vx: f64, vy: f64| {
-            refused != Some(recovery::Motion::Slide(vx, vy)) && !blocks(margin, beams, vx, vy)
-        };
-        if let Some((until, m)) = self.recovery {
-            if t_s >= until {
-                self.recovery = None;
-            } else if !recovery::still_ok(m, turn_ok, slide_ok) {
-                self.recovery =
-                    recovery::choose(&lim, beams, came_from, turn_ok, slide_ok).map(|m| (until, m));
-                notes.no_way = self.recovery.is_none();
-            }
-        }
-        if self.recovery_pending {
-            match recovery::choose(&lim, beams, came_from, turn_ok, slide_ok) {
-                Some(m) => {
-                    self.recovery = Some((t_s + self.cfg.recovery_s, m));
-                    self.recovery_pending = false;
-                    tracing::info!(?m, "recovery motion");
-                }
-                None => notes.no_way = true,
-            }
-        }
-        let (_, m) = self.recovery?;
-        notes.recovering = true;
-        Some(match m {
-            recovery::Motion::Turn(w) => (0.0, 0.0, w),
-            recovery::Motion::Slide(vx, vy) => (vx, vy, 0.0),
-        })
-    }
-
-    /// Watches for the footprint stop, or the base, holding back every
-    /// request (`asked`) while nothing comes out (`sent`): past
-    /// `held-recovery-s`, a recovery.
-    fn watch_held(
-        &mut self,
-        asked: (f64, f64, f64),
-        sent: (f64, f64, f64),
-        (stopped, refused): (bool, bool),
-        t_s: f64,
-    ) {
-        // Held: the translation asked for is cut to nothing (a heading
-        // correction may still come out), or a turn asked for alone is, or
-        // the base did not move for what was sent.
-        let (asked_v, sent_v) = (asked.0.hypot(asked.1), sent.0.hypot(sent.1));
-        let translation_held = asked_v > 0.02 && sent_v < 1e-3;
-        let turn_held = asked_v <= 0.02 && asked.2.abs() > 0.05 && sent.2.abs() < 1e-3;
-        let wanted = asked_v > 0.02 || asked.2.abs() > 0.05;
-        let held = (stopped && (translation_held || turn_held)) || (wanted && refused);
-        if !held || self.recovery.is_some() {
-            self.held_since_s = None;
-            return;
-        }
-        let since = *self.held_since_s.get_or_insert(t_s);
-        if t_s - since >= self.cfg.held_recovery_s {
-            tracing::info!(
-                "held back for {:.1} s ({}): recovery motion",
-                t_s - since,
-                if refused {
-                    "the base does not move"
-                } else {
-                    "the footprint stop"
-                }
-            );
-            self.held_since_s = None;
-            self.recovery_pending = true;
-        }
     }
 
     /// One tick: the command for the base given the mission's target, the pose
@@ -350,8 +271,18 @@ impl Drive {
             notes.refused = true;
             DriveTarget::with_mode(DriveMode::Halt)
         };
+        // Following a route, where someone may stand unseen ([`blind`]).
+        let ring = if target.mode() == Ok(DriveMode::Follow) {
+            // The laser always looks as far round as `view-rad`, whether or
+            // not a beam came back from there (an open hall).
+            let view = (self.memory.widest() - memory::EDGE_RAD).max(cfg.view_rad as f32);
+            self.blind.update(self.ring_frame.pose().or(map_pose), view)
+        } else {
+            self.blind.clear();
+            Vec::new()
+        };
         let (mut dx, mut dy, mut dw) = self.desired(&target, pose, beams, &mut notes);
-        if let Some(r) = self.recover(beams, t_s, &mut notes) {
+        if let Some(r) = self.recover(beams, &ring, t_s, &mut notes) {
             (dx, dy, dw) = r;
         }
         // A recovery slide on both axes is sent as it was judged: at its
@@ -462,25 +393,20 @@ impl Drive {
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
         // offending axis is stopped when the other alone is safe. Following
-        // a route, no motion may reach the blind ring either (a slide may
-        // once held back so long that PICO goes where the laser does not
-        // look, above). A recovery motion, a step aside, the mission's own
-        // velocity and a docking are not held by the ring (they back out the
-        // way PICO came, or go where the laser looks), and PICO puts it anew
-        // once it follows a route again.
-        let ring =
-            if target.mode() == Ok(DriveMode::Follow) && !notes.recovering && !notes.making_way {
-                // The laser always looks as far round as `view-rad`, whether or
-                // not a beam came back from there (an open hall).
-                let view = (self.memory.widest() - memory::EDGE_RAD).max(cfg.view_rad as f32);
-                self.blind.update(self.ring_frame.pose().or(map_pose), view)
-            } else {
-                self.blind.clear();
-                Vec::new()
-            };
+        // a route, no slide may reach the blind ring either (but once held
+        // back so long that PICO goes where the laser does not look, above).
+        // A recovery motion (which chose one that does not, if it could)
+        // and a step aside (in view) are not held by it; the mission's own
+        // velocity and a docking have no ring (they back out the way PICO
+        // came), and PICO puts it anew once it follows a route again.
+        let ring: &[Beam] = if notes.recovering || notes.making_way {
+            &[]
+        } else {
+            &ring
+        };
         let ring_stops_slides = self.unseen_since_s.is_none();
         let blocks = |vx: f64, vy: f64| {
-            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(&ring, (vx, vy, 0.0)))
+            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(ring, (vx, vy, 0.0)))
         };
         if blocks(vx, vy) {
             notes.stopped = true;
@@ -533,7 +459,7 @@ impl Drive {
         } else if vw != 0.0
             && (vx != 0.0 || vy != 0.0)
             && (turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
-                || reaches_ring(&ring, (vx, vy, vw)))
+                || reaches_ring(ring, (vx, vy, vw)))
         {
             // Each alone is safe, together they are not (a corner swung into
             // a wall while sliding along it): the translation goes on.

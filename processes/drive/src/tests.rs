@@ -483,3 +483,58 @@ fn pico_does_not_swing_its_rear_into_someone_who_walked_up_behind_it_unseen() {
         "PICO touched the person (route end, walker's side, delay, tick): {fails:?}"
     );
 }
+
+#[test]
+fn a_recovery_backs_into_where_someone_may_stand_unseen_only_after_a_wait() {
+    // Hallway seed 70: wedged in the passage, the one recovery motion left
+    // was back the way PICO came, where someone had walked up behind it.
+    let mut d = Drive::new(DriveConfig::default());
+    let dt = 1.0 / 30.0;
+    // PICO came 0.3 m forward along x.
+    for k in 0..=30 {
+        let x = 0.01 * f64::from(k);
+        let pose = Pose::new(x, 0.0, 0.0, pico_ipc_types::LocaliserStatus::Tracking);
+        d.trail.observe(Some(&pose), dt);
+        d.trail.sent((0.3, 0.0, 0.0));
+    }
+    // Walls a centimetre off both sides and ahead: no turn, no slide in
+    // view.
+    let wall = |x: f32, y: f32| Beam {
+        x_m: x,
+        y_m: y,
+        range_m: x.hypot(y),
+        index: 0,
+    };
+    let mut beams: Vec<Beam> = (0..=40)
+        .flat_map(|k| {
+            let x = -0.2 + 0.01 * k as f32;
+            [wall(x, 0.215), wall(x, -0.215)]
+        })
+        .collect();
+    beams.extend((0..=40).map(|k| wall(0.185, -0.2 + 0.01 * k as f32)));
+    // Someone of the blind ring directly behind, 2 cm off (PICO has backed
+    // towards them).
+    let ring = [wall(
+        -field::HALF_DEPTH_M - 0.02 - blind::PERSON_RADIUS_M,
+        0.0,
+    )];
+    d.request_recovery();
+    let mut notes = StepNotes::default();
+    for k in 0..150 {
+        let t_s = f64::from(k) * dt;
+        assert_eq!(d.recover(&beams, &ring, t_s, &mut notes), None, "{t_s} s");
+        assert!(!notes.no_way);
+    }
+    let (vx, vy, _) = d
+        .recover(&beams, &ring, 5.0, &mut notes)
+        .expect("a recovery");
+    assert!(
+        vx < 0.0 && vy.abs() < 1e-9,
+        "back the way it came: ({vx}, {vy})"
+    );
+    // Nobody behind: at once.
+    let mut d2 = Drive::new(DriveConfig::default());
+    d2.trail = d.trail.clone();
+    d2.request_recovery();
+    assert!(d2.recover(&beams, &[], 0.0, &mut notes).is_some());
+}
