@@ -17,7 +17,7 @@ use pico_world::{Pose2, Vec2};
 /// A ghost walks on as its person did for at most this long, s.
 const WALK_ON_S: f64 = 3.0;
 /// A ghost stops this far from the footprint, m: as near as people come.
-pub(crate) const STAND_OFF_M: f32 = 0.1;
+const STAND_OFF_M: f32 = 0.1;
 /// Points on a ghost's edge given to the stops.
 const EDGE_POINTS: usize = 16;
 /// The step of a ghost's walk, s.

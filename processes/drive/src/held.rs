@@ -3,8 +3,8 @@
 //! `held-recovery-s`, or the supervisor's escalated standstill, asks for
 //! one; [`recovery`](crate::recovery) chooses it from what is safe now.
 
-use crate::stops::{blocks, reaches_ring, turn_blocked};
-use crate::{Drive, RING_WAIT_S, StepNotes, recovery};
+use crate::stops::{blocks, turn_blocked};
+use crate::{Drive, StepNotes, recovery};
 use pico_ipc_types::Beam;
 
 impl Drive {
@@ -13,7 +13,6 @@ impl Drive {
     pub(crate) fn recover(
         &mut self,
         beams: &[Beam],
-        ring: &[Beam],
         t_s: f64,
         notes: &mut StepNotes,
     ) -> Option<(f64, f64, f64)> {
@@ -35,37 +34,21 @@ impl Drive {
         let slide_ok = |vx: f64, vy: f64| {
             refused != Some(recovery::Motion::Slide(vx, vy)) && !blocks(margin, beams, vx, vy)
         };
-        // A slide towards where someone may stand unseen, behind PICO (the
-        // blind ring), only once PICO has waited [`RING_WAIT_S`] for one
-        // that is not: someone who walked up behind PICO and waits for it
-        // to make way moves on.
-        let waited = self.ring_wait_since.is_some_and(|s| t_s - s >= RING_WAIT_S);
-        let slide_ok_ring =
-            |vx: f64, vy: f64| slide_ok(vx, vy) && (waited || !reaches_ring(ring, (vx, vy, 0.0)));
         if let Some((until, m)) = self.recovery {
             if t_s >= until {
                 self.recovery = None;
-                self.ring_wait_since = None;
-            } else if !recovery::still_ok(m, turn_ok, slide_ok_ring) {
-                self.recovery = recovery::choose(&lim, beams, came_from, turn_ok, slide_ok_ring)
-                    .map(|m| (until, m));
+            } else if !recovery::still_ok(m, turn_ok, slide_ok) {
+                self.recovery =
+                    recovery::choose(&lim, beams, came_from, turn_ok, slide_ok).map(|m| (until, m));
                 notes.no_way = self.recovery.is_none();
             }
         }
         if self.recovery_pending {
-            match recovery::choose(&lim, beams, came_from, turn_ok, slide_ok_ring) {
+            match recovery::choose(&lim, beams, came_from, turn_ok, slide_ok) {
                 Some(m) => {
                     self.recovery = Some((t_s + self.cfg.recovery_s, m));
                     self.recovery_pending = false;
                     tracing::info!(?m, "recovery motion");
-                }
-                None if recovery::choose(&lim, beams, came_from, turn_ok, slide_ok).is_some() => {
-                    if self.ring_wait_since.is_none() {
-                        tracing::info!(
-                            "the only recovery motion goes where someone may stand unseen: waiting"
-                        );
-                    }
-                    self.ring_wait_since.get_or_insert(t_s);
                 }
                 None => notes.no_way = true,
             }

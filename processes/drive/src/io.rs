@@ -35,8 +35,7 @@ pub fn stage<W: Wiring>(
     // The no-stall rule, judged as the supervisor judges it, on the base's
     // odometry up to the tick handled: the simulator sends a tick's odometry
     // before its scan, so in lockstep it has arrived, and the recovery
-    // motion starts at the same tick every run. The newest is where drive
-    // keeps what it puts behind PICO's back ([`crate::blind`]).
+    // motion starts at the same tick every run.
     let mut watch = StandstillWatch::new(args.standstill_warn_s, args.standstill_escalate_s);
     let mut last_t_s: Option<f64> = None;
     let mut said_no_way = false;
@@ -47,7 +46,6 @@ pub fn stage<W: Wiring>(
                 continue;
             };
             while let Some(o) = odometry.next_up_to(tick) {
-                drive.see_odometry(o.x_m, o.y_m, o.yaw_rad);
                 if let Some(Stall::Escalate(s)) =
                     watch.observe(o.x_m, o.y_m, o.yaw_rad, o.header.stamp_s())
                 {

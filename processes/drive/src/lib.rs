@@ -19,15 +19,10 @@
 //!   turned away from ([`memory`]), the people who walked out of its view,
 //!   where they would be now ([`ghosts`]), and with a known map its walls
 //!   ([`known`]), judged by the stops as what it sees;
-//! - where someone may stand unseen, behind PICO's back: no turn while
-//!   translating, and no slide along a route, reaches the **blind ring**
-//!   ([`blind`]); a recovery motion does only when no other is safe, after
-//!   waiting [`RING_WAIT_S`] for one;
 //! - the **recovery motion** ([`recovery`]): on an escalated standstill
 //!   alert, or when the footprint stop has held every request back for
 //!   `held-recovery-s`, a turn or a slow slide that is safe now.
 
-pub mod blind;
 mod config;
 mod desired;
 pub mod field;
@@ -48,7 +43,7 @@ pub use config::DriveConfig;
 use pico_ipc_types::{BaseCommand, Beam, DriveMode, DriveTarget, Pose, Track};
 use pico_world::{Pose2, Vec2};
 use scurve::SCurve;
-use stops::{blocks, reaches_ring, turn_blocked, turns_into};
+use stops::{blocks, turn_blocked, turns_into};
 
 /// Where the goal lies in PICO's frame: the seed's target-based driving.
 pub fn goal_in_robot_frame(pose: &Pose, gx: f64, gy: f64) -> (f64, f64) {
@@ -106,13 +101,6 @@ pub struct Drive {
     ghosts: ghosts::Ghosts,
     /// The known map's walls, when drive has a map.
     known: Option<known::KnownWalls>,
-    /// Where someone may stand unseen.
-    blind: blind::BlindRing,
-    /// The blind ring's frame, from the base's odometry.
-    ring_frame: blind::RingFrame,
-    /// Since when a recovery motion waits for one that does not reach the
-    /// blind ring.
-    ring_wait_since: Option<f64>,
     /// Since when every translation asked for has pointed where the laser
     /// does not look.
     unseen_since_s: Option<f64>,
@@ -123,13 +111,6 @@ pub struct Drive {
 const BLIND_AFTER_S: f64 = 2.0;
 /// How long it then may, s.
 const BLIND_FOR_S: f64 = 3.0;
-
-/// How long a recovery motion waits before it slides towards where
-/// someone may stand unseen ([`blind`]), when no other is safe, s: someone
-/// who walked up behind PICO and waits for it to make way gives up within
-/// seconds (the simulator's walkers after 3 s), and the 30-second rule
-/// leaves time for it.
-const RING_WAIT_S: f64 = 5.0;
 
 /// The fewest usable laser points a scan must have for PICO to drive on
 /// it: a room or a corridor anywhere within the laser's range gives
@@ -158,9 +139,6 @@ impl Drive {
             memory: memory::NearMemory::default(),
             ghosts: ghosts::Ghosts::default(),
             known: None,
-            blind: blind::BlindRing::default(),
-            ring_frame: blind::RingFrame::default(),
-            ring_wait_since: None,
             unseen_since_s: None,
         }
     }
@@ -170,13 +148,6 @@ impl Drive {
     pub fn with_map(mut self, map: &pico_world::Map) -> Self {
         self.known = Some(known::KnownWalls::new(map));
         self
-    }
-
-    /// The base's odometry pose (odometry frame), each sample up to this
-    /// tick's scan, in order: the blind ring is kept in a frame that follows
-    /// it ([`blind::RingFrame`]). Without odometry, in the map frame.
-    pub fn see_odometry(&mut self, x_m: f64, y_m: f64, yaw_rad: f64) {
-        self.ring_frame.see(Pose2::new(x_m, y_m, yaw_rad));
     }
 
     /// The tracks of this tick's scan: route following keeps clear of where
@@ -271,18 +242,8 @@ impl Drive {
             notes.refused = true;
             DriveTarget::with_mode(DriveMode::Halt)
         };
-        // Following a route, where someone may stand unseen ([`blind`]).
-        let ring = if target.mode() == Ok(DriveMode::Follow) {
-            // The laser always looks as far round as `view-rad`, whether or
-            // not a beam came back from there (an open hall).
-            let view = (self.memory.widest() - memory::EDGE_RAD).max(cfg.view_rad as f32);
-            self.blind.update(self.ring_frame.pose().or(map_pose), view)
-        } else {
-            self.blind.clear();
-            Vec::new()
-        };
         let (mut dx, mut dy, mut dw) = self.desired(&target, pose, beams, &mut notes);
-        if let Some(r) = self.recover(beams, &ring, t_s, &mut notes) {
+        if let Some(r) = self.recover(beams, t_s, &mut notes) {
             (dx, dy, dw) = r;
         }
         // A recovery slide on both axes is sent as it was judged: at its
@@ -392,28 +353,13 @@ impl Drive {
         }
         // The footprint stop: the motion may not bring anything closer than the
         // margin (sliding along a wall it is already near is fine). Only the
-        // offending axis is stopped when the other alone is safe. Following
-        // a route, no slide may reach the blind ring either (but once held
-        // back so long that PICO goes where the laser does not look, above).
-        // A recovery motion (which chose one that does not, if it could)
-        // and a step aside (in view) are not held by it; the mission's own
-        // velocity and a docking have no ring (they back out the way PICO
-        // came), and PICO puts it anew once it follows a route again.
-        let ring: &[Beam] = if notes.recovering || notes.making_way {
-            &[]
-        } else {
-            &ring
-        };
-        let ring_stops_slides = self.unseen_since_s.is_none();
-        let blocks = |vx: f64, vy: f64| {
-            self.blocks(beams, vx, vy) || (ring_stops_slides && reaches_ring(ring, (vx, vy, 0.0)))
-        };
-        if blocks(vx, vy) {
+        // offending axis is stopped when the other alone is safe.
+        if self.blocks(beams, vx, vy) {
             notes.stopped = true;
-            if !blocks(vx, 0.0) {
+            if !self.blocks(beams, vx, 0.0) {
                 vy = 0.0;
                 self.vy.halt();
-            } else if !blocks(0.0, vy) {
+            } else if !self.blocks(beams, 0.0, vy) {
                 vx = 0.0;
                 self.vx.halt();
             } else {
@@ -425,8 +371,7 @@ impl Drive {
         }
         // Turning may not sweep a corner of the footprint into anything; when
         // it would, PICO first backs off from the nearest point, slowly (if
-        // that way is in view). A turn in place cannot reach the blind ring
-        // ([`blind`]); a turn while translating may not.
+        // that way is in view).
         let vw = if vw != 0.0 && self.turn_blocked(beams, vw) {
             notes.stopped = true;
             self.wz.halt();
@@ -458,8 +403,7 @@ impl Drive {
             0.0
         } else if vw != 0.0
             && (vx != 0.0 || vy != 0.0)
-            && (turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
-                || reaches_ring(ring, (vx, vy, vw)))
+            && turns_into(cfg.stop_margin_m, beams, (vx, vy, vw))
         {
             // Each alone is safe, together they are not (a corner swung into
             // a wall while sliding along it): the translation goes on.

@@ -12,7 +12,6 @@
 //! and a turn swung the front corner into the box (hallway seed 56). A
 //! motion driving the footprint deeper into something is stopped.
 
-use crate::blind::{PERSON_RADIUS_M, TOUCH_M};
 use crate::field::{self, HALF_DEPTH_M, HALF_WIDTH_M};
 use pico_ipc_types::Beam;
 
@@ -45,24 +44,6 @@ pub(crate) fn turns_into(margin: f32, beams: &[Beam], motion: (f64, f64, f64)) -
         .map(|b| distance_moved(b, motion))
         .fold(f32::INFINITY, f32::min);
     moved < margin && moved < now - 1e-3
-}
-
-/// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
-/// would bring the footprint within [`TOUCH_M`] of someone of the blind
-/// `ring` ([`crate::blind`]: their centres), and nearer them than it is now.
-pub(crate) fn reaches_ring(ring: &[Beam], motion: (f64, f64, f64)) -> bool {
-    sweeps_into(TOUCH_M + PERSON_RADIUS_M, ring, motion)
-}
-
-/// Whether `motion` over the next 0.3 s would bring the footprint closer
-/// than `margin` to any of `points`, and closer to it than it is now: each
-/// point judged on its own (each of the ring's stands for someone).
-fn sweeps_into(margin: f32, points: &[Beam], motion: (f64, f64, f64)) -> bool {
-    let reach = margin + (motion.0.hypot(motion.1) * 0.3) as f32;
-    field::within(points, reach).any(|b| {
-        let moved = distance_moved(b, motion);
-        moved < margin && moved < signed_distance(b.x_m, b.y_m) - 1e-3
-    })
 }
 
 /// The nearest the footprint comes to the point `b` while translating at
