@@ -166,14 +166,7 @@ const CANDIDATE_RAD: f64 = 1e-3;
 mod tests {
     use super::*;
 
-    fn beam(x: f32, y: f32) -> Beam {
-        Beam {
-            x_m: x,
-            y_m: y,
-            range_m: x.hypot(y),
-            index: 0,
-        }
-    }
+    use crate::tests::beam;
 
     /// The fold over every beam, as `update` computed it before.
     fn widest_by_folding(beams: &[Beam]) -> f32 {

@@ -211,14 +211,7 @@ mod tests {
         }
     }
 
-    fn pt(x: f32, y: f32) -> Beam {
-        Beam {
-            x_m: x,
-            y_m: y,
-            range_m: x.hypot(y),
-            index: 0,
-        }
-    }
+    use crate::tests::beam as pt;
 
     #[test]
     fn in_the_open_it_turns() {

@@ -145,14 +145,7 @@ fn footprint_distance_along(x: f32, y: f32, ux: f32, uy: f32, horizon: f32) -> f
 mod tests {
     use super::*;
 
-    fn beam(x: f32, y: f32) -> Beam {
-        Beam {
-            x_m: x,
-            y_m: y,
-            range_m: x.hypot(y),
-            index: 0,
-        }
-    }
+    use crate::tests::beam;
 
     #[test]
     fn a_point_at_the_footprint_does_not_let_every_motion_pass() {

@@ -404,6 +404,16 @@ fn pico_does_not_back_into_a_person_who_walked_out_of_view_behind_it() {
     assert!(was_out_of_view, "the person never left the laser's view");
 }
 
+/// A laser point at (`x`, `y`) (robot frame): for the tests of every module.
+pub(crate) fn beam(x: f32, y: f32) -> Beam {
+    Beam {
+        x_m: x,
+        y_m: y,
+        range_m: x.hypot(y),
+        index: 0,
+    }
+}
+
 /// A person the tracker follows at (`x`, `y`) going at (`vx`, `vy`) (robot
 /// frame), 0.2 m in radius, seen moving: for the tests of every module.
 pub(crate) fn tracked_person(x: f32, y: f32, vx: f32, vy: f32) -> Track {
