@@ -19,14 +19,9 @@ use pico_ipc_types::Beam;
 /// bring the footprint closer than `margin` to anything seen, and closer
 /// than it is now.
 pub(crate) fn turn_blocked(margin: f32, beams: &[Beam], wz: f64) -> bool {
-    turns_into(margin, beams, in_place(wz))
-}
-
-/// The turn in place at `wz` judged over the next 0.3 s, at least 0.05 rad:
-/// the combined motion with no translation.
-fn in_place(wz: f64) -> (f64, f64, f64) {
+    // The turn in place is the combined motion with no translation.
     let angle = (wz.abs() * 0.3).max(0.05).copysign(wz);
-    (0.0, 0.0, angle / 0.3)
+    turns_into(margin, beams, (0.0, 0.0, angle / 0.3))
 }
 
 /// Whether translating at (vx, vy) while turning at wz for the next 0.3 s
